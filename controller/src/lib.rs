@@ -1,0 +1,2 @@
+//! Path following (to be written).
+#![warn(missing_docs)]

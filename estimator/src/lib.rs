@@ -1,0 +1,2 @@
+//! EKF localisation against known landmarks (to be written).
+#![warn(missing_docs)]

@@ -1,0 +1,2 @@
+//! The simulated world (to be written).
+#![warn(missing_docs)]
