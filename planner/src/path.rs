@@ -36,7 +36,11 @@ impl Segment {
     pub fn length_m(&self) -> f64 {
         match *self {
             Segment::Line { start, end } => start.distance_to(end),
-            Segment::Arc { radius_m, sweep_rad, .. } => radius_m * sweep_rad.abs(),
+            Segment::Arc {
+                radius_m,
+                sweep_rad,
+                ..
+            } => radius_m * sweep_rad.abs(),
         }
     }
 
@@ -50,11 +54,20 @@ impl Segment {
                 let p = start.offset(heading, s_m);
                 Pose::new(p.x, p.y, heading)
             }
-            Segment::Arc { centre, radius_m, start_angle_rad, sweep_rad } => {
+            Segment::Arc {
+                centre,
+                radius_m,
+                start_angle_rad,
+                sweep_rad,
+            } => {
                 let turn = sweep_rad.signum();
                 let angle = start_angle_rad + turn * s_m / radius_m;
                 let p = centre.offset(angle, radius_m);
-                Pose::new(p.x, p.y, wrap_angle(angle + turn * std::f64::consts::FRAC_PI_2))
+                Pose::new(
+                    p.x,
+                    p.y,
+                    wrap_angle(angle + turn * std::f64::consts::FRAC_PI_2),
+                )
             }
         }
     }
@@ -73,7 +86,11 @@ impl Segment {
     pub fn curvature(&self) -> f64 {
         match *self {
             Segment::Line { .. } => 0.0,
-            Segment::Arc { radius_m, sweep_rad, .. } => sweep_rad.signum() / radius_m,
+            Segment::Arc {
+                radius_m,
+                sweep_rad,
+                ..
+            } => sweep_rad.signum() / radius_m,
         }
     }
 }
@@ -113,7 +130,7 @@ impl Path {
     pub fn sample(&self, step_m: f64) -> Vec<Pose> {
         let total = self.length_m();
         let mut poses = Vec::new();
-        if self.segments.is_empty() || !(step_m > 0.0) {
+        if self.segments.is_empty() || step_m.is_nan() || step_m <= 0.0 {
             return poses;
         }
         let n_steps = (total / step_m).floor() as usize;
@@ -122,10 +139,10 @@ impl Path {
                 poses.push(p);
             }
         }
-        if n_steps as f64 * step_m < total {
-            if let Some(p) = self.pose_at(total) {
-                poses.push(p);
-            }
+        if n_steps as f64 * step_m < total
+            && let Some(p) = self.pose_at(total)
+        {
+            poses.push(p);
         }
         poses
     }
@@ -171,7 +188,10 @@ mod tests {
     #[test]
     fn sample_includes_endpoint() {
         let path = Path {
-            segments: vec![Segment::Line { start: Point::new(0.0, 0.0), end: Point::new(1.05, 0.0) }],
+            segments: vec![Segment::Line {
+                start: Point::new(0.0, 0.0),
+                end: Point::new(1.05, 0.0),
+            }],
             waypoint_s_m: vec![1.05],
         };
         let samples = path.sample(0.5);

@@ -1,0 +1,191 @@
+//! A mission through waypoints with headings: its configuration sections
+//! ([`MissionConfig`], [`PlannerConfig`], [`PoseConfig`]) and its plan
+//! ([`MissionPlan`]), the shortest Dubins path of each leg start → waypoint 0 →
+//! … → last waypoint, chained into one [`Path`] for the controller.
+//!
+//! Each leg is planned on its own: the waypoint poses fix the junctions, so the
+//! sum of shortest legs is the shortest path through them. This file does not read
+//! files (the caller deserializes), nor know the vehicle's limits (see
+//! [`crate::lateral_accel_margin`]), nor avoid obstacles.
+
+use geometry::Pose;
+use serde::{Deserialize, Serialize};
+
+use crate::dubins::{DubinsPath, Word};
+use crate::error::{ConfigError, PlanError};
+use crate::path::Path;
+
+/// A pose as written in a configuration file: metres and degrees.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseConfig {
+    /// x coordinate [m], world frame.
+    pub x: f64,
+    /// y coordinate [m], world frame.
+    pub y: f64,
+    /// Heading [deg], counter-clockwise from the world x axis; any value (it is
+    /// wrapped).
+    pub heading_deg: f64,
+}
+
+/// The `[mission]` section: where the robot starts, the waypoints it must pass
+/// (in order, each with the heading to pass it with) and its speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MissionConfig {
+    /// The start pose.
+    pub start: PoseConfig,
+    /// The waypoints in travel order; at least one.
+    pub waypoints: Vec<PoseConfig>,
+    /// Cruise speed [m/s], > 0.
+    pub speed: f64,
+}
+
+/// The `[planner]` section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerConfig {
+    /// Turn radius ρ of the planned arcs [m], > 0. Default 5 m (the seed's).
+    /// Independent of the vehicle's lateral limit: at speed v the arcs need
+    /// v²/ρ, so choose ρ > v²/a_max to leave a margin for corrections.
+    pub turn_radius: f64,
+}
+
+/// The planned mission: one shortest Dubins path per leg.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MissionPlan {
+    /// Leg i goes from pose i to pose i + 1, where pose 0 is the start and pose
+    /// i + 1 is waypoint i.
+    pub legs: Vec<DubinsPath>,
+}
+
+impl PoseConfig {
+    /// The pose in SI units (heading in radians).
+    pub fn to_pose(&self) -> Pose {
+        Pose::from_degrees(self.x, self.y, self.heading_deg)
+    }
+
+    /// Checks that every field is finite; `key` is this pose's key, e.g.
+    /// `mission.waypoints[2]`.
+    fn validate_as(&self, key: &str) -> Result<(), ConfigError> {
+        for (field, value) in [
+            ("x", self.x),
+            ("y", self.y),
+            ("heading_deg", self.heading_deg),
+        ] {
+            if !value.is_finite() {
+                return Err(ConfigError::NotFinite {
+                    key: format!("{key}.{field}"),
+                    value,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl MissionConfig {
+    /// Checks the section: finite poses, at least one waypoint, finite speed > 0.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.start.validate_as("mission.start")?;
+        if self.waypoints.is_empty() {
+            return Err(ConfigError::Empty {
+                key: "mission.waypoints".to_owned(),
+            });
+        }
+        for (i, waypoint) in self.waypoints.iter().enumerate() {
+            waypoint.validate_as(&format!("mission.waypoints[{i}]"))?;
+        }
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            return Err(ConfigError::NotPositive {
+                key: "mission.speed".to_owned(),
+                value: self.speed,
+            });
+        }
+        Ok(())
+    }
+
+    /// The start followed by the waypoints, in SI units.
+    pub fn poses(&self) -> Vec<Pose> {
+        std::iter::once(&self.start)
+            .chain(&self.waypoints)
+            .map(PoseConfig::to_pose)
+            .collect()
+    }
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        PlannerConfig { turn_radius: 5.0 }
+    }
+}
+
+impl PlannerConfig {
+    /// Checks the section: finite turn radius > 0.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if !(self.turn_radius.is_finite() && self.turn_radius > 0.0) {
+            return Err(ConfigError::NotPositive {
+                key: "planner.turn_radius".to_owned(),
+                value: self.turn_radius,
+            });
+        }
+        Ok(())
+    }
+}
+
+impl MissionPlan {
+    /// Validates both sections and plans the shortest Dubins path of every leg.
+    pub fn plan(
+        mission: &MissionConfig,
+        planner: &PlannerConfig,
+    ) -> Result<MissionPlan, PlanError> {
+        mission.validate()?;
+        planner.validate()?;
+        let legs = mission
+            .poses()
+            .windows(2)
+            .enumerate()
+            .map(|(leg, pair)| {
+                DubinsPath::shortest(pair[0], pair[1], planner.turn_radius)
+                    .ok_or(PlanError::NoPath { leg })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(MissionPlan { legs })
+    }
+
+    /// Total length of all legs [m].
+    pub fn total_length_m(&self) -> f64 {
+        self.legs.iter().map(DubinsPath::length_m).sum()
+    }
+
+    /// Total length [m] had every leg used RSR, the only tangent the seed's code
+    /// builds: the baseline the shortest-word plan improves on. RSR exists for every
+    /// planned leg; NaN if one did not.
+    pub fn seed_rsr_total_length_m(&self) -> f64 {
+        self.legs
+            .iter()
+            .map(|leg| {
+                DubinsPath::with_word(leg.start(), leg.goal(), leg.turn_radius_m(), Word::Rsr)
+                    .map_or(f64::NAN, |rsr| rsr.length_m())
+            })
+            .sum()
+    }
+
+    /// All legs' segments in order (three per leg, zero-length ones kept), with
+    /// `waypoint_s_m[i]` the arc length at which waypoint i is reached.
+    pub fn path(&self) -> Path {
+        let segments = self.legs.iter().flat_map(DubinsPath::segments).collect();
+        let waypoint_s_m = self
+            .legs
+            .iter()
+            .scan(0.0, |s_m, leg| {
+                *s_m += leg.length_m();
+                Some(*s_m)
+            })
+            .collect();
+        Path {
+            segments,
+            waypoint_s_m,
+        }
+    }
+}
