@@ -1,2 +1,33 @@
-//! EKF localisation against known landmarks (to be written).
+//! EKF localisation of the bikeloop robot against known landmarks, online and over
+//! recorded datasets.
+//!
+//! The crate owns:
+//! - [`ekf`]: the extended Kalman filter (Euler unicycle prediction, range-bearing
+//!   correction with a lidar offset, Joseph form, chi-square gating, NIS/NEES);
+//! - [`config`]: the scenario's `[estimator]` section;
+//! - [`dataset`]: recorded runs in the seed's `.mat` layout (`t, v, om, r, b, l`, …);
+//! - [`mat5`]: a small MAT v5 writer for fixtures and converted logs;
+//! - [`replay`](mod@replay): the offline replay of a dataset through the filter, with metrics.
+//!
+//! It knows nothing of IPC, logging, or files other than `.mat` datasets; it reads
+//! no clock and starts no threads.
 #![warn(missing_docs)]
+
+pub mod config;
+pub mod dataset;
+pub mod ekf;
+pub mod mat5;
+pub mod replay;
+
+pub use config::{ConfigError, EstimatorConfig, PerLandmark};
+pub use dataset::{Dataset, DatasetError, DatasetNoise};
+pub use ekf::{
+    CorrectionOutcome, Ekf, EkfParams, EkfStats, Gate, Landmark, LandmarkCounts,
+    LandmarkObservation, Odometry, jacobian_g, jacobian_h, jacobian_v, measurement_model,
+    motion_model, nees,
+};
+pub use mat5::{Mat5Error, MatVariable, write_mat5};
+pub use replay::{
+    EstimateRecord, NoiseOverrides, NoiseSource, NoiseSources, ReplayConfig, ReplayError,
+    ReplayReport, ResolvedNoise, Within3Sigma, replay,
+};

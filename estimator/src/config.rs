@@ -1,0 +1,455 @@
+//! The scenario's `[estimator]` section ([`EstimatorConfig`]), the number-or-list
+//! per-landmark variance ([`PerLandmark`]), the serde form of [`Gate`] (a probability
+//! or `"off"`) and [`ConfigError`].
+//!
+//! It only parses and validates values; it does not read files (the caller owns the
+//! TOML document) and does not decide precedence between sources of noise (that is
+//! [`crate::replay::ResolvedNoise::resolve`]).
+//!
+//! ```toml
+//! [estimator]
+//! initial_covariance = [1.0, 1.0, 0.1]   # diag of P0: m^2, m^2, rad^2  (seed)
+//! v_var = 0.01          # odometry speed variance (m/s)^2     (seed Q)
+//! om_var = 0.25         # odometry turn-rate variance (rad/s)^2
+//! r_var = [0.01, 0.01, 0.01, 0.09, 0.09, 0.09]   # m^2: a number (all landmarks) or one per landmark
+//! b_var = 0.25          # bearing variance rad^2 (number or list, like r_var)
+//! gate = 0.99           # chi-square gate probability in (0, 1), or "off" (the seed: no gating)
+//! lidar_offset_m = 0.0  # d
+//! ```
+
+use std::fmt;
+
+use nalgebra::{Matrix3, Vector3};
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+use serde::ser::{SerializeSeq, Serializer};
+use serde::{Deserialize, Serialize};
+
+use crate::ekf::{EkfParams, Gate};
+
+/// The `[estimator]` section of a scenario. Names of the variances mirror the
+/// seed's `.mat` variables (`v_var`, `om_var`, `r_var`, `b_var`) on purpose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorConfig {
+    /// Diagonal of the initial covariance P0: [m², m², rad²].
+    pub initial_covariance: [f64; 3],
+    /// Odometry speed noise variance \[(m/s)²\].
+    pub v_var: f64,
+    /// Odometry turn-rate noise variance \[(rad/s)²\].
+    pub om_var: f64,
+    /// Range noise variance \[m²\], one number for all landmarks or one per landmark.
+    pub r_var: PerLandmark,
+    /// Bearing noise variance \[rad²\], one number for all landmarks or one per landmark.
+    pub b_var: PerLandmark,
+    /// Chi-square gate probability, or off.
+    pub gate: Gate,
+    /// Distance of the lidar ahead of the robot centre \[m\] (`d`).
+    pub lidar_offset_m: f64,
+}
+
+impl Default for EstimatorConfig {
+    /// The seed's filter: P0 = diag(1, 1, 0.1), Q = diag(0.01, 0.25),
+    /// R = diag(0.01, 0.25) for landmarks 1-3 and diag(0.09, 0.25) for 4-6,
+    /// plus the default 99 % gate the seed lacked.
+    fn default() -> Self {
+        Self {
+            initial_covariance: [1.0, 1.0, 0.1],
+            v_var: 0.01,
+            om_var: 0.25,
+            r_var: PerLandmark::Each(vec![0.01, 0.01, 0.01, 0.09, 0.09, 0.09]),
+            b_var: PerLandmark::All(0.25),
+            gate: Gate::default(),
+            lidar_offset_m: 0.0,
+        }
+    }
+}
+
+impl EstimatorConfig {
+    /// Checks every value; the error names the key and what is allowed.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for (axis, value) in ["x", "y", "heading"].iter().zip(self.initial_covariance) {
+            check_variance(&format!("estimator.initial_covariance ({axis})"), value)?;
+        }
+        check_variance("estimator.v_var", self.v_var)?;
+        check_variance("estimator.om_var", self.om_var)?;
+        self.r_var.validate("estimator.r_var")?;
+        self.b_var.validate("estimator.b_var")?;
+        check_gate("estimator.gate", &self.gate)?;
+        if !self.lidar_offset_m.is_finite() {
+            return Err(ConfigError::Invalid {
+                key: "estimator.lidar_offset_m".to_owned(),
+                requirement: "a finite distance in metres",
+                got: self.lidar_offset_m.to_string(),
+            });
+        }
+        Ok(())
+    }
+
+    /// `(range_var, bearing_var)` of each of `n_landmarks` landmarks.
+    ///
+    /// A list whose length is not `n_landmarks` is an error that says how many
+    /// landmarks there are and how to fix it.
+    pub fn landmark_noise(&self, n_landmarks: usize) -> Result<Vec<(f64, f64)>, ConfigError> {
+        let r_var = self.r_var.resolve("estimator.r_var", n_landmarks)?;
+        let b_var = self.b_var.resolve("estimator.b_var", n_landmarks)?;
+        Ok(r_var.into_iter().zip(b_var).collect())
+    }
+
+    /// P0 as a matrix.
+    pub fn initial_covariance_matrix(&self) -> Matrix3<f64> {
+        Matrix3::from_diagonal(&Vector3::from(self.initial_covariance))
+    }
+
+    /// The filter parameters of this section.
+    pub fn ekf_params(&self) -> EkfParams {
+        EkfParams {
+            v_var: self.v_var,
+            om_var: self.om_var,
+            lidar_offset_m: self.lidar_offset_m,
+            gate: self.gate,
+        }
+    }
+}
+
+/// A variance given for all landmarks at once or for each landmark.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PerLandmark {
+    /// One value for every landmark (a TOML number).
+    All(f64),
+    /// One value per landmark, indexed by landmark (a TOML list; landmark 1 first).
+    Each(Vec<f64>),
+}
+
+impl PerLandmark {
+    /// Checks that every value is a finite variance > 0 and a list is not empty;
+    /// `key` names the setting in the message.
+    pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
+        match self {
+            PerLandmark::All(value) => check_variance(key, *value),
+            PerLandmark::Each(values) => {
+                if values.is_empty() {
+                    return Err(ConfigError::Invalid {
+                        key: key.to_owned(),
+                        requirement: "a number or a non-empty list of numbers",
+                        got: "[]".to_owned(),
+                    });
+                }
+                for (index, value) in values.iter().enumerate() {
+                    check_variance(
+                        &format!("{key}[{}] (landmark {})", index, index + 1),
+                        *value,
+                    )?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The value of each of `n_landmarks` landmarks, validated; `key` names the setting.
+    pub fn resolve(&self, key: &str, n_landmarks: usize) -> Result<Vec<f64>, ConfigError> {
+        self.validate(key)?;
+        match self {
+            PerLandmark::All(value) => Ok(vec![*value; n_landmarks]),
+            PerLandmark::Each(values) if values.len() == n_landmarks => Ok(values.clone()),
+            PerLandmark::Each(values) => Err(ConfigError::LandmarkCount {
+                key: key.to_owned(),
+                got: values.len(),
+                n_landmarks,
+            }),
+        }
+    }
+}
+
+/// Why an estimator setting cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// A value is out of its allowed range.
+    #[error("{key} must be {requirement} (got {got})")]
+    Invalid {
+        /// The setting, e.g. `estimator.v_var`.
+        key: String,
+        /// What is allowed.
+        requirement: &'static str,
+        /// The offending value.
+        got: String,
+    },
+    /// A per-landmark list does not have one value per landmark.
+    #[error(
+        "{key} has {got} values but there are {n_landmarks} landmarks; \
+         give a single number, or {n_landmarks} values"
+    )]
+    LandmarkCount {
+        /// The setting, e.g. `estimator.r_var`.
+        key: String,
+        /// How many values were given.
+        got: usize,
+        /// How many landmarks the map has.
+        n_landmarks: usize,
+    },
+}
+
+/// `value` must be a finite variance > 0.
+pub(crate) fn check_variance(key: &str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::Invalid {
+            key: key.to_owned(),
+            requirement: "a finite variance > 0",
+            got: value.to_string(),
+        })
+    }
+}
+
+/// A gate probability must be in the open interval (0, 1).
+pub(crate) fn check_gate(key: &str, gate: &Gate) -> Result<(), ConfigError> {
+    match *gate {
+        Gate::Off => Ok(()),
+        Gate::Probability(p) if p > 0.0 && p < 1.0 => Ok(()),
+        Gate::Probability(p) => Err(ConfigError::Invalid {
+            key: key.to_owned(),
+            requirement: "a probability in (0, 1) such as 0.99, or \"off\"",
+            got: p.to_string(),
+        }),
+    }
+}
+
+impl Serialize for PerLandmark {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            PerLandmark::All(value) => serializer.serialize_f64(*value),
+            PerLandmark::Each(values) => {
+                let mut seq = serializer.serialize_seq(Some(values.len()))?;
+                for value in values {
+                    seq.serialize_element(value)?;
+                }
+                seq.end()
+            }
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for PerLandmark {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(PerLandmarkVisitor)
+    }
+}
+
+struct PerLandmarkVisitor;
+
+impl<'de> Visitor<'de> for PerLandmarkVisitor {
+    type Value = PerLandmark;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("a number (the same variance for every landmark) or a list of numbers (one per landmark)")
+    }
+
+    fn visit_f64<E: de::Error>(self, value: f64) -> Result<PerLandmark, E> {
+        Ok(PerLandmark::All(value))
+    }
+
+    fn visit_i64<E: de::Error>(self, value: i64) -> Result<PerLandmark, E> {
+        Ok(PerLandmark::All(value as f64))
+    }
+
+    fn visit_u64<E: de::Error>(self, value: u64) -> Result<PerLandmark, E> {
+        Ok(PerLandmark::All(value as f64))
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PerLandmark, A::Error> {
+        let mut values = Vec::with_capacity(seq.size_hint().unwrap_or(0));
+        while let Some(value) = seq.next_element::<Number>()? {
+            values.push(value.0);
+        }
+        Ok(PerLandmark::Each(values))
+    }
+}
+
+/// A number that may be written as an integer (`1`) or a float (`1.0`).
+struct Number(f64);
+
+impl<'de> Deserialize<'de> for Number {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct NumberVisitor;
+        impl Visitor<'_> for NumberVisitor {
+            type Value = Number;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a number")
+            }
+            fn visit_f64<E: de::Error>(self, value: f64) -> Result<Number, E> {
+                Ok(Number(value))
+            }
+            fn visit_i64<E: de::Error>(self, value: i64) -> Result<Number, E> {
+                Ok(Number(value as f64))
+            }
+            fn visit_u64<E: de::Error>(self, value: u64) -> Result<Number, E> {
+                Ok(Number(value as f64))
+            }
+        }
+        deserializer.deserialize_any(NumberVisitor)
+    }
+}
+
+impl Serialize for Gate {
+    /// A probability as a number, [`Gate::Off`] as the string `"off"`.
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Gate::Off => serializer.serialize_str("off"),
+            Gate::Probability(p) => serializer.serialize_f64(*p),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Gate {
+    /// From a probability (number) or the string `"off"`; any other string is an
+    /// error that says what is allowed.
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(GateVisitor)
+    }
+}
+
+struct GateVisitor;
+
+impl Visitor<'_> for GateVisitor {
+    type Value = Gate;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("a chi-square gate probability in (0, 1) such as 0.99, or the string \"off\"")
+    }
+
+    fn visit_f64<E: de::Error>(self, value: f64) -> Result<Gate, E> {
+        Ok(Gate::Probability(value))
+    }
+
+    fn visit_i64<E: de::Error>(self, value: i64) -> Result<Gate, E> {
+        Ok(Gate::Probability(value as f64))
+    }
+
+    fn visit_u64<E: de::Error>(self, value: u64) -> Result<Gate, E> {
+        Ok(Gate::Probability(value as f64))
+    }
+
+    fn visit_str<E: de::Error>(self, value: &str) -> Result<Gate, E> {
+        if value == "off" {
+            Ok(Gate::Off)
+        } else {
+            Err(E::custom(format!(
+                "gate must be a probability in (0, 1) such as 0.99, or \"off\" (got \"{value}\")"
+            )))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Deserialize, Serialize)]
+    #[serde(deny_unknown_fields)]
+    struct Doc {
+        #[serde(default)]
+        estimator: EstimatorConfig,
+    }
+
+    fn parse(text: &str) -> Result<EstimatorConfig, String> {
+        toml::from_str::<Doc>(text)
+            .map(|d| d.estimator)
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn documented_section_parses_to_the_default() {
+        let text = "[estimator]\ninitial_covariance = [1.0, 1.0, 0.1]\nv_var = 0.01\nom_var = 0.25\n\
+                    r_var = [0.01, 0.01, 0.01, 0.09, 0.09, 0.09]\nb_var = 0.25\ngate = 0.99\nlidar_offset_m = 0.0\n";
+        let config = parse(text).unwrap();
+        assert_eq!(config, EstimatorConfig::default());
+        config.validate().unwrap();
+        assert_eq!(parse("").unwrap(), EstimatorConfig::default());
+    }
+
+    #[test]
+    fn gate_off_number_and_bad_string() {
+        assert_eq!(
+            parse("[estimator]\ngate = \"off\"").unwrap().gate,
+            Gate::Off
+        );
+        assert_eq!(
+            parse("[estimator]\ngate = 0.95").unwrap().gate,
+            Gate::Probability(0.95)
+        );
+        let err = parse("[estimator]\ngate = \"none\"").unwrap_err();
+        assert!(err.contains("\"off\"") && err.contains("none"), "{err}");
+        let err = parse("[estimator]\ngate = 1")
+            .unwrap()
+            .validate()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("estimator.gate") && err.contains("(0, 1)"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn round_trips_through_toml() {
+        let config = EstimatorConfig {
+            gate: Gate::Off,
+            r_var: PerLandmark::All(0.0225),
+            ..EstimatorConfig::default()
+        };
+        let text = toml::to_string(&Doc {
+            estimator: config.clone(),
+        })
+        .unwrap();
+        assert_eq!(parse(&text).unwrap(), config);
+    }
+
+    #[test]
+    fn unknown_key_is_an_error() {
+        let err = parse("[estimator]\nr_varr = 0.1").unwrap_err();
+        assert!(err.contains("r_varr"), "{err}");
+    }
+
+    #[test]
+    fn validation_names_the_key() {
+        let err = parse("[estimator]\nom_var = -1")
+            .unwrap()
+            .validate()
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "estimator.om_var must be a finite variance > 0 (got -1)"
+        );
+        let err = parse("[estimator]\nr_var = [0.1, 0.0]")
+            .unwrap()
+            .validate()
+            .unwrap_err();
+        assert!(
+            err.to_string().contains("estimator.r_var[1] (landmark 2)"),
+            "{err}"
+        );
+        let err = parse("[estimator]\ninitial_covariance = [1, 0, 1]")
+            .unwrap()
+            .validate()
+            .unwrap_err();
+        assert!(err.to_string().contains("initial_covariance (y)"), "{err}");
+    }
+
+    #[test]
+    fn landmark_noise_by_number_or_list() {
+        let config = EstimatorConfig::default();
+        let noise = config.landmark_noise(6).unwrap();
+        assert_eq!(noise[0], (0.01, 0.25));
+        assert_eq!(noise[5], (0.09, 0.25));
+        let err = config.landmark_noise(15).unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "estimator.r_var has 6 values but there are 15 landmarks; give a single number, or 15 values"
+        );
+        let all = EstimatorConfig {
+            r_var: PerLandmark::All(0.02),
+            ..config
+        };
+        assert_eq!(all.landmark_noise(15).unwrap(), vec![(0.02, 0.25); 15]);
+    }
+}

@@ -1,0 +1,613 @@
+//! The extended Kalman filter that localises the robot against known landmarks:
+//! [`Ekf`], its inputs ([`Odometry`], [`LandmarkObservation`], [`Landmark`]), the
+//! chi-square [`Gate`], its counters ([`EkfStats`]) and the model functions it is
+//! built from ([`motion_model`], [`jacobian_g`], [`jacobian_v`], [`measurement_model`],
+//! [`jacobian_h`]), plus the consistency statistic [`nees`].
+//!
+//! It deliberately knows nothing of datasets, configuration files or time sources:
+//! the caller hands it odometry with a time step and one observation at a time.
+//!
+//! # Source
+//!
+//! EKF localisation with known correspondences as in Thrun, Burgard & Fox,
+//! *Probabilistic Robotics*, MIT Press 2005, ch. 7 (table 7.2), here with the seed's
+//! Euler unicycle instead of the book's velocity-motion arcs, sequential per-landmark
+//! correction, and the Joseph-form covariance update. Innovation and estimation-error
+//! consistency (NIS, NEES) as in Bar-Shalom, Li & Kirubarajan, *Estimation with
+//! Applications to Tracking and Navigation*, Wiley 2001, sec. 5.4.
+//!
+//! # State
+//!
+//! `x = [x, y, θ]ᵀ`: position in the world frame \[m\] and heading \[rad\], θ kept in
+//! (-π, π] by [`geometry::wrap_angle`]. Covariance `P` is 3×3 in the same order.
+//!
+//! # Prediction (motion model, Euler step of the unicycle)
+//!
+//! With odometry `u = [v, ω]ᵀ` held over `Δt`:
+//!
+//! ```text
+//! x' = x + Δt v cos θ
+//! y' = y + Δt v sin θ
+//! θ' = wrap(θ + Δt ω)
+//!
+//!     ∂f/∂x = G = | 1  0  -Δt v sin θ |       ∂f/∂u = V = | Δt cos θ   0  |
+//!                 | 0  1   Δt v cos θ |                   | Δt sin θ   0  |
+//!                 | 0  0   1          |                   | 0          Δt |
+//!
+//! P' = G P Gᵀ + V Q Vᵀ,   Q = diag(v_var, om_var)
+//! ```
+//!
+//! # Measurement model (lidar `d` metres ahead of the robot centre)
+//!
+//! ```text
+//! s  = (x + d cos θ, y + d sin θ)            sensor position
+//! Δx = l_x - s_x,  Δy = l_y - s_y,  q = Δx² + Δy²,  r = √q
+//! h(x) = [ r, wrap(atan2(Δy, Δx) - θ) ]ᵀ     range [m], bearing [rad] relative to the heading
+//! ```
+//!
+//! Jacobian (derived here; checked against central differences in the tests), using
+//! `∂Δx/∂θ = d sin θ` and `∂Δy/∂θ = -d cos θ`:
+//!
+//! ```text
+//!     | -Δx/r    -Δy/r    d (Δx sin θ - Δy cos θ)/r      |
+//! H = |  Δy/q    -Δx/q   -d (Δx cos θ + Δy sin θ)/q - 1  |
+//! ```
+//!
+//! With `d = 0` the last column is `[0, -1]ᵀ`. `H` is undefined when the sensor sits
+//! on the landmark (`q = 0`); [`jacobian_h`] then returns `None`.
+//!
+//! # Correction (one observation at a time)
+//!
+//! ```text
+//! ν = [ r_meas - r̂,  wrap(b_meas - b̂) ]ᵀ     the bearing innovation is ALWAYS wrapped
+//! S = H P Hᵀ + R,  R = diag(range_var, bearing_var) of that landmark
+//! NIS = νᵀ S⁻¹ ν                              ~ χ²(2) for a consistent filter
+//! gate: reject when NIS > χ²₂⁻¹(p) = -2 ln(1 - p)   (exact for 2 degrees of freedom)
+//! K = P Hᵀ S⁻¹
+//! x ← x + K ν   (θ wrapped)
+//! P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ         Joseph form, then P ← (P + Pᵀ)/2
+//! ```
+//!
+//! A measurement whose `S` is not positive definite, or that would make anything
+//! non-finite, is rejected and counted ([`CorrectionOutcome::Invalid`]); the state is
+//! left untouched. Gated measurements do not change the state either.
+
+use std::collections::BTreeMap;
+
+use geometry::{Point, Pose, wrap_angle};
+use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
+
+/// Odometry held constant over one prediction step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Odometry {
+    /// Forward speed \[m/s\].
+    pub v_mps: f64,
+    /// Turn rate \[rad/s\], counter-clockwise positive.
+    pub omega_radps: f64,
+}
+
+/// One range-bearing observation of a known landmark.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LandmarkObservation {
+    /// Which landmark was seen (must equal [`Landmark::id`] of the landmark passed with it).
+    pub landmark_id: usize,
+    /// Range from the lidar to the landmark \[m\].
+    pub range_m: f64,
+    /// Bearing of the landmark relative to the robot heading \[rad\].
+    pub bearing_rad: f64,
+}
+
+/// A landmark of the map with the noise of observations of it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Landmark {
+    /// Identifier; in datasets the 0-based column of `r`/`b` (landmark 1 is id 0).
+    pub id: usize,
+    /// Position in the world frame \[m\].
+    pub position: Point,
+    /// Range noise variance \[m²\].
+    pub range_var: f64,
+    /// Bearing noise variance \[rad²\].
+    pub bearing_var: f64,
+}
+
+/// Chi-square outlier gate on the NIS of each observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Gate {
+    /// Accept every observation (the seed's behaviour).
+    Off,
+    /// Accept an observation when its NIS is within the `p` quantile of χ²(2);
+    /// meaningful for `p` in (0, 1) (configuration validation enforces that).
+    Probability(f64),
+}
+
+impl Gate {
+    /// The gate probability used when none is configured.
+    pub const DEFAULT_PROBABILITY: f64 = 0.99;
+
+    /// The NIS threshold: `None` for [`Gate::Off`], else the χ²(2) quantile
+    /// `-2 ln(1 - p)` (9.2103 for p = 0.99).
+    pub fn threshold(&self) -> Option<f64> {
+        match *self {
+            Gate::Off => None,
+            Gate::Probability(p) => Some(chi2_2dof_quantile(p)),
+        }
+    }
+}
+
+impl Default for Gate {
+    fn default() -> Self {
+        Gate::Probability(Self::DEFAULT_PROBABILITY)
+    }
+}
+
+/// Fixed parameters of the filter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EkfParams {
+    /// Odometry speed noise variance \[(m/s)²\].
+    pub v_var: f64,
+    /// Odometry turn-rate noise variance \[(rad/s)²\].
+    pub om_var: f64,
+    /// Distance `d` of the lidar ahead of the robot centre \[m\].
+    pub lidar_offset_m: f64,
+    /// Outlier gate.
+    pub gate: Gate,
+}
+
+impl Default for EkfParams {
+    /// The seed's process noise (Q = diag(0.01, 0.25)), lidar at the centre, default gate.
+    fn default() -> Self {
+        Self {
+            v_var: 0.01,
+            om_var: 0.25,
+            lidar_offset_m: 0.0,
+            gate: Gate::default(),
+        }
+    }
+}
+
+/// What [`Ekf::correct`] did with one observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CorrectionOutcome {
+    /// The state and covariance were updated.
+    Accepted {
+        /// Normalised innovation squared of the observation.
+        nis: f64,
+    },
+    /// The NIS exceeded the gate; nothing changed.
+    Gated {
+        /// Normalised innovation squared of the observation.
+        nis: f64,
+    },
+    /// The observation could not be used (non-finite input, landmark id mismatch,
+    /// sensor on the landmark, `S` not positive definite, non-finite result); nothing changed.
+    Invalid,
+}
+
+/// Per-landmark counters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LandmarkCounts {
+    /// Observations accepted.
+    pub updates: u64,
+    /// Observations rejected by the gate.
+    pub gated: u64,
+    /// Observations rejected as invalid.
+    pub rejected_invalid: u64,
+}
+
+/// Counters of what the filter has done.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct EkfStats {
+    /// Prediction steps applied.
+    pub predictions: u64,
+    /// Prediction steps refused (negative or non-finite `dt`, non-finite odometry or result).
+    pub invalid_predictions: u64,
+    /// Observations accepted.
+    pub updates: u64,
+    /// Observations rejected by the gate.
+    pub gated: u64,
+    /// Observations rejected as invalid.
+    pub rejected_invalid: u64,
+    per_landmark: BTreeMap<usize, LandmarkCounts>,
+}
+
+impl EkfStats {
+    /// Counters of landmark `id` (all zero for a landmark never observed).
+    pub fn landmark(&self, id: usize) -> LandmarkCounts {
+        self.per_landmark.get(&id).copied().unwrap_or_default()
+    }
+
+    /// Every observed landmark's counters, by ascending id.
+    pub fn landmarks(&self) -> impl Iterator<Item = (usize, LandmarkCounts)> + '_ {
+        self.per_landmark.iter().map(|(id, counts)| (*id, *counts))
+    }
+
+    fn record(&mut self, id: usize, outcome: &CorrectionOutcome) {
+        let counts = self.per_landmark.entry(id).or_default();
+        match outcome {
+            CorrectionOutcome::Accepted { .. } => {
+                self.updates += 1;
+                counts.updates += 1;
+            }
+            CorrectionOutcome::Gated { .. } => {
+                self.gated += 1;
+                counts.gated += 1;
+            }
+            CorrectionOutcome::Invalid => {
+                self.rejected_invalid += 1;
+                counts.rejected_invalid += 1;
+            }
+        }
+    }
+}
+
+/// The EKF: state `[x, y, θ]`, covariance, parameters and counters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ekf {
+    state: Vector3<f64>,
+    covariance: Matrix3<f64>,
+    params: EkfParams,
+    stats: EkfStats,
+}
+
+impl Ekf {
+    /// A filter at `initial` (heading wrapped) with covariance `initial_covariance`
+    /// (symmetrised; the caller supplies a positive definite one, as
+    /// [`crate::config::EstimatorConfig::validate`] and the replay check).
+    pub fn new(initial: Pose, initial_covariance: Matrix3<f64>, params: EkfParams) -> Self {
+        Self {
+            state: Vector3::new(initial.x, initial.y, wrap_angle(initial.heading)),
+            covariance: symmetrise(&initial_covariance),
+            params,
+            stats: EkfStats::default(),
+        }
+    }
+
+    /// Propagates the state over `dt_s` seconds of `odometry`:
+    /// `x ← f(x, u)`, `P ← G P Gᵀ + V Q Vᵀ`.
+    ///
+    /// A negative or non-finite `dt_s`, non-finite odometry, or a non-finite result
+    /// leaves the filter unchanged and counts [`EkfStats::invalid_predictions`].
+    pub fn predict(&mut self, odometry: &Odometry, dt_s: f64) {
+        let inputs_ok = dt_s.is_finite()
+            && dt_s >= 0.0
+            && odometry.v_mps.is_finite()
+            && odometry.omega_radps.is_finite();
+        if !inputs_ok {
+            self.stats.invalid_predictions += 1;
+            return;
+        }
+        let g = jacobian_g(&self.state, odometry, dt_s);
+        let v = jacobian_v(&self.state, dt_s);
+        let q = Matrix2::new(self.params.v_var, 0.0, 0.0, self.params.om_var);
+        let state = motion_model(&self.state, odometry, dt_s);
+        let covariance = symmetrise(&(g * self.covariance * g.transpose() + v * q * v.transpose()));
+        if !is_finite_vector(&state) || !is_finite_matrix(&covariance) {
+            self.stats.invalid_predictions += 1;
+            return;
+        }
+        self.state = state;
+        self.covariance = covariance;
+        self.stats.predictions += 1;
+    }
+
+    /// Fuses one observation of `landmark` (sequential correction, Joseph form).
+    ///
+    /// Returns what happened; gated and invalid observations leave the filter unchanged.
+    /// An observation whose `landmark_id` differs from `landmark.id` is invalid.
+    pub fn correct(
+        &mut self,
+        observation: &LandmarkObservation,
+        landmark: &Landmark,
+    ) -> CorrectionOutcome {
+        let outcome = match self.innovate(observation, landmark) {
+            None => CorrectionOutcome::Invalid,
+            Some(innovation) => self.apply(&innovation),
+        };
+        self.stats.record(landmark.id, &outcome);
+        outcome
+    }
+
+    /// The current pose estimate (heading in (-π, π]).
+    pub fn pose(&self) -> Pose {
+        Pose::new(self.state[0], self.state[1], self.state[2])
+    }
+
+    /// The current state covariance, order `[x, y, θ]`.
+    pub fn covariance(&self) -> Matrix3<f64> {
+        self.covariance
+    }
+
+    /// Counters since construction.
+    pub fn stats(&self) -> &EkfStats {
+        &self.stats
+    }
+
+    /// The parameters the filter was built with.
+    pub fn params(&self) -> &EkfParams {
+        &self.params
+    }
+
+    /// Innovation, its covariance and the quantities the update needs; `None` when
+    /// the observation cannot be used.
+    fn innovate(
+        &self,
+        observation: &LandmarkObservation,
+        landmark: &Landmark,
+    ) -> Option<Innovation> {
+        let usable = observation.landmark_id == landmark.id
+            && observation.range_m.is_finite()
+            && observation.bearing_rad.is_finite()
+            && landmark.position.is_finite()
+            && landmark.range_var.is_finite()
+            && landmark.bearing_var.is_finite()
+            && landmark.range_var > 0.0
+            && landmark.bearing_var > 0.0;
+        if !usable {
+            return None;
+        }
+        let d = self.params.lidar_offset_m;
+        let h = jacobian_h(&self.state, landmark.position, d)?;
+        let predicted = measurement_model(&self.state, landmark.position, d);
+        let nu = Vector2::new(
+            observation.range_m - predicted[0],
+            wrap_angle(observation.bearing_rad - predicted[1]),
+        );
+        let r = Matrix2::new(landmark.range_var, 0.0, 0.0, landmark.bearing_var);
+        let s = symmetrise2(&(h * self.covariance * h.transpose() + r));
+        let s_inv = s.cholesky()?.inverse();
+        let nis = (nu.transpose() * s_inv * nu)[0];
+        if !nis.is_finite() || !is_finite_matrix2(&s_inv) {
+            return None;
+        }
+        Some(Innovation {
+            nu,
+            h,
+            r,
+            s_inv,
+            nis,
+        })
+    }
+
+    /// Gate, then Kalman update in Joseph form.
+    fn apply(&mut self, innovation: &Innovation) -> CorrectionOutcome {
+        let nis = innovation.nis;
+        if let Some(threshold) = self.params.gate.threshold()
+            && (threshold.is_nan() || nis > threshold)
+        {
+            return CorrectionOutcome::Gated { nis };
+        }
+        let Innovation {
+            nu, h, r, s_inv, ..
+        } = innovation;
+        let k = self.covariance * h.transpose() * s_inv;
+        let mut state = self.state + k * nu;
+        state[2] = wrap_angle(state[2]);
+        let i_kh = Matrix3::identity() - k * h;
+        let covariance =
+            symmetrise(&(i_kh * self.covariance * i_kh.transpose() + k * r * k.transpose()));
+        if !is_finite_vector(&state) || !is_finite_matrix(&covariance) {
+            return CorrectionOutcome::Invalid;
+        }
+        self.state = state;
+        self.covariance = covariance;
+        CorrectionOutcome::Accepted { nis }
+    }
+}
+
+/// The Euler unicycle step `f(x, u)`: see the module doc. Heading wrapped.
+pub fn motion_model(state: &Vector3<f64>, odometry: &Odometry, dt_s: f64) -> Vector3<f64> {
+    let (sin, cos) = state[2].sin_cos();
+    Vector3::new(
+        state[0] + dt_s * odometry.v_mps * cos,
+        state[1] + dt_s * odometry.v_mps * sin,
+        wrap_angle(state[2] + dt_s * odometry.omega_radps),
+    )
+}
+
+/// `G = ∂f/∂x` of [`motion_model`] at `state`.
+pub fn jacobian_g(state: &Vector3<f64>, odometry: &Odometry, dt_s: f64) -> Matrix3<f64> {
+    let (sin, cos) = state[2].sin_cos();
+    let step = dt_s * odometry.v_mps;
+    Matrix3::new(1.0, 0.0, -step * sin, 0.0, 1.0, step * cos, 0.0, 0.0, 1.0)
+}
+
+/// `V = ∂f/∂u` of [`motion_model`] at `state` (u = [v, ω]).
+pub fn jacobian_v(state: &Vector3<f64>, dt_s: f64) -> Matrix3x2<f64> {
+    let (sin, cos) = state[2].sin_cos();
+    Matrix3x2::new(dt_s * cos, 0.0, dt_s * sin, 0.0, 0.0, dt_s)
+}
+
+/// `h(x) = [range, bearing]` of `landmark` seen by a lidar `lidar_offset_m` ahead of
+/// the robot centre; bearing relative to the heading, wrapped to (-π, π].
+pub fn measurement_model(
+    state: &Vector3<f64>,
+    landmark: Point,
+    lidar_offset_m: f64,
+) -> Vector2<f64> {
+    let (dx, dy) = sensor_to_landmark(state, landmark, lidar_offset_m);
+    Vector2::new(dx.hypot(dy), wrap_angle(dy.atan2(dx) - state[2]))
+}
+
+/// `H = ∂h/∂x` of [`measurement_model`] (2×3, including the lidar-offset terms);
+/// `None` when the sensor is on the landmark, where `H` is undefined.
+pub fn jacobian_h(
+    state: &Vector3<f64>,
+    landmark: Point,
+    lidar_offset_m: f64,
+) -> Option<Matrix2x3<f64>> {
+    let (dx, dy) = sensor_to_landmark(state, landmark, lidar_offset_m);
+    let q = dx * dx + dy * dy;
+    if !q.is_finite() || q <= 0.0 {
+        return None;
+    }
+    let r = q.sqrt();
+    let d = lidar_offset_m;
+    let (sin, cos) = state[2].sin_cos();
+    Some(Matrix2x3::new(
+        -dx / r,
+        -dy / r,
+        d * (dx * sin - dy * cos) / r,
+        dy / q,
+        -dx / q,
+        -d * (dx * cos + dy * sin) / q - 1.0,
+    ))
+}
+
+/// Normalised estimation error squared `eᵀ P⁻¹ e` with `e = estimate - truth`
+/// (heading error wrapped); `None` when `covariance` is not positive definite.
+pub fn nees(estimate: Pose, covariance: &Matrix3<f64>, truth: Pose) -> Option<f64> {
+    let error = Vector3::new(
+        estimate.x - truth.x,
+        estimate.y - truth.y,
+        wrap_angle(estimate.heading - truth.heading),
+    );
+    let cholesky = symmetrise(covariance).cholesky()?;
+    let value = error.dot(&cholesky.solve(&error));
+    value.is_finite().then_some(value)
+}
+
+/// What [`Ekf::innovate`] hands to [`Ekf::apply`].
+struct Innovation {
+    nu: Vector2<f64>,
+    h: Matrix2x3<f64>,
+    r: Matrix2<f64>,
+    s_inv: Matrix2<f64>,
+    nis: f64,
+}
+
+/// The χ²(2) quantile at probability `p`: `-2 ln(1 - p)`.
+fn chi2_2dof_quantile(p: f64) -> f64 {
+    -2.0 * (-p).ln_1p()
+}
+
+/// Vector from the lidar to the landmark in the world frame, `(Δx, Δy)`.
+fn sensor_to_landmark(state: &Vector3<f64>, landmark: Point, lidar_offset_m: f64) -> (f64, f64) {
+    let (sin, cos) = state[2].sin_cos();
+    let sensor_x = state[0] + lidar_offset_m * cos;
+    let sensor_y = state[1] + lidar_offset_m * sin;
+    (landmark.x - sensor_x, landmark.y - sensor_y)
+}
+
+fn symmetrise(m: &Matrix3<f64>) -> Matrix3<f64> {
+    (m + m.transpose()) * 0.5
+}
+
+fn symmetrise2(m: &Matrix2<f64>) -> Matrix2<f64> {
+    (m + m.transpose()) * 0.5
+}
+
+fn is_finite_vector(v: &Vector3<f64>) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn is_finite_matrix(m: &Matrix3<f64>) -> bool {
+    m.iter().all(|x| x.is_finite())
+}
+
+fn is_finite_matrix2(m: &Matrix2<f64>) -> bool {
+    m.iter().all(|x| x.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_gate_threshold_is_chi2_99_percent() {
+        let threshold = Gate::default().threshold().unwrap();
+        assert!(
+            (threshold - 9.210_340_371_976_18).abs() < 1e-9,
+            "{threshold}"
+        );
+        assert_eq!(Gate::Off.threshold(), None);
+        // 95 %: 5.991464547107979 (tables).
+        let t95 = Gate::Probability(0.95).threshold().unwrap();
+        assert!((t95 - 5.991_464_547_107_979).abs() < 1e-9);
+    }
+
+    #[test]
+    fn measurement_model_with_offset() {
+        // Robot at origin facing +y, lidar 1 m ahead at (0, 1); landmark at (1, 1):
+        // range 1, world direction 0, bearing relative to heading -π/2.
+        let state = Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let z = measurement_model(&state, Point::new(1.0, 1.0), 1.0);
+        assert!((z[0] - 1.0).abs() < 1e-12);
+        assert!((z[1] + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn jacobian_h_undefined_on_the_landmark() {
+        let state = Vector3::new(2.0, 3.0, 0.0);
+        assert!(jacobian_h(&state, Point::new(2.0, 3.0), 0.0).is_none());
+    }
+
+    #[test]
+    fn invalid_inputs_leave_the_filter_unchanged() {
+        let mut ekf = Ekf::new(
+            Pose::new(0.0, 0.0, 0.0),
+            Matrix3::identity(),
+            EkfParams::default(),
+        );
+        let before = ekf.clone();
+        ekf.predict(
+            &Odometry {
+                v_mps: f64::NAN,
+                omega_radps: 0.0,
+            },
+            0.1,
+        );
+        ekf.predict(
+            &Odometry {
+                v_mps: 1.0,
+                omega_radps: 0.0,
+            },
+            -0.1,
+        );
+        assert_eq!(ekf.stats().invalid_predictions, 2);
+        assert_eq!(ekf.pose(), before.pose());
+        let landmark = Landmark {
+            id: 0,
+            position: Point::new(0.0, 0.0),
+            range_var: 0.01,
+            bearing_var: 0.01,
+        };
+        let on_top = LandmarkObservation {
+            landmark_id: 0,
+            range_m: 0.0,
+            bearing_rad: 0.0,
+        };
+        assert_eq!(ekf.correct(&on_top, &landmark), CorrectionOutcome::Invalid);
+        let wrong_id = LandmarkObservation {
+            landmark_id: 1,
+            range_m: 1.0,
+            bearing_rad: 0.0,
+        };
+        let far = Landmark {
+            position: Point::new(1.0, 0.0),
+            ..landmark
+        };
+        assert_eq!(ekf.correct(&wrong_id, &far), CorrectionOutcome::Invalid);
+        let nan = LandmarkObservation {
+            landmark_id: 0,
+            range_m: f64::NAN,
+            bearing_rad: 0.0,
+        };
+        assert_eq!(ekf.correct(&nan, &far), CorrectionOutcome::Invalid);
+        assert_eq!(ekf.stats().rejected_invalid, 3);
+        assert_eq!(ekf.stats().landmark(0).rejected_invalid, 3);
+        assert_eq!(ekf.stats().updates, 0);
+        assert_eq!(ekf.pose(), before.pose());
+        assert_eq!(ekf.covariance(), before.covariance());
+    }
+
+    #[test]
+    fn nees_wraps_heading_error() {
+        let p = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 0.01));
+        let est = Pose::new(0.0, 0.0, std::f64::consts::PI - 0.05);
+        let truth = Pose::new(0.0, 0.0, -std::f64::consts::PI + 0.05);
+        // Wrapped error -0.1 rad: NEES = 0.01 / 0.01 = 1.
+        let value = nees(est, &p, truth).unwrap();
+        assert!((value - 1.0).abs() < 1e-9, "{value}");
+        assert!(nees(est, &Matrix3::zeros(), truth).is_none());
+    }
+}

@@ -1,0 +1,216 @@
+//! Behaviour of the filter that the seed got wrong or never had: the wrapped bearing
+//! innovation, the Joseph-form covariance staying positive definite, chi-square
+//! gating and its counters.
+
+use std::f64::consts::PI;
+
+use estimator::{
+    CorrectionOutcome, Ekf, EkfParams, Gate, Landmark, LandmarkObservation, Odometry, jacobian_h,
+    measurement_model,
+};
+use geometry::{Point, Pose};
+use nalgebra::{Matrix3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn diag(a: f64, b: f64, c: f64) -> Matrix3<f64> {
+    Matrix3::from_diagonal(&Vector3::new(a, b, c))
+}
+
+#[test]
+fn regression_bearing_innovation_wrapped() {
+    // Robot near (0, 0) heading just under +π (facing -x). A landmark behind-left
+    // (at +x, slightly -y): predicted bearing π - 0.002, measured -π + 0.002. The
+    // wrapped innovation is +0.004 rad; unwrapped it would be -2π + 0.004.
+    let heading = PI - 0.001;
+    let landmark_position = Point::new(10.0, -10.0 * 0.003f64.tan());
+    let params = EkfParams {
+        gate: Gate::Off,
+        ..EkfParams::default()
+    };
+    let mut ekf = Ekf::new(Pose::new(0.0, 0.0, heading), diag(0.1, 0.1, 0.05), params);
+    let state = Vector3::new(0.0, 0.0, heading);
+    let predicted = measurement_model(&state, landmark_position, 0.0);
+    assert!(
+        (predicted[1] - (PI - 0.002)).abs() < 1e-9,
+        "predicted bearing {}",
+        predicted[1]
+    );
+    let landmark = Landmark {
+        id: 0,
+        position: landmark_position,
+        range_var: 0.01,
+        bearing_var: 0.01,
+    };
+    let observation = LandmarkObservation {
+        landmark_id: 0,
+        range_m: predicted[0],
+        bearing_rad: -PI + 0.002,
+    };
+    let outcome = ekf.correct(&observation, &landmark);
+    let CorrectionOutcome::Accepted { nis } = outcome else {
+        panic!("expected an accepted update, got {outcome:?}");
+    };
+    let after = ekf.pose();
+    let heading_change = geometry::wrap_angle(after.heading - heading);
+    assert!(nis < 0.01, "nis {nis}: the innovation was not wrapped");
+    assert!(
+        heading_change.abs() < 0.005,
+        "heading jumped by {heading_change}"
+    );
+    assert!(
+        after.x.abs() < 0.01 && after.y.abs() < 0.01,
+        "position jumped to {after:?}"
+    );
+    // And it moved the heading the right way: measured bearing is 0.004 rad more
+    // counter-clockwise than predicted, so the heading estimate decreases.
+    assert!(heading_change < 0.0, "{heading_change}");
+}
+
+#[test]
+fn joseph_form_keeps_covariance_symmetric_positive_definite() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let landmarks: Vec<Landmark> = (0..6)
+        .map(|id| Landmark {
+            id,
+            position: Point::new(rng.random_range(-20.0..20.0), rng.random_range(-20.0..20.0)),
+            // Down to 1e-14 against a prior of 1e4: with these, the short form
+            // P = (I - KH)P (even symmetrised) loses definiteness within a few steps;
+            // the Joseph form does not.
+            range_var: 10f64.powf(rng.random_range(-14.0..0.0)),
+            bearing_var: 10f64.powf(rng.random_range(-14.0..0.0)),
+        })
+        .collect();
+    let params = EkfParams {
+        v_var: 1e-4,
+        om_var: 1e-4,
+        lidar_offset_m: 0.2,
+        gate: Gate::Off,
+    };
+    let mut ekf = Ekf::new(Pose::new(0.0, 0.0, 0.0), diag(1e4, 1e4, 1.0), params);
+    for step in 0..10_000 {
+        if rng.random_bool(0.5) {
+            let odometry = Odometry {
+                v_mps: rng.random_range(-2.0..2.0),
+                omega_radps: rng.random_range(-1.0..1.0),
+            };
+            ekf.predict(&odometry, rng.random_range(0.0..0.2));
+        } else {
+            let landmark = &landmarks[rng.random_range(0..landmarks.len())];
+            let state = Vector3::new(ekf.pose().x, ekf.pose().y, ekf.pose().heading);
+            let z = measurement_model(&state, landmark.position, 0.2);
+            let observation = LandmarkObservation {
+                landmark_id: landmark.id,
+                range_m: (z[0] + rng.random_range(-0.5..0.5)).max(0.0),
+                bearing_rad: z[1] + rng.random_range(-0.5..0.5),
+            };
+            ekf.correct(&observation, landmark);
+        }
+        let p = ekf.covariance();
+        assert_eq!(p, p.transpose(), "step {step}: not symmetric");
+        assert!(
+            p.cholesky().is_some(),
+            "step {step}: not positive definite: {p}"
+        );
+    }
+    let stats = ekf.stats();
+    assert!(
+        stats.updates > 4_000 && stats.predictions > 4_000,
+        "{stats:?}"
+    );
+}
+
+#[test]
+fn ten_sigma_outlier_is_gated_by_default_and_accepted_without_gate() {
+    let pose = Pose::new(1.0, 2.0, 0.3);
+    let p0 = diag(0.04, 0.04, 0.01);
+    let landmark = Landmark {
+        id: 3,
+        position: Point::new(6.0, 5.0),
+        range_var: 0.01,
+        bearing_var: 0.0025,
+    };
+    let state = Vector3::new(pose.x, pose.y, pose.heading);
+    let z = measurement_model(&state, landmark.position, 0.0);
+    let h = jacobian_h(&state, landmark.position, 0.0).unwrap();
+    let s_rr = (h * p0 * h.transpose())[(0, 0)] + landmark.range_var;
+    let outlier = LandmarkObservation {
+        landmark_id: 3,
+        range_m: z[0] + 10.0 * s_rr.sqrt(),
+        bearing_rad: z[1],
+    };
+    let good = LandmarkObservation {
+        landmark_id: 3,
+        range_m: z[0] + 0.05,
+        bearing_rad: z[1] - 0.02,
+    };
+
+    let mut gated = Ekf::new(pose, p0, EkfParams::default());
+    let outcome = gated.correct(&outlier, &landmark);
+    let CorrectionOutcome::Gated { nis } = outcome else {
+        panic!("expected gated, got {outcome:?}");
+    };
+    // Pure range innovation of 10 sigma of S_rr: NIS = 100 / (1 - rho^2) >= 100.
+    assert!(nis >= 100.0 - 1e-6, "{nis}");
+    assert_eq!(gated.pose(), pose);
+    assert_eq!(gated.covariance(), p0);
+    assert!(matches!(
+        gated.correct(&good, &landmark),
+        CorrectionOutcome::Accepted { .. }
+    ));
+    let stats = gated.stats();
+    assert_eq!(
+        (stats.gated, stats.updates, stats.rejected_invalid),
+        (1, 1, 0)
+    );
+    assert_eq!(stats.landmark(3).gated, 1);
+    assert_eq!(stats.landmark(3).updates, 1);
+    assert_eq!(stats.landmark(0).gated, 0);
+
+    let mut open = Ekf::new(
+        pose,
+        p0,
+        EkfParams {
+            gate: Gate::Off,
+            ..EkfParams::default()
+        },
+    );
+    let outcome = open.correct(&outlier, &landmark);
+    let CorrectionOutcome::Accepted { nis: open_nis } = outcome else {
+        panic!("expected accepted with the gate off, got {outcome:?}");
+    };
+    assert!((open_nis - nis).abs() < 1e-9);
+    assert!(
+        open.pose() != pose,
+        "accepting the outlier must move the estimate"
+    );
+    assert_eq!((open.stats().gated, open.stats().updates), (0, 1));
+}
+
+#[test]
+fn prediction_follows_the_unicycle_and_grows_covariance() {
+    let mut ekf = Ekf::new(
+        Pose::new(0.0, 0.0, PI / 2.0),
+        diag(0.0, 0.0, 0.0),
+        EkfParams::default(),
+    );
+    ekf.predict(
+        &Odometry {
+            v_mps: 2.0,
+            omega_radps: 0.5,
+        },
+        0.1,
+    );
+    let pose = ekf.pose();
+    assert!(
+        (pose.x).abs() < 1e-12 && (pose.y - 0.2).abs() < 1e-12,
+        "{pose:?}"
+    );
+    assert!((pose.heading - (PI / 2.0 + 0.05)).abs() < 1e-12);
+    // P = V Q V^T with theta = pi/2: var_y = dt^2 v_var, var_heading = dt^2 om_var.
+    let p = ekf.covariance();
+    assert!((p[(1, 1)] - 0.01 * 0.01).abs() < 1e-15, "{p}");
+    assert!((p[(2, 2)] - 0.01 * 0.25).abs() < 1e-15, "{p}");
+    assert!(p[(0, 0)].abs() < 1e-15);
+    assert_eq!(ekf.stats().predictions, 1);
+}

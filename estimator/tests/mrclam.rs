@@ -1,0 +1,139 @@
+//! The real dataset: MRCLAM dataset 2, robot 1 (/work/shared/data/mrclam2_robot1.mat,
+//! see its README). It must be present: a missing file FAILS these tests.
+//!
+//! Figures and the replay's wall time are printed; run
+//! `cargo test -p estimator --release --test mrclam -- --nocapture` for the timing.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use estimator::{Dataset, Gate, ReplayConfig, ReplayReport, ResolvedNoise, replay};
+use nalgebra::{Matrix3, Vector3};
+
+fn path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/mrclam2_robot1.mat")
+}
+
+fn load() -> Dataset {
+    let path = path();
+    assert!(
+        path.exists(),
+        "the real dataset {} is missing: these tests need /work/shared/data/mrclam2_robot1.mat \
+         (see /work/shared/data/README.md); they fail rather than skip",
+        path.display()
+    );
+    Dataset::load(&[&path]).unwrap_or_else(|e| panic!("cannot load {}: {e}", path.display()))
+}
+
+/// The data README's settings: sigma_v 0.1 m/s, sigma_w 0.5 rad/s, sigma_r 0.15 m,
+/// sigma_b 0.05 rad, started at the first true pose.
+fn readme_config(l: usize, gate: Gate) -> ReplayConfig {
+    ReplayConfig {
+        initial_pose: None,
+        initial_covariance: Matrix3::from_diagonal(&Vector3::new(1e-4, 1e-4, 1e-4)),
+        noise: ResolvedNoise {
+            v_var: 0.01,
+            om_var: 0.25,
+            r_var: vec![0.0225; l],
+            b_var: vec![0.0025; l],
+        },
+        gate,
+        lidar_offset_m: 0.0,
+        max_range_m: None,
+    }
+}
+
+fn timed_replay(dataset: &Dataset, config: &ReplayConfig, label: &str) -> ReplayReport {
+    let started = Instant::now();
+    let report = replay(dataset, config).expect("replay runs");
+    let elapsed = started.elapsed();
+    println!(
+        "{label}: rmse x {:.3} m, y {:.3} m, heading {:.3} rad; max |e| {:.2} m, {:.2} m, {:.2} rad; \
+         updates {}, gated {}; nis mean {:.2}, nees mean {:.1}; within 3 sigma x {:.2} y {:.2} heading {:.3}; \
+         replay wall time {:.1} ms",
+        report.rmse_x_m.unwrap(),
+        report.rmse_y_m.unwrap(),
+        report.rmse_heading_rad.unwrap(),
+        report.max_error_x_m.unwrap(),
+        report.max_error_y_m.unwrap(),
+        report.max_error_heading_rad.unwrap(),
+        report.updates,
+        report.gated,
+        report.nis_mean.unwrap(),
+        report.nees_mean.unwrap(),
+        report.within_3sigma.x.unwrap(),
+        report.within_3sigma.y.unwrap(),
+        report.within_3sigma.heading.unwrap(),
+        elapsed.as_secs_f64() * 1e3
+    );
+    report
+}
+
+#[test]
+fn mrclam_loads_with_the_documented_shape() {
+    let started = Instant::now();
+    let dataset = load();
+    println!(
+        "load wall time {:.1} ms",
+        started.elapsed().as_secs_f64() * 1e3
+    );
+    assert_eq!(dataset.n_samples(), 94_999);
+    assert_eq!(dataset.n_landmarks(), 15);
+    assert!(dataset.has_truth());
+    assert_eq!(dataset.lidar_offset_m(), Some(0.0));
+    let dt = dataset.t_s()[1] - dataset.t_s()[0];
+    assert!((dt - 0.02).abs() < 1e-9, "{dt}");
+    let observations: usize = (0..dataset.n_samples())
+        .map(|k| dataset.observations(k).count())
+        .sum();
+    assert_eq!(observations, 6_852, "the README counts 6,852 observations");
+    assert_eq!(dataset.noise(), &estimator::DatasetNoise::default());
+}
+
+#[test]
+fn mrclam_replay_meets_the_readme_target_and_gating_helps() {
+    let dataset = load();
+    let l = dataset.n_landmarks();
+    let gated = timed_replay(&dataset, &readme_config(l, Gate::default()), "gate 0.99");
+    assert_eq!(gated.steps, 94_998);
+    // Target from the data README: RMSE x, y <= 0.15 m and heading <= 0.15 rad.
+    assert!(gated.rmse_x_m.unwrap() <= 0.15, "{:?}", gated.rmse_x_m);
+    assert!(gated.rmse_y_m.unwrap() <= 0.15, "{:?}", gated.rmse_y_m);
+    assert!(
+        gated.rmse_heading_rad.unwrap() <= 0.15,
+        "{:?}",
+        gated.rmse_heading_rad
+    );
+    // "gating about 100 measurements" (the camera's outliers are 1-4 % of ranges).
+    assert!((50..=200).contains(&gated.gated), "gated {}", gated.gated);
+
+    let open = timed_replay(&dataset, &readme_config(l, Gate::Off), "gate off ");
+    assert_eq!(open.gated, 0);
+    assert!(open.rmse_x_m.unwrap() > gated.rmse_x_m.unwrap());
+    assert!(open.rmse_y_m.unwrap() > gated.rmse_y_m.unwrap());
+    assert!(open.rmse_heading_rad.unwrap() > gated.rmse_heading_rad.unwrap() + 0.01);
+
+    // "with much smaller process noise it diverges": om_var / 5 loses the robot.
+    let tight = ReplayConfig {
+        noise: ResolvedNoise {
+            om_var: 0.05,
+            ..readme_config(l, Gate::default()).noise
+        },
+        ..readme_config(l, Gate::default())
+    };
+    let diverged = timed_replay(&dataset, &tight, "om_var 0.05");
+    assert!(diverged.rmse_x_m.unwrap() > 1.0, "{:?}", diverged.rmse_x_m);
+
+    // The best setting found by the sweep (examples/mrclam_sweep.rs), reported only.
+    let tuned = ReplayConfig {
+        noise: ResolvedNoise {
+            v_var: 0.01,
+            om_var: 0.25,
+            r_var: vec![0.1; l],
+            b_var: vec![0.001; l],
+        },
+        gate: Gate::Probability(0.95),
+        ..readme_config(l, Gate::default())
+    };
+    timed_replay(&dataset, &tuned, "tuned    ");
+}

@@ -1,0 +1,258 @@
+//! `ResolvedNoise::resolve` precedence and messages, the report's exact keys, and
+//! replay edge cases (no truth, no start pose, range limit, bad settings).
+
+mod common;
+
+use common::{SimSpec, simulate, to_variables};
+use estimator::{
+    Dataset, DatasetNoise, EstimatorConfig, Gate, NoiseOverrides, NoiseSource, PerLandmark,
+    ReplayConfig, ReplayError, ResolvedNoise, replay,
+};
+use nalgebra::Matrix3;
+
+#[test]
+fn noise_precedence_is_flags_then_dataset_then_scenario() {
+    let scenario = EstimatorConfig::default();
+    let dataset = DatasetNoise {
+        v_var: Some(0.04),
+        om_var: None,
+        r_var: Some(vec![0.5; 6]),
+        b_var: None,
+    };
+    let flags = NoiseOverrides {
+        v_var: Some(0.09),
+        r_var: None,
+        b_var: Some(PerLandmark::All(0.01)),
+        om_var: None,
+    };
+    let (noise, sources) = ResolvedNoise::resolve(&flags, &dataset, &scenario, 6).unwrap();
+    assert_eq!(noise.v_var, 0.09);
+    assert_eq!(noise.om_var, 0.25);
+    assert_eq!(noise.r_var, vec![0.5; 6]);
+    assert_eq!(noise.b_var, vec![0.01; 6]);
+    assert_eq!(sources.v_var, NoiseSource::Flag);
+    assert_eq!(sources.om_var, NoiseSource::Scenario);
+    assert_eq!(sources.r_var, NoiseSource::Dataset);
+    assert_eq!(sources.b_var, NoiseSource::Flag);
+
+    let (noise, sources) = ResolvedNoise::resolve(
+        &NoiseOverrides::default(),
+        &DatasetNoise::default(),
+        &scenario,
+        6,
+    )
+    .unwrap();
+    assert_eq!(noise.r_var, vec![0.01, 0.01, 0.01, 0.09, 0.09, 0.09]);
+    assert_eq!(sources.r_var, NoiseSource::Scenario);
+}
+
+#[test]
+fn noise_errors_say_how_to_fix_them() {
+    let scenario = EstimatorConfig::default();
+    let none = NoiseOverrides::default();
+    let err = ResolvedNoise::resolve(&none, &DatasetNoise::default(), &scenario, 15).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "estimator.r_var has 6 values but there are 15 landmarks; give a single number, or 15 values"
+    );
+    let flags = NoiseOverrides {
+        r_var: Some(PerLandmark::Each(vec![0.1, 0.2])),
+        ..none.clone()
+    };
+    let err = ResolvedNoise::resolve(&flags, &DatasetNoise::default(), &scenario, 15).unwrap_err();
+    assert!(
+        err.to_string()
+            .starts_with("--r-var has 2 values but there are 15 landmarks"),
+        "{err}"
+    );
+    let flags = NoiseOverrides {
+        om_var: Some(0.0),
+        ..none
+    };
+    let err = ResolvedNoise::resolve(&flags, &DatasetNoise::default(), &scenario, 6).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "--om-var must be a finite variance > 0 (got 0)"
+    );
+}
+
+fn sim_dataset(with_truth: bool) -> (Dataset, SimSpec, geometry::Pose) {
+    let spec = SimSpec {
+        steps: 100,
+        ..SimSpec::default()
+    };
+    let run = simulate(&spec, 5);
+    let mut variables = to_variables(&run, &spec);
+    if !with_truth {
+        variables.retain(|v| !v.name.ends_with("_true"));
+    }
+    (
+        Dataset::from_variables(&variables, "sim").unwrap(),
+        spec,
+        run.initial_estimate,
+    )
+}
+
+fn config_for(spec: &SimSpec, initial_pose: Option<geometry::Pose>) -> ReplayConfig {
+    ReplayConfig {
+        initial_pose,
+        initial_covariance: common::p0(spec),
+        noise: ResolvedNoise {
+            v_var: spec.v_var,
+            om_var: spec.om_var,
+            r_var: spec.r_var.to_vec(),
+            b_var: vec![spec.b_var; 6],
+        },
+        gate: Gate::default(),
+        lidar_offset_m: 0.0,
+        max_range_m: None,
+    }
+}
+
+#[test]
+fn report_has_exactly_the_documented_keys() {
+    let (dataset, spec, initial) = sim_dataset(true);
+    let report = replay(&dataset, &config_for(&spec, Some(initial))).unwrap();
+    let value = toml::Value::try_from(&report).unwrap();
+    let table = value.as_table().unwrap();
+    let mut keys: Vec<&str> = table.keys().map(String::as_str).collect();
+    keys.sort_unstable();
+    let mut expected = vec![
+        "steps",
+        "updates",
+        "gated",
+        "rmse_x_m",
+        "rmse_y_m",
+        "rmse_heading_rad",
+        "max_error_x_m",
+        "max_error_y_m",
+        "max_error_heading_rad",
+        "within_3sigma",
+        "nis_mean",
+        "nees_mean",
+        "gated_per_landmark",
+        "updates_per_landmark",
+        "noise",
+        "gate",
+    ];
+    expected.sort_unstable();
+    assert_eq!(keys, expected);
+    let within = table["within_3sigma"].as_table().unwrap();
+    assert_eq!(within.keys().collect::<Vec<_>>(), vec!["heading", "x", "y"]);
+    let noise = table["noise"].as_table().unwrap();
+    assert_eq!(
+        noise.keys().collect::<Vec<_>>(),
+        vec!["b_var", "om_var", "r_var", "v_var"]
+    );
+    assert_eq!(table["gate"].as_float(), Some(0.99));
+    assert_eq!(table["gated_per_landmark"].as_array().unwrap().len(), 6);
+    assert_eq!(
+        report.updates,
+        report.updates_per_landmark.iter().sum::<u64>()
+    );
+    assert_eq!(report.gated, report.gated_per_landmark.iter().sum::<u64>());
+
+    let off = replay(
+        &dataset,
+        &ReplayConfig {
+            gate: Gate::Off,
+            ..config_for(&spec, Some(initial))
+        },
+    )
+    .unwrap();
+    let value = toml::Value::try_from(&off).unwrap();
+    assert_eq!(value["gate"].as_str(), Some("off"));
+    assert_eq!(off.gated, 0);
+}
+
+#[test]
+fn without_truth_metrics_are_none_and_a_start_pose_is_needed() {
+    let (dataset, spec, initial) = sim_dataset(false);
+    assert_eq!(
+        replay(&dataset, &config_for(&spec, None)),
+        Err(ReplayError::NoInitialPose)
+    );
+    let report = replay(&dataset, &config_for(&spec, Some(initial))).unwrap();
+    assert!(report.rmse_x_m.is_none() && report.max_error_heading_rad.is_none());
+    assert!(report.within_3sigma.x.is_none() && report.nees_mean.is_none());
+    assert!(report.nis_mean.is_some() && report.updates > 0);
+    assert_eq!(report.trajectory.len(), 101);
+}
+
+#[test]
+fn start_at_first_valid_truth() {
+    let spec = SimSpec {
+        steps: 50,
+        ..SimSpec::default()
+    };
+    let run = simulate(&spec, 9);
+    let mut variables = to_variables(&run, &spec);
+    let valid: Vec<f64> = (0..51).map(|k| if k < 10 { 0.0 } else { 1.0 }).collect();
+    variables.push(estimator::MatVariable::column("true_valid", valid));
+    let dataset = Dataset::from_variables(&variables, "sim").unwrap();
+    let report = replay(&dataset, &config_for(&spec, None)).unwrap();
+    assert_eq!(report.steps, 40);
+    assert_eq!(report.trajectory.len(), 41);
+    assert_eq!(report.trajectory[0].t, run.t[10]);
+}
+
+#[test]
+fn max_range_drops_far_observations() {
+    let (dataset, spec, initial) = sim_dataset(true);
+    let all = replay(&dataset, &config_for(&spec, Some(initial))).unwrap();
+    let near = replay(
+        &dataset,
+        &ReplayConfig {
+            max_range_m: Some(8.0),
+            ..config_for(&spec, Some(initial))
+        },
+    )
+    .unwrap();
+    let seen_near: u64 = (0..dataset.n_samples())
+        .map(|k| dataset.observations(k).filter(|o| o.1 <= 8.0).count() as u64)
+        .sum();
+    assert!(near.updates + near.gated < all.updates + all.gated);
+    assert_eq!(near.updates + near.gated, seen_near);
+}
+
+#[test]
+fn bad_replay_settings_are_named() {
+    let (dataset, spec, initial) = sim_dataset(true);
+    let mut config = config_for(&spec, Some(initial));
+    config.noise.r_var.pop();
+    let err = replay(&dataset, &config).unwrap_err().to_string();
+    assert!(
+        err.starts_with("noise.r_var has 5 values but there are 6 landmarks"),
+        "{err}"
+    );
+    let config = ReplayConfig {
+        gate: Gate::Probability(1.5),
+        ..config_for(&spec, Some(initial))
+    };
+    assert!(
+        replay(&dataset, &config)
+            .unwrap_err()
+            .to_string()
+            .starts_with("gate must be")
+    );
+    let config = ReplayConfig {
+        initial_covariance: -Matrix3::identity(),
+        ..config_for(&spec, Some(initial))
+    };
+    assert!(
+        replay(&dataset, &config)
+            .unwrap_err()
+            .to_string()
+            .starts_with("initial_covariance must be")
+    );
+    let config = ReplayConfig {
+        max_range_m: Some(0.0),
+        ..config_for(&spec, Some(initial))
+    };
+    assert!(
+        replay(&dataset, &config)
+            .unwrap_err()
+            .to_string()
+            .starts_with("max_range_m must be")
+    );
+}
