@@ -1,0 +1,130 @@
+//! Raw command-line flags (clap derive). No IO here: each subcommand module turns
+//! these into a validated configuration before anything runs. The `///` docs are the
+//! `--help` text.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// Closed-loop simulation of a landmark-localising bicycle robot: plan Dubins missions,
+/// follow them, localise with an EKF, and replay recorded datasets.
+#[derive(Debug, Parser)]
+#[command(name = "bikeloop", version, propagate_version = true)]
+#[command(
+    after_help = "Exit codes: 0 success, 1 mission failed, 2 bad input (scenario, dataset, flags).\n\
+Start with `bikeloop plan` (the built-in seed mission) or `bikeloop scenario print > my.toml`."
+)]
+pub struct Cli {
+    /// The subcommand to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Plan the mission's Dubins path and print it leg by leg.
+    Plan(PlanArgs),
+    /// Validate scenario files: every key, type and range; exit 2 naming the first bad key.
+    Check(CheckArgs),
+    /// Work with scenario files (`bikeloop scenario print` writes the built-in seed mission).
+    Scenario(ScenarioArgs),
+    /// Run the EKF offline over recorded .mat datasets and score it against the truth.
+    #[command(after_help = REPLAY_AFTER_HELP)]
+    Replay(ReplayArgs),
+}
+
+/// Output format for commands that print results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// Human-readable table.
+    Table,
+    /// One JSON document on stdout.
+    Json,
+}
+
+/// `bikeloop plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Scenario file (TOML). Default: the built-in seed mission.
+    pub scenario: Option<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+}
+
+/// `bikeloop check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Scenario files to validate.
+    #[arg(required = true)]
+    pub scenarios: Vec<PathBuf>,
+}
+
+/// `bikeloop scenario`.
+#[derive(Debug, Args)]
+pub struct ScenarioArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub action: ScenarioAction,
+}
+
+/// `bikeloop scenario ...` actions.
+#[derive(Debug, Subcommand)]
+pub enum ScenarioAction {
+    /// Write the built-in seed scenario to stdout, to copy and edit.
+    Print,
+}
+
+const REPLAY_AFTER_HELP: &str = "\
+Datasets use the seed's variable names: t, v, om (N x 1), r, b (N x L; range 0 = not seen),
+l (L x 2 landmark positions). Optional: x_true, y_true, th_true, true_valid (scoring), d (lidar
+offset), v_var, om_var, r_var, b_var (noise). Several files are merged like MATLAB's
+`load a; load b`: a later file's variable replaces an earlier one of the same name.
+
+Noise precedence, strongest first: the --v-var/--om-var/--r-var/--b-var flags, then the
+variables in the file, then the scenario's [estimator] section (--scenario, or the built-in
+seed scenario). The output echoes the noise actually used and where each value came from.
+
+Example (the UTIAS MRCLAM robot in ../shared/data):
+  bikeloop replay ../shared/data/mrclam2_robot1.mat --v-var 0.01 --om-var 0.25 --r-var 0.0225 --b-var 0.0025";
+
+/// `bikeloop replay`.
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// MATLAB v5 .mat files, merged in order.
+    #[arg(required = true, value_name = "FILE.mat")]
+    pub datasets: Vec<PathBuf>,
+    /// Scenario whose [estimator] section gives P0, noise and gating. Default: the seed scenario.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Ignore measurements farther than this [m].
+    #[arg(long, value_name = "M")]
+    pub max_range: Option<f64>,
+    /// Initial pose `x,y,heading_deg` (metres, degrees). Default: the first valid true pose
+    /// if the dataset has one, else the scenario's start.
+    #[arg(long, value_name = "X,Y,HEADING_DEG", allow_hyphen_values = true)]
+    pub init: Option<String>,
+    /// Chi-square gate: `off` (accept every measurement, as the seed) or a probability in (0, 1).
+    /// Default: the scenario's estimator.gate.
+    #[arg(long, value_name = "off|PROB")]
+    pub gate: Option<String>,
+    /// Odometry speed variance [(m/s)^2].
+    #[arg(long, value_name = "VAR", allow_negative_numbers = true)]
+    pub v_var: Option<f64>,
+    /// Odometry turn-rate variance [(rad/s)^2].
+    #[arg(long, value_name = "VAR", allow_negative_numbers = true)]
+    pub om_var: Option<f64>,
+    /// Range variance [m^2]: one value for every landmark, or a comma-separated list, one per landmark.
+    #[arg(long, value_name = "VAR[,VAR...]", allow_negative_numbers = true)]
+    pub r_var: Option<String>,
+    /// Bearing variance [rad^2]: one value, or a comma-separated list, one per landmark.
+    #[arg(long, value_name = "VAR[,VAR...]", allow_negative_numbers = true)]
+    pub b_var: Option<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+    /// Write the estimated trajectory (t, x, y, heading, variances) to this CSV file.
+    #[arg(long, value_name = "estimates.csv")]
+    pub out: Option<PathBuf>,
+}

@@ -1,0 +1,35 @@
+//! `bikeloop check FILE...`: parse and validate each scenario, report every file.
+
+use std::process::ExitCode;
+
+use crate::cli::CheckArgs;
+use crate::exit;
+use crate::scenario::Scenario;
+
+/// Runs `bikeloop check`. Exit 2 if any file is bad; every file is reported.
+pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
+    let mut n_bad = 0usize;
+    for path in &args.scenarios {
+        match Scenario::load_or_seed(Some(path)) {
+            Ok((scenario, _)) => {
+                println!("ok: {} (scenario `{}`)", path.display(), scenario.name);
+                for warning in scenario.warnings() {
+                    eprintln!("warning: {}: {warning}", path.display());
+                }
+            }
+            Err(err) => {
+                n_bad += 1;
+                eprintln!("error: {err}");
+            }
+        }
+    }
+    if n_bad == 0 {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "{n_bad} of {} scenario file(s) failed the check",
+            args.scenarios.len()
+        );
+        Ok(ExitCode::from(exit::BAD_INPUT))
+    }
+}

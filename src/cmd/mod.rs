@@ -1,0 +1,6 @@
+//! One module per subcommand; each exposes `run(&Args) -> anyhow::Result<ExitCode>`.
+
+pub mod check;
+pub mod plan;
+pub mod replay;
+pub mod scenario;

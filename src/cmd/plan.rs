@@ -1,0 +1,151 @@
+//! `bikeloop plan [FILE]`: the mission's Dubins path, leg by leg, as a table or JSON.
+
+use std::process::ExitCode;
+
+use anyhow::Context;
+use geometry::{Point, Pose};
+use planner::{DubinsPath, MissionPlan};
+use serde::Serialize;
+
+use crate::cli::{Format, PlanArgs};
+use crate::scenario::Scenario;
+
+/// Runs `bikeloop plan`.
+pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {
+    let (scenario, source) = Scenario::load_or_seed(args.scenario.as_deref())?;
+    for warning in scenario.warnings() {
+        eprintln!("warning: {warning}");
+    }
+    let plan = MissionPlan::plan(&scenario.mission, &scenario.planner)
+        .with_context(|| format!("planning the mission of {source}"))?;
+    let report = PlanReport::new(&scenario, &plan);
+    match args.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&report)?),
+        Format::Table => print!("{}", report.table()),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The JSON document `bikeloop plan --format json` prints.
+#[derive(Debug, Serialize)]
+struct PlanReport {
+    scenario: String,
+    turn_radius_m: f64,
+    legs: Vec<LegReport>,
+    total_length_m: f64,
+    seed_rsr_total_length_m: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct LegReport {
+    word: String,
+    segments_m: [f64; 3],
+    length_m: f64,
+    start: PoseReport,
+    goal: PoseReport,
+    circle_centres: Vec<Point>,
+    exit: PoseReport,
+    entry: PoseReport,
+}
+
+#[derive(Debug, Serialize)]
+struct PoseReport {
+    x: f64,
+    y: f64,
+    heading_deg: f64,
+}
+
+impl From<Pose> for PoseReport {
+    fn from(pose: Pose) -> Self {
+        Self {
+            x: pose.x,
+            y: pose.y,
+            heading_deg: pose.heading_deg(),
+        }
+    }
+}
+
+impl LegReport {
+    fn new(leg: &DubinsPath) -> Self {
+        Self {
+            word: leg.word().to_string(),
+            segments_m: leg.segments_m(),
+            length_m: leg.length_m(),
+            start: leg.start().into(),
+            goal: leg.goal().into(),
+            circle_centres: leg.circle_centres(),
+            exit: leg.exit_point().into(),
+            entry: leg.entry_point().into(),
+        }
+    }
+}
+
+impl PlanReport {
+    fn new(scenario: &Scenario, plan: &MissionPlan) -> Self {
+        Self {
+            scenario: scenario.name.clone(),
+            turn_radius_m: scenario.planner.turn_radius,
+            legs: plan.legs.iter().map(LegReport::new).collect(),
+            total_length_m: plan.total_length_m(),
+            seed_rsr_total_length_m: plan.seed_rsr_total_length_m(),
+        }
+    }
+
+    fn table(&self) -> String {
+        use std::fmt::Write as _;
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "Mission `{}`: {} legs, turn radius {} m",
+            self.scenario,
+            self.legs.len(),
+            self.turn_radius_m
+        );
+        let _ = writeln!(
+            out,
+            "{:>3}  {:<4} {:>26}  {:<34}  {:<24}  {:<24}  {:>9}",
+            "leg",
+            "word",
+            "segments [m]",
+            "circle centres",
+            "exit (x, y, deg)",
+            "entry (x, y, deg)",
+            "length"
+        );
+        for (i, leg) in self.legs.iter().enumerate() {
+            let centres = leg
+                .circle_centres
+                .iter()
+                .map(|c| format!("({:.2}, {:.2})", c.x + 0.0, c.y + 0.0))
+                .collect::<Vec<_>>()
+                .join(" ");
+            let _ = writeln!(
+                out,
+                "{:>3}  {:<4} {:>8.3} {:>8.3} {:>8.3}  {:<34}  {:<24}  {:<24}  {:>9.3}",
+                i + 1,
+                leg.word,
+                leg.segments_m[0],
+                leg.segments_m[1],
+                leg.segments_m[2],
+                centres,
+                fmt_pose(&leg.exit),
+                fmt_pose(&leg.entry),
+                leg.length_m
+            );
+        }
+        let gain = self.seed_rsr_total_length_m - self.total_length_m;
+        let _ = writeln!(out, "total length: {:.3} m", self.total_length_m);
+        let _ = writeln!(
+            out,
+            "seed's RSR-only construction: {:.3} m (the full six-word solver saves {:.3} m, {:.1}%)",
+            self.seed_rsr_total_length_m,
+            gain,
+            100.0 * gain / self.seed_rsr_total_length_m
+        );
+        out
+    }
+}
+
+fn fmt_pose(pose: &PoseReport) -> String {
+    format!("({:.2}, {:.2}, {:.1})", pose.x, pose.y, pose.heading_deg)
+}

@@ -1,0 +1,275 @@
+//! `bikeloop replay FILE.mat...`: the EKF over recorded datasets, scored against the truth.
+//!
+//! Two stages, as every command: the raw flags become a validated [`estimator::ReplayConfig`]
+//! (noise by precedence flags > file > scenario, gate, initial pose) before the replay runs.
+
+use std::io::Write;
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use estimator::{
+    Dataset, Gate, NoiseOverrides, NoiseSource, NoiseSources, PerLandmark, ReplayConfig,
+    ReplayReport, ResolvedNoise,
+};
+use geometry::Pose;
+use serde::Serialize;
+
+use crate::cli::{Format, ReplayArgs};
+use crate::scenario::Scenario;
+
+/// Runs `bikeloop replay`.
+pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
+    let (scenario, scenario_source) = Scenario::load_or_seed(args.scenario.as_deref())?;
+    let dataset = Dataset::load(&args.datasets).context("loading the dataset")?;
+    let (config, sources) = resolve_config(args, &scenario, &dataset)
+        .with_context(|| format!("configuring the replay (scenario: {scenario_source})"))?;
+
+    let started = Instant::now();
+    let report = estimator::replay(&dataset, &config).context("replaying the dataset")?;
+    let wall_time_s = started.elapsed().as_secs_f64();
+
+    if let Some(path) = &args.out {
+        write_estimates_csv(path, &report)
+            .with_context(|| format!("writing estimates to {}", path.display()))?;
+    }
+    let output = ReplayOutput {
+        report: &report,
+        noise_sources: sources,
+        lidar_offset_m: config.lidar_offset_m,
+        max_range_m: config.max_range_m,
+        datasets: args
+            .datasets
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect(),
+        wall_time_s,
+    };
+    match args.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&output)?),
+        Format::Table => print!("{}", output.table()),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Turns the raw flags, the scenario and the dataset into one validated replay configuration.
+fn resolve_config(
+    args: &ReplayArgs,
+    scenario: &Scenario,
+    dataset: &Dataset,
+) -> anyhow::Result<(ReplayConfig, NoiseSources)> {
+    let estimator_config = &scenario.estimator;
+    // Flags first, so a typo in a flag is reported before anything about the data.
+    let gate = match args.gate.as_deref() {
+        Some(text) => parse_gate(text)?,
+        None => estimator_config.gate,
+    };
+    if let Some(max_range) = args.max_range
+        && !(max_range.is_finite() && max_range > 0.0)
+    {
+        bail!("--max-range must be a finite distance > 0 in metres (got {max_range})");
+    }
+    let initial_pose = match args.init.as_deref() {
+        Some(text) => Some(parse_init(text)?),
+        // The replay starts at the first valid true pose when there is truth.
+        None if dataset.has_truth() => None,
+        None => Some(scenario.mission.start.to_pose()),
+    };
+    let overrides = NoiseOverrides {
+        v_var: args.v_var,
+        om_var: args.om_var,
+        r_var: args
+            .r_var
+            .as_deref()
+            .map(|s| parse_per_landmark("--r-var", s))
+            .transpose()?,
+        b_var: args
+            .b_var
+            .as_deref()
+            .map(|s| parse_per_landmark("--b-var", s))
+            .transpose()?,
+    };
+    let (noise, sources) = ResolvedNoise::resolve(
+        &overrides,
+        dataset.noise(),
+        estimator_config,
+        dataset.n_landmarks(),
+    )
+    .with_context(|| {
+        format!(
+            "choosing the noise for {} landmarks (set it with --v-var/--om-var/--r-var/--b-var, \
+             with v_var/om_var/r_var/b_var variables in the dataset, or in the scenario's [estimator] section)",
+            dataset.n_landmarks()
+        )
+    })?;
+    let config = ReplayConfig {
+        initial_pose,
+        initial_covariance: estimator_config.initial_covariance_matrix(),
+        noise,
+        gate,
+        lidar_offset_m: dataset
+            .lidar_offset_m()
+            .unwrap_or(estimator_config.lidar_offset_m),
+        max_range_m: args.max_range,
+    };
+    Ok((config, sources))
+}
+
+fn parse_per_landmark(flag: &str, text: &str) -> anyhow::Result<PerLandmark> {
+    let values = text
+        .split(',')
+        .map(|part| {
+            let part = part.trim();
+            part.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .with_context(|| {
+                    format!("{flag}: {part:?} is not a variance (a finite number > 0)")
+                })
+        })
+        .collect::<anyhow::Result<Vec<f64>>>()?;
+    Ok(match values.as_slice() {
+        [single] => PerLandmark::All(*single),
+        _ => PerLandmark::Each(values),
+    })
+}
+
+fn parse_gate(text: &str) -> anyhow::Result<Gate> {
+    if text.eq_ignore_ascii_case("off") {
+        return Ok(Gate::Off);
+    }
+    match text.parse::<f64>() {
+        Ok(p) if p > 0.0 && p < 1.0 => Ok(Gate::Probability(p)),
+        _ => bail!(
+            "--gate must be `off` or a probability strictly between 0 and 1, e.g. 0.99 (got {text:?})"
+        ),
+    }
+}
+
+fn parse_init(text: &str) -> anyhow::Result<Pose> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let numbers: Option<Vec<f64>> = parts
+        .iter()
+        .map(|p| p.parse::<f64>().ok().filter(|v| v.is_finite()))
+        .collect();
+    match numbers.as_deref() {
+        Some([x, y, heading_deg]) => Ok(Pose::from_degrees(*x, *y, *heading_deg)),
+        _ => bail!(
+            "--init must be three finite numbers `x,y,heading_deg` (metres, degrees), e.g. --init 0,10,0 (got {text:?})"
+        ),
+    }
+}
+
+fn write_estimates_csv(path: &Path, report: &ReplayReport) -> anyhow::Result<()> {
+    let file = std::fs::File::create(path)?;
+    let mut out = std::io::BufWriter::new(file);
+    writeln!(
+        out,
+        "t_s,x_m,y_m,heading_rad,var_x_m2,var_y_m2,var_heading_rad2"
+    )?;
+    for r in &report.trajectory {
+        writeln!(
+            out,
+            "{},{},{},{},{},{},{}",
+            r.t, r.x, r.y, r.heading, r.var_x, r.var_y, r.var_heading
+        )?;
+    }
+    out.flush()?;
+    Ok(())
+}
+
+/// What `bikeloop replay --format json` prints: the estimator's report plus where the
+/// settings came from.
+#[derive(Debug, Serialize)]
+struct ReplayOutput<'a> {
+    #[serde(flatten)]
+    report: &'a ReplayReport,
+    noise_sources: NoiseSources,
+    lidar_offset_m: f64,
+    max_range_m: Option<f64>,
+    datasets: Vec<String>,
+    wall_time_s: f64,
+}
+
+impl ReplayOutput<'_> {
+    fn table(&self) -> String {
+        use std::fmt::Write as _;
+        let r = self.report;
+        let mut out = String::new();
+        let opt =
+            |v: Option<f64>| v.map_or_else(|| "n/a (no truth)".to_owned(), |v| format!("{v:.4}"));
+        let _ = writeln!(out, "replay of {}", self.datasets.join(", "));
+        let _ = writeln!(
+            out,
+            "  steps {}  updates {}  gated {}  ({:.3} s)",
+            r.steps, r.updates, r.gated, self.wall_time_s
+        );
+        let _ = writeln!(
+            out,
+            "  RMSE        x {} m   y {} m   heading {} rad",
+            opt(r.rmse_x_m),
+            opt(r.rmse_y_m),
+            opt(r.rmse_heading_rad)
+        );
+        let _ = writeln!(
+            out,
+            "  max error   x {} m   y {} m   heading {} rad",
+            opt(r.max_error_x_m),
+            opt(r.max_error_y_m),
+            opt(r.max_error_heading_rad)
+        );
+        let _ = writeln!(
+            out,
+            "  within 3σ   x {}   y {}   heading {}",
+            opt(r.within_3sigma.x),
+            opt(r.within_3sigma.y),
+            opt(r.within_3sigma.heading)
+        );
+        let _ = writeln!(
+            out,
+            "  NIS mean {} (2 if consistent)   NEES mean {} (3 if consistent)",
+            opt(r.nis_mean),
+            opt(r.nees_mean)
+        );
+        let gate = match r.gate {
+            Gate::Off => "off".to_owned(),
+            Gate::Probability(p) => format!("{p}"),
+        };
+        let _ = writeln!(
+            out,
+            "  noise: v_var {} (from {})  om_var {} (from {})  gate {gate}",
+            r.noise.v_var,
+            source_name(self.noise_sources.v_var),
+            r.noise.om_var,
+            source_name(self.noise_sources.om_var)
+        );
+        let _ = writeln!(out, "  landmark   r_var      b_var      updates  gated");
+        for j in 0..r.noise.r_var.len() {
+            let _ = writeln!(
+                out,
+                "  {:>8}   {:<10} {:<10} {:>7}  {:>5}",
+                j + 1,
+                r.noise.r_var[j],
+                r.noise.b_var.get(j).copied().unwrap_or(f64::NAN),
+                r.updates_per_landmark.get(j).copied().unwrap_or(0),
+                r.gated_per_landmark.get(j).copied().unwrap_or(0)
+            );
+        }
+        let _ = writeln!(
+            out,
+            "  (r_var from {}, b_var from {})",
+            source_name(self.noise_sources.r_var),
+            source_name(self.noise_sources.b_var)
+        );
+        out
+    }
+}
+
+fn source_name(source: NoiseSource) -> &'static str {
+    match source {
+        NoiseSource::Flag => "flag",
+        NoiseSource::Dataset => "dataset",
+        NoiseSource::Scenario => "scenario",
+    }
+}

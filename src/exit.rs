@@ -1,0 +1,25 @@
+//! Exit codes shared by every subcommand, and the mapping from errors to them.
+
+use std::process::ExitCode;
+
+/// The mission ran but did not complete.
+#[allow(dead_code)] // used by `run` (the sim issue)
+pub const MISSION_FAILED: u8 = 1;
+/// Bad input: a scenario, a dataset or a flag was wrong. Nothing ran.
+pub const BAD_INPUT: u8 = 2;
+/// Internal failure that is not the user's input.
+pub const INTERNAL: u8 = 4;
+
+/// Marks an error as the program's own fault rather than bad input.
+#[derive(Debug, thiserror::Error)]
+#[error("internal error: {0}")]
+pub struct Internal(pub String);
+
+/// Every error is bad input unless it is marked [`Internal`].
+pub fn classify(err: &anyhow::Error) -> ExitCode {
+    if err.chain().any(|cause| cause.is::<Internal>()) {
+        ExitCode::from(INTERNAL)
+    } else {
+        ExitCode::from(BAD_INPUT)
+    }
+}

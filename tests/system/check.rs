@@ -1,0 +1,68 @@
+//! `bikeloop check`: bad scenarios exit 2 with a message naming the key.
+
+use crate::harness::{bikeloop, bikeloop_in};
+
+fn check_variant(find: &str, replace: &str) -> crate::harness::Run {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"]);
+    assert!(
+        printed.stdout.contains(find),
+        "seed scenario lacks {find:?}"
+    );
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        printed.stdout.replacen(find, replace, 1),
+    )
+    .expect("write");
+    bikeloop_in(dir.path(), &["check", "bad.toml"])
+}
+
+#[test]
+fn check_rejects_an_unknown_key_and_names_it() {
+    let run = check_variant("turn_radius = 5.0", "turn_raduis = 5.0");
+    run.expect_code(2);
+    assert!(run.stderr.contains("turn_raduis"), "{}", run.stderr);
+    assert!(
+        run.stderr.contains("turn_radius"),
+        "should say what is allowed: {}",
+        run.stderr
+    );
+}
+
+#[test]
+fn check_rejects_a_negative_radius_and_names_the_key() {
+    let run = check_variant("turn_radius = 5.0", "turn_radius = -5.0");
+    run.expect_code(2);
+    assert!(run.stderr.contains("planner.turn_radius"), "{}", run.stderr);
+}
+
+#[test]
+fn check_rejects_a_wrong_type_and_names_the_key() {
+    let run = check_variant("gain = 2.0", "gain = \"two\"");
+    run.expect_code(2);
+    assert!(run.stderr.contains("gain"), "{}", run.stderr);
+}
+
+#[test]
+fn check_rejects_an_estimator_gate_out_of_range() {
+    let run = check_variant("gate = 0.99", "gate = 1.5");
+    run.expect_code(2);
+    assert!(run.stderr.contains("gate"), "{}", run.stderr);
+}
+
+#[test]
+fn check_rejects_a_missing_file_with_exit_2() {
+    let run = bikeloop(&["check", "does-not-exist.toml"]);
+    run.expect_code(2);
+    assert!(run.stderr.contains("does-not-exist.toml"), "{}", run.stderr);
+}
+
+#[test]
+fn plan_with_a_broken_scenario_exits_2_without_panicking() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("bad.toml"), "name = \"x\"\nseed = 1\n").expect("write");
+    let run = bikeloop_in(dir.path(), &["plan", "bad.toml"]);
+    run.expect_code(2);
+    assert!(run.stderr.contains("mission"), "{}", run.stderr);
+    assert!(!run.stderr.contains("panicked"), "{}", run.stderr);
+}

@@ -1,0 +1,335 @@
+//! `bikeloop replay`: synthetic fixtures written with the project's MAT v5 writer, error
+//! cases, and the real UTIAS MRCLAM robot in `../shared/data` (issue: replay on real data).
+
+use std::path::Path;
+
+use estimator::{MatVariable, write_mat5};
+
+use crate::harness::{bikeloop, bikeloop_in, shared_data};
+
+/// A noise-free unicycle drive past three landmarks: `n` samples at 10 Hz.
+/// Measurements are exact, so a replay must track the truth closely.
+fn synthetic_variables(n: usize, with_truth: bool) -> Vec<MatVariable> {
+    let landmarks = [(10.0, 5.0), (20.0, -5.0), (30.0, 8.0)];
+    let dt = 0.1;
+    let (v, om) = (1.0, 0.02);
+    let (mut x, mut y, mut th) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut t, mut vs, mut oms, mut xs, mut ys, mut ths) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let mut r_rows = Vec::new();
+    let mut b_rows = Vec::new();
+    for k in 0..n {
+        t.push(k as f64 * dt);
+        vs.push(v);
+        oms.push(om);
+        xs.push(x);
+        ys.push(y);
+        ths.push(th);
+        let mut r_row = Vec::new();
+        let mut b_row = Vec::new();
+        for (lx, ly) in landmarks {
+            let (dx, dy): (f64, f64) = (lx - x, ly - y);
+            r_row.push(dx.hypot(dy));
+            b_row.push(geometry::wrap_angle(dy.atan2(dx) - th));
+        }
+        r_rows.push(r_row);
+        b_rows.push(b_row);
+        // The seed's Euler motion model, so the EKF's model is exact.
+        x += dt * v * th.cos();
+        y += dt * v * th.sin();
+        th += dt * om;
+    }
+    let mut vars = vec![
+        MatVariable::column("t", t),
+        MatVariable::column("v", vs),
+        MatVariable::column("om", oms),
+        MatVariable::from_rows("r", 3, &r_rows).expect("r"),
+        MatVariable::from_rows("b", 3, &b_rows).expect("b"),
+        MatVariable::from_rows(
+            "l",
+            2,
+            &landmarks
+                .iter()
+                .map(|&(a, b)| vec![a, b])
+                .collect::<Vec<_>>(),
+        )
+        .expect("l"),
+    ];
+    if with_truth {
+        vars.push(MatVariable::column("x_true", xs));
+        vars.push(MatVariable::column("y_true", ys));
+        vars.push(MatVariable::column("th_true", ths));
+    }
+    vars
+}
+
+fn write(path: &Path, vars: &[MatVariable]) {
+    let file = std::fs::File::create(path).expect("create mat");
+    write_mat5(std::io::BufWriter::new(file), vars).expect("write mat");
+}
+
+#[test]
+fn replay_synthetic_dataset_reports_every_key_and_tracks_the_truth() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    write(
+        &dir.path().join("drive.mat"),
+        &synthetic_variables(300, true),
+    );
+    let run = bikeloop_in(
+        dir.path(),
+        &[
+            "replay",
+            "drive.mat",
+            "--r-var",
+            "0.01",
+            "--b-var",
+            "0.01",
+            "--format",
+            "json",
+            "--out",
+            "est.csv",
+        ],
+    );
+    run.expect_code(0);
+    let json = run.json();
+    for key in [
+        "steps",
+        "updates",
+        "gated",
+        "rmse_x_m",
+        "rmse_y_m",
+        "rmse_heading_rad",
+        "max_error_x_m",
+        "max_error_y_m",
+        "max_error_heading_rad",
+        "within_3sigma",
+        "nis_mean",
+        "noise",
+    ] {
+        assert!(json.get(key).is_some(), "missing key {key} in {json}");
+    }
+    assert_eq!(json["steps"], 299);
+    assert!(json["rmse_x_m"].as_f64().expect("rmse") < 0.05, "{json}");
+    assert!(
+        json["rmse_heading_rad"].as_f64().expect("rmse") < 0.05,
+        "{json}"
+    );
+    assert_eq!(
+        json["noise"]["r_var"],
+        serde_json::json!([0.01, 0.01, 0.01])
+    );
+    assert_eq!(json["noise_sources"]["r_var"], "flag");
+    assert_eq!(json["noise_sources"]["v_var"], "scenario");
+    let csv = std::fs::read_to_string(dir.path().join("est.csv")).expect("csv");
+    let mut lines = csv.lines();
+    assert!(
+        lines
+            .next()
+            .expect("header")
+            .starts_with("t_s,x_m,y_m,heading_rad")
+    );
+    assert_eq!(lines.count(), 300, "one row per sample");
+}
+
+#[test]
+fn replay_merges_files_like_matlab_load_and_starts_at_the_scenario_without_truth() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let vars = synthetic_variables(50, false);
+    let (inputs, measurements): (Vec<_>, Vec<_>) = vars
+        .into_iter()
+        .partition(|v| ["t", "v", "om"].contains(&v.name.as_str()));
+    write(&dir.path().join("my_input.mat"), &inputs);
+    write(&dir.path().join("my_measurements.mat"), &measurements);
+    let run = bikeloop_in(
+        dir.path(),
+        &[
+            "replay",
+            "my_input.mat",
+            "my_measurements.mat",
+            "--r-var",
+            "0.01",
+            "--b-var",
+            "0.25",
+            "--format",
+            "json",
+        ],
+    );
+    run.expect_code(0);
+    let json = run.json();
+    assert_eq!(json["steps"], 49);
+    assert!(json["rmse_x_m"].is_null(), "no truth, no score: {json}");
+    assert!(json["updates"].as_u64().expect("updates") > 0);
+}
+
+#[test]
+fn replay_uses_noise_variables_from_the_file_unless_a_flag_overrides_them() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut vars = synthetic_variables(50, true);
+    vars.push(MatVariable::scalar("r_var", 0.04));
+    vars.push(MatVariable::scalar("b_var", 0.0025));
+    vars.push(MatVariable::scalar("v_var", 0.02));
+    write(&dir.path().join("noisy.mat"), &vars);
+    let json = bikeloop_in(dir.path(), &["replay", "noisy.mat", "--format", "json"])
+        .expect_code(0)
+        .json();
+    assert_eq!(
+        json["noise"]["r_var"],
+        serde_json::json!([0.04, 0.04, 0.04])
+    );
+    assert_eq!(json["noise"]["v_var"], 0.02);
+    assert_eq!(json["noise_sources"]["r_var"], "dataset");
+    let json = bikeloop_in(
+        dir.path(),
+        &["replay", "noisy.mat", "--v-var", "0.5", "--format", "json"],
+    )
+    .expect_code(0)
+    .json();
+    assert_eq!(json["noise"]["v_var"], 0.5);
+    assert_eq!(json["noise_sources"]["v_var"], "flag");
+}
+
+#[test]
+fn replay_missing_variable_exits_2_naming_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let vars: Vec<_> = synthetic_variables(20, true)
+        .into_iter()
+        .filter(|v| v.name != "om")
+        .collect();
+    write(&dir.path().join("broken.mat"), &vars);
+    let run = bikeloop_in(dir.path(), &["replay", "broken.mat"]);
+    run.expect_code(2);
+    assert!(run.stderr.contains("`om`"), "{}", run.stderr);
+    assert!(!run.stderr.contains("panicked"), "{}", run.stderr);
+}
+
+#[test]
+fn replay_nan_in_a_dataset_exits_2_naming_the_variable_and_sample() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut vars = synthetic_variables(20, true);
+    for var in &mut vars {
+        if var.name == "v" {
+            var.data[6] = f64::NAN;
+        }
+    }
+    write(&dir.path().join("nan.mat"), &vars);
+    let run = bikeloop_in(dir.path(), &["replay", "nan.mat", "--r-var", "0.01"]);
+    run.expect_code(2);
+    assert!(
+        run.stderr.contains("`v`") && run.stderr.contains('7'),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn replay_rejects_bad_flags_with_exit_2() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    write(&dir.path().join("d.mat"), &synthetic_variables(20, true));
+    for (flags, needle) in [
+        (vec!["--gate", "1.5"], "--gate"),
+        (vec!["--init", "1,2"], "--init"),
+        (vec!["--r-var", "-1"], "--r-var"),
+        (vec!["--r-var", "0.1,0.2"], "r_var"),
+        (vec!["--max-range", "0"], "--max-range"),
+    ] {
+        let mut args = vec!["replay", "d.mat"];
+        args.extend(flags.iter().copied());
+        let run = bikeloop_in(dir.path(), &args);
+        run.expect_code(2);
+        assert!(run.stderr.contains(needle), "{flags:?}: {}", run.stderr);
+    }
+}
+
+#[test]
+fn replay_missing_file_exits_2_naming_it() {
+    let run = bikeloop(&["replay", "nowhere.mat"]);
+    run.expect_code(2);
+    assert!(run.stderr.contains("nowhere.mat"), "{}", run.stderr);
+}
+
+#[test]
+fn replay_help_states_the_noise_precedence() {
+    let run = bikeloop(&["replay", "--help"]);
+    run.expect_code(0);
+    assert!(run.stdout.contains("precedence"), "{}", run.stdout);
+    for flag in [
+        "--v-var",
+        "--om-var",
+        "--r-var",
+        "--b-var",
+        "--gate",
+        "--max-range",
+        "--init",
+        "--out",
+    ] {
+        assert!(run.stdout.contains(flag), "{flag} missing from help");
+    }
+}
+
+/// The settings documented in the README for the MRCLAM robot.
+const MRCLAM_SETTINGS: [&str; 8] = [
+    "--v-var", "0.01", "--om-var", "0.25", "--r-var", "0.0225", "--b-var", "0.0025",
+];
+
+fn replay_mrclam(extra: &[&str]) -> serde_json::Value {
+    let data = shared_data("mrclam2_robot1.mat");
+    assert!(
+        data.exists(),
+        "real-data test needs {} (the shared data folder beside the clone)",
+        data.display()
+    );
+    let data = data.to_string_lossy().into_owned();
+    let mut args = vec!["replay", data.as_str(), "--format", "json"];
+    args.extend(MRCLAM_SETTINGS);
+    args.extend(extra);
+    bikeloop(&args).expect_code(0).json()
+}
+
+#[test]
+fn replay_real_mrclam_robot_meets_accuracy_and_gating_helps() {
+    let gated = replay_mrclam(&["--gate", "0.99"]);
+    let rmse = |json: &serde_json::Value, key: &str| json[key].as_f64().unwrap_or(f64::INFINITY);
+    assert_eq!(gated["steps"], 94998);
+    for key in ["rmse_x_m", "rmse_y_m", "rmse_heading_rad"] {
+        assert!(
+            rmse(&gated, key) <= 0.15,
+            "{key} = {} > 0.15",
+            rmse(&gated, key)
+        );
+    }
+    let n_gated = gated["gated"].as_u64().expect("gated");
+    assert!(n_gated > 0, "real camera data has outliers");
+    let per_landmark: u64 = gated["gated_per_landmark"]
+        .as_array()
+        .expect("per landmark")
+        .iter()
+        .map(|v| v.as_u64().expect("u64"))
+        .sum();
+    assert_eq!(per_landmark, n_gated);
+    assert_eq!(gated["noise"]["b_var"].as_array().expect("b_var").len(), 15);
+    assert_eq!(gated["noise"]["v_var"], 0.01);
+
+    let ungated = replay_mrclam(&["--gate", "off"]);
+    assert_eq!(ungated["gated"], 0);
+    assert_eq!(ungated["gate"], "off");
+    for key in ["rmse_x_m", "rmse_y_m", "rmse_heading_rad"] {
+        assert!(
+            rmse(&ungated, key) > rmse(&gated, key),
+            "{key}: gate off {} should be worse than gated {}",
+            rmse(&ungated, key),
+            rmse(&gated, key)
+        );
+    }
+}
+
+#[test]
+fn replay_real_mrclam_without_noise_settings_says_how_to_set_them() {
+    let data = shared_data("mrclam2_robot1.mat");
+    let run = bikeloop(&["replay", &data.to_string_lossy()]);
+    run.expect_code(2);
+    assert!(
+        run.stderr.contains("--r-var") && run.stderr.contains("15"),
+        "{}",
+        run.stderr
+    );
+}
