@@ -23,7 +23,11 @@ pub fn wrap_angle(angle_rad: f64) -> f64 {
     }
     let wrapped = angle_rad - TAU * ((angle_rad + PI) / TAU).floor();
     // `wrapped` is now in [-π, π); move the lower end to the upper one.
-    if wrapped <= -PI { wrapped + TAU } else { wrapped }
+    if wrapped <= -PI {
+        wrapped + TAU
+    } else {
+        wrapped
+    }
 }
 
 /// Wraps an angle in radians to [0, 2π).
