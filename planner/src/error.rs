@@ -30,6 +30,20 @@ pub enum ConfigError {
         /// The value found.
         value: f64,
     },
+    /// A number is outside the range the planner supports.
+    #[error("{key} must be between {min} and {max} {unit} (got {value})")]
+    OutOfRange {
+        /// The key, e.g. `mission.waypoints[2].x`.
+        key: String,
+        /// The value found.
+        value: f64,
+        /// Smallest allowed value.
+        min: f64,
+        /// Largest allowed value.
+        max: f64,
+        /// Unit of the value, for the message.
+        unit: &'static str,
+    },
 }
 
 impl ConfigError {
@@ -38,7 +52,8 @@ impl ConfigError {
         match self {
             ConfigError::Empty { key }
             | ConfigError::NotFinite { key, .. }
-            | ConfigError::NotPositive { key, .. } => key,
+            | ConfigError::NotPositive { key, .. }
+            | ConfigError::OutOfRange { key, .. } => key,
         }
     }
 }
@@ -51,7 +66,7 @@ pub enum PlanError {
     Config(#[from] ConfigError),
     /// No Dubins path exists for a leg although the configuration is valid: the
     /// geometry overflows (coordinates near the largest `f64`).
-    #[error("no Dubins path for leg {leg} (pose {leg} to pose {next}): coordinates too large", next = leg + 1)]
+    #[error("no Dubins path for leg {number} (the 1-based leg ending at waypoint {number}): the geometry is not finite", number = leg + 1)]
     NoPath {
         /// Index of the leg: leg 0 goes from the start to waypoint 0.
         leg: usize,

@@ -59,6 +59,18 @@ pub struct MissionPlan {
     pub legs: Vec<DubinsPath>,
 }
 
+/// Largest |x| or |y| a mission may use [m]: far beyond any robot's world, and small
+/// enough that Dubins lengths stay exact to well below a millimetre.
+pub const MAX_ABS_COORDINATE_M: f64 = 1e6;
+/// Largest |heading| in a scenario [deg]; larger values lose precision when wrapped.
+pub const MAX_ABS_HEADING_DEG: f64 = 3600.0;
+/// Largest mission speed [m/s].
+pub const MAX_SPEED_MPS: f64 = 100.0;
+/// Smallest turn radius [m].
+pub const MIN_TURN_RADIUS_M: f64 = 1e-3;
+/// Largest turn radius [m].
+pub const MAX_TURN_RADIUS_M: f64 = 1e5;
+
 impl PoseConfig {
     /// The pose in SI units (heading in radians).
     pub fn to_pose(&self) -> Pose {
@@ -77,6 +89,20 @@ impl PoseConfig {
                 return Err(ConfigError::NotFinite {
                     key: format!("{key}.{field}"),
                     value,
+                });
+            }
+            let (limit, unit) = if field == "heading_deg" {
+                (MAX_ABS_HEADING_DEG, "deg")
+            } else {
+                (MAX_ABS_COORDINATE_M, "m")
+            };
+            if value.abs() > limit {
+                return Err(ConfigError::OutOfRange {
+                    key: format!("{key}.{field}"),
+                    value,
+                    min: -limit,
+                    max: limit,
+                    unit,
                 });
             }
         }
@@ -100,6 +126,15 @@ impl MissionConfig {
             return Err(ConfigError::NotPositive {
                 key: "mission.speed".to_owned(),
                 value: self.speed,
+            });
+        }
+        if self.speed > MAX_SPEED_MPS {
+            return Err(ConfigError::OutOfRange {
+                key: "mission.speed".to_owned(),
+                value: self.speed,
+                min: 0.0,
+                max: MAX_SPEED_MPS,
+                unit: "m/s",
             });
         }
         Ok(())
@@ -127,6 +162,15 @@ impl PlannerConfig {
             return Err(ConfigError::NotPositive {
                 key: "planner.turn_radius".to_owned(),
                 value: self.turn_radius,
+            });
+        }
+        if !(MIN_TURN_RADIUS_M..=MAX_TURN_RADIUS_M).contains(&self.turn_radius) {
+            return Err(ConfigError::OutOfRange {
+                key: "planner.turn_radius".to_owned(),
+                value: self.turn_radius,
+                min: MIN_TURN_RADIUS_M,
+                max: MAX_TURN_RADIUS_M,
+                unit: "m",
             });
         }
         Ok(())

@@ -157,6 +157,30 @@ fn validation_names_the_key() {
             },
             "mission.waypoints[4].heading_deg",
         ),
+        // regression: huge coordinates planned an `inf` total and exited 0.
+        (
+            {
+                let mut m = seed_mission();
+                m.waypoints[1].x = 1e308;
+                m
+            },
+            "mission.waypoints[1].x",
+        ),
+        (
+            {
+                let mut m = seed_mission();
+                m.start.heading_deg = 1e300;
+                m
+            },
+            "mission.start.heading_deg",
+        ),
+        (
+            MissionConfig {
+                speed: 1e9,
+                ..seed_mission()
+            },
+            "mission.speed",
+        ),
     ];
     for (mission, key) in cases {
         let error = mission.validate().err();
@@ -193,6 +217,20 @@ fn validation_names_the_key() {
             .map(|e| e.to_string()),
         Some("planner.turn_radius must be finite and > 0 (got -1)".to_owned())
     );
+    // regression: a subnormal radius passed `check` but failed to plan with a misleading message.
+    for radius in [1e-310, 1e9] {
+        let message = PlannerConfig {
+            turn_radius: radius,
+        }
+        .validate()
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+        assert!(
+            message.starts_with("planner.turn_radius must be between"),
+            "{message}"
+        );
+    }
     assert_eq!(seed_mission().validate(), Ok(()));
     assert_eq!(PlannerConfig::default().validate(), Ok(()));
 }
