@@ -55,8 +55,8 @@ pub struct WaypointPassage {
     pub time_s: f64,
     /// Distance from the robot to the waypoint at the pass [m].
     pub position_error_m: f64,
-    /// Robot heading minus the path heading at the waypoint, wrapped [deg].
-    pub heading_error_deg: f64,
+    /// Robot heading minus the path heading at the waypoint, wrapped to (-π, π] [rad].
+    pub heading_error_rad: f64,
 }
 
 /// The measures of one run.
@@ -151,7 +151,7 @@ impl TrackingMetrics {
                 s_m,
                 time_s,
                 position_error_m: pose.position().distance_to(waypoint.position()),
-                heading_error_deg: wrap_angle(pose.heading - waypoint.heading).to_degrees(),
+                heading_error_rad: wrap_angle(pose.heading - waypoint.heading),
             });
         }
     }
@@ -232,7 +232,10 @@ mod tests {
         let pass = summary.waypoints[0];
         assert_eq!(pass.index, 0);
         assert!((pass.position_error_m - 0.3).abs() < 1e-12, "{pass:?}");
-        assert!((pass.heading_error_deg - 10.0).abs() < 1e-9, "{pass:?}");
+        assert!(
+            (pass.heading_error_rad.to_degrees() - 10.0).abs() < 1e-9,
+            "{pass:?}"
+        );
         assert!((pass.time_s - 0.05).abs() < 1e-12, "{pass:?}");
     }
 
@@ -252,7 +255,10 @@ mod tests {
             &guidance(10.0, Pose::from_degrees(-10.0, 0.0, -178.0), 0.0, 0.0),
         );
         let pass = metrics.summary().waypoints[0];
-        assert!((pass.heading_error_deg - 2.0).abs() < 1e-9, "{pass:?}");
+        assert!(
+            (pass.heading_error_rad.to_degrees() - 2.0).abs() < 1e-9,
+            "{pass:?}"
+        );
     }
 
     #[test]

@@ -42,7 +42,7 @@ fn report(law: Law, summary: &TrackingSummary) {
             pass.s_m,
             pass.time_s,
             pass.position_error_m,
-            pass.heading_error_deg
+            pass.heading_error_rad.to_degrees()
         );
     }
 }
@@ -80,7 +80,10 @@ fn seed_mission_is_followed_by_both_laws() {
         );
         for pass in &summary.waypoints {
             assert!(pass.position_error_m <= 0.5, "{law:?}: {pass:?}");
-            assert!(pass.heading_error_deg.abs() <= 10.0, "{law:?}: {pass:?}");
+            assert!(
+                pass.heading_error_rad.abs() <= 10f64.to_radians(),
+                "{law:?}: {pass:?}"
+            );
         }
         assert!(
             summary.cte_rms_m <= 0.1,
