@@ -1,12 +1,12 @@
 //! The `bikeloop` command line: parse, dispatch one subcommand, map errors to exit codes.
 //!
 //! Glue only. Algorithms live in the member crates; this binary reads files, calls the
-//! cores and reports. Exit codes: 0 success, 1 mission failed, 2 bad input (scenario,
-//! dataset, flags), 3 a node died (multi-process runs, later).
+//! cores and reports. Exit codes are listed in `exit.rs`.
 
 mod cli;
 mod cmd;
 mod exit;
+mod output;
 mod scenario;
 
 use std::process::ExitCode;

@@ -55,7 +55,7 @@ impl std::fmt::Display for Source {
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// The file could not be read.
-    #[error("cannot read scenario {path}: {source}")]
+    #[error("cannot read scenario {path}")]
     Read {
         /// The file.
         path: PathBuf,
@@ -103,9 +103,22 @@ impl Scenario {
 
     /// Parses and validates a scenario document.
     pub fn from_toml(text: &str, source: &Source) -> Result<Scenario, ScenarioError> {
-        let scenario: Scenario = toml::from_str(text).map_err(|err| ScenarioError::Parse {
+        let parse_error = |message: String| ScenarioError::Parse {
             origin: source.to_string(),
-            message: err.to_string().trim_end().to_owned(),
+            message: message.trim_end().to_owned(),
+        };
+        let document =
+            toml::Deserializer::parse(text).map_err(|err| parse_error(err.to_string()))?;
+        // serde_path_to_error names the key (`mission.waypoints[2].x`) that a type error is about;
+        // toml's own message quotes the offending line.
+        let scenario: Scenario = serde_path_to_error::deserialize(document).map_err(|err| {
+            let path = err.path().to_string();
+            let inner = err.into_inner().to_string();
+            if path.is_empty() || path == "." {
+                parse_error(inner)
+            } else {
+                parse_error(format!("at `{path}`: {inner}"))
+            }
         })?;
         scenario
             .validate()
@@ -206,6 +219,13 @@ mod tests {
         let text = SEED_SCENARIO_TOML.replace("speed = 5.0", "speed = -1.0");
         let err = Scenario::from_toml(&text, &Source::BuiltIn).expect_err("must fail");
         assert!(err.to_string().contains("mission.speed"), "{err}");
+    }
+
+    #[test]
+    fn wrong_type_names_the_full_key_path() {
+        let text = SEED_SCENARIO_TOML.replace("{ x = 80.0, y = 120.0", "{ x = \"far\", y = 120.0");
+        let err = Scenario::from_toml(&text, &Source::BuiltIn).expect_err("must fail");
+        assert!(err.to_string().contains("mission.waypoints[1].x"), "{err}");
     }
 
     #[test]

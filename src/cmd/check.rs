@@ -1,4 +1,4 @@
-//! `bikeloop check FILE...`: parse and validate each scenario, report every file.
+//! `bikeloop check FILE...`: parse, validate and plan each scenario; report every file.
 
 use std::process::ExitCode;
 
@@ -12,9 +12,26 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     for path in &args.scenarios {
         match Scenario::load_or_seed(Some(path)) {
             Ok((scenario, _)) => {
-                println!("ok: {} (scenario `{}`)", path.display(), scenario.name);
-                for warning in scenario.warnings() {
-                    eprintln!("warning: {}: {warning}", path.display());
+                match planner::MissionPlan::plan(&scenario.mission, &scenario.planner) {
+                    Ok(plan) => {
+                        println!(
+                            "ok: {} (scenario `{}`: {} legs, {:.3} m)",
+                            path.display(),
+                            scenario.name,
+                            plan.legs.len(),
+                            plan.total_length_m()
+                        );
+                        for warning in scenario.warnings() {
+                            eprintln!("warning: {}: {warning}", path.display());
+                        }
+                    }
+                    Err(err) => {
+                        n_bad += 1;
+                        eprintln!(
+                            "error: {}: the mission cannot be planned: {err}",
+                            path.display()
+                        );
+                    }
                 }
             }
             Err(err) => {

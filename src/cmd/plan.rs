@@ -8,6 +8,7 @@ use planner::{DubinsPath, MissionPlan};
 use serde::Serialize;
 
 use crate::cli::{Format, PlanArgs};
+use crate::output::print_stdout;
 use crate::scenario::Scenario;
 
 /// Runs `bikeloop plan`.
@@ -20,8 +21,8 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("planning the mission of {source}"))?;
     let report = PlanReport::new(&scenario, &plan);
     match args.format {
-        Format::Json => println!("{}", serde_json::to_string_pretty(&report)?),
-        Format::Table => print!("{}", report.table()),
+        Format::Json => print_stdout(&(serde_json::to_string_pretty(&report)? + "\n"))?,
+        Format::Table => print_stdout(&report.table())?,
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -96,9 +97,10 @@ impl PlanReport {
         let mut out = String::new();
         let _ = writeln!(
             out,
-            "Mission `{}`: {} legs, turn radius {} m",
+            "Mission `{}`: {} leg{}, turn radius {} m",
             self.scenario,
             self.legs.len(),
+            if self.legs.len() == 1 { "" } else { "s" },
             self.turn_radius_m
         );
         let _ = writeln!(
@@ -135,12 +137,15 @@ impl PlanReport {
         }
         let gain = self.seed_rsr_total_length_m - self.total_length_m;
         let _ = writeln!(out, "total length: {:.3} m", self.total_length_m);
+        let saving = if self.seed_rsr_total_length_m > 0.0 {
+            format!(", {:.1}%", 100.0 * gain / self.seed_rsr_total_length_m)
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             out,
-            "seed's RSR-only construction: {:.3} m (the full six-word solver saves {:.3} m, {:.1}%)",
-            self.seed_rsr_total_length_m,
-            gain,
-            100.0 * gain / self.seed_rsr_total_length_m
+            "seed's RSR-only construction: {:.3} m (the full six-word solver saves {:.3} m{saving})",
+            self.seed_rsr_total_length_m, gain
         );
         out
     }

@@ -4,7 +4,6 @@
 //! (noise by precedence flags > file > scenario, gate, initial pose) before the replay runs.
 
 use std::io::Write;
-use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -17,6 +16,8 @@ use geometry::Pose;
 use serde::Serialize;
 
 use crate::cli::{Format, ReplayArgs};
+use crate::exit::Internal;
+use crate::output::print_stdout;
 use crate::scenario::Scenario;
 
 /// Runs `bikeloop replay`.
@@ -26,13 +27,23 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     let (config, sources) = resolve_config(args, &scenario, &dataset)
         .with_context(|| format!("configuring the replay (scenario: {scenario_source})"))?;
 
+    // Open the output file before the replay, so a bad path fails fast.
+    let estimates_file = args
+        .out
+        .as_ref()
+        .map(|path| {
+            std::fs::File::create(path)
+                .with_context(|| format!("cannot create the --out file {}", path.display()))
+        })
+        .transpose()?;
+
     let started = Instant::now();
     let report = estimator::replay(&dataset, &config).context("replaying the dataset")?;
     let wall_time_s = started.elapsed().as_secs_f64();
 
-    if let Some(path) = &args.out {
-        write_estimates_csv(path, &report)
-            .with_context(|| format!("writing estimates to {}", path.display()))?;
+    if let (Some(file), Some(path)) = (estimates_file, &args.out) {
+        write_estimates_csv(file, &report)
+            .map_err(|err| Internal(format!("writing estimates to {}: {err}", path.display())))?;
     }
     let output = ReplayOutput {
         report: &report,
@@ -47,8 +58,8 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         wall_time_s,
     };
     match args.format {
-        Format::Json => println!("{}", serde_json::to_string_pretty(&output)?),
-        Format::Table => print!("{}", output.table()),
+        Format::Json => print_stdout(&(serde_json::to_string_pretty(&output)? + "\n"))?,
+        Format::Table => print_stdout(&output.table())?,
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -73,7 +84,7 @@ fn resolve_config(
     let initial_pose = match args.init.as_deref() {
         Some(text) => Some(parse_init(text)?),
         // The replay starts at the first valid true pose when there is truth.
-        None if dataset.has_truth() => None,
+        None if (0..dataset.n_samples()).any(|k| dataset.truth(k).is_some()) => None,
         None => Some(scenario.mission.start.to_pose()),
     };
     let overrides = NoiseOverrides {
@@ -161,8 +172,7 @@ fn parse_init(text: &str) -> anyhow::Result<Pose> {
     }
 }
 
-fn write_estimates_csv(path: &Path, report: &ReplayReport) -> anyhow::Result<()> {
-    let file = std::fs::File::create(path)?;
+fn write_estimates_csv(file: std::fs::File, report: &ReplayReport) -> std::io::Result<()> {
     let mut out = std::io::BufWriter::new(file);
     writeln!(
         out,
@@ -199,6 +209,9 @@ impl ReplayOutput<'_> {
         let mut out = String::new();
         let opt =
             |v: Option<f64>| v.map_or_else(|| "n/a (no truth)".to_owned(), |v| format!("{v:.4}"));
+        let nis = r
+            .nis_mean
+            .map_or_else(|| "n/a (no update)".to_owned(), |v| format!("{v:.4}"));
         let _ = writeln!(out, "replay of {}", self.datasets.join(", "));
         let _ = writeln!(
             out,
@@ -229,7 +242,7 @@ impl ReplayOutput<'_> {
         let _ = writeln!(
             out,
             "  NIS mean {} (2 if consistent)   NEES mean {} (3 if consistent)",
-            opt(r.nis_mean),
+            nis,
             opt(r.nees_mean)
         );
         let gate = match r.gate {
@@ -238,7 +251,7 @@ impl ReplayOutput<'_> {
         };
         let _ = writeln!(
             out,
-            "  noise: v_var {} (from {})  om_var {} (from {})  gate {gate}",
+            "  noise: v_var {:e} (from {})  om_var {:e} (from {})  gate {gate}",
             r.noise.v_var,
             source_name(self.noise_sources.v_var),
             r.noise.om_var,
@@ -248,7 +261,7 @@ impl ReplayOutput<'_> {
         for j in 0..r.noise.r_var.len() {
             let _ = writeln!(
                 out,
-                "  {:>8}   {:<10} {:<10} {:>7}  {:>5}",
+                "  {:>8}   {:<10.3e} {:<10.3e} {:>7}  {:>5}",
                 j + 1,
                 r.noise.r_var[j],
                 r.noise.b_var.get(j).copied().unwrap_or(f64::NAN),

@@ -66,3 +66,37 @@ fn plan_with_a_broken_scenario_exits_2_without_panicking() {
     assert!(run.stderr.contains("mission"), "{}", run.stderr);
     assert!(!run.stderr.contains("panicked"), "{}", run.stderr);
 }
+
+#[test]
+fn regression_check_rejects_coordinates_too_large_to_plan() {
+    let run = check_variant("{ x = 80.0, y = 120.0", "{ x = 1e308, y = 120.0");
+    run.expect_code(2);
+    assert!(
+        run.stderr.contains("mission.waypoints[1].x"),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn check_names_the_key_path_of_a_type_error() {
+    let run = check_variant("{ x = 80.0, y = 120.0", "{ x = \"far\", y = 120.0");
+    run.expect_code(2);
+    assert!(
+        run.stderr.contains("mission.waypoints[1].x"),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn check_reports_every_file_and_fails_if_any_is_bad() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"]);
+    std::fs::write(dir.path().join("good.toml"), &printed.stdout).expect("write");
+    std::fs::write(dir.path().join("bad.toml"), "name = 1\n").expect("write");
+    let run = bikeloop_in(dir.path(), &["check", "good.toml", "bad.toml"]);
+    run.expect_code(2);
+    assert!(run.stdout.contains("ok: good.toml"), "{}", run.stdout);
+    assert!(run.stderr.contains("bad.toml"), "{}", run.stderr);
+}

@@ -1,7 +1,14 @@
 //! A small harness: run `bikeloop` with arguments in a temp dir and capture its output.
+//! Every run has a deadline; a hung binary is killed and the test fails, rather than
+//! hanging CI.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// How long one invocation may take before it counts as hung.
+const DEADLINE: Duration = Duration::from_secs(120);
 
 /// The binary under test, built by cargo for this test run.
 pub fn bikeloop_bin() -> PathBuf {
@@ -16,14 +23,6 @@ pub struct Run {
 }
 
 impl Run {
-    fn from_output(output: Output) -> Self {
-        Self {
-            code: output.status.code(),
-            stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
-            stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
-        }
-    }
-
     /// Panics with both streams when the exit code differs.
     pub fn expect_code(&self, code: i32) -> &Self {
         assert_eq!(
@@ -43,15 +42,47 @@ impl Run {
     }
 }
 
-/// Runs `bikeloop args...` with `dir` as the working directory.
+/// Runs `bikeloop args...` with `dir` as the working directory, killing it after [`DEADLINE`].
 pub fn bikeloop_in(dir: &Path, args: &[&str]) -> Run {
-    let output = Command::new(bikeloop_bin())
+    let mut child = Command::new(bikeloop_bin())
         .args(args)
         .current_dir(dir)
         .env_remove("RUST_LOG")
-        .output()
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
         .expect("spawn bikeloop");
-    Run::from_output(output)
+    // Drain both pipes on threads so a chatty child cannot block on a full pipe.
+    let mut stdout_pipe = child.stdout.take().expect("stdout pipe");
+    let mut stderr_pipe = child.stderr.take().expect("stderr pipe");
+    let stdout_reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = stdout_pipe.read_to_string(&mut text);
+        text
+    });
+    let stderr_reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = stderr_pipe.read_to_string(&mut text);
+        text
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait for bikeloop") {
+            break status;
+        }
+        if started.elapsed() > DEADLINE {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("bikeloop {args:?} did not finish within {DEADLINE:?}; killed");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    Run {
+        code: status.code(),
+        stdout: stdout_reader.join().expect("stdout reader"),
+        stderr: stderr_reader.join().expect("stderr reader"),
+    }
 }
 
 /// Runs `bikeloop args...` in a fresh temp dir.

@@ -229,7 +229,7 @@ fn replay_rejects_bad_flags_with_exit_2() {
         (vec!["--gate", "1.5"], "--gate"),
         (vec!["--init", "1,2"], "--init"),
         (vec!["--r-var", "-1"], "--r-var"),
-        (vec!["--r-var", "0.1,0.2"], "r_var"),
+        (vec!["--r-var", "0.1,0.2"], "--r-var has 2 values"),
         (vec!["--max-range", "0"], "--max-range"),
     ] {
         let mut args = vec!["replay", "d.mat"];
