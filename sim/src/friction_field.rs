@@ -1,0 +1,298 @@
+//! [`FrictionField`]: the floor's friction coefficient μ(x, y, t), which the world queries
+//! at every tyre contact point on every physics step.
+//!
+//! # Model
+//!
+//! ```text
+//! μ(p, t) = μ_base(p) · s_global · Π_{windows w with t ∈ [w.start, w.end)} w.scale
+//! μ_base(p) = μ of the last patch containing p, else the default μ
+//! ```
+//!
+//! Patches are boxes (centre, half extents, rotation) or simple polygons (even-odd rule, so
+//! concave outlines work). `s_global` is the hook [`crate::SimWorld::set_friction_scale`]
+//! drives; [`ScaleWindow`]s are the hook for scheduled faults ("floor μ × 0.2 from 30 s to
+//! 40 s"): both multiply the whole field.
+//!
+//! Deliberately absent: any per-axle or per-wheel μ (a wheel sees the μ under its contact
+//! point, nothing else), and the fault schedule itself, which belongs to the faults issue.
+
+use geometry::Point;
+
+use crate::config::{FrictionConfig, PatchConfig};
+
+/// A region of the floor with its own friction coefficient.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FrictionPatch {
+    /// A rotated rectangle.
+    Rectangle {
+        /// Centre in the world frame [m].
+        centre: Point,
+        /// Half length along the box's own x axis, half width [m].
+        half_extents_m: [f64; 2],
+        /// Rotation, counter-clockwise [rad].
+        angle_rad: f64,
+        /// Friction coefficient on the patch [-].
+        mu: f64,
+    },
+    /// A simple polygon (any winding; may be concave).
+    Polygon {
+        /// Vertices in the world frame [m].
+        vertices: Vec<Point>,
+        /// Friction coefficient on the patch [-].
+        mu: f64,
+    },
+}
+
+impl FrictionPatch {
+    /// The patch described by a validated [`PatchConfig`].
+    pub fn from_config(config: &PatchConfig) -> Self {
+        match (config.centre_m, config.half_extents_m) {
+            (Some(centre), Some(half_extents_m)) => FrictionPatch::Rectangle {
+                centre: Point::new(centre[0], centre[1]),
+                half_extents_m,
+                angle_rad: config.angle_deg.to_radians(),
+                mu: config.mu,
+            },
+            _ => FrictionPatch::Polygon {
+                vertices: config
+                    .vertices_m
+                    .iter()
+                    .map(|v| Point::new(v[0], v[1]))
+                    .collect(),
+                mu: config.mu,
+            },
+        }
+    }
+
+    /// The patch's friction coefficient.
+    pub fn mu(&self) -> f64 {
+        match self {
+            FrictionPatch::Rectangle { mu, .. } | FrictionPatch::Polygon { mu, .. } => *mu,
+        }
+    }
+
+    /// True when `point` lies on the patch (boundary included for rectangles).
+    pub fn contains(&self, point: Point) -> bool {
+        match self {
+            FrictionPatch::Rectangle {
+                centre,
+                half_extents_m,
+                angle_rad,
+                ..
+            } => {
+                let (sin, cos) = angle_rad.sin_cos();
+                let (dx, dy) = (point.x - centre.x, point.y - centre.y);
+                let x_in_patch = cos * dx + sin * dy;
+                let y_in_patch = -sin * dx + cos * dy;
+                x_in_patch.abs() <= half_extents_m[0] && y_in_patch.abs() <= half_extents_m[1]
+            }
+            FrictionPatch::Polygon { vertices, .. } => polygon_contains(vertices, point),
+        }
+    }
+}
+
+/// A time window [start_s, end_s) during which the whole field is multiplied by `scale`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaleWindow {
+    /// Window start, simulated time [s] (inclusive).
+    pub start_s: f64,
+    /// Window end, simulated time [s] (exclusive).
+    pub end_s: f64,
+    /// Multiplier on μ while the window is active [-], >= 0.
+    pub scale: f64,
+}
+
+/// The floor's friction coefficient as a function of position and time (see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrictionField {
+    default_mu: f64,
+    patches: Vec<FrictionPatch>,
+    global_scale: f64,
+    scale_windows: Vec<ScaleWindow>,
+}
+
+impl FrictionField {
+    /// A field with the same `mu` everywhere and no patches.
+    pub fn uniform(mu: f64) -> Self {
+        Self {
+            default_mu: mu,
+            patches: Vec::new(),
+            global_scale: 1.0,
+            scale_windows: Vec::new(),
+        }
+    }
+
+    /// The field described by a validated [`FrictionConfig`].
+    pub fn from_config(config: &FrictionConfig) -> Self {
+        let mut field = Self::uniform(config.default_mu);
+        field.patches = config
+            .patches
+            .iter()
+            .map(FrictionPatch::from_config)
+            .collect();
+        field
+    }
+
+    /// μ at `point` [m] at simulated time `time_s` [s]: the base μ times every active scale.
+    pub fn mu_at(&self, point: Point, time_s: f64) -> f64 {
+        self.base_mu_at(point) * self.scale_at(time_s)
+    }
+
+    /// μ at `point` without any scale: the last patch containing it, else the default.
+    pub fn base_mu_at(&self, point: Point) -> f64 {
+        self.patches
+            .iter()
+            .rev()
+            .find(|patch| patch.contains(point))
+            .map_or(self.default_mu, FrictionPatch::mu)
+    }
+
+    /// The product of the global scale and every window active at `time_s`.
+    pub fn scale_at(&self, time_s: f64) -> f64 {
+        self.scale_windows
+            .iter()
+            .filter(|w| time_s >= w.start_s && time_s < w.end_s)
+            .fold(self.global_scale, |scale, w| scale * w.scale)
+    }
+
+    /// Sets the global multiplier (1 = as configured). Callers validate it (finite, >= 0).
+    pub fn set_global_scale(&mut self, scale: f64) {
+        self.global_scale = scale;
+    }
+
+    /// The global multiplier.
+    pub fn global_scale(&self) -> f64 {
+        self.global_scale
+    }
+
+    /// Adds a scheduled scale window (callers validate it).
+    pub fn add_scale_window(&mut self, window: ScaleWindow) {
+        self.scale_windows.push(window);
+    }
+
+    /// The patches, in priority order (later wins).
+    pub fn patches(&self) -> &[FrictionPatch] {
+        &self.patches
+    }
+}
+
+/// Even-odd point-in-polygon test: count crossings of a ray from `point` towards +x.
+fn polygon_contains(vertices: &[Point], point: Point) -> bool {
+    let mut inside = false;
+    let n_vertices = vertices.len();
+    for i in 0..n_vertices {
+        let a = vertices[i];
+        let b = vertices[(i + 1) % n_vertices];
+        let straddles = (a.y > point.y) != (b.y > point.y);
+        if straddles {
+            let x_crossing = a.x + (point.y - a.y) * (b.x - a.x) / (b.y - a.y);
+            if point.x < x_crossing {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn l_shape() -> Vec<Point> {
+        // An L: the unit square [0,2]x[0,2] minus its top-right quarter [1,2]x[1,2].
+        vec![
+            Point::new(0.0, 0.0),
+            Point::new(2.0, 0.0),
+            Point::new(2.0, 1.0),
+            Point::new(1.0, 1.0),
+            Point::new(1.0, 2.0),
+            Point::new(0.0, 2.0),
+        ]
+    }
+
+    #[test]
+    fn default_mu_outside_every_patch() {
+        let config = FrictionConfig {
+            default_mu: 0.9,
+            patches: vec![PatchConfig::rectangle(
+                0.3,
+                Point::new(10.0, 0.0),
+                [2.0, 1.0],
+                0.0,
+            )],
+        };
+        let field = FrictionField::from_config(&config);
+        assert_eq!(field.mu_at(Point::new(0.0, 0.0), 0.0), 0.9);
+        assert_eq!(field.mu_at(Point::new(11.9, 0.9), 0.0), 0.3);
+        assert_eq!(field.mu_at(Point::new(12.1, 0.0), 0.0), 0.9);
+        assert_eq!(field.mu_at(Point::new(10.0, 1.1), 0.0), 0.9);
+    }
+
+    #[test]
+    fn rotated_rectangle_contains_its_rotated_corner_region() {
+        // A 4 x 0.5 (half extents 2, 0.25) box rotated by 90 degrees: long along world y.
+        let patch = FrictionPatch::from_config(&PatchConfig::rectangle(
+            0.1,
+            Point::new(0.0, 0.0),
+            [2.0, 0.25],
+            90.0,
+        ));
+        assert!(patch.contains(Point::new(0.0, 1.9)));
+        assert!(patch.contains(Point::new(0.2, -1.9)));
+        assert!(!patch.contains(Point::new(1.9, 0.0)));
+        assert!(!patch.contains(Point::new(0.3, 0.0)));
+    }
+
+    #[test]
+    fn concave_polygon_excludes_its_notch() {
+        for vertices in [l_shape(), l_shape().into_iter().rev().collect()] {
+            let patch = FrictionPatch::Polygon { vertices, mu: 0.2 };
+            assert!(patch.contains(Point::new(0.5, 0.5)));
+            assert!(patch.contains(Point::new(1.5, 0.5)));
+            assert!(patch.contains(Point::new(0.5, 1.5)));
+            assert!(!patch.contains(Point::new(1.5, 1.5)), "the notch");
+            assert!(!patch.contains(Point::new(-0.5, 0.5)));
+            assert!(!patch.contains(Point::new(2.5, 0.5)));
+        }
+    }
+
+    #[test]
+    fn later_patch_wins_where_patches_overlap() {
+        let config = FrictionConfig {
+            default_mu: 0.9,
+            patches: vec![
+                PatchConfig::rectangle(0.5, Point::new(0.0, 0.0), [10.0, 10.0], 0.0),
+                PatchConfig::polygon(0.1, &l_shape()),
+            ],
+        };
+        let field = FrictionField::from_config(&config);
+        assert_eq!(field.base_mu_at(Point::new(0.5, 0.5)), 0.1);
+        assert_eq!(field.base_mu_at(Point::new(1.5, 1.5)), 0.5);
+        assert_eq!(field.base_mu_at(Point::new(20.0, 0.0)), 0.9);
+    }
+
+    #[test]
+    fn scale_windows_are_half_open_and_multiply_with_the_global_scale() {
+        let mut field = FrictionField::uniform(0.8);
+        field.add_scale_window(ScaleWindow {
+            start_s: 1.0,
+            end_s: 2.0,
+            scale: 0.5,
+        });
+        field.add_scale_window(ScaleWindow {
+            start_s: 1.5,
+            end_s: 3.0,
+            scale: 0.5,
+        });
+        let p = Point::new(3.0, 4.0);
+        assert_eq!(field.mu_at(p, 0.999), 0.8);
+        assert_eq!(field.mu_at(p, 1.0), 0.4);
+        assert_eq!(field.mu_at(p, 1.5), 0.2);
+        assert_eq!(field.mu_at(p, 2.0), 0.4);
+        assert_eq!(field.mu_at(p, 3.0), 0.8);
+        field.set_global_scale(0.25);
+        assert_eq!(field.mu_at(p, 0.0), 0.2);
+        assert_eq!(field.mu_at(p, 1.6), 0.05);
+        assert_eq!(field.global_scale(), 0.25);
+    }
+}
