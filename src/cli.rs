@@ -23,6 +23,8 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run the mission closed loop (sim, EKF, planner, controller) and write summary.json.
+    Run(RunArgs),
     /// Plan the mission's Dubins path and print it leg by leg.
     Plan(PlanArgs),
     /// Validate scenario files: every key, type and range; exit 2 naming the first bad key.
@@ -41,6 +43,26 @@ pub enum Format {
     Table,
     /// One JSON document on stdout.
     Json,
+}
+
+/// `bikeloop run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML). Default: the built-in seed mission.
+    pub scenario: Option<PathBuf>,
+    /// Compose every core in this one process, in lockstep (the only mode until the
+    /// multi-process nodes land; accepted now so scripts keep working).
+    #[arg(long)]
+    pub in_process: bool,
+    /// Output folder for summary.json. Default: runs/<scenario name>/.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Do not write a Rerun recording (recordings arrive with the Rerun issue).
+    #[arg(long)]
+    pub no_record: bool,
+    /// Output format of the summary on stdout.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
 }
 
 /// `bikeloop plan`.

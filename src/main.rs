@@ -6,6 +6,7 @@
 mod cli;
 mod cmd;
 mod exit;
+mod mission;
 mod output;
 mod scenario;
 
@@ -26,6 +27,7 @@ fn main() -> ExitCode {
 
 fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
+        cli::Command::Run(args) => cmd::run::run(&args),
         cli::Command::Plan(args) => cmd::plan::run(&args),
         cli::Command::Check(args) => cmd::check::run(&args),
         cli::Command::Scenario(args) => cmd::scenario::run(&args),

@@ -1,6 +1,6 @@
 //! The scenario file: one TOML document per mission, composed of the sections the
 //! member crates own (`[mission]` and `[planner]` from `planner`, `[controller]` from
-//! `controller`, `[estimator]` from `estimator`).
+//! `controller`, `[estimator]` from `estimator`, `[sim]` from `sim`).
 //!
 //! This module only reads, composes and validates. Every unknown key is an error
 //! (`deny_unknown_fields` on every section), and every validation error names the key.
@@ -31,6 +31,10 @@ pub struct Scenario {
     /// EKF settings.
     #[serde(default)]
     pub estimator: estimator::EstimatorConfig,
+    /// The simulated world: rates, vehicle, friction, landmarks, walls, sensors.
+    /// Default: the seed world (six landmarks around the seed route).
+    #[serde(default)]
+    pub sim: sim::SimConfig,
 }
 
 /// Where a scenario came from, for messages.
@@ -148,6 +152,7 @@ impl Scenario {
         self.planner.validate().map_err(|e| e.to_string())?;
         self.controller.validate().map_err(|e| e.to_string())?;
         self.estimator.validate().map_err(|e| e.to_string())?;
+        self.sim.validate().map_err(|e| e.to_string())?;
         Ok(())
     }
 

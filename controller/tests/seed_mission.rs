@@ -27,6 +27,7 @@ fn seed_mission() -> MissionConfig {
             pose(50.0, 0.0, -180.0),
         ],
         speed: 5.0,
+        waypoint_radius: 1.0,
     }
 }
 

@@ -39,6 +39,14 @@ pub struct MissionConfig {
     pub waypoints: Vec<PoseConfig>,
     /// Cruise speed [m/s], > 0.
     pub speed: f64,
+    /// A waypoint counts as reached when the robot passes within this distance of it
+    /// [m], > 0. Default 1 m.
+    #[serde(default = "default_waypoint_radius")]
+    pub waypoint_radius: f64,
+}
+
+fn default_waypoint_radius() -> f64 {
+    1.0
 }
 
 /// The `[planner]` section.
@@ -126,6 +134,12 @@ impl MissionConfig {
             return Err(ConfigError::NotPositive {
                 key: "mission.speed".to_owned(),
                 value: self.speed,
+            });
+        }
+        if !(self.waypoint_radius.is_finite() && self.waypoint_radius > 0.0) {
+            return Err(ConfigError::NotPositive {
+                key: "mission.waypoint_radius".to_owned(),
+                value: self.waypoint_radius,
             });
         }
         if self.speed > MAX_SPEED_MPS {

@@ -3,4 +3,5 @@
 pub mod check;
 pub mod plan;
 pub mod replay;
+pub mod run;
 pub mod scenario;

@@ -9,3 +9,4 @@ mod check;
 mod output;
 mod plan;
 mod replay;
+mod run;

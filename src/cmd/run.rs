@@ -1,0 +1,137 @@
+//! `bikeloop run [FILE]`: the mission closed loop, then `summary.json` in the output folder.
+//!
+//! Today every run is in-process (`mission::run_in_process`); the multi-process launcher
+//! and the Rerun recording come with their issues. Exit 0 when every waypoint was reached,
+//! 1 when the mission failed, 2 for bad input.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context;
+use serde::Serialize;
+
+use crate::cli::{Format, RunArgs};
+use crate::exit::{self, Internal};
+use crate::mission::{EndReason, MissionOutcome, run_in_process};
+use crate::output::print_stdout;
+use crate::scenario::Scenario;
+
+/// Runs `bikeloop run`.
+pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
+    let (scenario, source) = Scenario::load_or_seed(args.scenario.as_deref())?;
+    for warning in scenario.warnings() {
+        eprintln!("warning: {warning}");
+    }
+    if !args.in_process {
+        eprintln!("note: multi-process runs are not implemented yet; running in-process");
+    }
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
+    std::fs::create_dir_all(&out_dir)
+        .with_context(|| format!("cannot create the output folder {}", out_dir.display()))?;
+
+    let started = Instant::now();
+    let outcome = run_in_process(&scenario).with_context(|| format!("running {source}"))?;
+    let wall_time_s = started.elapsed().as_secs_f64();
+
+    let summary = Summary {
+        scenario: scenario.name.clone(),
+        seed: scenario.seed,
+        mode: "in-process",
+        completed: outcome.end_reason == EndReason::Completed,
+        wall_time_s,
+        real_time_factor: outcome.sim_time_s / wall_time_s.max(f64::MIN_POSITIVE),
+        outcome: &outcome,
+    };
+    let json = serde_json::to_string_pretty(&summary)?;
+    let summary_path = out_dir.join("summary.json");
+    std::fs::write(&summary_path, format!("{json}\n"))
+        .map_err(|err| Internal(format!("cannot write {}: {err}", summary_path.display())))?;
+    match args.format {
+        Format::Json => print_stdout(&format!("{json}\n"))?,
+        Format::Table => print_stdout(&summary.table(&summary_path))?,
+    }
+    Ok(if summary.completed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(exit::MISSION_FAILED)
+    })
+}
+
+/// `summary.json`.
+#[derive(Debug, Serialize)]
+struct Summary<'a> {
+    scenario: String,
+    seed: u64,
+    mode: &'static str,
+    completed: bool,
+    wall_time_s: f64,
+    real_time_factor: f64,
+    #[serde(flatten)]
+    outcome: &'a MissionOutcome,
+}
+
+impl Summary<'_> {
+    fn table(&self, path: &std::path::Path) -> String {
+        use std::fmt::Write as _;
+        let o = self.outcome;
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "mission `{}` (seed {}, {}): {} - {} of {} waypoints in {:.2} s sim time",
+            self.scenario,
+            self.seed,
+            self.mode,
+            if self.completed {
+                "completed"
+            } else {
+                "FAILED"
+            },
+            o.waypoints_reached,
+            o.waypoints_total,
+            o.sim_time_s
+        );
+        let _ = writeln!(out, "  ended: {:?}", o.end_reason);
+        for w in &o.waypoints {
+            let _ = writeln!(
+                out,
+                "  waypoint {}: t {:.2} s, position error {:.3} m, heading error {:.2} deg",
+                w.waypoint, w.time_s, w.position_error_m, w.heading_error_deg
+            );
+        }
+        let e = &o.estimator;
+        let _ = writeln!(
+            out,
+            "  EKF: RMSE x {:.3} m, y {:.3} m, heading {:.4} rad; max position error {:.3} m; NEES {:.2}, NIS {:.2}; {} updates, {} gated",
+            e.rmse_x_m,
+            e.rmse_y_m,
+            e.rmse_heading_rad,
+            e.max_position_error_m,
+            e.nees_mean,
+            e.nis_mean,
+            e.updates,
+            e.gated
+        );
+        let c = &o.controller;
+        let _ = writeln!(
+            out,
+            "  tracking (true pose): cross-track RMS {:.3} m, max {:.3} m; control effort {:.1}",
+            c.cte_rms_m, c.cte_max_m, c.control_effort
+        );
+        let _ = writeln!(
+            out,
+            "  dead reckoning from the same odometry: final error {:.3} m",
+            o.odometry_only_final_error_m
+        );
+        let _ = writeln!(
+            out,
+            "  wall time {:.3} s, {:.0}x real time; trajectory hash {}",
+            self.wall_time_s, self.real_time_factor, o.trajectory_hash
+        );
+        let _ = writeln!(out, "  wrote {}", path.display());
+        out
+    }
+}

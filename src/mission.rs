@@ -1,0 +1,350 @@
+//! The whole mission in one process: the sim, estimator, planner and controller cores
+//! composed in lockstep. No IO, no clock: the caller measures wall time and writes files.
+//!
+//! Each physics step the sim advances 1/`physics_rate_hz`; at every control tick
+//! (`control_rate_hz`) the runner hands the odometry of the period just ended (and a lidar
+//! scan when one is due) to the EKF, the estimate to the path follower, and the follower's
+//! command back to the sim. The follower sees only the estimate; the truth is used only
+//! for scoring (a second follower on the truth measures the real cross-track error).
+
+use estimator::{Ekf, Landmark, LandmarkObservation, Odometry};
+use geometry::{Point, Pose, wrap_angle};
+use planner::MissionPlan;
+use serde::Serialize;
+use sim::{DriveCommand, SimWorld};
+
+use crate::scenario::Scenario;
+
+/// How long the robot may stand still (true speed below [`STUCK_SPEED_MPS`]) before the run
+/// counts as stuck [s].
+const STUCK_AFTER_S: f64 = 5.0;
+/// Speed below which the robot counts as standing still [m/s].
+const STUCK_SPEED_MPS: f64 = 0.05;
+
+/// Why a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    /// Every waypoint was reached in order.
+    Completed,
+    /// The follower reached the end of the path without reaching every waypoint.
+    PathEnded,
+    /// `sim.time_limit_s` passed.
+    TimeLimit,
+    /// The robot stood still for too long.
+    Stuck,
+}
+
+/// Estimator figures of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct EstimatorSummary {
+    /// RMSE of x over control ticks [m].
+    pub rmse_x_m: f64,
+    /// RMSE of y [m].
+    pub rmse_y_m: f64,
+    /// RMSE of the wrapped heading error [rad].
+    pub rmse_heading_rad: f64,
+    /// Largest position error [m].
+    pub max_position_error_m: f64,
+    /// Mean NEES (3 for a consistent filter).
+    pub nees_mean: f64,
+    /// Mean NIS of accepted observations (2 for a consistent filter).
+    pub nis_mean: f64,
+    /// Observations rejected by the gate.
+    pub gated: u64,
+    /// Observations accepted.
+    pub updates: u64,
+}
+
+/// Controller figures of a run, measured on the true pose.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerSummary {
+    /// RMS of the true cross-track error [m].
+    pub cte_rms_m: f64,
+    /// Largest |true cross-track error| [m].
+    pub cte_max_m: f64,
+    /// Integral of the applied lateral acceleration squared, ∫(v ω)² dt.
+    pub control_effort: f64,
+}
+
+/// One waypoint passage.
+#[derive(Debug, Clone, Serialize)]
+pub struct WaypointReached {
+    /// 1-based waypoint number.
+    pub waypoint: usize,
+    /// Sim time of the passage [s].
+    pub time_s: f64,
+    /// Closest distance of the true pose to the waypoint [m].
+    pub position_error_m: f64,
+    /// True heading minus the waypoint heading at the closest approach, wrapped [deg].
+    pub heading_error_deg: f64,
+}
+
+/// Everything a run measured; `bikeloop run` adds the wall time and writes it as `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct MissionOutcome {
+    /// Why the run ended.
+    pub end_reason: EndReason,
+    /// Waypoints reached, in order.
+    pub waypoints_reached: usize,
+    /// Waypoints in the mission.
+    pub waypoints_total: usize,
+    /// Each passage.
+    pub waypoints: Vec<WaypointReached>,
+    /// Sim time at the end [s].
+    pub sim_time_s: f64,
+    /// Physics steps run.
+    pub ticks: u64,
+    /// FNV-1a 64 over the bits of the true pose (x, y, heading) after every physics step.
+    pub trajectory_hash: String,
+    /// Estimator figures.
+    pub estimator: EstimatorSummary,
+    /// Controller figures.
+    pub controller: ControllerSummary,
+    /// Final position error of dead reckoning from the same odometry [m].
+    pub odometry_only_final_error_m: f64,
+}
+
+/// Runs the scenario's mission to its end in lockstep.
+pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
+    let plan = MissionPlan::plan(&scenario.mission, &scenario.planner)?;
+    let path = plan.path();
+    let start = scenario.mission.start.to_pose();
+    let waypoints: Vec<Pose> = scenario
+        .mission
+        .waypoints
+        .iter()
+        .map(|w| w.to_pose())
+        .collect();
+    let speed_mps = scenario.mission.speed;
+
+    let mut world = SimWorld::new(&scenario.sim, start, scenario.seed)?;
+    let noise = scenario
+        .estimator
+        .landmark_noise(scenario.sim.landmarks.len())?;
+    let landmarks: Vec<Landmark> = scenario
+        .sim
+        .landmarks
+        .iter()
+        .zip(noise)
+        .enumerate()
+        .map(|(j, (l, (range_var, bearing_var)))| Landmark {
+            id: j + 1,
+            position: Point::new(l.x, l.y),
+            range_var,
+            bearing_var,
+        })
+        .collect();
+    let mut ekf = Ekf::new(
+        start,
+        scenario.estimator.initial_covariance_matrix(),
+        scenario.estimator.ekf_params(),
+    );
+    let mut follower = controller::PathFollower::new(path.clone(), &scenario.controller)?;
+    // Scoring only: the same follower logic on the truth gives the true cross-track error.
+    let mut truth_follower = controller::PathFollower::new(path, &scenario.controller)?;
+
+    let control_dt_s = 1.0 / scenario.sim.control_rate_hz;
+    let mut dead_reckoning = start;
+    let mut hash = Fnv1a::new();
+    let mut scores = Scores::default();
+    let mut next_waypoint = 0usize;
+    let mut closest: Option<(f64, Pose, f64)> = None; // (distance, pose, time) to the next waypoint
+    let mut reached = Vec::new();
+    let mut still_since_s: Option<f64> = None;
+
+    let end_reason = loop {
+        let truth = world.ground_truth();
+        if world.is_control_tick() {
+            let odometry = world.read_odometry();
+            let odometry = Odometry {
+                v_mps: odometry.v_mps,
+                omega_radps: odometry.omega_radps,
+            };
+            if world.tick() > 0 {
+                ekf.predict(&odometry, control_dt_s);
+                let state = nalgebra::Vector3::new(
+                    dead_reckoning.x,
+                    dead_reckoning.y,
+                    dead_reckoning.heading,
+                );
+                let next = estimator::motion_model(&state, &odometry, control_dt_s);
+                dead_reckoning = Pose::new(next[0], next[1], next[2]);
+            }
+            if world.is_scan_tick() {
+                let scan = world.scan_lidar();
+                for reading in &scan.observations {
+                    let Some(landmark) = landmarks.get(reading.landmark_id.wrapping_sub(1)) else {
+                        continue;
+                    };
+                    let observation = LandmarkObservation {
+                        landmark_id: reading.landmark_id,
+                        range_m: reading.range_m,
+                        bearing_rad: reading.bearing_rad,
+                    };
+                    if let estimator::CorrectionOutcome::Accepted { nis } =
+                        ekf.correct(&observation, landmark)
+                    {
+                        scores.nis_sum += nis;
+                        scores.nis_count += 1;
+                    }
+                }
+            }
+            let estimate = ekf.pose();
+            scores.record_estimate(estimate, &ekf.covariance(), truth.pose);
+            let guidance = follower.update(estimate, speed_mps);
+            let truth_guidance = truth_follower.update(truth.pose, speed_mps);
+            scores.record_tracking(
+                truth_guidance.cross_track_m,
+                &guidance.command,
+                control_dt_s,
+            );
+            world.set_command(DriveCommand {
+                v_mps: guidance.command.v_mps,
+                omega_radps: guidance.command.omega_radps,
+            });
+
+            // Waypoints: reached within the radius, in order; the passage is the closest approach.
+            if let Some(waypoint) = waypoints.get(next_waypoint) {
+                let distance = truth.pose.position().distance_to(waypoint.position());
+                if distance <= scenario.mission.waypoint_radius {
+                    if closest.is_none_or(|(d, _, _)| distance < d) {
+                        closest = Some((distance, truth.pose, truth.time_s));
+                    }
+                } else if let Some((d, pose, time_s)) = closest.take() {
+                    reached.push(WaypointReached {
+                        waypoint: next_waypoint + 1,
+                        time_s,
+                        position_error_m: d,
+                        heading_error_deg: wrap_angle(pose.heading - waypoint.heading).to_degrees(),
+                    });
+                    next_waypoint += 1;
+                }
+            }
+            if next_waypoint == waypoints.len() {
+                break EndReason::Completed;
+            }
+            if guidance.finished && closest.is_none() {
+                break EndReason::PathEnded;
+            }
+            let speed = truth.velocity.x_mps.hypot(truth.velocity.y_mps);
+            if speed < STUCK_SPEED_MPS && world.time_s() > 1.0 {
+                let since = *still_since_s.get_or_insert(world.time_s());
+                if world.time_s() - since > STUCK_AFTER_S {
+                    break EndReason::Stuck;
+                }
+            } else {
+                still_since_s = None;
+            }
+        }
+        if world.time_s() >= scenario.sim.time_limit_s {
+            break EndReason::TimeLimit;
+        }
+        world.step();
+        let pose = world.ground_truth().pose;
+        hash.write_f64(pose.x);
+        hash.write_f64(pose.y);
+        hash.write_f64(pose.heading);
+    };
+
+    let truth = world.ground_truth();
+    let stats = ekf.stats();
+    Ok(MissionOutcome {
+        end_reason,
+        waypoints_reached: reached.len(),
+        waypoints_total: waypoints.len(),
+        waypoints: reached,
+        sim_time_s: world.time_s(),
+        ticks: world.tick(),
+        trajectory_hash: format!("{:016x}", hash.finish()),
+        estimator: EstimatorSummary {
+            rmse_x_m: scores.rms(scores.err_x_sq),
+            rmse_y_m: scores.rms(scores.err_y_sq),
+            rmse_heading_rad: scores.rms(scores.err_heading_sq),
+            max_position_error_m: scores.max_position_error_m,
+            nees_mean: scores.nees_sum / scores.nees_count.max(1) as f64,
+            nis_mean: scores.nis_sum / scores.nis_count.max(1) as f64,
+            gated: stats.gated,
+            updates: stats.updates,
+        },
+        controller: ControllerSummary {
+            cte_rms_m: (scores.cte_sq_dt / scores.tracked_s.max(f64::MIN_POSITIVE)).sqrt(),
+            cte_max_m: scores.cte_max_m,
+            control_effort: scores.effort,
+        },
+        odometry_only_final_error_m: dead_reckoning.position().distance_to(truth.pose.position()),
+    })
+}
+
+/// Running sums for the summary.
+#[derive(Default)]
+struct Scores {
+    err_x_sq: f64,
+    err_y_sq: f64,
+    err_heading_sq: f64,
+    n_estimates: u64,
+    max_position_error_m: f64,
+    nees_sum: f64,
+    nees_count: u64,
+    nis_sum: f64,
+    nis_count: u64,
+    cte_sq_dt: f64,
+    cte_max_m: f64,
+    tracked_s: f64,
+    effort: f64,
+}
+
+impl Scores {
+    fn record_estimate(
+        &mut self,
+        estimate: Pose,
+        covariance: &nalgebra::Matrix3<f64>,
+        truth: Pose,
+    ) {
+        let (ex, ey) = (estimate.x - truth.x, estimate.y - truth.y);
+        let eh = wrap_angle(estimate.heading - truth.heading);
+        self.err_x_sq += ex * ex;
+        self.err_y_sq += ey * ey;
+        self.err_heading_sq += eh * eh;
+        self.n_estimates += 1;
+        self.max_position_error_m = self.max_position_error_m.max(ex.hypot(ey));
+        if let Some(nees) = estimator::nees(estimate, covariance, truth) {
+            self.nees_sum += nees;
+            self.nees_count += 1;
+        }
+    }
+
+    fn record_tracking(&mut self, cross_track_m: f64, command: &controller::Command, dt_s: f64) {
+        if cross_track_m.is_finite() {
+            self.cte_sq_dt += cross_track_m * cross_track_m * dt_s;
+            self.cte_max_m = self.cte_max_m.max(cross_track_m.abs());
+            self.tracked_s += dt_s;
+        }
+        let lateral_accel = command.v_mps * command.omega_radps;
+        self.effort += lateral_accel * lateral_accel * dt_s;
+    }
+
+    fn rms(&self, sum_sq: f64) -> f64 {
+        (sum_sq / self.n_estimates.max(1) as f64).sqrt()
+    }
+}
+
+/// FNV-1a, 64 bit: a tiny, stable hash for the trajectory fingerprint.
+struct Fnv1a(u64);
+
+impl Fnv1a {
+    fn new() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+
+    fn write_f64(&mut self, value: f64) {
+        for byte in value.to_bits().to_le_bytes() {
+            self.0 ^= u64::from(byte);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}

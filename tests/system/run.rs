@@ -1,0 +1,100 @@
+//! `bikeloop run`: the seed mission closed loop in one process.
+
+use crate::harness::bikeloop_in;
+
+fn run_json(dir: &std::path::Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["run", "--in-process", "--no-record", "--format", "json"];
+    args.extend(extra);
+    let run = bikeloop_in(dir, &args);
+    run.expect_code(0);
+    run.json()
+}
+
+#[test]
+fn run_seed_mission_in_process_completes_and_writes_summary_json() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let stdout = run_json(dir.path(), &[]);
+    let written: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("runs/seed/summary.json")).expect("summary.json"),
+    )
+    .expect("json");
+    assert_eq!(stdout, written);
+    for key in [
+        "scenario",
+        "seed",
+        "mode",
+        "completed",
+        "waypoints_reached",
+        "waypoints_total",
+        "sim_time_s",
+        "wall_time_s",
+        "real_time_factor",
+        "trajectory_hash",
+        "estimator",
+        "controller",
+        "odometry_only_final_error_m",
+    ] {
+        assert!(
+            written.get(key).is_some(),
+            "summary.json lacks {key}: {written}"
+        );
+    }
+    assert_eq!(written["mode"], "in-process");
+    assert_eq!(written["completed"], true);
+    assert_eq!(written["waypoints_reached"], 5);
+    for key in [
+        "rmse_x_m",
+        "rmse_y_m",
+        "rmse_heading_rad",
+        "max_position_error_m",
+        "nees_mean",
+        "nis_mean",
+    ] {
+        assert!(written["estimator"][key].is_f64(), "estimator.{key}");
+    }
+    // The EKF must beat dead reckoning from the same odometry by a wide margin.
+    let ekf_max = written["estimator"]["max_position_error_m"]
+        .as_f64()
+        .expect("max");
+    let dead_reckoning = written["odometry_only_final_error_m"].as_f64().expect("dr");
+    assert!(
+        ekf_max < 1.0 && dead_reckoning > 5.0 * ekf_max,
+        "EKF {ekf_max} m vs dead reckoning {dead_reckoning} m"
+    );
+    assert!(written["controller"]["cte_rms_m"].as_f64().expect("cte") < 0.5);
+}
+
+#[test]
+fn run_same_scenario_and_seed_gives_the_same_trajectory_hash() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let first = run_json(dir.path(), &["--out", "a"]);
+    let second = run_json(dir.path(), &["--out", "b"]);
+    assert_eq!(first["trajectory_hash"], second["trajectory_hash"]);
+    assert_eq!(first["estimator"], second["estimator"]);
+
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"]);
+    std::fs::write(
+        dir.path().join("seed2.toml"),
+        printed.stdout.replacen("seed = 1", "seed = 2", 1),
+    )
+    .expect("write");
+    let other = run_json(dir.path(), &["seed2.toml", "--out", "c"]);
+    assert_ne!(
+        first["trajectory_hash"], other["trajectory_hash"],
+        "the seed must matter"
+    );
+}
+
+#[test]
+fn run_with_a_bad_sim_section_exits_2_naming_the_key() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"]);
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        format!("{}\n[sim.lidar]\nbeams = 0\n", printed.stdout),
+    )
+    .expect("write");
+    let run = bikeloop_in(dir.path(), &["run", "bad.toml"]);
+    run.expect_code(2);
+    assert!(run.stderr.contains("sim.lidar.beams"), "{}", run.stderr);
+}
