@@ -186,6 +186,12 @@ pub enum ConfigError {
         /// How many landmarks the map has.
         n_landmarks: usize,
     },
+    /// The dataset's map is empty, so there is nothing to localise against.
+    #[error(
+        "the dataset has 0 landmarks (`l` is empty and `r`, `b` have 0 columns); \
+         the replay needs at least one landmark"
+    )]
+    NoLandmarks,
 }
 
 /// `value` must be a finite variance > 0.

@@ -2,8 +2,10 @@
 //! variances a file may carry ([`DatasetNoise`]) and [`DatasetError`].
 //!
 //! This is the one place in the crate that reads files (MAT v5, compressed or not,
-//! through the `matfile` crate). It checks names, shapes and values and reports the
-//! variable and file at fault; it does not run the filter (see [`crate::replay`](mod@crate::replay)).
+//! through the `matfile` crate, guarded by a structural walk of the file that turns
+//! truncated and crafted files into errors instead of missing variables or panics).
+//! It checks names, shapes and values and reports the variable and file at fault; it
+//! does not run the filter (see [`crate::replay`](mod@crate::replay)).
 //!
 //! Variables (the seed's names; MATLAB `load a; load b` semantics: several files are
 //! merged and a later file's variable replaces an earlier one of the same name):
@@ -24,10 +26,12 @@
 //! so they can be looked up in the file directly. Other variables are ignored.
 
 use std::collections::BTreeMap;
+use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 
 use geometry::{Point, Pose};
 
+use crate::mat_scan::{self, Problem};
 use crate::mat5::MatVariable;
 
 /// Variables a replay cannot do without.
@@ -70,20 +74,51 @@ pub enum DatasetError {
     #[error("no dataset file given; the replay needs t, v, om, r, b, l")]
     NoFiles,
     /// A file could not be read.
-    #[error("cannot read {file}: {source}")]
+    #[error("cannot read {file}")]
     Io {
         /// The file.
         file: PathBuf,
         /// The IO error.
         source: std::io::Error,
     },
-    /// A file is not a MAT v5 file the reader understands.
-    #[error("cannot parse {file} as a MAT v5 file: {source}")]
+    /// A file is not a MAT v5 file the reader understands (e.g. not a MAT file at all,
+    /// or a v7.3/HDF5 one).
+    #[error("{file} {hint}")]
     Parse {
         /// The file.
         file: PathBuf,
+        /// What the file looks like and what to do, e.g. "is not a readable MATLAB
+        /// v5/v7 .mat file (v7.3/HDF5 files are not supported: save with -v7)".
+        hint: String,
         /// The parser's error.
         source: matfile::Error,
+    },
+    /// A file ends inside one of its variables (a cut-off copy or download).
+    #[error(
+        "{file} is truncated: it ends inside variable number {variable} (its element starts at \
+         byte {offset} and needs {needed} bytes, but only {available} remain); copy or save the \
+         file again"
+    )]
+    Truncated {
+        /// The file.
+        file: PathBuf,
+        /// 1-based number of the variable (top-level element) the file ends in.
+        variable: usize,
+        /// Byte offset of that element.
+        offset: u64,
+        /// Bytes the element needs from `offset`.
+        needed: u64,
+        /// Bytes the file has from `offset`.
+        available: u64,
+    },
+    /// A file's structure is impossible (damaged, or crafted: negative or overflowing
+    /// dimensions, sizes that do not fit, or a failure inside the MAT reader).
+    #[error("{file} is a damaged or crafted .mat file: {message}")]
+    Corrupt {
+        /// The file.
+        file: PathBuf,
+        /// What is wrong, naming the variable where known.
+        message: String,
     },
     /// A required variable is in none of the files.
     #[error("variable `{variable}` not found in {files}; the replay needs t, v, om, r, b, l")]
@@ -172,13 +207,8 @@ impl Dataset {
                 file: path.to_path_buf(),
                 source,
             })?;
-            let file = matfile::MatFile::parse(bytes.as_slice()).map_err(|source| {
-                DatasetError::Parse {
-                    file: path.to_path_buf(),
-                    source,
-                }
-            })?;
-            variables.insert_file(&path.display().to_string(), &file)?;
+            let file = parse_mat(path, &bytes)?;
+            variables.insert_file(path, &file)?;
         }
         Self::from_variables_set(variables)
     }
@@ -365,6 +395,17 @@ impl Dataset {
             .copied()
             .unwrap_or(false)
             .then(|| truth.poses[k])
+    }
+
+    /// True when the dataset has ground truth that is valid at one sample at least.
+    pub fn has_valid_truth(&self) -> bool {
+        self.first_valid_truth().is_some()
+    }
+
+    /// The true pose at the first sample where the truth is valid; `None` without
+    /// truth or when `true_valid` is 0 everywhere (then a replay needs a start pose).
+    pub fn first_valid_truth(&self) -> Option<Pose> {
+        (0..self.n_samples()).find_map(|k| self.truth(k))
     }
 
     /// Lidar offset `d` from the file \[m\], if given.
@@ -584,31 +625,45 @@ impl Variables {
         self.by_name.insert(name, variable);
     }
 
-    fn insert_file(&mut self, file: &str, mat: &matfile::MatFile) -> Result<(), DatasetError> {
-        self.origins.push(file.to_owned());
+    fn insert_file(&mut self, path: &Path, mat: &matfile::MatFile) -> Result<(), DatasetError> {
+        let file = path.display().to_string();
+        self.origins.push(file.clone());
         for array in mat.arrays() {
             let unsupported = |what: String| DatasetError::Unsupported {
                 variable: array.name().to_owned(),
-                file: file.to_owned(),
+                file: file.clone(),
                 what,
             };
             let size = array.size();
+            // The reader turns each i32 dimension into a usize with `as`: a negative one
+            // comes back above i32::MAX, and `as i32` recovers what the file says.
+            let declared: Vec<String> = size.iter().map(|&d| (d as i32).to_string()).collect();
+            let declared = declared.join("x");
+            if size.iter().any(|&d| i32::try_from(d).is_err()) {
+                return Err(DatasetError::Corrupt {
+                    file: path.to_path_buf(),
+                    message: format!(
+                        "variable `{}` declares dimensions {declared}; a dimension cannot be negative",
+                        array.name()
+                    ),
+                });
+            }
             if size.len() != 2 {
-                let dims: Vec<String> = size.iter().map(|d| d.to_string()).collect();
                 return Err(unsupported(format!(
-                    "{}-dimensional ({})",
-                    size.len(),
-                    dims.join("x")
+                    "{}-dimensional ({declared})",
+                    size.len()
                 )));
             }
             let data = real_f64(array.data()).ok_or_else(|| unsupported("complex".to_owned()))?;
-            if data.len() != size[0] * size[1] {
-                return Err(unsupported(format!(
-                    "{}x{} with {} values (corrupt)",
-                    size[0],
-                    size[1],
-                    data.len()
-                )));
+            if size[0].checked_mul(size[1]) != Some(data.len()) {
+                return Err(DatasetError::Corrupt {
+                    file: path.to_path_buf(),
+                    message: format!(
+                        "variable `{}` declares dimensions {declared} but holds {} values",
+                        array.name(),
+                        data.len()
+                    ),
+                });
             }
             self.insert(
                 array.name().to_owned(),
@@ -616,7 +671,7 @@ impl Variables {
                     rows: size[0],
                     cols: size[1],
                     data,
-                    file: file.to_owned(),
+                    file: file.clone(),
                 },
             );
         }
@@ -780,6 +835,77 @@ fn check_value(
         });
     }
     Ok(())
+}
+
+/// `bytes` of `path` through the `matfile` reader, guarded: the structure is walked
+/// first ([`crate::mat_scan`]: truncation, impossible sizes and dimensions of
+/// uncompressed variables), and a panic of the reader itself (reachable through
+/// crafted compressed variables, which the walk cannot open) becomes
+/// [`DatasetError::Corrupt`]. The default panic hook still prints the reader's panic
+/// message to stderr in that case.
+fn parse_mat(path: &Path, bytes: &[u8]) -> Result<matfile::MatFile, DatasetError> {
+    mat_scan::scan(bytes).map_err(|problem| match problem {
+        Problem::Truncated {
+            element,
+            offset,
+            needed,
+            available,
+        } => DatasetError::Truncated {
+            file: path.to_path_buf(),
+            variable: element,
+            offset,
+            needed,
+            available,
+        },
+        Problem::Corrupt(message) => DatasetError::Corrupt {
+            file: path.to_path_buf(),
+            message,
+        },
+    })?;
+    let parsed = std::panic::catch_unwind(AssertUnwindSafe(|| matfile::MatFile::parse(bytes)));
+    match parsed {
+        Ok(Ok(file)) => Ok(file),
+        Ok(Err(source)) => Err(DatasetError::Parse {
+            file: path.to_path_buf(),
+            hint: parse_hint(bytes).to_owned(),
+            source,
+        }),
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_owned())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "no message".to_owned());
+            Err(DatasetError::Corrupt {
+                file: path.to_path_buf(),
+                message: format!(
+                    "the MAT reader failed on it ({what}); a size or dimension in it is impossible"
+                ),
+            })
+        }
+    }
+}
+
+/// What a file the reader rejects looks like, for [`DatasetError::Parse`].
+fn parse_hint(bytes: &[u8]) -> &'static str {
+    const V73: &str = "is a MATLAB v7.3 (HDF5) .mat file, which is not supported: \
+                       save it as a v5/v7 MAT file (MATLAB: save(..., '-v7'))";
+    const OTHER: &str = "is not a readable MATLAB v5/v7 .mat file \
+                         (v7.3/HDF5 files are not supported: save with -v7)";
+    const EMPTY: &str = "is empty, not a MATLAB v5/v7 .mat file \
+                         (v7.3/HDF5 files are not supported either: save with -v7)";
+    const HDF5_SIGNATURE: &[u8] = b"\x89HDF\r\n\x1a\n";
+    if bytes.is_empty() {
+        return EMPTY;
+    }
+    let says_v73 = bytes.starts_with(b"MATLAB 7.3");
+    let hdf5_at_512 = bytes.get(512..520) == Some(HDF5_SIGNATURE);
+    let version_2 = bytes.get(124..126) == Some(&[0x00, 0x02][..]);
+    if says_v73 || hdf5_at_512 || version_2 || bytes.starts_with(HDF5_SIGNATURE) {
+        V73
+    } else {
+        OTHER
+    }
 }
 
 /// The real part of any numeric class as `f64`; `None` for complex data.

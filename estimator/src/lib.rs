@@ -6,7 +6,8 @@
 //!   correction with a lidar offset, Joseph form, chi-square gating, NIS/NEES);
 //! - [`config`]: the scenario's `[estimator]` section;
 //! - [`dataset`]: recorded runs in the seed's `.mat` layout (`t, v, om, r, b, l`, …);
-//! - [`mat5`]: a small MAT v5 writer for fixtures and converted logs;
+//! - [`mat5`]: a small MAT v5 writer for fixtures and converted logs (and, privately,
+//!   a structural check of MAT files run before the `matfile` reader);
 //! - [`replay`](mod@replay): the offline replay of a dataset through the filter, with metrics.
 //!
 //! It knows nothing of IPC, logging, or files other than `.mat` datasets; it reads
@@ -17,6 +18,7 @@ pub mod config;
 pub mod dataset;
 pub mod ekf;
 pub mod mat5;
+mod mat_scan;
 pub mod replay;
 
 pub use config::{ConfigError, EstimatorConfig, PerLandmark};

@@ -51,8 +51,10 @@ use crate::ekf::{
 /// Everything a replay needs besides the dataset.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayConfig {
-    /// Start pose; `None` starts at the first valid true pose of the dataset (an
-    /// error when it has none: the caller then passes e.g. the scenario's start).
+    /// Start pose; `None` starts at the first valid true pose of the dataset
+    /// ([`Dataset::first_valid_truth`]); that is [`ReplayError::NoInitialPose`] when it
+    /// has none, so a caller checks [`Dataset::has_valid_truth`] and passes e.g. the
+    /// scenario's start instead.
     pub initial_pose: Option<Pose>,
     /// P0, symmetric positive definite.
     pub initial_covariance: Matrix3<f64>,
@@ -121,12 +123,16 @@ impl ResolvedNoise {
     /// Picks each variance by precedence: flags, then the dataset's variables, then
     /// the scenario; records where each came from. Every value is validated, and a
     /// per-landmark list must have `n_landmarks` values (the error says how to fix it).
+    /// `n_landmarks == 0` is [`ConfigError::NoLandmarks`]: a replay needs a landmark.
     pub fn resolve(
         flags: &NoiseOverrides,
         dataset: &DatasetNoise,
         scenario: &EstimatorConfig,
         n_landmarks: usize,
     ) -> Result<(ResolvedNoise, NoiseSources), ConfigError> {
+        if n_landmarks == 0 {
+            return Err(ConfigError::NoLandmarks);
+        }
         let (v_var, v_src) = pick_scalar("v_var", flags.v_var, dataset.v_var, scenario.v_var)?;
         let (om_var, om_src) =
             pick_scalar("om_var", flags.om_var, dataset.om_var, scenario.om_var)?;
@@ -193,6 +199,14 @@ pub struct ReplayReport {
     pub gated_per_landmark: Vec<u64>,
     /// Accepted observations per landmark, index `j` = landmark `j + 1`.
     pub updates_per_landmark: Vec<u64>,
+    /// Prediction steps the filter refused (non-finite odometry, time step or
+    /// result, e.g. an overflowing covariance); the estimate is held over them.
+    pub invalid_predictions: u64,
+    /// Observations rejected as unusable (non-finite values or NIS, sensor on the
+    /// landmark, `S` not positive definite).
+    pub rejected_invalid: u64,
+    /// Observations rejected as unusable per landmark, index `j` = landmark `j + 1`.
+    pub rejected_invalid_per_landmark: Vec<u64>,
     /// The noise the replay used.
     pub noise: ResolvedNoise,
     /// The gate: a probability, or `"off"`.
@@ -235,10 +249,12 @@ pub struct EstimateRecord {
 /// Why a replay could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ReplayError {
-    /// No initial pose was given and the dataset has no valid truth to start from.
+    /// No initial pose was given and the dataset has no valid truth to start from
+    /// (see [`Dataset::first_valid_truth`]).
     #[error(
-        "no initial pose: the dataset has no valid ground truth (x_true, y_true, th_true); \
-         give a start pose (e.g. the scenario's mission.start)"
+        "no initial pose: none was given and the dataset has no valid ground truth to start \
+         from (x_true, y_true, th_true are missing, or true_valid is 0 at every sample); \
+         give a start pose (e.g. --init x,y,heading_deg or the scenario's mission.start)"
     )]
     NoInitialPose,
     /// A setting is out of range or does not fit the dataset.
@@ -251,6 +267,7 @@ pub fn replay(dataset: &Dataset, config: &ReplayConfig) -> Result<ReplayReport, 
     validate(dataset, config)?;
     let (start, initial) = match config.initial_pose {
         Some(pose) => (0, pose),
+        // The same sample `Dataset::first_valid_truth` gives, with its index.
         None => (0..dataset.n_samples())
             .find_map(|k| dataset.truth(k).map(|pose| (k, pose)))
             .ok_or(ReplayError::NoInitialPose)?,
@@ -330,6 +347,9 @@ pub fn replay(dataset: &Dataset, config: &ReplayConfig) -> Result<ReplayReport, 
         nees_mean: (metrics.nees_count > 0).then(|| metrics.nees_sum / metrics.nees_count as f64),
         gated_per_landmark: per_landmark(|c| c.gated),
         updates_per_landmark: per_landmark(|c| c.updates),
+        invalid_predictions: stats.invalid_predictions,
+        rejected_invalid: stats.rejected_invalid,
+        rejected_invalid_per_landmark: per_landmark(|c| c.rejected_invalid),
         noise: config.noise.clone(),
         gate: config.gate,
         trajectory,
@@ -389,6 +409,9 @@ fn dataset_key(name: &str) -> String {
 
 fn validate(dataset: &Dataset, config: &ReplayConfig) -> Result<(), ConfigError> {
     let n_landmarks = dataset.n_landmarks();
+    if n_landmarks == 0 {
+        return Err(ConfigError::NoLandmarks);
+    }
     check_variance("noise.v_var", config.noise.v_var)?;
     check_variance("noise.om_var", config.noise.om_var)?;
     PerLandmark::Each(config.noise.r_var.clone()).resolve("noise.r_var", n_landmarks)?;

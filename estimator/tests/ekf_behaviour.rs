@@ -5,11 +5,11 @@
 use std::f64::consts::PI;
 
 use estimator::{
-    CorrectionOutcome, Ekf, EkfParams, Gate, Landmark, LandmarkObservation, Odometry, jacobian_h,
-    measurement_model,
+    CorrectionOutcome, Ekf, EkfParams, Gate, Landmark, LandmarkObservation, Odometry, jacobian_g,
+    jacobian_h, jacobian_v, measurement_model, motion_model,
 };
 use geometry::{Point, Pose};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -67,56 +67,175 @@ fn regression_bearing_innovation_wrapped() {
     assert!(heading_change < 0.0, "{heading_change}");
 }
 
-#[test]
-fn joseph_form_keeps_covariance_symmetric_positive_definite() {
+/// A filter the SPD sequence below can drive: the crate's [`Ekf`] or the test's
+/// short-form one.
+trait Filter {
+    fn predict(&mut self, odometry: &Odometry, dt_s: f64);
+    fn correct(&mut self, observation: &LandmarkObservation, landmark: &Landmark);
+    fn state(&self) -> Vector3<f64>;
+    fn covariance(&self) -> Matrix3<f64>;
+}
+
+impl Filter for Ekf {
+    fn predict(&mut self, odometry: &Odometry, dt_s: f64) {
+        Ekf::predict(self, odometry, dt_s);
+    }
+    fn correct(&mut self, observation: &LandmarkObservation, landmark: &Landmark) {
+        Ekf::correct(self, observation, landmark);
+    }
+    fn state(&self) -> Vector3<f64> {
+        let pose = self.pose();
+        Vector3::new(pose.x, pose.y, pose.heading)
+    }
+    fn covariance(&self) -> Matrix3<f64> {
+        Ekf::covariance(self)
+    }
+}
+
+/// The same EKF as the crate's (same models, same validity checks, same
+/// symmetrisation), except the covariance update is the short form
+/// `P <- (I - K H) P` instead of Joseph's. Written here, independently, as the
+/// negative control of the SPD test.
+struct ShortFormEkf {
+    x: Vector3<f64>,
+    p: Matrix3<f64>,
+    params: EkfParams,
+}
+
+impl Filter for ShortFormEkf {
+    fn predict(&mut self, odometry: &Odometry, dt_s: f64) {
+        let g = jacobian_g(&self.x, odometry, dt_s);
+        let v = jacobian_v(&self.x, dt_s);
+        let q = Matrix2::new(self.params.v_var, 0.0, 0.0, self.params.om_var);
+        let x = motion_model(&self.x, odometry, dt_s);
+        let p = g * self.p * g.transpose() + v * q * v.transpose();
+        let p = (p + p.transpose()) * 0.5;
+        if x.iter().chain(p.iter()).all(|value| value.is_finite()) {
+            self.x = x;
+            self.p = p;
+        }
+    }
+    fn correct(&mut self, observation: &LandmarkObservation, landmark: &Landmark) {
+        let d = self.params.lidar_offset_m;
+        let Some(h) = jacobian_h(&self.x, landmark.position, d) else {
+            return;
+        };
+        let z = measurement_model(&self.x, landmark.position, d);
+        let nu = Vector2::new(
+            observation.range_m - z[0],
+            geometry::wrap_angle(observation.bearing_rad - z[1]),
+        );
+        let r = Matrix2::new(landmark.range_var, 0.0, 0.0, landmark.bearing_var);
+        let s = h * self.p * h.transpose() + r;
+        let s = (s + s.transpose()) * 0.5;
+        let Some(cholesky) = s.cholesky() else {
+            return;
+        };
+        let k = self.p * h.transpose() * cholesky.inverse();
+        let mut x = self.x + k * nu;
+        x[2] = geometry::wrap_angle(x[2]);
+        let p = (Matrix3::identity() - k * h) * self.p;
+        let p = (p + p.transpose()) * 0.5;
+        if x.iter().chain(p.iter()).all(|value| value.is_finite()) {
+            self.x = x;
+            self.p = p;
+        }
+    }
+    fn state(&self) -> Vector3<f64> {
+        self.x
+    }
+    fn covariance(&self) -> Matrix3<f64> {
+        self.p
+    }
+}
+
+const SPD_STEPS: usize = 10_000;
+
+fn spd_params() -> EkfParams {
+    EkfParams {
+        v_var: 1e-4,
+        om_var: 1e-4,
+        lidar_offset_m: 0.2,
+        gate: Gate::Off,
+    }
+}
+
+/// Runs the seeded ill-conditioned sequence through `filter`; returns the first
+/// step after which its covariance is not exactly symmetric or not positive
+/// definite (with what was wrong), `None` if it stayed SPD throughout.
+fn first_non_spd_step(filter: &mut impl Filter) -> Option<(usize, String)> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let landmarks: Vec<Landmark> = (0..6)
         .map(|id| Landmark {
             id,
             position: Point::new(rng.random_range(-20.0..20.0), rng.random_range(-20.0..20.0)),
             // Down to 1e-14 against a prior of 1e4: with these, the short form
-            // P = (I - KH)P (even symmetrised) loses definiteness within a few steps;
-            // the Joseph form does not.
+            // P = (I - KH)P (even symmetrised) loses definiteness (the negative
+            // control below); the Joseph form does not.
             range_var: 10f64.powf(rng.random_range(-14.0..0.0)),
             bearing_var: 10f64.powf(rng.random_range(-14.0..0.0)),
         })
         .collect();
-    let params = EkfParams {
-        v_var: 1e-4,
-        om_var: 1e-4,
-        lidar_offset_m: 0.2,
-        gate: Gate::Off,
-    };
-    let mut ekf = Ekf::new(Pose::new(0.0, 0.0, 0.0), diag(1e4, 1e4, 1.0), params);
-    for step in 0..10_000 {
+    for step in 0..SPD_STEPS {
         if rng.random_bool(0.5) {
             let odometry = Odometry {
                 v_mps: rng.random_range(-2.0..2.0),
                 omega_radps: rng.random_range(-1.0..1.0),
             };
-            ekf.predict(&odometry, rng.random_range(0.0..0.2));
+            filter.predict(&odometry, rng.random_range(0.0..0.2));
         } else {
             let landmark = &landmarks[rng.random_range(0..landmarks.len())];
-            let state = Vector3::new(ekf.pose().x, ekf.pose().y, ekf.pose().heading);
-            let z = measurement_model(&state, landmark.position, 0.2);
+            let z = measurement_model(&filter.state(), landmark.position, 0.2);
             let observation = LandmarkObservation {
                 landmark_id: landmark.id,
                 range_m: (z[0] + rng.random_range(-0.5..0.5)).max(0.0),
                 bearing_rad: z[1] + rng.random_range(-0.5..0.5),
             };
-            ekf.correct(&observation, landmark);
+            filter.correct(&observation, landmark);
         }
-        let p = ekf.covariance();
-        assert_eq!(p, p.transpose(), "step {step}: not symmetric");
-        assert!(
-            p.cholesky().is_some(),
-            "step {step}: not positive definite: {p}"
-        );
+        let p = filter.covariance();
+        if p != p.transpose() {
+            return Some((step, format!("not symmetric: {p}")));
+        }
+        if p.cholesky().is_none() {
+            return Some((step, format!("not positive definite: {p}")));
+        }
+    }
+    None
+}
+
+#[test]
+fn joseph_form_keeps_covariance_symmetric_positive_definite() {
+    let p0 = diag(1e4, 1e4, 1.0);
+    let mut ekf = Ekf::new(Pose::new(0.0, 0.0, 0.0), p0, spd_params());
+    if let Some((step, what)) = first_non_spd_step(&mut ekf) {
+        panic!("Joseph form, step {step}: {what}");
     }
     let stats = ekf.stats();
     assert!(
         stats.updates > 4_000 && stats.predictions > 4_000,
         "{stats:?}"
+    );
+}
+
+#[test]
+fn regression_joseph_spd_test_fails_for_the_short_form() {
+    // Negative control: the same sequence through the short-form update must be
+    // caught, else the SPD test above could not tell the two forms apart.
+    let mut short = ShortFormEkf {
+        x: Vector3::zeros(),
+        p: diag(1e4, 1e4, 1.0),
+        params: spd_params(),
+    };
+    let failure = first_non_spd_step(&mut short);
+    let Some((step, what)) = failure else {
+        panic!(
+            "the short form stayed SPD for {SPD_STEPS} steps: the test cannot tell it from Joseph's"
+        );
+    };
+    assert!(
+        step < SPD_STEPS / 10,
+        "short form failed only at step {step}: {what}"
     );
 }
 

@@ -137,3 +137,22 @@ fn mrclam_replay_meets_the_readme_target_and_gating_helps() {
     };
     timed_replay(&dataset, &tuned, "tuned    ");
 }
+
+#[test]
+fn regression_truncated_real_file_is_reported_as_truncated() {
+    let bytes = std::fs::read(path()).expect("the real dataset is present");
+    let dir = tempfile::tempdir().unwrap();
+    let cut = dir.path().join("mrclam_first_100k.mat");
+    std::fs::write(&cut, &bytes[..100_000]).unwrap();
+    let err = Dataset::load(&[&cut]).unwrap_err();
+    let message = err.to_string();
+    // The first variable's compressed element starts at byte 128 and is ~200 kB long.
+    assert!(
+        message.starts_with(&format!(
+            "{} is truncated: it ends inside variable number 1",
+            cut.display()
+        )),
+        "{message}"
+    );
+    assert!(!message.contains("not found"), "{message}");
+}

@@ -132,6 +132,9 @@ fn report_has_exactly_the_documented_keys() {
         "nees_mean",
         "gated_per_landmark",
         "updates_per_landmark",
+        "invalid_predictions",
+        "rejected_invalid",
+        "rejected_invalid_per_landmark",
         "noise",
         "gate",
     ];
@@ -255,4 +258,173 @@ fn bad_replay_settings_are_named() {
             .to_string()
             .starts_with("max_range_m must be")
     );
+}
+
+/// Five samples, two landmarks at (5, 0) and (0, 5); `v` and some ranges are set by the caller.
+fn tiny_dataset(v: f64, r2: [f64; 5]) -> Dataset {
+    use estimator::MatVariable;
+    let n = 5;
+    let r1 = vec![5.0; n];
+    let b1 = vec![0.0; n];
+    let b2 = vec![std::f64::consts::FRAC_PI_2; n];
+    let variables = vec![
+        MatVariable::column("t", (0..n).map(|k| k as f64 * 0.1).collect()),
+        MatVariable::column("v", vec![v; n]),
+        MatVariable::column("om", vec![0.0; n]),
+        MatVariable {
+            name: "r".into(),
+            rows: n,
+            cols: 2,
+            data: r1.iter().chain(&r2).copied().collect(),
+        },
+        MatVariable {
+            name: "b".into(),
+            rows: n,
+            cols: 2,
+            data: b1.iter().chain(&b2).copied().collect(),
+        },
+        MatVariable {
+            name: "l".into(),
+            rows: 2,
+            cols: 2,
+            data: vec![5.0, 0.0, 0.0, 5.0],
+        },
+    ];
+    Dataset::from_variables(&variables, "tiny").unwrap()
+}
+
+fn tiny_config() -> ReplayConfig {
+    ReplayConfig {
+        initial_pose: Some(geometry::Pose::new(0.0, 0.0, 0.0)),
+        initial_covariance: Matrix3::identity() * 0.01,
+        noise: ResolvedNoise {
+            v_var: 0.01,
+            om_var: 0.01,
+            r_var: vec![0.01; 2],
+            b_var: vec![0.01; 2],
+        },
+        gate: Gate::Off,
+        lidar_offset_m: 0.0,
+        max_range_m: None,
+    }
+}
+
+#[test]
+fn regression_invalid_predictions_and_measurements_are_reported() {
+    // Sane data: nothing invalid.
+    let sane = replay(&tiny_dataset(0.0, [5.0; 5]), &tiny_config()).unwrap();
+    assert_eq!((sane.invalid_predictions, sane.rejected_invalid), (0, 0));
+    assert_eq!(sane.rejected_invalid_per_landmark, vec![0, 0]);
+    assert_eq!(sane.updates, 10);
+
+    // v = 1e300: every prediction's covariance overflows (G has dt v = 1e299), so all
+    // 4 are refused; ranges of 1e300 to landmark 2 at samples 2, 3, 5 give an
+    // infinite NIS and are rejected as invalid.
+    let huge = 1e300;
+    let dataset = tiny_dataset(huge, [5.0, huge, huge, 5.0, huge]);
+    let report = replay(&dataset, &tiny_config()).unwrap();
+    assert_eq!(report.steps, 4);
+    assert_eq!(report.invalid_predictions, 4);
+    assert_eq!(report.rejected_invalid, 3);
+    assert_eq!(report.rejected_invalid_per_landmark, vec![0, 3]);
+    assert_eq!(report.updates, 7);
+    let value = toml::Value::try_from(&report).unwrap();
+    assert_eq!(value["invalid_predictions"].as_integer(), Some(4));
+    assert_eq!(value["rejected_invalid"].as_integer(), Some(3));
+    assert_eq!(
+        value["rejected_invalid_per_landmark"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_integer().unwrap())
+            .collect::<Vec<_>>(),
+        vec![0, 3]
+    );
+}
+
+#[test]
+fn regression_zero_landmarks_error_says_so() {
+    use estimator::MatVariable;
+    let n = 3;
+    let mut variables = vec![
+        MatVariable::column("t", vec![0.0, 0.1, 0.2]),
+        MatVariable::column("v", vec![1.0; n]),
+        MatVariable::column("om", vec![0.0; n]),
+    ];
+    for name in ["r", "b"] {
+        variables.push(MatVariable {
+            name: name.into(),
+            rows: n,
+            cols: 0,
+            data: vec![],
+        });
+    }
+    variables.push(MatVariable {
+        name: "l".into(),
+        rows: 0,
+        cols: 2,
+        data: vec![],
+    });
+    let dataset = Dataset::from_variables(&variables, "empty_map").unwrap();
+    assert_eq!(dataset.n_landmarks(), 0);
+
+    let check = |message: String| {
+        assert!(message.contains("0 landmarks"), "{message}");
+        assert!(message.contains("`l` is empty"), "{message}");
+        assert!(message.contains("at least one landmark"), "{message}");
+        assert!(!message.contains("(got [])"), "{message}");
+    };
+    let config = ReplayConfig {
+        noise: ResolvedNoise {
+            r_var: vec![],
+            b_var: vec![],
+            ..tiny_config().noise
+        },
+        ..tiny_config()
+    };
+    check(replay(&dataset, &config).unwrap_err().to_string());
+    // The CLI resolves the noise first: that must say it too, whatever the scenario holds.
+    for scenario in [
+        EstimatorConfig::default(),
+        EstimatorConfig {
+            r_var: PerLandmark::All(0.1),
+            ..EstimatorConfig::default()
+        },
+    ] {
+        let err = ResolvedNoise::resolve(
+            &NoiseOverrides::default(),
+            dataset.noise(),
+            &scenario,
+            dataset.n_landmarks(),
+        )
+        .unwrap_err();
+        check(err.to_string());
+    }
+}
+
+#[test]
+fn regression_no_valid_truth_is_detectable_and_explained() {
+    let spec = SimSpec {
+        steps: 20,
+        ..SimSpec::default()
+    };
+    let run = simulate(&spec, 3);
+    let mut variables = to_variables(&run, &spec);
+    variables.push(estimator::MatVariable::column("true_valid", vec![0.0; 21]));
+    let dataset = Dataset::from_variables(&variables, "sim").unwrap();
+    assert!(dataset.has_truth());
+    assert!(!dataset.has_valid_truth());
+    assert_eq!(dataset.first_valid_truth(), None);
+    let err = replay(&dataset, &config_for(&spec, None)).unwrap_err();
+    assert_eq!(err, ReplayError::NoInitialPose);
+    let message = err.to_string();
+    assert!(
+        message.contains("true_valid") && message.contains("mission.start"),
+        "{message}"
+    );
+    // What the CLI should do: fall back to a given start pose.
+    let fallback = dataset.first_valid_truth().or(Some(run.initial_estimate));
+    let report = replay(&dataset, &config_for(&spec, fallback)).unwrap();
+    assert_eq!(report.trajectory.len(), 21);
+    assert!(report.rmse_x_m.is_none(), "no valid truth: no metrics");
 }
