@@ -40,6 +40,13 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     let report = estimator::replay(&dataset, &config).context("replaying the dataset")?;
     let wall_time_s = started.elapsed().as_secs_f64();
+    if report.invalid_predictions > 0 || report.rejected_invalid > 0 {
+        eprintln!(
+            "warning: the EKF refused {} prediction(s) and {} measurement(s) with non-finite or \
+             degenerate values; they did not change the estimate (see rejected_invalid_per_landmark)",
+            report.invalid_predictions, report.rejected_invalid
+        );
+    }
 
     if let (Some(file), Some(path)) = (estimates_file, &args.out) {
         write_estimates_csv(file, &report)
@@ -84,7 +91,7 @@ fn resolve_config(
     let initial_pose = match args.init.as_deref() {
         Some(text) => Some(parse_init(text)?),
         // The replay starts at the first valid true pose when there is truth.
-        None if (0..dataset.n_samples()).any(|k| dataset.truth(k).is_some()) => None,
+        None if dataset.has_valid_truth() => None,
         None => Some(scenario.mission.start.to_pose()),
     };
     let overrides = NoiseOverrides {
