@@ -6,9 +6,7 @@
 mod cli;
 mod cmd;
 mod exit;
-mod mission;
 mod output;
-mod scenario;
 
 use std::process::ExitCode;
 

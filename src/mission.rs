@@ -7,7 +7,7 @@
 //! command back to the sim. The follower sees only the estimate; the truth is used only
 //! for scoring (a second follower on the truth measures the real cross-track error).
 
-use estimator::{Ekf, Landmark, LandmarkObservation, Odometry};
+use estimator::{Ekf, Landmark, LandmarkObservation, MatVariable, Odometry};
 use geometry::{Point, Pose, wrap_angle};
 use planner::MissionPlan;
 use serde::Serialize;
@@ -103,6 +103,87 @@ pub struct MissionOutcome {
     pub controller: ControllerSummary,
     /// Final position error of dead reckoning from the same odometry [m].
     pub odometry_only_final_error_m: f64,
+    /// What the sensors gave and where the robot truly was, at every control tick, in the
+    /// seed's dataset layout (`bikeloop run` writes it as `log.mat` and `log.csv`).
+    #[serde(skip)]
+    pub log: Vec<MatVariable>,
+}
+
+/// The sensor log in the seed's dataset layout, one row per control tick. Row k holds the
+/// time, the landmark observations and the truth at tick k; `v[k]`, `om[k]` are the odometry
+/// of the period from tick k to tick k + 1 (the replay predicts row k + 1 with them), so
+/// replaying the log repeats the run's EKF step for step.
+#[derive(Default)]
+struct RunLog {
+    t: Vec<f64>,
+    v: Vec<f64>,
+    om: Vec<f64>,
+    r: Vec<Vec<f64>>,
+    b: Vec<Vec<f64>>,
+    x_true: Vec<f64>,
+    y_true: Vec<f64>,
+    th_true: Vec<f64>,
+}
+
+impl RunLog {
+    /// Starts row k (tick k): time, truth, and no observation yet (range 0 = not seen).
+    fn start_row(&mut self, time_s: f64, truth: Pose, n_landmarks: usize) {
+        self.t.push(time_s);
+        self.v.push(0.0);
+        self.om.push(0.0);
+        self.r.push(vec![0.0; n_landmarks]);
+        self.b.push(vec![0.0; n_landmarks]);
+        self.x_true.push(truth.x);
+        self.y_true.push(truth.y);
+        self.th_true.push(truth.heading);
+    }
+
+    /// The odometry of the period that ended at the current row belongs to the row before.
+    fn set_previous_odometry(&mut self, odometry: &Odometry) {
+        let n = self.v.len();
+        if n >= 2 {
+            self.v[n - 2] = odometry.v_mps;
+            self.om[n - 2] = odometry.omega_radps;
+        }
+    }
+
+    fn observe(&mut self, landmark_idx: usize, range_m: f64, bearing_rad: f64) {
+        if let (Some(r), Some(b)) = (self.r.last_mut(), self.b.last_mut())
+            && landmark_idx < r.len()
+        {
+            r[landmark_idx] = range_m;
+            b[landmark_idx] = bearing_rad;
+        }
+    }
+
+    fn into_variables(
+        self,
+        scenario: &Scenario,
+        landmarks: &[Landmark],
+    ) -> anyhow::Result<Vec<MatVariable>> {
+        let n_landmarks = landmarks.len();
+        let l_rows: Vec<Vec<f64>> = landmarks
+            .iter()
+            .map(|l| vec![l.position.x, l.position.y])
+            .collect();
+        Ok(vec![
+            MatVariable::column("t", self.t),
+            MatVariable::column("v", self.v),
+            MatVariable::column("om", self.om),
+            MatVariable::from_rows("r", n_landmarks, &self.r)?,
+            MatVariable::from_rows("b", n_landmarks, &self.b)?,
+            MatVariable::from_rows("l", 2, &l_rows)?,
+            MatVariable::column("x_true", self.x_true),
+            MatVariable::column("y_true", self.y_true),
+            MatVariable::column("th_true", self.th_true),
+            MatVariable::scalar("d", scenario.sim.lidar.offset_m),
+            // The noise the run's EKF assumed, so a replay uses the same by default.
+            MatVariable::scalar("v_var", scenario.estimator.v_var),
+            MatVariable::scalar("om_var", scenario.estimator.om_var),
+            MatVariable::column("r_var", landmarks.iter().map(|l| l.range_var).collect()),
+            MatVariable::column("b_var", landmarks.iter().map(|l| l.bearing_var).collect()),
+        ])
+    }
 }
 
 /// Runs the scenario's mission to its end in lockstep.
@@ -152,6 +233,7 @@ pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
     let mut closest: Option<(f64, Pose, f64)> = None; // (distance, pose, time) to the next waypoint
     let mut reached = Vec::new();
     let mut still_since_s: Option<f64> = None;
+    let mut log = RunLog::default();
 
     let end_reason = loop {
         let truth = world.ground_truth();
@@ -161,7 +243,9 @@ pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
                 v_mps: odometry.v_mps,
                 omega_radps: odometry.omega_radps,
             };
+            log.start_row(truth.time_s, truth.pose, landmarks.len());
             if world.tick() > 0 {
+                log.set_previous_odometry(&odometry);
                 ekf.predict(&odometry, control_dt_s);
                 let state = nalgebra::Vector3::new(
                     dead_reckoning.x,
@@ -177,6 +261,11 @@ pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
                     let Some(landmark) = landmarks.get(reading.landmark_id.wrapping_sub(1)) else {
                         continue;
                     };
+                    log.observe(
+                        reading.landmark_id - 1,
+                        reading.range_m,
+                        reading.bearing_rad,
+                    );
                     let observation = LandmarkObservation {
                         landmark_id: reading.landmark_id,
                         range_m: reading.range_m,
@@ -273,6 +362,7 @@ pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
             control_effort: scores.effort,
         },
         odometry_only_final_error_m: dead_reckoning.position().distance_to(truth.pose.position()),
+        log: log.into_variables(scenario, &landmarks)?,
     })
 }
 

@@ -197,6 +197,16 @@ mod tests {
     }
 
     #[test]
+    fn seed_file_shows_the_true_defaults_of_every_section() {
+        // The printed seed file documents the defaults: it must not drift from them.
+        let scenario = Scenario::seed().expect("seed scenario");
+        assert_eq!(scenario.sim, sim::SimConfig::default());
+        assert_eq!(scenario.controller, controller::ControllerConfig::default());
+        assert_eq!(scenario.estimator, estimator::EstimatorConfig::default());
+        assert_eq!(scenario.planner, planner::PlannerConfig::default());
+    }
+
+    #[test]
     fn seed_scenario_warns_about_zero_lateral_margin() {
         let scenario = Scenario::seed().expect("seed scenario");
         let warnings = scenario.warnings();

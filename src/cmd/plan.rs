@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::cli::{Format, PlanArgs};
 use crate::output::print_stdout;
-use crate::scenario::Scenario;
+use bikeloop::scenario::Scenario;
 
 /// Runs `bikeloop plan`.
 pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {

@@ -18,7 +18,7 @@ use serde::Serialize;
 use crate::cli::{Format, ReplayArgs};
 use crate::exit::Internal;
 use crate::output::print_stdout;
-use crate::scenario::Scenario;
+use bikeloop::scenario::Scenario;
 
 /// Runs `bikeloop replay`.
 pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {

@@ -13,9 +13,9 @@ use serde::Serialize;
 
 use crate::cli::{Format, RunArgs};
 use crate::exit::{self, Internal};
-use crate::mission::{EndReason, MissionOutcome, run_in_process};
 use crate::output::print_stdout;
-use crate::scenario::Scenario;
+use bikeloop::mission::{EndReason, MissionOutcome, run_in_process};
+use bikeloop::scenario::Scenario;
 
 /// Runs `bikeloop run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
@@ -46,6 +46,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         real_time_factor: outcome.sim_time_s / wall_time_s.max(f64::MIN_POSITIVE),
         outcome: &outcome,
     };
+    let log_path = out_dir.join("log.mat");
+    let log_file = std::fs::File::create(&log_path)
+        .map_err(|err| Internal(format!("cannot create {}: {err}", log_path.display())))?;
+    estimator::write_mat5(std::io::BufWriter::new(log_file), &outcome.log)
+        .map_err(|err| Internal(format!("cannot write {}: {err}", log_path.display())))?;
     let json = serde_json::to_string_pretty(&summary)?;
     let summary_path = out_dir.join("summary.json");
     std::fs::write(&summary_path, format!("{json}\n"))

@@ -89,12 +89,57 @@ fn run_same_scenario_and_seed_gives_the_same_trajectory_hash() {
 fn run_with_a_bad_sim_section_exits_2_naming_the_key() {
     let dir = tempfile::tempdir().expect("tempdir");
     let printed = bikeloop_in(dir.path(), &["scenario", "print"]);
+    assert!(printed.stdout.contains("beams = 360"));
     std::fs::write(
         dir.path().join("bad.toml"),
-        format!("{}\n[sim.lidar]\nbeams = 0\n", printed.stdout),
+        printed.stdout.replacen("beams = 360", "beams = 0", 1),
     )
     .expect("write");
     let run = bikeloop_in(dir.path(), &["run", "bad.toml"]);
     run.expect_code(2);
     assert!(run.stderr.contains("sim.lidar.beams"), "{}", run.stderr);
+}
+
+#[test]
+fn run_that_runs_out_of_time_exits_1_and_says_so() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"]);
+    std::fs::write(
+        dir.path().join("short.toml"),
+        printed
+            .stdout
+            .replacen("time_limit_s = 200.0", "time_limit_s = 20.0", 1),
+    )
+    .expect("write");
+    let run = bikeloop_in(dir.path(), &["run", "short.toml", "--format", "json"]);
+    run.expect_code(1);
+    let json = run.json();
+    assert_eq!(json["completed"], false);
+    assert_eq!(json["end_reason"], "time_limit");
+    let reached = json["waypoints_reached"].as_u64().expect("reached");
+    assert!(
+        (1..5).contains(&reached),
+        "20 s reaches the first waypoint (16.7 s) but not all: {reached}"
+    );
+}
+
+#[test]
+fn replaying_the_run_log_repeats_the_runs_ekf() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let summary = run_json(dir.path(), &["--out", "seed"]);
+    let run = bikeloop_in(dir.path(), &["replay", "seed/log.mat", "--format", "json"]);
+    run.expect_code(0);
+    let replay = run.json();
+    assert_eq!(replay["updates"], summary["estimator"]["updates"]);
+    assert_eq!(replay["gated"], summary["estimator"]["gated"]);
+    // The log carries the noise the run assumed, so the replay uses it by default.
+    assert_eq!(replay["noise_sources"]["r_var"], "dataset");
+    for key in ["rmse_x_m", "rmse_y_m", "rmse_heading_rad", "nis_mean"] {
+        let a = summary["estimator"][key].as_f64().expect("run figure");
+        let b = replay[key].as_f64().expect("replay figure");
+        assert!(
+            (a - b).abs() <= 1e-9 * a.abs().max(1.0),
+            "{key}: run {a} vs replay {b}"
+        );
+    }
 }
