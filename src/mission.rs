@@ -67,6 +67,47 @@ pub struct ControllerSummary {
     pub control_effort: f64,
 }
 
+/// What the tyres went through (from the sim's ground truth, every physics step).
+/// Index 0 is the front axle, 1 the rear (driven) axle.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct SlipSummary {
+    /// Largest |slip angle| per axle [rad].
+    pub max_abs_slip_angle_rad: [f64; 2],
+    /// Largest |slip ratio| per axle (rear: wheel spin or lock) [-].
+    pub max_abs_slip_ratio: [f64; 2],
+    /// Lowest friction coefficient under each axle [-].
+    pub min_mu: [f64; 2],
+    /// Sim time with either axle on a surface below the floor's default μ [s].
+    pub time_on_low_friction_s: f64,
+}
+
+impl SlipSummary {
+    fn new() -> Self {
+        Self {
+            min_mu: [f64::INFINITY; 2],
+            ..Self::default()
+        }
+    }
+
+    fn record(&mut self, truth: &sim::GroundTruth, default_mu: f64, dt_s: f64) {
+        let mut low = false;
+        for (i, axle) in truth.axles.iter().enumerate() {
+            if axle.slip_angle_rad.is_finite() {
+                self.max_abs_slip_angle_rad[i] =
+                    self.max_abs_slip_angle_rad[i].max(axle.slip_angle_rad.abs());
+            }
+            if axle.slip_ratio.is_finite() {
+                self.max_abs_slip_ratio[i] = self.max_abs_slip_ratio[i].max(axle.slip_ratio.abs());
+            }
+            self.min_mu[i] = self.min_mu[i].min(axle.mu);
+            low |= axle.mu < default_mu;
+        }
+        if low {
+            self.time_on_low_friction_s += dt_s;
+        }
+    }
+}
+
 /// One waypoint passage.
 #[derive(Debug, Clone, Serialize)]
 pub struct WaypointReached {
@@ -103,6 +144,10 @@ pub struct MissionOutcome {
     pub controller: ControllerSummary,
     /// Final position error of dead reckoning from the same odometry [m].
     pub odometry_only_final_error_m: f64,
+    /// Largest position error of that dead reckoning over the run [m].
+    pub odometry_only_max_error_m: f64,
+    /// Tyre slip and friction seen during the run.
+    pub slip: SlipSummary,
     /// What the sensors gave and where the robot truly was, at every control tick, in the
     /// seed's dataset layout (`bikeloop run` writes it as `log.mat` and `log.csv`).
     #[serde(skip)]
@@ -234,6 +279,8 @@ pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
     let mut reached = Vec::new();
     let mut still_since_s: Option<f64> = None;
     let mut log = RunLog::default();
+    let mut slip = SlipSummary::new();
+    let mut dead_reckoning_max_error_m: f64 = 0.0;
 
     let end_reason = loop {
         let truth = world.ground_truth();
@@ -254,6 +301,8 @@ pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
                 );
                 let next = estimator::motion_model(&state, &odometry, control_dt_s);
                 dead_reckoning = Pose::new(next[0], next[1], next[2]);
+                dead_reckoning_max_error_m = dead_reckoning_max_error_m
+                    .max(dead_reckoning.position().distance_to(truth.pose.position()));
             }
             if world.is_scan_tick() {
                 let scan = world.scan_lidar();
@@ -330,7 +379,9 @@ pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
             break EndReason::TimeLimit;
         }
         world.step();
-        let pose = world.ground_truth().pose;
+        let stepped = world.ground_truth();
+        slip.record(&stepped, scenario.sim.friction.default_mu, world.dt_s());
+        let pose = stepped.pose;
         hash.write_f64(pose.x);
         hash.write_f64(pose.y);
         hash.write_f64(pose.heading);
@@ -362,6 +413,8 @@ pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
             control_effort: scores.effort,
         },
         odometry_only_final_error_m: dead_reckoning.position().distance_to(truth.pose.position()),
+        odometry_only_max_error_m: dead_reckoning_max_error_m,
+        slip,
         log: log.into_variables(scenario, &landmarks)?,
     })
 }

@@ -1,11 +1,14 @@
 //! A recorded localisation run in the seed's `.mat` layout: [`Dataset`], the noise
 //! variances a file may carry ([`DatasetNoise`]) and [`DatasetError`].
 //!
-//! This is the one place in the crate that reads files (MAT v5, compressed or not,
+//! This is the one place in the crate that reads files: MAT v5, compressed or not,
 //! through the `matfile` crate, guarded by a structural walk of the file that turns
-//! truncated and crafted files into errors instead of missing variables or panics).
-//! It checks names, shapes and values and reports the variable and file at fault; it
-//! does not run the filter (see [`crate::replay`](mod@crate::replay)).
+//! truncated and crafted files into errors instead of missing variables or panics;
+//! and the CSV form of [`crate::dataset_csv`], whose text it hands to that module,
+//! which turns it into the same variables. A file is read as CSV when its extension
+//! is `.csv` (any case) or its first line is that format's `# bikeloop dataset …`,
+//! else as a MAT file. It checks names, shapes and values and reports the variable
+//! and file at fault; it does not run the filter (see [`crate::replay`](mod@crate::replay)).
 //!
 //! Variables (the seed's names; MATLAB `load a; load b` semantics: several files are
 //! merged and a later file's variable replaces an earlier one of the same name):
@@ -31,6 +34,7 @@ use std::path::{Path, PathBuf};
 
 use geometry::{Point, Pose};
 
+use crate::dataset_csv;
 use crate::mat_scan::{self, Problem};
 use crate::mat5::MatVariable;
 
@@ -110,6 +114,21 @@ pub enum DatasetError {
         needed: u64,
         /// Bytes the file has from `offset`.
         available: u64,
+    },
+    /// A CSV dataset ([`crate::dataset_csv`]) breaks the format: no or a wrong first
+    /// line, no header row, an unknown column, a row with the wrong number of fields,
+    /// a field that is not a number, a malformed `#` line, range/bearing columns that
+    /// do not match the landmarks.
+    #[error("{file}, line {line}{}: {message}", column_suffix(column.as_deref()))]
+    Csv {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// The column's name in the header row, for a field of a data row.
+        column: Option<String>,
+        /// What is wrong and, where it helps, what is expected.
+        message: String,
     },
     /// A file's structure is impossible (damaged, or crafted: negative or overflowing
     /// dimensions, sizes that do not fit, or a failure inside the MAT reader).
@@ -195,7 +214,9 @@ pub enum DatasetError {
 
 impl Dataset {
     /// Loads and merges `paths` in order (a later file's variable replaces an earlier
-    /// one of the same name), then validates.
+    /// one of the same name), then validates. `.mat` and `.csv` files
+    /// ([`crate::dataset_csv`]) may be mixed: a CSV file is turned into the same
+    /// variables first.
     pub fn load<P: AsRef<Path>>(paths: &[P]) -> Result<Dataset, DatasetError> {
         if paths.is_empty() {
             return Err(DatasetError::NoFiles);
@@ -207,8 +228,13 @@ impl Dataset {
                 file: path.to_path_buf(),
                 source,
             })?;
-            let file = parse_mat(path, &bytes)?;
-            variables.insert_file(path, &file)?;
+            if is_csv(path, &bytes) {
+                let csv = dataset_csv::variables_from_csv_bytes(&bytes, path)?;
+                variables.insert_variables(&csv, &path.display().to_string())?;
+            } else {
+                let file = parse_mat(path, &bytes)?;
+                variables.insert_file(path, &file)?;
+            }
         }
         Self::from_variables_set(variables)
     }
@@ -220,30 +246,7 @@ impl Dataset {
         origin: &str,
     ) -> Result<Dataset, DatasetError> {
         let mut set = Variables::default();
-        set.origins.push(origin.to_owned());
-        for variable in variables {
-            if variable.rows.checked_mul(variable.cols) != Some(variable.data.len()) {
-                return Err(DatasetError::Shape {
-                    variable: variable.name.clone(),
-                    file: origin.to_owned(),
-                    message: format!(
-                        "is declared {}x{} but has {} values",
-                        variable.rows,
-                        variable.cols,
-                        variable.data.len()
-                    ),
-                });
-            }
-            set.insert(
-                variable.name.clone(),
-                Variable {
-                    rows: variable.rows,
-                    cols: variable.cols,
-                    data: variable.data.clone(),
-                    file: origin.to_owned(),
-                },
-            );
-        }
+        set.insert_variables(variables, origin)?;
         Self::from_variables_set(set)
     }
 
@@ -625,6 +628,39 @@ impl Variables {
         self.by_name.insert(name, variable);
     }
 
+    /// In-memory variables (or a CSV file's), named `origin` in messages.
+    fn insert_variables(
+        &mut self,
+        variables: &[MatVariable],
+        origin: &str,
+    ) -> Result<(), DatasetError> {
+        self.origins.push(origin.to_owned());
+        for variable in variables {
+            if variable.rows.checked_mul(variable.cols) != Some(variable.data.len()) {
+                return Err(DatasetError::Shape {
+                    variable: variable.name.clone(),
+                    file: origin.to_owned(),
+                    message: format!(
+                        "is declared {}x{} but has {} values",
+                        variable.rows,
+                        variable.cols,
+                        variable.data.len()
+                    ),
+                });
+            }
+            self.insert(
+                variable.name.clone(),
+                Variable {
+                    rows: variable.rows,
+                    cols: variable.cols,
+                    data: variable.data.clone(),
+                    file: origin.to_owned(),
+                },
+            );
+        }
+        Ok(())
+    }
+
     fn insert_file(&mut self, path: &Path, mat: &matfile::MatFile) -> Result<(), DatasetError> {
         let file = path.display().to_string();
         self.origins.push(file.clone());
@@ -835,6 +871,22 @@ fn check_value(
         });
     }
     Ok(())
+}
+
+/// The column part of a [`DatasetError::Csv`] message (empty without a column).
+fn column_suffix(column: Option<&str>) -> String {
+    column
+        .map(|name| format!(", column `{name}`"))
+        .unwrap_or_default()
+}
+
+/// A `.csv` extension (any case), or a CSV dataset's first line whatever the name.
+fn is_csv(path: &Path, bytes: &[u8]) -> bool {
+    let csv_extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    csv_extension || dataset_csv::looks_like_csv(bytes)
 }
 
 /// `bytes` of `path` through the `matfile` reader, guarded: the structure is walked

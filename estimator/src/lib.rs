@@ -6,16 +6,19 @@
 //!   correction with a lidar offset, Joseph form, chi-square gating, NIS/NEES);
 //! - [`config`]: the scenario's `[estimator]` section;
 //! - [`dataset`]: recorded runs in the seed's `.mat` layout (`t, v, om, r, b, l`, …);
+//! - [`dataset_csv`]: the same runs as CSV (`bikeloop dataset v1`, e.g. the simulator's
+//!   `log.csv`), written and read back bit-exactly, mergeable with `.mat` files;
 //! - [`mat5`]: a small MAT v5 writer for fixtures and converted logs (and, privately,
 //!   a structural check of MAT files run before the `matfile` reader);
 //! - [`replay`](mod@replay): the offline replay of a dataset through the filter, with metrics.
 //!
-//! It knows nothing of IPC, logging, or files other than `.mat` datasets; it reads
-//! no clock and starts no threads.
+//! It knows nothing of IPC, logging, or files other than `.mat` and `.csv` datasets;
+//! it reads no clock and starts no threads.
 #![warn(missing_docs)]
 
 pub mod config;
 pub mod dataset;
+pub mod dataset_csv;
 pub mod ekf;
 pub mod mat5;
 mod mat_scan;
@@ -23,6 +26,7 @@ pub mod replay;
 
 pub use config::{ConfigError, EstimatorConfig, PerLandmark};
 pub use dataset::{Dataset, DatasetError, DatasetNoise};
+pub use dataset_csv::{read_dataset_csv, variables_from_csv, write_dataset_csv};
 pub use ekf::{
     CorrectionOutcome, Ekf, EkfParams, EkfStats, Gate, Landmark, LandmarkCounts,
     LandmarkObservation, Odometry, jacobian_g, jacobian_h, jacobian_v, measurement_model,

@@ -51,6 +51,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         .map_err(|err| Internal(format!("cannot create {}: {err}", log_path.display())))?;
     estimator::write_mat5(std::io::BufWriter::new(log_file), &outcome.log)
         .map_err(|err| Internal(format!("cannot write {}: {err}", log_path.display())))?;
+    let log_dataset = estimator::Dataset::from_variables(&outcome.log, "log")
+        .map_err(|err| Internal(format!("the run log is not a valid dataset: {err}")))?;
+    let csv_path = out_dir.join("log.csv");
+    let csv_file = std::fs::File::create(&csv_path)
+        .map_err(|err| Internal(format!("cannot create {}: {err}", csv_path.display())))?;
+    estimator::write_dataset_csv(csv_file, &log_dataset)
+        .map_err(|err| Internal(format!("cannot write {}: {err}", csv_path.display())))?;
     let json = serde_json::to_string_pretty(&summary)?;
     let summary_path = out_dir.join("summary.json");
     std::fs::write(&summary_path, format!("{json}\n"))
@@ -126,10 +133,20 @@ impl Summary<'_> {
             "  tracking (true pose): cross-track RMS {:.3} m, max {:.3} m; control effort {:.1}",
             c.cte_rms_m, c.cte_max_m, c.control_effort
         );
+        let slip = &o.slip;
         let _ = writeln!(
             out,
-            "  dead reckoning from the same odometry: final error {:.3} m",
-            o.odometry_only_final_error_m
+            "  tyres: max slip angle front {:.1} deg, rear {:.1} deg; max slip ratio rear {:.3}; min mu {:.2}; {:.2} s on low friction",
+            slip.max_abs_slip_angle_rad[0].to_degrees(),
+            slip.max_abs_slip_angle_rad[1].to_degrees(),
+            slip.max_abs_slip_ratio[1],
+            slip.min_mu[0].min(slip.min_mu[1]),
+            slip.time_on_low_friction_s
+        );
+        let _ = writeln!(
+            out,
+            "  dead reckoning from the same odometry: final error {:.3} m, max {:.3} m",
+            o.odometry_only_final_error_m, o.odometry_only_max_error_m
         );
         let _ = writeln!(
             out,

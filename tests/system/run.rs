@@ -130,6 +130,20 @@ fn replaying_the_run_log_repeats_the_runs_ekf() {
     let run = bikeloop_in(dir.path(), &["replay", "seed/log.mat", "--format", "json"]);
     run.expect_code(0);
     let replay = run.json();
+    // The CSV form of the log replays to the very same figures.
+    let from_csv = bikeloop_in(dir.path(), &["replay", "seed/log.csv", "--format", "json"]);
+    from_csv.expect_code(0);
+    for key in [
+        "updates",
+        "gated",
+        "rmse_x_m",
+        "rmse_y_m",
+        "rmse_heading_rad",
+        "nis_mean",
+        "nees_mean",
+    ] {
+        assert_eq!(from_csv.json()[key], replay[key], "{key}");
+    }
     assert_eq!(replay["updates"], summary["estimator"]["updates"]);
     assert_eq!(replay["gated"], summary["estimator"]["gated"]);
     // The log carries the noise the run assumed, so the replay uses it by default.
@@ -142,4 +156,66 @@ fn replaying_the_run_log_repeats_the_runs_ekf() {
             "{key}: run {a} vs replay {b}"
         );
     }
+}
+
+/// The seed scenario with noise-free odometry (so dead-reckoning error comes from slip
+/// alone) and, optionally, a μ = 0.3 patch over waypoint 1, where two arcs meet.
+fn slip_scenario(dir: &std::path::Path, with_patch: bool) -> serde_json::Value {
+    let printed = bikeloop_in(dir, &["scenario", "print"]).stdout.clone();
+    let mut text = printed
+        .replacen(
+            "v_var = 0.01              # wheel",
+            "v_var = 0.0 # wheel",
+            1,
+        )
+        .replacen("om_var = 0.25             # gyro", "om_var = 0.0 # gyro", 1);
+    assert_ne!(
+        text, printed,
+        "the printed scenario changed: update this test"
+    );
+    if with_patch {
+        text.push_str("\n[[sim.friction.patches]]\nmu = 0.3\ncentre_m = [60.0, 60.0]\nhalf_extents_m = [8.0, 8.0]\n");
+    }
+    let name = if with_patch { "ice.toml" } else { "dry.toml" };
+    std::fs::write(dir.join(name), text).expect("write");
+    let out = if with_patch { "ice" } else { "dry" };
+    run_json(dir, &[name, "--out", out])
+}
+
+#[test]
+fn a_low_friction_patch_makes_the_robot_slide_and_odometry_drift_while_the_ekf_holds() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let dry = slip_scenario(dir.path(), false);
+    let ice = slip_scenario(dir.path(), true);
+    let f = |json: &serde_json::Value, pointer: &str| {
+        json.pointer(pointer)
+            .and_then(|v| v.as_f64())
+            .expect(pointer)
+    };
+    // It slides: the rear tyre's slip angle goes far past anything on the dry floor.
+    let (dry_slip, ice_slip) = (
+        f(&dry, "/slip/max_abs_slip_angle_rad/1"),
+        f(&ice, "/slip/max_abs_slip_angle_rad/1"),
+    );
+    assert!(
+        ice_slip > 15f64.to_radians() && ice_slip > 3.0 * dry_slip,
+        "rear slip angle {ice_slip} vs dry {dry_slip}"
+    );
+    assert!((f(&ice, "/slip/min_mu/1") - 0.3).abs() < 1e-9);
+    // Odometry alone drifts: the same noise-free sensors dead-reckon at least twice as badly.
+    let (dry_dr, ice_dr) = (
+        f(&dry, "/odometry_only_max_error_m"),
+        f(&ice, "/odometry_only_max_error_m"),
+    );
+    assert!(
+        ice_dr > 2.0 * dry_dr,
+        "dead reckoning max error {ice_dr} m on ice vs {dry_dr} m dry"
+    );
+    // The EKF holds: within 1.5 m all the way round, and the mission completes.
+    assert_eq!(ice["completed"], true);
+    assert!(
+        f(&ice, "/estimator/max_position_error_m") < 1.5,
+        "{}",
+        ice["estimator"]
+    );
 }
