@@ -14,8 +14,10 @@ use serde::Serialize;
 use crate::cli::{Format, RunArgs};
 use crate::exit::{self, Internal};
 use crate::output::print_stdout;
-use bikeloop::mission::{EndReason, MissionOutcome, run_in_process};
+use bikeloop::mission::run_in_process;
+use bikeloop::node::EndReason;
 use bikeloop::scenario::Scenario;
+use bikeloop::scoring::MissionOutcome;
 
 /// Runs `bikeloop run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
