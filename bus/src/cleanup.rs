@@ -1,0 +1,140 @@
+//! Removing what a run leaves behind: [`remove_run_resources`] and [`leftover_files`].
+//!
+//! A node that exits normally removes its own resources, but a `kill -9` leaves its node
+//! files, ports and shared memory in place, and every prefix leaves one small
+//! `<prefix>…global_mgmt` segment even after a clean exit. After a run (or after killing
+//! everything), [`remove_run_resources`] first lets iceoryx2 remove the resources of the
+//! run's dead nodes (`Node::list` + `DeadNodeView::blocking_remove_stale_resources`), then,
+//! if no node of the run is alive any more, deletes every remaining file whose name starts
+//! with the run's prefix in `/dev/shm` and anywhere under iceoryx2's root directory
+//! (`/tmp/iceoryx2/` by default; `services/`, `nodes/` and the event sockets).
+//! Prefixes are never prefixes of each other (see `topic.rs`), so another run's files are
+//! never touched.
+//!
+//! This file does not decide the prefix (`topic.rs`) and creates no ports.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use iceoryx2::prelude::{CallbackProgression, Node, NodeState, ipc};
+
+use crate::error::BusError;
+use crate::topic::{run_config, run_prefix};
+
+/// Where POSIX shared memory objects appear as files on Linux.
+const SHM_DIR: &str = "/dev/shm";
+
+/// How long to wait for another process that is already cleaning up a dead node.
+const CLEANUP_TIMEOUT: Duration = Duration::from_millis(500);
+
+/// What [`remove_run_resources`] did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct CleanupReport {
+    /// Dead nodes whose resources iceoryx2 removed.
+    pub dead_nodes_removed: usize,
+    /// Dead nodes iceoryx2 could not clean up (permissions, another cleaner timed out).
+    pub dead_nodes_failed: usize,
+    /// Nodes of the run still alive; while any is, no files are deleted.
+    pub alive_nodes: usize,
+    /// Leftover files (and directories) deleted afterwards.
+    pub files_removed: Vec<PathBuf>,
+}
+
+/// Removes everything run `run_id` left behind (see the module docs). Safe to call when
+/// nothing is left, and idempotent.
+pub fn remove_run_resources(run_id: &str) -> Result<CleanupReport, BusError> {
+    let config = run_config(run_id)?;
+    let mut report = CleanupReport::default();
+    let mut dead = Vec::new();
+    Node::<ipc::Service>::list(&config, |state| {
+        match state {
+            NodeState::Alive(_) => report.alive_nodes += 1,
+            NodeState::Dead(view) => dead.push(view),
+            // Neither provably alive nor dead: leave its files alone.
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => report.alive_nodes += 1,
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| BusError::iceoryx(format!("listing the nodes of run {run_id:?}"), e))?;
+    for view in dead {
+        match view.blocking_remove_stale_resources(CLEANUP_TIMEOUT) {
+            Ok(()) => report.dead_nodes_removed += 1,
+            Err(_) => report.dead_nodes_failed += 1,
+        }
+    }
+    if report.alive_nodes == 0 {
+        for path in leftover_files(run_id) {
+            remove_path(&path)?;
+            report.files_removed.push(path);
+        }
+    }
+    Ok(report)
+}
+
+/// Every file or directory in `/dev/shm` and under iceoryx2's root directory whose name
+/// starts with the run's prefix (empty for an invalid run id). Directories are listed,
+/// not their contents.
+pub fn leftover_files(run_id: &str) -> Vec<PathBuf> {
+    let (Ok(prefix), Ok(config)) = (run_prefix(run_id), run_config(run_id)) else {
+        return Vec::new();
+    };
+    let mut found = Vec::new();
+    collect_prefixed(Path::new(SHM_DIR), &prefix, false, &mut found);
+    let root = PathBuf::from(config.global.root_path().to_string());
+    collect_prefixed(&root, &prefix, true, &mut found);
+    found.sort();
+    found
+}
+
+/// Pushes the entries of `dir` named `prefix…`; with `recurse`, also looks inside the
+/// other subdirectories.
+fn collect_prefixed(dir: &Path, prefix: &str, recurse: bool, found: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let matches = entry.file_name().to_string_lossy().starts_with(prefix);
+        let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+        if matches {
+            found.push(path);
+        } else if recurse && is_dir {
+            // A node's own directory is named by its bare id, but everything in it
+            // carries the prefix: take the whole directory then.
+            let mut inside = Vec::new();
+            collect_prefixed(&path, prefix, true, &mut inside);
+            if !inside.is_empty() && only_prefixed_entries(&path, prefix) {
+                found.push(path);
+            } else {
+                found.append(&mut inside);
+            }
+        }
+    }
+}
+
+/// `true` if every direct entry of `dir` is named `prefix…`.
+fn only_prefixed_entries(dir: &Path, prefix: &str) -> bool {
+    std::fs::read_dir(dir).is_ok_and(|entries| {
+        entries
+            .flatten()
+            .all(|e| e.file_name().to_string_lossy().starts_with(prefix))
+    })
+}
+
+fn remove_path(path: &Path) -> Result<(), BusError> {
+    let result = if path.is_dir() {
+        std::fs::remove_dir_all(path)
+    } else {
+        std::fs::remove_file(path)
+    };
+    match result {
+        Ok(()) => Ok(()),
+        // Removed concurrently (e.g. by iceoryx2 itself): that is what we wanted.
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(source) => Err(BusError::Io {
+            action: "removing",
+            path: path.to_owned(),
+            source,
+        }),
+    }
+}

@@ -1,0 +1,210 @@
+//! Topics, their quality of service, and run isolation: [`Topic`], [`Qos`], [`run_config`].
+//!
+//! **One function decides the QoS of every service** ([`Topic::qos`], applied by
+//! `open_publish_subscribe`/`open_event`), and every bikeloop process goes through it, so
+//! the first process to create a service and every later one that opens it agree. iceoryx2
+//! checks the explicitly set values of an existing service as minimums; a foreign program
+//! that *creates* a service with smaller values makes our open fail with a clear error
+//! (so outside programs should open, not create, or use the table in the crate docs).
+//!
+//! **Isolation.** Each run id maps to its own iceoryx2 `global.prefix`
+//! (`bikeloop_<run_id>_`); every shared-memory object, socket and node file of the run
+//! carries it, so two runs never see each other's services or nodes. Run ids are 1 to
+//! [`MAX_RUN_ID_LEN`] characters of `[A-Za-z0-9-]`: no `_`, so that no run's prefix is a
+//! prefix of another's (cleanup matches files by prefix), and short enough that the
+//! longest unix-socket path stays under the 108-byte `sun_path` limit.
+//!
+//! The configuration starts from iceoryx2's built-in defaults, *not* from an
+//! `iceoryx2.toml` found in the working directory or the user's home, so that every
+//! process of a run has the same settings wherever it was started.
+//!
+//! This file does not create ports (see `transport.rs`) nor remove files (`cleanup.rs`).
+
+use iceoryx2::config::Config;
+use iceoryx2::prelude::{FileName, Node, SemanticString, ServiceName, ipc};
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+use crate::error::BusError;
+use crate::messages::Message;
+
+/// Longest accepted run id.
+pub const MAX_RUN_ID_LEN: usize = 32;
+
+/// Every bikeloop topic. Each is one iceoryx2 publish-subscribe service plus an event
+/// service of the same name (used to wake blocked subscribers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Topic {
+    /// [`crate::Odometry`] from the sim.
+    Odometry,
+    /// [`crate::LidarScan`] from the sim.
+    LidarScan,
+    /// [`crate::PoseEstimate`] from the estimator.
+    PoseEstimate,
+    /// [`crate::Path`] from the planner (latched).
+    Path,
+    /// [`crate::Command`] from the controller.
+    Command,
+    /// [`crate::GroundTruth`] from the sim (recording and metrics only).
+    GroundTruth,
+    /// [`crate::RunControl`] from every node and the launcher.
+    RunControl,
+}
+
+/// The quality of service of one topic (see [`Topic::qos`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    /// Samples a late subscriber receives on connecting (0 = none).
+    pub history_size: usize,
+    /// Queue length per subscriber.
+    pub subscriber_max_buffer_size: usize,
+    /// `true`: a full queue overwrites its oldest sample (the publisher never blocks).
+    pub enable_safe_overflow: bool,
+    /// Samples one subscriber may hold at once.
+    pub subscriber_max_borrowed_samples: usize,
+    /// Publishers the service admits.
+    pub max_publishers: usize,
+    /// Subscribers the service admits.
+    pub max_subscribers: usize,
+}
+
+impl Topic {
+    /// Every topic.
+    pub const ALL: [Topic; 7] = [
+        Topic::Odometry,
+        Topic::LidarScan,
+        Topic::PoseEstimate,
+        Topic::Path,
+        Topic::Command,
+        Topic::GroundTruth,
+        Topic::RunControl,
+    ];
+
+    /// The iceoryx2 service name (the same for the publish-subscribe and the event service).
+    pub const fn service_name(self) -> &'static str {
+        match self {
+            Topic::Odometry => "odometry",
+            Topic::LidarScan => "lidar_scan",
+            Topic::PoseEstimate => "pose_estimate",
+            Topic::Path => "path",
+            Topic::Command => "command",
+            Topic::GroundTruth => "ground_truth",
+            Topic::RunControl => "run_control",
+        }
+    }
+
+    /// The QoS of this topic; the one place it is decided.
+    ///
+    /// - Streams (odometry, scan, estimate, command, truth): no history, a queue of 16,
+    ///   **safe overflow on**: the publisher never blocks, whatever a subscriber does (a
+    ///   dead or stuck node cannot hang the sim, unlike `RetryUntilDelivered`), and a slow
+    ///   reader in real-time mode gets the newest data. Lockstep has at most one sample
+    ///   per topic in flight, so nothing is overwritten; if something ever is, the
+    ///   subscriber sees a `seq` gap and counts it in `dropped`.
+    /// - Path: history 1 (latched), so a late subscriber gets the current plan as soon as
+    ///   the planner next sends or calls `update_connections`.
+    /// - RunControl: a queue of 64 (ready/stop/heartbeat of all nodes), up to 8 publishers.
+    pub const fn qos(self) -> Qos {
+        let stream = Qos {
+            history_size: 0,
+            subscriber_max_buffer_size: 16,
+            enable_safe_overflow: true,
+            subscriber_max_borrowed_samples: 2,
+            max_publishers: 2,
+            max_subscribers: 8,
+        };
+        match self {
+            Topic::Path => Qos {
+                history_size: 1,
+                subscriber_max_buffer_size: 4,
+                ..stream
+            },
+            Topic::RunControl => Qos {
+                subscriber_max_buffer_size: 64,
+                max_publishers: 8,
+                ..stream
+            },
+            _ => stream,
+        }
+    }
+}
+
+/// The iceoryx2 prefix of a run: `bikeloop_<run_id>_`, after checking the id.
+pub fn run_prefix(run_id: &str) -> Result<String, BusError> {
+    let bad = |reason: &str| BusError::InvalidRunId {
+        run_id: run_id.to_owned(),
+        reason: reason.to_owned(),
+    };
+    if run_id.is_empty() || run_id.len() > MAX_RUN_ID_LEN {
+        return Err(bad(&format!(
+            "must be 1 to {MAX_RUN_ID_LEN} characters long (got {})",
+            run_id.len()
+        )));
+    }
+    if let Some(c) = run_id
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || *c == '-'))
+    {
+        return Err(bad(&format!(
+            "may contain only ASCII letters, digits and '-' (found {c:?})"
+        )));
+    }
+    Ok(format!("{}_{run_id}_", crate::APPLICATION))
+}
+
+/// The iceoryx2 configuration of a run: built-in defaults with `global.prefix` set to
+/// [`run_prefix`]. Every process of the run must use it.
+pub fn run_config(run_id: &str) -> Result<Config, BusError> {
+    let prefix = run_prefix(run_id)?;
+    let mut config = Config::default();
+    config.global.prefix = FileName::new(prefix.as_bytes())
+        .map_err(|e| BusError::iceoryx(format!("prefix {prefix:?} of run {run_id:?}"), e))?;
+    Ok(config)
+}
+
+/// Opens (or creates) the publish-subscribe service of `topic` with payload `T`.
+pub(crate) fn open_publish_subscribe<T: Message>(
+    node: &Node<ipc::Service>,
+    topic: Topic,
+) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, BusError> {
+    let q = topic.qos();
+    node.service_builder(&service_name(topic)?)
+        .publish_subscribe::<T>()
+        .history_size(q.history_size)
+        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
+        .enable_safe_overflow(q.enable_safe_overflow)
+        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
+        .max_publishers(q.max_publishers)
+        .max_subscribers(q.max_subscribers)
+        .open_or_create()
+        .map_err(|e| {
+            BusError::iceoryx(
+                format!(
+                    "opening service {:?} for payload {}",
+                    topic.service_name(),
+                    core::any::type_name::<T>()
+                ),
+                e,
+            )
+        })
+}
+
+/// Opens (or creates) the event service paired with `topic` (iceoryx2 defaults).
+pub(crate) fn open_event(
+    node: &Node<ipc::Service>,
+    topic: Topic,
+) -> Result<event::PortFactory<ipc::Service>, BusError> {
+    node.service_builder(&service_name(topic)?)
+        .event()
+        .open_or_create()
+        .map_err(|e| {
+            BusError::iceoryx(
+                format!("opening event service {:?}", topic.service_name()),
+                e,
+            )
+        })
+}
+
+fn service_name(topic: Topic) -> Result<ServiceName, BusError> {
+    ServiceName::new(topic.service_name())
+        .map_err(|e| BusError::iceoryx(format!("service name {:?}", topic.service_name()), e))
+}

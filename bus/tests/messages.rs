@@ -1,0 +1,275 @@
+//! Validation rules and enum conversions of the message types (no shared memory).
+
+mod common;
+
+use bus::*;
+use common::*;
+
+#[test]
+fn sample_messages_of_every_type_are_valid() {
+    assert_eq!(odometry(3).validate(), Ok(()));
+    assert_eq!(lidar_scan(3).validate(), Ok(()));
+    assert_eq!(pose_estimate(3).validate(), Ok(()));
+    assert_eq!(path(3, 1).validate(), Ok(()));
+    assert_eq!(command(3).validate(), Ok(()));
+    assert_eq!(ground_truth(3).validate(), Ok(()));
+    assert_eq!(
+        run_control(ControlKind::Stop, NodeId::Sim).validate(),
+        Ok(())
+    );
+    // Zeroed messages are valid too, except RunControl, whose kind 0 is no kind.
+    assert_eq!(LidarScan::zeroed().validate(), Ok(()));
+    assert_eq!(Path::zeroed().validate(), Ok(()));
+    assert!(RunControl::zeroed().validate().is_err());
+}
+
+#[test]
+fn nan_and_infinity_are_rejected_with_the_field_named() {
+    let mut o = odometry(1);
+    o.omega_radps = f64::NAN;
+    let e = o.validate().unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "Odometry.omega_radps must be finite (got NaN)"
+    );
+
+    let mut p = pose_estimate(1);
+    p.covariance[4] = f64::INFINITY;
+    assert!(matches!(
+        p.validate(),
+        Err(InvalidMessage::NonFinite { message: "PoseEstimate", ref field, .. }) if field == "covariance[4]"
+    ));
+
+    let mut s = lidar_scan(1);
+    s.observations[31].bearing_rad = f64::NEG_INFINITY;
+    assert!(matches!(
+        s.validate(),
+        Err(InvalidMessage::NonFinite { ref field, .. }) if field == "observations[31].bearing_rad"
+    ));
+
+    let mut c = command(1);
+    c.stamp.sim_time_s = f64::NAN;
+    assert!(matches!(
+        c.validate(),
+        Err(InvalidMessage::NonFinite { ref field, .. }) if field == "stamp.sim_time_s"
+    ));
+
+    let mut g = ground_truth(1);
+    g.mu[1] = f64::NAN;
+    assert!(g.validate().is_err());
+
+    let mut path = path(1, 1);
+    path.segments[127].a[5] = f64::NAN;
+    assert!(matches!(
+        path.validate(),
+        Err(InvalidMessage::NonFinite { ref field, .. }) if field == "segments[127].a[5]"
+    ));
+}
+
+#[test]
+fn entries_past_the_count_are_not_checked() {
+    let mut s = lidar_scan(1);
+    s.n_observations = 2;
+    s.observations[2].range_m = f64::NAN;
+    s.n_beams = 10;
+    s.beams_m[10] = f32::NAN;
+    assert_eq!(s.validate(), Ok(()));
+    assert_eq!(s.observations().len(), 2);
+    assert_eq!(s.beams().len(), 10);
+
+    let mut p = path(1, 1);
+    p.n_segments = 1;
+    p.segments[1].kind = 9;
+    p.waypoint_s_m[3] = f64::NAN;
+    assert_eq!(p.validate(), Ok(()));
+}
+
+#[test]
+fn counts_beyond_the_arrays_are_rejected() {
+    let mut s = lidar_scan(1);
+    s.n_observations = MAX_OBSERVATIONS as u32 + 1;
+    assert_eq!(
+        s.validate(),
+        Err(InvalidMessage::CountOutOfRange {
+            message: "LidarScan",
+            field: "n_observations",
+            value: 33,
+            max: 32
+        })
+    );
+    let mut s = lidar_scan(1);
+    s.n_beams = u32::MAX;
+    assert!(matches!(
+        s.validate(),
+        Err(InvalidMessage::CountOutOfRange {
+            field: "n_beams",
+            ..
+        })
+    ));
+    // The slice helpers clamp instead of panicking.
+    assert_eq!(s.beams().len(), MAX_BEAMS);
+
+    let mut p = path(1, 1);
+    p.n_waypoints = 33;
+    assert!(matches!(
+        p.validate(),
+        Err(InvalidMessage::CountOutOfRange {
+            field: "n_waypoints",
+            ..
+        })
+    ));
+    let mut p = path(1, 1);
+    p.n_segments = 129;
+    assert!(matches!(
+        p.validate(),
+        Err(InvalidMessage::CountOutOfRange {
+            field: "n_segments",
+            ..
+        })
+    ));
+
+    let mut c = command(1);
+    c.segment_idx = MAX_SEGMENTS as u32;
+    assert!(matches!(
+        c.validate(),
+        Err(InvalidMessage::CountOutOfRange {
+            field: "segment_idx",
+            ..
+        })
+    ));
+    c.segment_idx = MAX_SEGMENTS as u32 - 1;
+    assert_eq!(c.validate(), Ok(()));
+}
+
+#[test]
+fn beams_allow_infinity_but_not_nan_or_negative() {
+    let mut s = lidar_scan(1);
+    s.beams_m[7] = f32::INFINITY;
+    assert_eq!(s.validate(), Ok(()));
+    s.beams_m[7] = f32::NAN;
+    assert!(
+        matches!(s.validate(), Err(InvalidMessage::BadBeam { ref field, .. }) if field == "beams_m[7]")
+    );
+    s.beams_m[7] = f32::NEG_INFINITY;
+    assert!(s.validate().is_err());
+    s.beams_m[7] = -0.5;
+    assert!(s.validate().is_err());
+}
+
+#[test]
+fn unknown_codes_and_flags_are_rejected() {
+    let mut r = run_control(ControlKind::Ready, NodeId::Planner);
+    r.kind = 7;
+    assert!(
+        matches!(r.validate(), Err(InvalidMessage::UnknownCode { ref field, value: 7, .. }) if field == "kind")
+    );
+    r.kind = ControlKind::Heartbeat.code();
+    r.node = 6;
+    assert!(
+        matches!(r.validate(), Err(InvalidMessage::UnknownCode { ref field, value: 6, .. }) if field == "node")
+    );
+
+    let mut o = odometry(1);
+    o.scan_follows = 2;
+    assert!(o.validate().is_err());
+    let mut c = command(1);
+    c.finished = 3;
+    assert!(c.validate().is_err());
+    let mut p = path(1, 1);
+    p.segments[0].kind = 2;
+    assert!(
+        matches!(p.validate(), Err(InvalidMessage::UnknownCode { ref field, value: 2, .. }) if field == "segments[0].kind")
+    );
+}
+
+#[test]
+fn control_codes_round_trip_and_match_the_documented_numbers() {
+    let expected_kinds = [
+        (ControlKind::Ready, 1),
+        (ControlKind::Start, 2),
+        (ControlKind::Stop, 3),
+        (ControlKind::Heartbeat, 4),
+        (ControlKind::Finished, 5),
+        (ControlKind::ReplanRequest, 6),
+    ];
+    for (k, code) in expected_kinds {
+        assert_eq!(k.code(), code);
+        assert_eq!(ControlKind::try_from(code), Ok(k));
+    }
+    assert!(ControlKind::try_from(0).is_err());
+    for (i, n) in NodeId::ALL.into_iter().enumerate() {
+        assert_eq!(n.code(), i as u32);
+        assert_eq!(NodeId::from_code(i as u32), Some(n));
+    }
+    assert_eq!(NodeId::from_code(6), None);
+    assert_eq!(NodeId::Estimator.name(), "estimator");
+
+    let r = RunControl::new(ControlKind::ReplanRequest, NodeId::Controller, 2, 9);
+    assert_eq!(r.control_kind(), Ok(ControlKind::ReplanRequest));
+    assert_eq!(r.node_id(), Ok(NodeId::Controller));
+    assert_eq!((r.kind, r.node, r.code, r.value), (6, 4, 2, 9));
+}
+
+#[test]
+fn sizes_match_the_documented_layouts() {
+    use core::mem::{align_of, size_of};
+    let sizes = [
+        (size_of::<Stamp>(), 24),
+        (size_of::<Odometry>(), 48),
+        (size_of::<LidarScan>(), 4920),
+        (size_of::<PoseEstimate>(), 160),
+        (size_of::<Path>(), 7464),
+        (size_of::<Command>(), 80),
+        (size_of::<GroundTruth>(), 120),
+        (size_of::<RunControl>(), 48),
+    ];
+    for (got, want) in sizes {
+        assert_eq!(got, want);
+    }
+    assert_eq!(align_of::<LidarScan>(), 8);
+    assert_eq!(align_of::<Path>(), 8);
+}
+
+#[test]
+fn topics_have_distinct_service_names_and_the_documented_qos() {
+    let names: std::collections::HashSet<_> = Topic::ALL.iter().map(|t| t.service_name()).collect();
+    assert_eq!(names.len(), Topic::ALL.len());
+    assert_eq!(Topic::LidarScan.service_name(), "lidar_scan");
+    assert_eq!(Topic::Path.qos().history_size, 1);
+    assert!(Topic::RunControl.qos().subscriber_max_buffer_size >= 5 * 8);
+    for t in Topic::ALL {
+        let q = t.qos();
+        assert!(q.subscriber_max_buffer_size >= 4, "{t:?}");
+        assert!(
+            q.enable_safe_overflow,
+            "{t:?}: the publisher must never block"
+        );
+        if t != Topic::Path {
+            assert!(q.subscriber_max_buffer_size >= 16, "{t:?}");
+        }
+    }
+    assert_eq!(Odometry::TOPIC, Topic::Odometry);
+    assert_eq!(RunControl::TOPIC, Topic::RunControl);
+}
+
+#[test]
+fn run_ids_map_to_prefixes_and_bad_ids_are_rejected() {
+    assert_eq!(run_prefix("run-42").unwrap(), "bikeloop_run-42_");
+    let long = "a".repeat(MAX_RUN_ID_LEN);
+    assert!(run_config(&long).is_ok());
+    for bad in [
+        "",
+        "a_b",
+        "a/b",
+        "a b",
+        "é",
+        &"a".repeat(MAX_RUN_ID_LEN + 1),
+    ] {
+        let e = run_config(bad).unwrap_err();
+        assert!(matches!(e, BusError::InvalidRunId { .. }), "{bad:?}: {e}");
+    }
+    let e = run_prefix("x_y").unwrap_err().to_string();
+    assert!(e.contains("'_'") && e.contains("\"x_y\""), "{e}");
+    let cfg = run_config("abc").unwrap();
+    assert_eq!(cfg.global.prefix.to_string(), "bikeloop_abc_");
+}
