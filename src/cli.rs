@@ -27,6 +27,8 @@ pub enum Command {
     Run(RunArgs),
     /// Plan the mission's Dubins path and print it leg by leg.
     Plan(PlanArgs),
+    /// Run one node of a multi-process run (started by `bikeloop run`, or by you with --external).
+    Node(NodeArgs),
     /// Validate scenario files: every key, type and range; exit 2 naming the first bad key.
     Check(CheckArgs),
     /// Work with scenario files (`bikeloop scenario print` writes the built-in seed mission).
@@ -50,10 +52,26 @@ pub enum Format {
 pub struct RunArgs {
     /// Scenario file (TOML). Default: the built-in seed mission.
     pub scenario: Option<PathBuf>,
-    /// Compose every core in this one process, in lockstep (the only mode until the
-    /// multi-process nodes land; accepted now so scripts keep working).
+    /// Compose every node in this one process, in lockstep, instead of one OS process per
+    /// node over shared memory. Same results, faster.
     #[arg(long)]
     pub in_process: bool,
+    /// Run id (letters, digits, '-'; at most 32): names the run's shared-memory resources.
+    /// Default: a fresh one. Two runs at once need different ids.
+    #[arg(long, value_name = "ID")]
+    pub run_id: Option<String>,
+    /// Pace the sim to the wall clock instead of lockstep: it does not wait for commands, and
+    /// the nodes act on the latest data, as on a real robot. The summary reports the
+    /// sensor-to-command latency and the deadline misses. Multi-process only.
+    #[arg(long)]
+    pub realtime: bool,
+    /// With --realtime: sim seconds per wall-clock second.
+    #[arg(long, value_name = "X", default_value_t = 1.0, requires = "realtime")]
+    pub speed: f64,
+    /// Do not spawn this node; wait for one you start yourself with `bikeloop node ...`
+    /// (your own estimator or controller). Repeatable.
+    #[arg(long, value_enum, value_name = "NODE")]
+    pub external: Vec<NodeKind>,
     /// Output folder for summary.json. Default: runs/<scenario name>/.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -63,6 +81,40 @@ pub struct RunArgs {
     /// Output format of the summary on stdout.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
+}
+
+/// The nodes of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum NodeKind {
+    /// The physics world: owns time, publishes odometry, scans and truth.
+    Sim,
+    /// The EKF: odometry + scans in, pose estimates out.
+    Estimator,
+    /// The Dubins planner: publishes the mission path (latched).
+    Planner,
+    /// The path follower: pose estimates in, commands out.
+    Controller,
+}
+
+/// `bikeloop node`.
+#[derive(Debug, Args)]
+pub struct NodeArgs {
+    /// Which node to run.
+    #[arg(value_enum)]
+    pub kind: NodeKind,
+    /// The run to join (the launcher prints it; letters, digits and '-').
+    #[arg(long)]
+    pub run_id: String,
+    /// The run's scenario file (the launcher writes it into the run's output folder).
+    #[arg(long, value_name = "FILE")]
+    pub scenario: PathBuf,
+    /// Write this node's final report (message counters, the sim's verdict) here as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
+    /// Sim only: pace to the wall clock at this many sim seconds per second, and do not
+    /// wait for commands (real-time mode).
+    #[arg(long, value_name = "X")]
+    pub realtime_speed: Option<f64>,
 }
 
 /// `bikeloop plan`.

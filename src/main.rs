@@ -6,6 +6,7 @@
 mod cli;
 mod cmd;
 mod exit;
+mod launch;
 mod output;
 
 use std::process::ExitCode;
@@ -27,6 +28,7 @@ fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         cli::Command::Run(args) => cmd::run::run(&args),
         cli::Command::Plan(args) => cmd::plan::run(&args),
+        cli::Command::Node(args) => cmd::node::run(&args),
         cli::Command::Check(args) => cmd::check::run(&args),
         cli::Command::Scenario(args) => cmd::scenario::run(&args),
         cli::Command::Replay(args) => cmd::replay::run(&args),

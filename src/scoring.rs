@@ -7,7 +7,7 @@
 use estimator::{Landmark, MatVariable, Odometry};
 use geometry::{Pose, wrap_angle};
 use planner::Path;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::node::{
     EndReason, Estimate, Referee, SensorFrame, SimReport, Steering, WaypointReached,
@@ -15,7 +15,7 @@ use crate::node::{
 use crate::scenario::Scenario;
 
 /// Estimator figures of a run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EstimatorSummary {
     /// RMSE of x over control ticks [m].
     pub rmse_x_m: f64,
@@ -38,7 +38,7 @@ pub struct EstimatorSummary {
 }
 
 /// Controller figures of a run, measured on the true pose.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ControllerSummary {
     /// RMS of the true cross-track error [m].
     pub cte_rms_m: f64,
@@ -50,7 +50,7 @@ pub struct ControllerSummary {
 
 /// What the tyres went through (the truth at control ticks). Index 0 is the front axle,
 /// 1 the rear (driven) axle.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct SlipSummary {
     /// Largest |slip angle| per axle [rad].
     pub max_abs_slip_angle_rad: [f64; 2],
@@ -64,7 +64,7 @@ pub struct SlipSummary {
 
 /// Everything a run measured; `bikeloop run` adds mode, wall time and nodes, and writes it
 /// as `summary.json`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MissionOutcome {
     /// Why the run ended.
     pub end_reason: EndReason,

@@ -1,6 +1,7 @@
 //! One module per subcommand; each exposes `run(&Args) -> anyhow::Result<ExitCode>`.
 
 pub mod check;
+pub mod node;
 pub mod plan;
 pub mod replay;
 pub mod run;

@@ -1,8 +1,9 @@
 //! `bikeloop run [FILE]`: the mission closed loop, then `summary.json` in the output folder.
 //!
-//! Today every run is in-process (`mission::run_in_process`); the multi-process launcher
-//! and the Rerun recording come with their issues. Exit 0 when every waypoint was reached,
-//! 1 when the mission failed, 2 for bad input.
+//! By default one process per node over the bus (`launch::run`); `--in-process` composes
+//! the same node logic in this process (`mission::run_in_process`). Both give the same
+//! figures and the same trajectory hash. Exit 0 when every waypoint was reached, 1 when the
+//! mission failed, 2 for bad input, 3 when a node died.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -25,9 +26,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     for warning in scenario.warnings() {
         eprintln!("warning: {warning}");
     }
-    if !args.in_process {
-        eprintln!("note: multi-process runs are not implemented yet; running in-process");
-    }
     let out_dir = args
         .out
         .clone()
@@ -36,30 +34,68 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot create the output folder {}", out_dir.display()))?;
 
     let started = Instant::now();
-    let outcome = run_in_process(&scenario).with_context(|| format!("running {source}"))?;
+    let (outcome, processes) = if args.in_process {
+        if !args.external.is_empty() {
+            anyhow::bail!("--external needs a multi-process run: drop --in-process");
+        }
+        if args.realtime {
+            anyhow::bail!("--realtime needs a multi-process run: drop --in-process");
+        }
+        (
+            run_in_process(&scenario).with_context(|| format!("running {source}"))?,
+            None,
+        )
+    } else {
+        let run_id = match &args.run_id {
+            Some(id) => id.clone(),
+            None => crate::launch::run::new_run_id(),
+        };
+        bus::run_prefix(&run_id).map_err(|err| anyhow::anyhow!("--run-id: {err}"))?;
+        if args.realtime && !(args.speed.is_finite() && args.speed > 0.0) {
+            anyhow::bail!("--speed must be a finite number > 0 (got {})", args.speed);
+        }
+        let options = crate::launch::run::LaunchOptions {
+            run_id: run_id.clone(),
+            external: args.external.clone(),
+            realtime_speed: args.realtime.then_some(args.speed),
+        };
+        let launched = crate::launch::run::run_multi_process(&scenario, &out_dir, &options)
+            .map_err(
+                |err| match err.downcast::<crate::launch::run::LaunchError>() {
+                    Ok(crate::launch::run::LaunchError::Interrupted) => {
+                        anyhow::Error::new(exit::Interrupted)
+                    }
+                    Ok(died) => anyhow::Error::new(exit::NodeDied(died.to_string())),
+                    Err(other) => other.context(format!("running {source} (run id {run_id})")),
+                },
+            )?;
+        let processes = Processes {
+            realtime: launched.realtime,
+            run_id: launched.run_id,
+            nodes: launched.nodes,
+        };
+        (launched.outcome, Some(processes))
+    };
     let wall_time_s = started.elapsed().as_secs_f64();
 
     let summary = Summary {
         scenario: scenario.name.clone(),
         seed: scenario.seed,
-        mode: "in-process",
+        mode: if processes.is_some() {
+            "multi-process"
+        } else {
+            "in-process"
+        },
+        processes,
         completed: outcome.end_reason == EndReason::Completed,
         wall_time_s,
         real_time_factor: outcome.sim_time_s / wall_time_s.max(f64::MIN_POSITIVE),
         outcome: &outcome,
     };
-    let log_path = out_dir.join("log.mat");
-    let log_file = std::fs::File::create(&log_path)
-        .map_err(|err| Internal(format!("cannot create {}: {err}", log_path.display())))?;
-    estimator::write_mat5(std::io::BufWriter::new(log_file), &outcome.log)
-        .map_err(|err| Internal(format!("cannot write {}: {err}", log_path.display())))?;
-    let log_dataset = estimator::Dataset::from_variables(&outcome.log, "log")
-        .map_err(|err| Internal(format!("the run log is not a valid dataset: {err}")))?;
-    let csv_path = out_dir.join("log.csv");
-    let csv_file = std::fs::File::create(&csv_path)
-        .map_err(|err| Internal(format!("cannot create {}: {err}", csv_path.display())))?;
-    estimator::write_dataset_csv(csv_file, &log_dataset)
-        .map_err(|err| Internal(format!("cannot write {}: {err}", csv_path.display())))?;
+    if summary.processes.is_none() {
+        // In multi-process runs the sim node writes the log itself.
+        write_logs(&out_dir, &outcome)?;
+    }
     let json = serde_json::to_string_pretty(&summary)?;
     let summary_path = out_dir.join("summary.json");
     std::fs::write(&summary_path, format!("{json}\n"))
@@ -75,12 +111,23 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
+/// The multi-process part of `summary.json`.
+#[derive(Debug, Serialize)]
+struct Processes {
+    run_id: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    realtime: Option<crate::cmd::node::RealtimeStats>,
+    nodes: Vec<crate::launch::run::NodeSummary>,
+}
+
 /// `summary.json`.
 #[derive(Debug, Serialize)]
 struct Summary<'a> {
     scenario: String,
     seed: u64,
     mode: &'static str,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    processes: Option<Processes>,
     completed: bool,
     wall_time_s: f64,
     real_time_factor: f64,
@@ -158,4 +205,21 @@ impl Summary<'_> {
         let _ = writeln!(out, "  wrote {}", path.display());
         out
     }
+}
+
+/// Writes the run's sensor log as `log.mat` and `log.csv` into `out_dir`.
+pub fn write_logs(out_dir: &std::path::Path, outcome: &MissionOutcome) -> anyhow::Result<()> {
+    let log_path = out_dir.join("log.mat");
+    let log_file = std::fs::File::create(&log_path)
+        .map_err(|err| Internal(format!("cannot create {}: {err}", log_path.display())))?;
+    estimator::write_mat5(std::io::BufWriter::new(log_file), &outcome.log)
+        .map_err(|err| Internal(format!("cannot write {}: {err}", log_path.display())))?;
+    let log_dataset = estimator::Dataset::from_variables(&outcome.log, "log")
+        .map_err(|err| Internal(format!("the run log is not a valid dataset: {err}")))?;
+    let csv_path = out_dir.join("log.csv");
+    let csv_file = std::fs::File::create(&csv_path)
+        .map_err(|err| Internal(format!("cannot create {}: {err}", csv_path.display())))?;
+    estimator::write_dataset_csv(csv_file, &log_dataset)
+        .map_err(|err| Internal(format!("cannot write {}: {err}", csv_path.display())))?;
+    Ok(())
 }

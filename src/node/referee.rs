@@ -3,7 +3,7 @@
 //! lockstep) and the scorer (which reports) reach the same verdict from the same data.
 
 use geometry::{Pose, wrap_angle};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// How long the robot may stand still before the run counts as stuck [s].
 const STUCK_AFTER_S: f64 = 5.0;
@@ -13,7 +13,7 @@ const STUCK_SPEED_MPS: f64 = 0.05;
 const STUCK_GRACE_S: f64 = 1.0;
 
 /// Why a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EndReason {
     /// Every waypoint was reached in order.
@@ -50,7 +50,7 @@ impl EndReason {
 }
 
 /// One waypoint passage.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WaypointReached {
     /// 1-based waypoint number.
     pub waypoint: usize,

@@ -6,7 +6,9 @@
 mod harness;
 
 mod check;
+mod multiprocess;
 mod output;
 mod plan;
+mod python;
 mod replay;
 mod run;

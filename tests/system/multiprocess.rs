@@ -1,0 +1,325 @@
+//! `bikeloop run` with one OS process per node over iceoryx2: equivalence with the
+//! in-process run, isolation, supervision (a dead node ends the run with exit code 3 and no
+//! leftovers), and recovery after `kill -9`.
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::harness::{bikeloop_bin, bikeloop_in};
+
+/// A run id unique to this test process and `tag`.
+fn run_id(tag: &str) -> String {
+    format!("t{}-{tag}", std::process::id())
+}
+
+/// Pids of the processes whose command line contains `needle` (as one argument).
+fn processes_with(needle: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return pids;
+    };
+    for entry in entries.flatten() {
+        let Some(pid) = entry
+            .file_name()
+            .to_str()
+            .and_then(|s| s.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else {
+            continue;
+        };
+        if cmdline
+            .split(|b| *b == 0)
+            .any(|arg| arg == needle.as_bytes())
+        {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+/// Pid of the node `kind` of run `id`, waiting for it to appear.
+fn node_pid(id: &str, kind: &str) -> u32 {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let runs = processes_with(id);
+        let nodes = processes_with(kind);
+        if let Some(pid) = runs
+            .iter()
+            .find(|p| nodes.contains(p) && processes_with("node").contains(p))
+        {
+            return *pid;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "node {kind} of run {id} never appeared"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn spawn_run(dir: &std::path::Path, args: &[&str]) -> Child {
+    Command::new(bikeloop_bin())
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn bikeloop run")
+}
+
+fn wait_with_deadline(child: Child, limit: Duration) -> std::process::Output {
+    let pid = child.id();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(limit) {
+        Ok(output) => output.expect("wait for bikeloop"),
+        Err(_) => {
+            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+            panic!("bikeloop run {pid} did not finish within {limit:?}");
+        }
+    }
+}
+
+fn assert_no_leftovers(id: &str) {
+    let deadline = Instant::now() + Duration::from_secs(3);
+    while !processes_with(id).is_empty() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(
+        processes_with(id),
+        Vec::<u32>::new(),
+        "processes of run {id} left behind"
+    );
+    assert_eq!(
+        bus::leftover_files(id),
+        Vec::<std::path::PathBuf>::new(),
+        "shared memory of run {id} left behind"
+    );
+}
+
+#[test]
+fn multi_process_seed_mission_completes_with_the_in_process_trajectory_hash() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let id = run_id("equal");
+    let multi = bikeloop_in(
+        dir.path(),
+        &["run", "--run-id", &id, "--out", "multi", "--format", "json"],
+    );
+    multi.expect_code(0);
+    let multi = multi.json();
+    let single = bikeloop_in(
+        dir.path(),
+        &["run", "--in-process", "--out", "single", "--format", "json"],
+    );
+    single.expect_code(0);
+    let single = single.json();
+    assert_eq!(multi["mode"], "multi-process");
+    assert_eq!(multi["completed"], true);
+    assert_eq!(
+        multi["trajectory_hash"], single["trajectory_hash"],
+        "same scenario and seed, same trajectory"
+    );
+    assert_eq!(multi["estimator"], single["estimator"]);
+    assert_eq!(multi["controller"], single["controller"]);
+    assert_eq!(multi["waypoints"], single["waypoints"]);
+    let nodes = multi["nodes"].as_array().expect("nodes");
+    let names: Vec<&str> = nodes
+        .iter()
+        .map(|n| n["name"].as_str().expect("name"))
+        .collect();
+    assert_eq!(names, ["planner", "controller", "estimator", "sim"]);
+    for node in nodes {
+        assert_eq!(
+            node["exit"],
+            serde_json::json!({"kind": "code", "value": 0}),
+            "{node}"
+        );
+        assert!(node["pid"].as_u64().is_some());
+        for (port, counters) in node["topics"].as_object().expect("topics") {
+            assert_eq!(counters["dropped"], 0, "{} {port}", node["name"]);
+            assert_eq!(counters["rejected"], 0, "{} {port}", node["name"]);
+        }
+    }
+    // Lockstep is lossless: every command the controller sent reached the sim and the launcher.
+    let sent = &nodes[1]["topics"]["command (out)"]["sent"];
+    assert_eq!(&nodes[3]["topics"]["command (in)"]["received"], sent);
+    assert_eq!(
+        &nodes[3]["topics"]["pose_estimate (in)"]["received"],
+        &nodes[2]["topics"]["pose_estimate (out)"]["sent"]
+    );
+    assert_no_leftovers(&id);
+}
+
+#[test]
+fn two_runs_at_once_stay_isolated() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (a, b) = (run_id("iso-a"), run_id("iso-b"));
+    let first = spawn_run(
+        dir.path(),
+        &["run", "--run-id", &a, "--out", "a", "--format", "json"],
+    );
+    let second = spawn_run(
+        dir.path(),
+        &["run", "--run-id", &b, "--out", "b", "--format", "json"],
+    );
+    let first = wait_with_deadline(first, Duration::from_secs(120));
+    let second = wait_with_deadline(second, Duration::from_secs(120));
+    for output in [&first, &second] {
+        assert_eq!(
+            output.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+    }
+    let hash = |o: &std::process::Output| {
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).expect("json")["trajectory_hash"]
+            .clone()
+    };
+    assert_eq!(hash(&first), hash(&second));
+    assert_no_leftovers(&a);
+    assert_no_leftovers(&b);
+}
+
+#[test]
+fn killing_any_node_mid_run_exits_3_naming_it_and_leaves_nothing_behind() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for kind in ["sim", "estimator", "planner", "controller"] {
+        let id = run_id(&format!("kill-{kind}"));
+        let run = spawn_run(
+            dir.path(),
+            &[
+                "run",
+                "--run-id",
+                &id,
+                "--out",
+                kind,
+                "--realtime",
+                "--speed",
+                "4",
+            ],
+        );
+        let pid = node_pid(&id, kind);
+        std::thread::sleep(Duration::from_millis(1500));
+        unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+        let started = Instant::now();
+        let output = wait_with_deadline(run, Duration::from_secs(30));
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(3), "killing {kind}: {stderr}");
+        assert!(
+            stderr.contains(&format!("node {kind}")),
+            "the message names the node: {stderr}"
+        );
+        assert!(stderr.contains("SIGKILL"), "and how it died: {stderr}");
+        assert!(
+            started.elapsed() < Duration::from_secs(5),
+            "the run stopped promptly"
+        );
+        assert_no_leftovers(&id);
+    }
+}
+
+#[test]
+fn a_run_after_kill_9_of_everything_starts_cleanly() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let id = run_id("crash");
+    let run = spawn_run(
+        dir.path(),
+        &[
+            "run",
+            "--run-id",
+            &id,
+            "--out",
+            "crashed",
+            "--realtime",
+            "--speed",
+            "4",
+        ],
+    );
+    let launcher = run.id();
+    let nodes: Vec<u32> = ["sim", "estimator", "planner", "controller"]
+        .iter()
+        .map(|k| node_pid(&id, k))
+        .collect();
+    std::thread::sleep(Duration::from_millis(1000));
+    for pid in nodes.iter().chain([&launcher]) {
+        unsafe { libc::kill(*pid as i32, libc::SIGKILL) };
+    }
+    let _ = wait_with_deadline(run, Duration::from_secs(10));
+    // The same run id again: leftovers of the crash must not break it.
+    let again = bikeloop_in(
+        dir.path(),
+        &["run", "--run-id", &id, "--out", "again", "--format", "json"],
+    );
+    again.expect_code(0);
+    assert_eq!(again.json()["completed"], true);
+    assert_no_leftovers(&id);
+}
+
+#[test]
+fn realtime_run_reports_latency_and_completes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let id = run_id("realtime");
+    let run = bikeloop_in(
+        dir.path(),
+        &[
+            "run",
+            "--run-id",
+            &id,
+            "--realtime",
+            "--speed",
+            "20",
+            "--format",
+            "json",
+        ],
+    );
+    run.expect_code(0);
+    let json = run.json();
+    assert_eq!(json["completed"], true);
+    let realtime = &json["realtime"];
+    assert_eq!(realtime["speed"], 20.0);
+    let (p50, p99) = (
+        realtime["latency_p50_ms"].as_f64().expect("p50"),
+        realtime["latency_p99_ms"].as_f64().expect("p99"),
+    );
+    assert!(p50 > 0.0 && p50 <= p99, "p50 {p50} p99 {p99}");
+    assert!(realtime["commands"].as_u64().expect("commands") > 1000);
+    assert!(
+        json["wall_time_s"].as_f64().expect("wall") > 72.0 / 20.0 * 0.9,
+        "paced to the wall clock"
+    );
+    assert_no_leftovers(&id);
+}
+
+#[test]
+fn sigterm_to_the_launcher_stops_the_run_cleanly() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let id = run_id("sigterm");
+    let run = spawn_run(
+        dir.path(),
+        &[
+            "run",
+            "--run-id",
+            &id,
+            "--out",
+            "term",
+            "--realtime",
+            "--speed",
+            "4",
+        ],
+    );
+    let launcher = run.id();
+    let _ = node_pid(&id, "sim");
+    std::thread::sleep(Duration::from_millis(1000));
+    unsafe { libc::kill(launcher as i32, libc::SIGTERM) };
+    let output = wait_with_deadline(run, Duration::from_secs(10));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert_no_leftovers(&id);
+}
