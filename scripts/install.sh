@@ -21,4 +21,7 @@ fi
 if [ ! -f ../shared/data/mrclam2_robot1.mat ]; then
     echo "install.sh: warning: ../shared/data/mrclam2_robot1.mat is missing; the real-data replay test will fail" >&2
 fi
+# The Python example (examples/python/) and its system test: a venv with iceoryx2==0.10.0.
+bash scripts/install-python.sh
+
 echo "install.sh: ok"
