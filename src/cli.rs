@@ -29,6 +29,11 @@ pub enum Command {
     Plan(PlanArgs),
     /// Run one node of a multi-process run (started by `bikeloop run`, or by you with --external).
     Node(NodeArgs),
+    /// Measure the seed mission in process and multi-process, next to the raw bus round trip.
+    Bench(BenchArgs),
+    /// Helper process of `bikeloop bench` (forwards messages for the raw round trip).
+    #[command(hide = true)]
+    BenchRelay(BenchRelayArgs),
     /// Validate scenario files: every key, type and range; exit 2 naming the first bad key.
     Check(CheckArgs),
     /// Work with scenario files (`bikeloop scenario print` writes the built-in seed mission).
@@ -115,6 +120,33 @@ pub struct NodeArgs {
     /// wait for commands (real-time mode).
     #[arg(long, value_name = "X")]
     pub realtime_speed: Option<f64>,
+}
+
+/// `bikeloop bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Scenario file. Default: the built-in seed mission.
+    pub scenario: Option<PathBuf>,
+    /// Runs per mode; the median is reported.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Raw bus round trips to time.
+    #[arg(long, default_value_t = 10_000)]
+    pub round_trips: usize,
+}
+
+/// `bikeloop bench-relay`.
+#[derive(Debug, Args)]
+pub struct BenchRelayArgs {
+    /// The bench's run id.
+    #[arg(long)]
+    pub run_id: String,
+    /// `estimator` (odometry -> estimate) or `controller` (estimate -> command).
+    #[arg(long)]
+    pub hop: String,
+    /// Messages to forward before exiting.
+    #[arg(long)]
+    pub count: usize,
 }
 
 /// `bikeloop plan`.

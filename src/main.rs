@@ -29,6 +29,8 @@ fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Run(args) => cmd::run::run(&args),
         cli::Command::Plan(args) => cmd::plan::run(&args),
         cli::Command::Node(args) => cmd::node::run(&args),
+        cli::Command::Bench(args) => cmd::bench::run(&args),
+        cli::Command::BenchRelay(args) => cmd::bench::relay(&args),
         cli::Command::Check(args) => cmd::check::run(&args),
         cli::Command::Scenario(args) => cmd::scenario::run(&args),
         cli::Command::Replay(args) => cmd::replay::run(&args),

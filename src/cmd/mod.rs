@@ -1,5 +1,6 @@
 //! One module per subcommand; each exposes `run(&Args) -> anyhow::Result<ExitCode>`.
 
+pub mod bench;
 pub mod check;
 pub mod node;
 pub mod plan;

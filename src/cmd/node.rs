@@ -129,6 +129,9 @@ pub struct RealtimeStats {
 /// What the sim node knows at the end.
 #[derive(Debug, Serialize, serde::Deserialize)]
 pub struct SimVerdict {
+    /// Wall time of the sim loop from Start to Finished [s] (measurement only: nothing
+    /// decides on it).
+    pub loop_wall_time_s: f64,
     /// Real-time figures (`None` in lockstep).
     pub realtime: Option<RealtimeStats>,
     /// `EndReason::code`.
@@ -370,6 +373,7 @@ fn run_sim(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport>
     {
         return Ok(NodeReport::default());
     }
+    let loop_started = Instant::now();
     let end = loop {
         let frame = sim.sense();
         let (scan, odometry, truth) = convert::frame_to_messages(&frame)?;
@@ -400,6 +404,7 @@ fn run_sim(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport>
             break end;
         }
     };
+    let loop_wall_time_s = loop_started.elapsed().as_secs_f64();
     let report = sim.report(end);
     let stamp = bus::Stamp::new(report.ticks, report.sim_time_s);
     shell.say_at(
@@ -427,6 +432,7 @@ fn run_sim(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport>
         .into(),
         outcome: Some(outcome),
         sim: Some(SimVerdict {
+            loop_wall_time_s,
             realtime: None,
             end_reason: end.code(),
             ticks: report.ticks,
@@ -533,6 +539,7 @@ fn run_sim_realtime(
             break end;
         }
     };
+    let loop_wall_time_s = wall_start.elapsed().as_secs_f64();
     let report = sim.report(end);
     let stamp = bus::Stamp::new(report.ticks, report.sim_time_s);
     shell.say_at(
@@ -567,6 +574,7 @@ fn run_sim_realtime(
         .into(),
         outcome: Some(outcome),
         sim: Some(SimVerdict {
+            loop_wall_time_s,
             realtime: Some(RealtimeStats {
                 speed,
                 commands: latencies_ms.len() as u64,

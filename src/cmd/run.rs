@@ -70,6 +70,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
                 },
             )?;
         let processes = Processes {
+            loop_wall_time_s: launched.loop_wall_time_s,
+            loop_real_time_factor: launched.outcome.sim_time_s
+                / launched.loop_wall_time_s.max(f64::MIN_POSITIVE),
             realtime: launched.realtime,
             run_id: launched.run_id,
             nodes: launched.nodes,
@@ -115,6 +118,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
 #[derive(Debug, Serialize)]
 struct Processes {
     run_id: String,
+    /// The sim loop alone, Start to Finished, without process start-up [s].
+    loop_wall_time_s: f64,
+    /// Sim time over that loop time.
+    loop_real_time_factor: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     realtime: Option<crate::cmd::node::RealtimeStats>,
     nodes: Vec<crate::launch::run::NodeSummary>,

@@ -73,6 +73,8 @@ pub struct LaunchOutcome {
     pub outcome: MissionOutcome,
     /// Real-time figures of the sim (real-time mode only).
     pub realtime: Option<RealtimeStats>,
+    /// Wall time of the sim's loop, Start to Finished, without process start-up [s].
+    pub loop_wall_time_s: f64,
     /// The nodes.
     pub nodes: Vec<NodeSummary>,
     /// The run id.
@@ -334,9 +336,13 @@ fn launch(
     let realtime = sim_report
         .and_then(|r| r.sim.as_ref())
         .and_then(|v| v.realtime.clone());
+    let loop_wall_time_s = sim_report
+        .and_then(|r| r.sim.as_ref())
+        .map_or(f64::NAN, |v| v.loop_wall_time_s);
     Ok(LaunchOutcome {
         outcome,
         realtime,
+        loop_wall_time_s,
         nodes: summarise(&supervisor, &node_reports, external),
         run_id: run_id.to_owned(),
     })

@@ -323,3 +323,92 @@ fn sigterm_to_the_launcher_stops_the_run_cleanly() {
     assert!(stderr.contains("interrupted"), "{stderr}");
     assert_no_leftovers(&id);
 }
+
+#[test]
+fn an_external_estimator_started_by_the_user_takes_the_estimators_place() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let id = run_id("external");
+    let run = spawn_run(
+        dir.path(),
+        &[
+            "run",
+            "--run-id",
+            &id,
+            "--out",
+            "ext",
+            "--external",
+            "estimator",
+            "--format",
+            "json",
+        ],
+    );
+    // The launcher writes the scenario it runs and waits; start the node as a user would.
+    let scenario = dir.path().join("ext/scenario.toml");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !scenario.exists() {
+        assert!(
+            Instant::now() < deadline,
+            "the launcher never wrote {}",
+            scenario.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    let scenario = scenario.to_string_lossy().into_owned();
+    let node = spawn_run(
+        dir.path(),
+        &[
+            "node",
+            "estimator",
+            "--run-id",
+            &id,
+            "--scenario",
+            &scenario,
+        ],
+    );
+    let output = wait_with_deadline(run, Duration::from_secs(60));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("bikeloop node estimator --run-id"),
+        "the launcher says what to start: {stderr}"
+    );
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).expect("json");
+    assert_eq!(json["completed"], true);
+    let estimator = &json["nodes"][2];
+    assert_eq!(estimator["name"], "estimator");
+    assert!(
+        estimator["pid"].is_null() && estimator["exit"].is_null(),
+        "not ours: {estimator}"
+    );
+    let node = wait_with_deadline(node, Duration::from_secs(20));
+    assert_eq!(
+        node.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&node.stderr)
+    );
+    assert_no_leftovers(&id);
+}
+
+#[test]
+fn bench_prints_absolute_figures_and_ratios() {
+    let run = bikeloop_in(
+        tempfile::tempdir().expect("tempdir").path(),
+        &["bench", "--runs", "1", "--round-trips", "200"],
+    );
+    run.expect_code(0);
+    for needle in [
+        "in-process",
+        "multi-process loop",
+        "x real time",
+        "raw bus round trip (3 hops",
+        "per-tick cost / raw round trip",
+    ] {
+        assert!(
+            run.stdout.contains(needle),
+            "{needle:?} missing:\n{}",
+            run.stdout
+        );
+    }
+}
