@@ -11,12 +11,13 @@
 
 use planner::MissionPlan;
 
-use crate::node::{ControllerNode, EstimatorNode, SimNode};
+use crate::node::{ControllerNode, EstimatorNode, PlannerNode, SimNode};
 use crate::scenario::Scenario;
 use crate::scoring::{MissionOutcome, Scorer};
 
 /// Runs the scenario's mission to its end in lockstep.
 pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
+    let mut planner = PlannerNode::new(scenario);
     let path = MissionPlan::plan(&scenario.mission, &scenario.planner)?.path();
     let mut sim = SimNode::new(scenario)?;
     let mut estimator = EstimatorNode::new(scenario)?;
@@ -31,7 +32,13 @@ pub fn run_in_process(scenario: &Scenario) -> anyhow::Result<MissionOutcome> {
             &frame.odometry,
             frame.scan.as_deref(),
         );
-        let steering = controller.update(&estimate);
+        let mut steering = controller.update(&estimate);
+        if let Some(request) = controller.replan_request(&estimate, &steering) {
+            let (path, _version) = planner.replan(&request)?;
+            controller.set_path(path.clone(), &request, estimate.time_s)?;
+            scorer.set_path(path, scenario)?;
+            steering = controller.update(&estimate);
+        }
         scorer.record(&frame, &estimate, &steering);
         if let Some(end) = sim.act(&frame, &steering) {
             break (end, frame.truth.pose);

@@ -90,6 +90,8 @@ pub struct MissionOutcome {
     pub odometry_only_max_error_m: f64,
     /// Tyre slip and friction seen during the run.
     pub slip: SlipSummary,
+    /// Re-plans the controller asked for (the robot was far off the path).
+    pub replans: u64,
     /// The sensor log in the seed's dataset layout (written as `log.mat` and `log.csv`).
     #[serde(skip)]
     pub log: Vec<MatVariable>,
@@ -110,6 +112,7 @@ pub struct Scorer {
     last_time_s: Option<f64>,
     last_estimate: Option<Estimate>,
     log: RunLog,
+    replans: u64,
 }
 
 impl Scorer {
@@ -137,7 +140,15 @@ impl Scorer {
             last_time_s: None,
             last_estimate: None,
             log: RunLog::default(),
+            replans: 0,
         })
+    }
+
+    /// Scores the true cross-track error against `path` from now on (after a re-plan).
+    pub fn set_path(&mut self, path: Path, scenario: &Scenario) -> anyhow::Result<()> {
+        self.truth_follower = controller::PathFollower::new(path, &scenario.controller)?;
+        self.replans += 1;
+        Ok(())
     }
 
     /// Records one control tick.
@@ -246,6 +257,7 @@ impl Scorer {
                 .map_or(0.0, |p| p.position().distance_to(final_truth.position())),
             odometry_only_max_error_m: self.dead_reckoning_max_error_m,
             slip: self.slip,
+            replans: self.replans,
             log: self.log.into_variables(scenario, &self.landmarks)?,
         })
     }

@@ -59,6 +59,10 @@ pub struct ControllerConfig {
     /// sensitive to estimate noise. The default, 1.5 m, keeps the seed mission
     /// within 8° at every waypoint.
     pub lookahead_m: f64,
+    /// Ask the planner for a new path from the current estimate when the cross-track error
+    /// exceeds this [m] (after a slide, a spin or a kidnapping); 0 turns re-planning off.
+    /// Default 10 m: far beyond normal tracking errors (the seed mission stays under 1 m).
+    pub replan_distance_m: f64,
 }
 
 /// The seed's 1 rad lead angle in degrees: λ = 2 v / (κ ρ) with v = 5, κ = 2, ρ = 5.
@@ -73,6 +77,7 @@ impl Default for ControllerConfig {
             gain: 2.0,
             max_lateral_accel: 5.0,
             lookahead_m: 1.5,
+            replan_distance_m: 10.0,
         }
     }
 }
@@ -92,6 +97,13 @@ impl ControllerConfig {
         positive("controller.gain", self.gain)?;
         positive("controller.max_lateral_accel", self.max_lateral_accel)?;
         positive("controller.lookahead_m", self.lookahead_m)?;
+        if !(self.replan_distance_m.is_finite() && self.replan_distance_m >= 0.0) {
+            return Err(ConfigError::OutOfRange {
+                key: "controller.replan_distance_m",
+                allowed: ">= 0 and finite (0 = never re-plan)",
+                value: self.replan_distance_m,
+            });
+        }
         Ok(())
     }
 }

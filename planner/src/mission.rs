@@ -211,6 +211,29 @@ impl MissionPlan {
         Ok(MissionPlan { legs })
     }
 
+    /// The shortest Dubins path through `poses` (the first is the start) with turn radius
+    /// `turn_radius_m`: how a re-plan from the current estimate is made.
+    pub fn through(poses: &[Pose], turn_radius_m: f64) -> Result<MissionPlan, PlanError> {
+        PlannerConfig {
+            turn_radius: turn_radius_m,
+        }
+        .validate()?;
+        if poses.len() < 2 {
+            return Err(PlanError::Config(ConfigError::Empty {
+                key: "mission.waypoints".to_owned(),
+            }));
+        }
+        let legs = poses
+            .windows(2)
+            .enumerate()
+            .map(|(leg, pair)| {
+                DubinsPath::shortest(pair[0], pair[1], turn_radius_m)
+                    .ok_or(PlanError::NoPath { leg })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(MissionPlan { legs })
+    }
+
     /// Total length of all legs [m].
     pub fn total_length_m(&self) -> f64 {
         self.legs.iter().map(DubinsPath::length_m).sum()

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use bikeloop::convert;
-use bikeloop::node::{ControllerNode, EstimatorNode, SimNode};
+use bikeloop::node::{ControllerNode, EstimatorNode, PlannerNode, ReplanRequest, SimNode};
 use bikeloop::scenario::Scenario;
 use bus::{Bus, ControlKind, NodeId, Publisher, RunControl, Subscriber, Topic, TopicCounters};
 use serde::Serialize;
@@ -365,6 +365,7 @@ fn run_sim(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport>
         .bus
         .publisher::<bus::GroundTruth>(Topic::GroundTruth)?;
     let mut command_in = shell.bus.subscriber::<bus::Command>(Topic::Command)?;
+    let mut path_in = shell.bus.subscriber::<bus::Path>(Topic::Path)?;
     let mut estimate_in = shell
         .bus
         .subscriber::<bus::PoseEstimate>(Topic::PoseEstimate)?;
@@ -393,6 +394,12 @@ fn run_sim(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport>
                 Waited::Got(estimate) => estimate,
                 Waited::Stopped => return Ok(NodeReport::default()),
             };
+        // A re-plan reached the controller before its command: score against the new path.
+        while let Some(path) = path_in.try_recv()? {
+            if path.version > 0 {
+                scorer.set_path(convert::path_from_message(&path), scenario)?;
+            }
+        }
         let steering = convert::steering_from_message(&command);
         scorer.record(
             &frame,
@@ -638,22 +645,84 @@ fn run_estimator(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeR
 }
 
 fn run_planner(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport> {
-    let plan = planner::MissionPlan::plan(&scenario.mission, &scenario.planner)?;
+    let mut planner = PlannerNode::new(scenario);
     let mut path_out = shell.bus.publisher::<bus::Path>(Topic::Path)?;
-    path_out.send(convert::path_to_message(&plan.path(), 0, 0, 0.0)?)?;
-    if let Waited::Stopped =
-        shell.handshake_serving(&mut [], &mut || Ok(path_out.update_connections()?))?
+    let mut estimate_in = shell
+        .bus
+        .subscriber::<bus::PoseEstimate>(Topic::PoseEstimate)?;
+    path_out.send(convert::path_to_message(
+        &planner.mission_path(scenario)?,
+        0,
+        0,
+        0.0,
+    )?)?;
+    if let Waited::Stopped = shell
+        .handshake_serving(&mut [&mut estimate_in as &mut dyn Attach], &mut || {
+            Ok(path_out.update_connections()?)
+        })?
     {
         return Ok(NodeReport::default());
     }
-    // Serve the latched path to late joiners until Stop.
-    while !shell.stop_requested()? {
+    // Serve the latched path to late joiners; re-plan on request, from the estimate of the
+    // tick the request names, until Stop.
+    let mut recent: std::collections::VecDeque<bus::PoseEstimate> =
+        std::collections::VecDeque::new();
+    let mut replans = 0u64;
+    'serve: loop {
+        while let Some(estimate) = estimate_in.try_recv()? {
+            recent.push_back(estimate);
+            if recent.len() > 64 {
+                recent.pop_front();
+            }
+        }
+        while let Some(message) = shell.control_in.try_recv()? {
+            match message.control_kind() {
+                Ok(ControlKind::Stop) => break 'serve,
+                Ok(ControlKind::ReplanRequest) => {
+                    let tick = message.value;
+                    let estimate = match recent.iter().rev().find(|e| e.stamp.tick == tick) {
+                        Some(estimate) => *estimate,
+                        None => match shell.wait_for(
+                            &mut estimate_in,
+                            "pose estimate to re-plan from",
+                            |e| e.stamp.tick == tick,
+                        )? {
+                            Waited::Got(estimate) => estimate,
+                            Waited::Stopped => break 'serve,
+                        },
+                    };
+                    let request = ReplanRequest {
+                        from: convert::estimate_from_message(&estimate).pose,
+                        next_waypoint: usize::try_from(message.code).unwrap_or(usize::MAX),
+                    };
+                    let (path, version) = planner.replan(&request)?;
+                    eprintln!(
+                        "planner: re-plan {version} at tick {tick} from ({:.2}, {:.2}) through waypoint {} on",
+                        request.from.x,
+                        request.from.y,
+                        request.next_waypoint + 1
+                    );
+                    path_out.send(convert::path_to_message(
+                        &path,
+                        version,
+                        tick,
+                        estimate.stamp.sim_time_s,
+                    )?)?;
+                    replans += 1;
+                }
+                _ => {}
+            }
+        }
+        if std::os::unix::process::parent_id() != shell.launcher_pid {
+            bail!("the launcher is gone");
+        }
         path_out.update_connections()?;
         shell.heartbeat_if_due()?;
-        shell.control_in.recv_timeout_peek(WAIT_SLICE)?;
+        bus::wait_any(&[&shell.control_in, &estimate_in], WAIT_SLICE)?;
     }
+    let _ = replans;
     Ok(NodeReport {
-        topics: [sent(&path_out)].into(),
+        topics: [sent(&path_out), counters(&estimate_in)].into(),
         ..NodeReport::default()
     })
 }
@@ -675,12 +744,27 @@ fn run_controller(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<Node
     if let Waited::Stopped = shell.handshake(&mut [&mut estimate_in as &mut dyn Attach])? {
         return Ok(NodeReport::default());
     }
+    let mut path_version = 0u64;
     loop {
         let estimate = match shell.wait_for(&mut estimate_in, "pose estimate", |_| true)? {
             Waited::Got(estimate) => convert::estimate_from_message(&estimate),
             Waited::Stopped => break,
         };
-        let steering = controller.update(&estimate);
+        let mut steering = controller.update(&estimate);
+        if let Some(request) = controller.replan_request(&estimate, &steering) {
+            // Lockstep: the command waits for the new path, so both modes re-plan alike.
+            let code = i32::try_from(request.next_waypoint).unwrap_or(i32::MAX);
+            shell.say(ControlKind::ReplanRequest, code, estimate.tick)?;
+            let wanted = path_version + 1;
+            let path =
+                match shell.wait_for(&mut path_in, "re-planned path", |p| p.version == wanted)? {
+                    Waited::Got(path) => path,
+                    Waited::Stopped => break,
+                };
+            path_version = wanted;
+            controller.set_path(convert::path_from_message(&path), &request, estimate.time_s)?;
+            steering = controller.update(&estimate);
+        }
         command_out.send(convert::steering_to_message(&steering, estimate.time_s))?;
     }
     Ok(NodeReport {

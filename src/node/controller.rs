@@ -5,12 +5,23 @@ use controller::PathFollower;
 use planner::Path;
 
 use super::frame::{Estimate, Steering};
+use super::planner::ReplanRequest;
 use crate::scenario::Scenario;
 
-/// The controller node: a path follower at the mission speed.
+/// After a re-plan, no new one for this long [s] (sim time): the robot needs time to
+/// converge onto the new path.
+const REPLAN_COOLDOWN_S: f64 = 2.0;
+
+/// The controller node: a path follower at the mission speed, which asks for a new path
+/// when the estimate is far off the current one.
 pub struct ControllerNode {
     follower: PathFollower,
+    config: controller::ControllerConfig,
     speed_mps: f64,
+    /// Mission index of the current path's first waypoint.
+    waypoint_offset: usize,
+    last_replan_s: Option<f64>,
+    replans: u64,
 }
 
 impl ControllerNode {
@@ -18,8 +29,63 @@ impl ControllerNode {
     pub fn new(scenario: &Scenario, path: Path) -> anyhow::Result<Self> {
         Ok(Self {
             follower: PathFollower::new(path, &scenario.controller)?,
+            config: scenario.controller.clone(),
             speed_mps: scenario.mission.speed,
+            waypoint_offset: 0,
+            last_replan_s: None,
+            replans: 0,
         })
+    }
+
+    /// `Some` when this steering is too far off the path and a re-plan is due.
+    pub fn replan_request(
+        &self,
+        estimate: &Estimate,
+        steering: &Steering,
+    ) -> Option<ReplanRequest> {
+        let threshold = self.config.replan_distance_m;
+        // NaN cross-track (an invalid estimate) never triggers a re-plan.
+        let far_off = steering.cross_track_m.abs() > threshold;
+        if threshold <= 0.0 || !far_off || steering.finished {
+            return None;
+        }
+        if self
+            .last_replan_s
+            .is_some_and(|t| estimate.time_s - t < REPLAN_COOLDOWN_S)
+        {
+            return None;
+        }
+        let passed = self
+            .follower
+            .path()
+            .waypoint_s_m
+            .iter()
+            .filter(|s| **s <= steering.progress_m)
+            .count();
+        Some(ReplanRequest {
+            from: estimate.pose,
+            next_waypoint: self.waypoint_offset + passed,
+        })
+    }
+
+    /// Follows `path` from now on; it starts at the estimate and reaches the mission
+    /// waypoints from `request.next_waypoint` on.
+    pub fn set_path(
+        &mut self,
+        path: Path,
+        request: &ReplanRequest,
+        time_s: f64,
+    ) -> anyhow::Result<()> {
+        self.follower = PathFollower::new(path, &self.config)?;
+        self.waypoint_offset = request.next_waypoint;
+        self.last_replan_s = Some(time_s);
+        self.replans += 1;
+        Ok(())
+    }
+
+    /// Re-plans so far.
+    pub fn replans(&self) -> u64 {
+        self.replans
     }
 
     /// The command for one estimate.
@@ -35,5 +101,85 @@ impl ControllerNode {
             segment_idx: u32::try_from(guidance.segment_idx).unwrap_or(u32::MAX),
             finished: guidance.finished,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geometry::Pose;
+
+    fn estimate_at(pose: Pose, time_s: f64) -> Estimate {
+        Estimate {
+            tick: 0,
+            time_s,
+            pose,
+            covariance: [0.0; 9],
+            updates: 0,
+            gated: 0,
+            rejected_invalid: 0,
+            nis_sum: 0.0,
+            nis_count: 0,
+        }
+    }
+
+    fn seed_controller() -> (ControllerNode, Scenario) {
+        let scenario = Scenario::seed().expect("seed");
+        let path = planner::MissionPlan::plan(&scenario.mission, &scenario.planner)
+            .expect("plan")
+            .path();
+        (
+            ControllerNode::new(&scenario, path).expect("controller"),
+            scenario,
+        )
+    }
+
+    #[test]
+    fn far_off_the_path_asks_for_a_replan_then_waits_out_the_cooldown() {
+        let (mut controller, _) = seed_controller();
+        let near = estimate_at(Pose::new(0.0, 10.0, 0.0), 0.0);
+        let steering = controller.update(&near);
+        assert_eq!(controller.replan_request(&near, &steering), None);
+
+        let far = estimate_at(Pose::new(0.0, 30.0, 0.0), 1.0);
+        let steering = controller.update(&far);
+        let request = controller
+            .replan_request(&far, &steering)
+            .expect("20 m off: re-plan");
+        assert_eq!(request.from, far.pose);
+        assert_eq!(request.next_waypoint, 0, "no waypoint passed yet");
+
+        let mut planner = crate::node::PlannerNode::new(&Scenario::seed().expect("seed"));
+        let (path, version) = planner.replan(&request).expect("replan");
+        assert_eq!(version, 1);
+        assert_eq!(
+            path.waypoint_s_m.len(),
+            5,
+            "through every remaining waypoint"
+        );
+        controller
+            .set_path(path, &request, far.time_s)
+            .expect("set path");
+        let later = estimate_at(Pose::new(0.0, 60.0, 0.0), 2.0);
+        let steering = controller.update(&later);
+        assert_eq!(
+            controller.replan_request(&later, &steering),
+            None,
+            "cooldown of 2 s"
+        );
+        assert_eq!(controller.replans(), 1);
+    }
+
+    #[test]
+    fn replan_distance_zero_never_replans() {
+        let (_, mut scenario) = seed_controller();
+        scenario.controller.replan_distance_m = 0.0;
+        let path = planner::MissionPlan::plan(&scenario.mission, &scenario.planner)
+            .expect("plan")
+            .path();
+        let mut controller = ControllerNode::new(&scenario, path).expect("controller");
+        let far = estimate_at(Pose::new(0.0, 30.0, 0.0), 1.0);
+        let steering = controller.update(&far);
+        assert_eq!(controller.replan_request(&far, &steering), None);
     }
 }

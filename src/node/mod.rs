@@ -9,11 +9,13 @@
 mod controller;
 mod estimator;
 mod frame;
+mod planner;
 mod referee;
 mod sim;
 
 pub use controller::ControllerNode;
 pub use estimator::EstimatorNode;
 pub use frame::{Estimate, SensorFrame, Steering, TruthSample};
+pub use planner::{PlannerNode, ReplanRequest};
 pub use referee::{EndReason, Referee, WaypointReached};
 pub use sim::{SimNode, SimReport};

@@ -412,3 +412,69 @@ fn bench_prints_absolute_figures_and_ratios() {
         );
     }
 }
+
+#[test]
+fn replanning_far_off_the_path_gives_the_same_run_in_both_modes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"])
+        .stdout
+        .clone();
+    let text = printed.replacen("replan_distance_m = 10.0 ", "replan_distance_m = 0.3 ", 1);
+    assert_ne!(
+        text, printed,
+        "the printed scenario changed: update this test"
+    );
+    std::fs::write(dir.path().join("replan.toml"), text).expect("write");
+    let id = run_id("replan");
+    let multi = bikeloop_in(
+        dir.path(),
+        &[
+            "run",
+            "replan.toml",
+            "--run-id",
+            &id,
+            "--out",
+            "m",
+            "--format",
+            "json",
+        ],
+    );
+    multi.expect_code(0);
+    assert!(
+        multi.stderr.contains("planner: re-plan 1 at tick"),
+        "the planner says when it re-plans: {}",
+        multi.stderr
+    );
+    let single = bikeloop_in(
+        dir.path(),
+        &[
+            "run",
+            "replan.toml",
+            "--in-process",
+            "--out",
+            "s",
+            "--format",
+            "json",
+        ],
+    );
+    single.expect_code(0);
+    let (multi, single) = (multi.json(), single.json());
+    assert!(
+        single["replans"].as_u64().expect("replans") > 0,
+        "0.3 m is below the seed's tracking error"
+    );
+    // Every figure, to the last bit (regression: serde_json without float_roundtrip
+    // changed the sim node's report by one ulp on its way to the launcher).
+    for key in [
+        "replans",
+        "trajectory_hash",
+        "waypoints",
+        "estimator",
+        "controller",
+        "slip",
+        "odometry_only_max_error_m",
+    ] {
+        assert_eq!(multi[key], single[key], "{key}");
+    }
+    assert_no_leftovers(&id);
+}
