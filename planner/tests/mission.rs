@@ -314,12 +314,18 @@ fn through_the_mission_poses_equals_the_mission_plan() {
     let mission = seed_mission();
     let planner = PlannerConfig::default();
     let plan = MissionPlan::plan(&mission, &planner).unwrap_or_else(|e| panic!("{e}"));
-    let through = MissionPlan::through(&mission.poses(), planner.turn_radius).unwrap_or_else(|e| panic!("{e}"));
+    let through = MissionPlan::through(&mission.poses(), planner.turn_radius)
+        .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(through, plan);
     // A re-plan from somewhere else reaches the remaining waypoints in order.
     let from = geometry::Pose::new(70.0, 90.0, 1.0);
-    let rest: Vec<_> = std::iter::once(from).chain(mission.poses().into_iter().skip(3)).collect();
+    let rest: Vec<_> = std::iter::once(from)
+        .chain(mission.poses().into_iter().skip(3))
+        .collect();
     let replan = MissionPlan::through(&rest, 5.0).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(replan.legs.len(), 3);
-    assert!(MissionPlan::through(&rest[..1], 5.0).is_err(), "one pose is no path");
+    assert!(
+        MissionPlan::through(&rest[..1], 5.0).is_err(),
+        "one pose is no path"
+    );
 }
