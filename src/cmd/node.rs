@@ -355,98 +355,153 @@ fn new_scorer(scenario: &Scenario) -> anyhow::Result<bikeloop::scoring::Scorer> 
     bikeloop::scoring::Scorer::new(scenario, path, landmarks)
 }
 
-fn run_sim(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport> {
-    let mut sim = SimNode::new(scenario)?;
-    let mut scorer = new_scorer(scenario)?;
-    let mut final_truth;
-    let mut scan_out = shell.bus.publisher::<bus::LidarScan>(Topic::LidarScan)?;
-    let mut odometry_out = shell.bus.publisher::<bus::Odometry>(Topic::Odometry)?;
-    let mut truth_out = shell
-        .bus
-        .publisher::<bus::GroundTruth>(Topic::GroundTruth)?;
-    let mut command_in = shell.bus.subscriber::<bus::Command>(Topic::Command)?;
-    let mut path_in = shell.bus.subscriber::<bus::Path>(Topic::Path)?;
-    let mut estimate_in = shell
-        .bus
-        .subscriber::<bus::PoseEstimate>(Topic::PoseEstimate)?;
-    if let Waited::Stopped =
-        shell.handshake(&mut [&mut command_in as &mut dyn Attach, &mut estimate_in])?
-    {
-        return Ok(NodeReport::default());
-    }
-    let loop_started = Instant::now();
-    let end = loop {
-        let frame = sim.sense();
-        let (scan, odometry, truth) = convert::frame_to_messages(&frame)?;
-        if let Some(scan) = scan {
-            scan_out.send(scan)?;
-        }
-        odometry_out.send(odometry)?;
-        truth_out.send(truth)?;
-        let tick = frame.tick;
-        let command = match shell.wait_for(&mut command_in, "command", |c| c.stamp.tick == tick)? {
-            Waited::Got(command) => command,
-            Waited::Stopped => return Ok(NodeReport::default()),
+/// The sim node's side of the bus and what it keeps: the world, the scorer, its ports.
+/// Lockstep and real time share it and differ only in how they wait for commands.
+struct SimShell {
+    sim: SimNode,
+    scorer: bikeloop::scoring::Scorer,
+    scan_out: Publisher<bus::LidarScan>,
+    odometry_out: Publisher<bus::Odometry>,
+    truth_out: Publisher<bus::GroundTruth>,
+    command_in: Subscriber<bus::Command>,
+    estimate_in: Subscriber<bus::PoseEstimate>,
+    path_in: Subscriber<bus::Path>,
+    final_truth: geometry::Pose,
+}
+
+impl SimShell {
+    /// Opens the ports and completes the handshake; `None` when stopped before Start.
+    fn open(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<Option<Self>> {
+        let mut node = Self {
+            sim: SimNode::new(scenario)?,
+            scorer: new_scorer(scenario)?,
+            scan_out: shell.bus.publisher(Topic::LidarScan)?,
+            odometry_out: shell.bus.publisher(Topic::Odometry)?,
+            truth_out: shell.bus.publisher(Topic::GroundTruth)?,
+            command_in: shell.bus.subscriber(Topic::Command)?,
+            estimate_in: shell.bus.subscriber(Topic::PoseEstimate)?,
+            path_in: shell.bus.subscriber(Topic::Path)?,
+            final_truth: scenario.mission.start.to_pose(),
         };
-        // The estimate the command answered was published before it: score the tick.
-        let estimate =
-            match shell.wait_for(&mut estimate_in, "pose estimate", |e| e.stamp.tick == tick)? {
-                Waited::Got(estimate) => estimate,
-                Waited::Stopped => return Ok(NodeReport::default()),
-            };
+        let inputs: &mut [&mut dyn Attach] = &mut [
+            &mut node.command_in,
+            &mut node.estimate_in,
+            &mut node.path_in,
+        ];
+        Ok(match shell.handshake(inputs)? {
+            Waited::Got(()) => Some(node),
+            Waited::Stopped => None,
+        })
+    }
+
+    /// Publishes the frame's scan (when due), odometry and truth, in that order.
+    fn publish(&mut self, frame: &bikeloop::node::SensorFrame) -> anyhow::Result<()> {
+        let (scan, odometry, truth) = convert::frame_to_messages(frame)?;
+        if let Some(scan) = scan {
+            self.scan_out.send(scan)?;
+        }
+        self.odometry_out.send(odometry)?;
+        self.truth_out.send(truth)?;
+        Ok(())
+    }
+
+    /// Scores the tick (against a re-planned path if one came) and steps the world.
+    fn score_and_act(
+        &mut self,
+        scenario: &Scenario,
+        frame: &bikeloop::node::SensorFrame,
+        estimate: &bikeloop::node::Estimate,
+        steering: &bikeloop::node::Steering,
+    ) -> anyhow::Result<Option<bikeloop::node::EndReason>> {
         // A re-plan reached the controller before its command: score against the new path.
-        while let Some(path) = path_in.try_recv()? {
+        while let Some(path) = self.path_in.try_recv()? {
             if path.version > 0 {
-                scorer.set_path(convert::path_from_message(&path), scenario)?;
+                self.scorer
+                    .set_path(convert::path_from_message(&path), scenario)?;
             }
         }
+        self.scorer.record(frame, estimate, steering);
+        self.final_truth = frame.truth.pose;
+        Ok(self.sim.act(frame, steering))
+    }
+
+    /// Says Finished, waits for Stop, scores, writes the log, and reports.
+    fn finish(
+        self,
+        shell: &mut Shell,
+        scenario: &Scenario,
+        end: bikeloop::node::EndReason,
+        loop_wall_time_s: f64,
+        realtime: Option<RealtimeStats>,
+    ) -> anyhow::Result<NodeReport> {
+        let report = self.sim.report(end);
+        let stamp = bus::Stamp::new(report.ticks, report.sim_time_s);
+        shell.say_at(
+            stamp,
+            ControlKind::Finished,
+            end.code(),
+            report.trajectory_hash,
+        )?;
+        // Stay until the launcher says Stop, so nobody misses our last messages.
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while !shell.stop_requested()? && Instant::now() < deadline {
+            shell.heartbeat_if_due()?;
+            shell.control_in.recv_timeout_peek(WAIT_SLICE)?;
+        }
+        let topics = [
+            sent(&self.scan_out),
+            sent(&self.odometry_out),
+            sent(&self.truth_out),
+            counters(&self.command_in),
+            counters(&self.estimate_in),
+            counters(&self.path_in),
+        ]
+        .into();
+        let outcome = self.scorer.finish(scenario, &report, self.final_truth)?;
+        shell.write_logs(&outcome)?;
+        Ok(NodeReport {
+            topics,
+            outcome: Some(outcome),
+            sim: Some(SimVerdict {
+                loop_wall_time_s,
+                realtime,
+                end_reason: end.code(),
+                ticks: report.ticks,
+                sim_time_s: report.sim_time_s,
+                trajectory_hash: report.trajectory_hash,
+            }),
+        })
+    }
+}
+
+fn run_sim(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport> {
+    let Some(mut node) = SimShell::open(shell, scenario)? else {
+        return Ok(NodeReport::default());
+    };
+    let loop_started = Instant::now();
+    let end = loop {
+        let frame = node.sim.sense();
+        node.publish(&frame)?;
+        let tick = frame.tick;
+        let command =
+            match shell.wait_for(&mut node.command_in, "command", |c| c.stamp.tick == tick)? {
+                Waited::Got(command) => command,
+                Waited::Stopped => return Ok(NodeReport::default()),
+            };
+        // The estimate the command answered was published before it.
+        let estimate = match shell.wait_for(&mut node.estimate_in, "pose estimate", |e| {
+            e.stamp.tick == tick
+        })? {
+            Waited::Got(estimate) => convert::estimate_from_message(&estimate),
+            Waited::Stopped => return Ok(NodeReport::default()),
+        };
         let steering = convert::steering_from_message(&command);
-        scorer.record(
-            &frame,
-            &convert::estimate_from_message(&estimate),
-            &steering,
-        );
-        final_truth = frame.truth.pose;
-        if let Some(end) = sim.act(&frame, &steering) {
+        if let Some(end) = node.score_and_act(scenario, &frame, &estimate, &steering)? {
             break end;
         }
     };
     let loop_wall_time_s = loop_started.elapsed().as_secs_f64();
-    let report = sim.report(end);
-    let stamp = bus::Stamp::new(report.ticks, report.sim_time_s);
-    shell.say_at(
-        stamp,
-        ControlKind::Finished,
-        end.code(),
-        report.trajectory_hash,
-    )?;
-    // Stay until the launcher says Stop, so the last messages are read before we go.
-    let deadline = Instant::now() + Duration::from_secs(5);
-    while !shell.stop_requested()? && Instant::now() < deadline {
-        shell.heartbeat_if_due()?;
-        shell.control_in.recv_timeout_peek(WAIT_SLICE)?;
-    }
-    let outcome = scorer.finish(scenario, &report, final_truth)?;
-    shell.write_logs(&outcome)?;
-    Ok(NodeReport {
-        topics: [
-            sent(&scan_out),
-            sent(&odometry_out),
-            sent(&truth_out),
-            counters(&command_in),
-            counters(&estimate_in),
-        ]
-        .into(),
-        outcome: Some(outcome),
-        sim: Some(SimVerdict {
-            loop_wall_time_s,
-            realtime: None,
-            end_reason: end.code(),
-            ticks: report.ticks,
-            sim_time_s: report.sim_time_s,
-            trajectory_hash: report.trajectory_hash,
-        }),
-    })
+    node.finish(shell, scenario, end, loop_wall_time_s, None)
 }
 
 fn run_sim_realtime(
@@ -454,23 +509,9 @@ fn run_sim_realtime(
     scenario: &Scenario,
     speed: f64,
 ) -> anyhow::Result<NodeReport> {
-    let mut sim = SimNode::new(scenario)?;
-    let mut scorer = new_scorer(scenario)?;
-    let mut final_truth;
-    let mut scan_out = shell.bus.publisher::<bus::LidarScan>(Topic::LidarScan)?;
-    let mut odometry_out = shell.bus.publisher::<bus::Odometry>(Topic::Odometry)?;
-    let mut truth_out = shell
-        .bus
-        .publisher::<bus::GroundTruth>(Topic::GroundTruth)?;
-    let mut command_in = shell.bus.subscriber::<bus::Command>(Topic::Command)?;
-    let mut estimate_in = shell
-        .bus
-        .subscriber::<bus::PoseEstimate>(Topic::PoseEstimate)?;
-    if let Waited::Stopped =
-        shell.handshake(&mut [&mut command_in as &mut dyn Attach, &mut estimate_in])?
-    {
+    let Some(mut node) = SimShell::open(shell, scenario)? else {
         return Ok(NodeReport::default());
-    }
+    };
     let wall_start = Instant::now();
     let mut latest_estimate: Option<bikeloop::node::Estimate> = None;
     let mut published_at: std::collections::VecDeque<(u64, Instant)> =
@@ -489,22 +530,16 @@ fn run_sim_realtime(
     let (mut deadline_misses, mut late_ticks) = (0u64, 0u64);
     let mut answered_previous = true;
     let end = loop {
-        let frame = sim.sense();
+        let frame = node.sim.sense();
         // Pace: this tick is due at its sim time divided by the speed.
         let due = wall_start + Duration::from_secs_f64(frame.time_s / speed);
-        let now = Instant::now();
-        if now > due + Duration::from_millis(5) {
+        if Instant::now() > due + Duration::from_millis(5) {
             late_ticks += 1;
         }
         if !answered_previous {
             deadline_misses += 1;
         }
-        let (scan, odometry, truth) = convert::frame_to_messages(&frame)?;
-        if let Some(scan) = scan {
-            scan_out.send(scan)?;
-        }
-        odometry_out.send(odometry)?;
-        truth_out.send(truth)?;
+        node.publish(&frame)?;
         published_at.push_back((frame.tick, Instant::now()));
         if published_at.len() > 64 {
             published_at.pop_front();
@@ -514,7 +549,7 @@ fn run_sim_realtime(
         let next_due = wall_start
             + Duration::from_secs_f64((frame.time_s + 1.0 / scenario.sim.control_rate_hz) / speed);
         loop {
-            while let Some(command) = command_in.try_recv()? {
+            while let Some(command) = node.command_in.try_recv()? {
                 if let Some((_, at)) = published_at
                     .iter()
                     .find(|(tick, _)| *tick == command.stamp.tick)
@@ -532,34 +567,24 @@ fn run_sim_realtime(
             if left.is_zero() {
                 break;
             }
-            command_in.recv_timeout_peek(left.min(WAIT_SLICE))?;
+            node.command_in.recv_timeout_peek(left.min(WAIT_SLICE))?;
         }
         // Score the tick with whatever the estimator last said (real time: it may lag).
-        while let Some(estimate) = estimate_in.try_recv()? {
+        while let Some(estimate) = node.estimate_in.try_recv()? {
             latest_estimate = Some(convert::estimate_from_message(&estimate));
         }
-        if let Some(estimate) = &latest_estimate {
-            scorer.record(&frame, estimate, &steering);
-        }
-        final_truth = frame.truth.pose;
-        if let Some(end) = sim.act(&frame, &steering) {
+        let Some(estimate) = latest_estimate else {
+            // Nothing to score yet: just step.
+            if let Some(end) = node.sim.act(&frame, &steering) {
+                break end;
+            }
+            continue;
+        };
+        if let Some(end) = node.score_and_act(scenario, &frame, &estimate, &steering)? {
             break end;
         }
     };
     let loop_wall_time_s = wall_start.elapsed().as_secs_f64();
-    let report = sim.report(end);
-    let stamp = bus::Stamp::new(report.ticks, report.sim_time_s);
-    shell.say_at(
-        stamp,
-        ControlKind::Finished,
-        end.code(),
-        report.trajectory_hash,
-    )?;
-    let deadline = Instant::now() + Duration::from_secs(5);
-    while !shell.stop_requested()? && Instant::now() < deadline {
-        shell.heartbeat_if_due()?;
-        shell.control_in.recv_timeout_peek(WAIT_SLICE)?;
-    }
     latencies_ms.sort_by(f64::total_cmp);
     let percentile = |p: f64| {
         if latencies_ms.is_empty() {
@@ -568,34 +593,15 @@ fn run_sim_realtime(
             latencies_ms[((latencies_ms.len() - 1) as f64 * p).round() as usize]
         }
     };
-    let outcome = scorer.finish(scenario, &report, final_truth)?;
-    shell.write_logs(&outcome)?;
-    Ok(NodeReport {
-        topics: [
-            sent(&scan_out),
-            sent(&odometry_out),
-            sent(&truth_out),
-            counters(&command_in),
-            counters(&estimate_in),
-        ]
-        .into(),
-        outcome: Some(outcome),
-        sim: Some(SimVerdict {
-            loop_wall_time_s,
-            realtime: Some(RealtimeStats {
-                speed,
-                commands: latencies_ms.len() as u64,
-                latency_p50_ms: percentile(0.5),
-                latency_p99_ms: percentile(0.99),
-                deadline_misses,
-                late_ticks,
-            }),
-            end_reason: end.code(),
-            ticks: report.ticks,
-            sim_time_s: report.sim_time_s,
-            trajectory_hash: report.trajectory_hash,
-        }),
-    })
+    let realtime = RealtimeStats {
+        speed,
+        commands: latencies_ms.len() as u64,
+        latency_p50_ms: percentile(0.5),
+        latency_p99_ms: percentile(0.99),
+        deadline_misses,
+        late_ticks,
+    };
+    node.finish(shell, scenario, end, loop_wall_time_s, Some(realtime))
 }
 
 fn run_estimator(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport> {
