@@ -41,6 +41,9 @@ pub enum Command {
     /// Run the EKF offline over recorded .mat datasets and score it against the truth.
     #[command(after_help = REPLAY_AFTER_HELP)]
     Replay(ReplayArgs),
+    /// Run the mission over a grid of settings x seeds; write sweep.csv, sweep.json, a plot.
+    #[command(after_help = SWEEP_AFTER_HELP)]
+    Sweep(SweepArgs),
 }
 
 /// Output format for commands that print results.
@@ -233,4 +236,43 @@ pub struct ReplayArgs {
     /// Write the estimated trajectory (t, x, y, heading, variances) to this CSV file.
     #[arg(long, value_name = "estimates.csv")]
     pub out: Option<PathBuf>,
+}
+
+const SWEEP_AFTER_HELP: &str = "\
+Example (the carrot-distance study):
+  bikeloop sweep --set controller.carrot_distance=1,2,5,10,100 --set controller.gain=1,2,4 --seeds 0..10
+
+Writes sweep.csv and sweep.json (one row per run) and sweep.svg (mean cross-track RMS against
+--plot-x, one line per combination of the other keys) into --out. Prints per setting: mean, std
+and p95 of the figures, and the Monte-Carlo NEES/NIS consistency verdicts. A run that fails is a
+row with its error. Ctrl-C stops dispatching, waits for the running runs and writes what is done
+(exit 130). Exit 2 before anything runs when a key or value is bad.";
+
+/// `bikeloop sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// Scenario file (TOML). Default: the built-in seed mission.
+    pub scenario: Option<PathBuf>,
+    /// A dotted scenario key and its values, e.g. `controller.gain=1,2,4` or
+    /// `controller.law=carrot,nlgl`. Repeatable: the sweep runs the cartesian product.
+    #[arg(long = "set", value_name = "KEY=V1,V2,...")]
+    pub set: Vec<String>,
+    /// Seeds: `A..B` is seeds A to B-1; a single number is one seed. Replaces the scenario's seed.
+    #[arg(long, value_name = "A..B")]
+    pub seeds: String,
+    /// Runs at once. Default: the available parallelism.
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Run each mission as one process per node (the launcher) instead of in this process.
+    #[arg(long)]
+    pub multi_process: bool,
+    /// Output folder. Default: runs/sweep-<scenario name>/.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// The --set key on the plot's x axis. Default: the first key with numeric values.
+    #[arg(long, value_name = "KEY")]
+    pub plot_x: Option<String>,
+    /// Output format of the aggregates on stdout (json: the whole sweep.json).
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
 }

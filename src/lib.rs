@@ -5,6 +5,7 @@
 //! - [`scoring`]: the figures of a run, from the values the nodes exchange.
 //! - [`convert`]: node values <-> bus messages, bit for bit.
 //! - [`mission`]: the whole mission in one process, in lockstep (the nodes composed).
+//! - [`sweep`]: parameter sweeps: the run grid, rows, aggregates, consistency tests, the plot.
 //!
 //! The binary (`src/main.rs`, `src/cli.rs`, `src/cmd/`) parses flags, calls these and
 //! writes files. Nothing here reads the clock or does IO.
@@ -15,3 +16,4 @@ pub mod mission;
 pub mod node;
 pub mod scenario;
 pub mod scoring;
+pub mod sweep;

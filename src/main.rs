@@ -34,5 +34,6 @@ fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Check(args) => cmd::check::run(&args),
         cli::Command::Scenario(args) => cmd::scenario::run(&args),
         cli::Command::Replay(args) => cmd::replay::run(&args),
+        cli::Command::Sweep(args) => cmd::sweep::run(&args),
     }
 }

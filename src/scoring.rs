@@ -95,6 +95,9 @@ pub struct MissionOutcome {
     /// The sensor log in the seed's dataset layout (written as `log.mat` and `log.csv`).
     #[serde(skip)]
     pub log: Vec<MatVariable>,
+    /// NEES at each control tick (NaN where it is undefined), for Monte-Carlo consistency tests.
+    #[serde(skip)]
+    pub nees_series: Vec<f64>,
 }
 
 /// Accumulates the figures of a run, one control tick at a time.
@@ -258,6 +261,7 @@ impl Scorer {
             odometry_only_max_error_m: self.dead_reckoning_max_error_m,
             slip: self.slip,
             replans: self.replans,
+            nees_series: sums.nees_series.clone(),
             log: self.log.into_variables(scenario, &self.landmarks)?,
         })
     }
@@ -358,6 +362,7 @@ struct Sums {
     cte_max_m: f64,
     tracked_s: f64,
     effort: f64,
+    nees_series: Vec<f64>,
 }
 
 impl Sums {
@@ -374,6 +379,9 @@ impl Sums {
         if let Some(nees) = estimator::nees(pose, &covariance, truth) {
             self.nees_sum += nees;
             self.nees_count += 1;
+            self.nees_series.push(nees);
+        } else {
+            self.nees_series.push(f64::NAN);
         }
     }
 

@@ -12,3 +12,4 @@ mod plan;
 mod python;
 mod replay;
 mod run;
+mod sweep;

@@ -1,0 +1,78 @@
+//! Parameter sweeps: the pure side of `bikeloop sweep`.
+//!
+//! A sweep is the cartesian product of `--set KEY=V1,V2,...` lists (each a dotted path into
+//! the scenario's TOML tree) times a range of seeds. This module parses the flags
+//! ([`SetArg`], [`SeedRange`]), builds and validates every scenario before anything runs
+//! ([`SweepPlan`]), turns each run's outcome into a row ([`RunRecord`], CSV and JSON),
+//! aggregates the rows per setting ([`SettingAggregate`]), tests the EKF's consistency over
+//! the Monte-Carlo runs of a setting ([`consistency`]) and draws the sweep's plot ([`plot`]).
+//!
+//! It deliberately does not run missions, spawn threads, read the clock or write files: the
+//! shell (`src/cmd/sweep.rs`) does that and hands the outcomes back here.
+
+pub mod aggregate;
+pub mod consistency;
+pub mod plan;
+pub mod plot;
+pub mod record;
+pub mod set_arg;
+
+pub use aggregate::{SettingAggregate, Stats, aggregate, table};
+pub use consistency::{NeesTest, NisTest, Verdict, nees_test, nis_test};
+pub use plan::{RunSpec, SeedRange, Setting, SweepPlan};
+pub use plot::{plot_key, plot_svg};
+pub use record::{RunMetrics, RunRecord, csv};
+pub use set_arg::{SetArg, SetValue};
+
+/// Why a sweep cannot start (bad flags or a bad scenario value): exit code 2, nothing ran.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// A `--set` flag is malformed.
+    #[error("--set {arg:?}: {message}")]
+    SetSyntax {
+        /// The flag's text.
+        arg: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// A `--set` value makes the scenario invalid (unknown key, wrong type, out of range).
+    #[error("--set {key}={value}: {message}")]
+    SetValue {
+        /// The dotted key.
+        key: String,
+        /// The value's text.
+        value: String,
+        /// The scenario's error (it names the key too).
+        message: String,
+    },
+    /// A combination of `--set` values makes the scenario invalid.
+    #[error("the setting {setting}: {message}")]
+    Combination {
+        /// The setting's label.
+        setting: String,
+        /// The scenario's error.
+        message: String,
+    },
+    /// `--seeds` is malformed.
+    #[error("--seeds {arg:?}: {message}")]
+    Seeds {
+        /// The flag's text.
+        arg: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The base scenario is not valid TOML.
+    #[error("{0}")]
+    Base(String),
+    /// `--plot-x` names no numeric `--set` key.
+    #[error("--plot-x {key}: {message}")]
+    PlotKey {
+        /// The key given.
+        key: String,
+        /// What is allowed.
+        message: String,
+    },
+    /// The plot could not be drawn.
+    #[error("cannot draw the plot: {0}")]
+    Plot(String),
+}
