@@ -207,6 +207,11 @@ pub struct EkfStats {
     pub gated: u64,
     /// Observations rejected as invalid.
     pub rejected_invalid: u64,
+    /// Times the state was reset by [`Ekf::reinitialise`].
+    pub reinitialisations: u64,
+    /// Calls of [`Ekf::reinitialise`] refused (non-finite pose, covariance not
+    /// symmetric positive definite after symmetrising).
+    pub rejected_reinitialisations: u64,
     per_landmark: BTreeMap<usize, LandmarkCounts>,
 }
 
@@ -305,6 +310,24 @@ impl Ekf {
         };
         self.stats.record(landmark.id, &outcome);
         outcome
+    }
+
+    /// Replaces the state by `pose` (heading wrapped) and the covariance by
+    /// `covariance` (symmetrised), e.g. after a divergence from
+    /// [`crate::relocalise::relocalise`]; counts [`EkfStats::reinitialisations`].
+    ///
+    /// A non-finite pose or a covariance that is not positive definite leaves the
+    /// filter unchanged and counts [`EkfStats::rejected_reinitialisations`].
+    /// Parameters and the other counters are kept.
+    pub fn reinitialise(&mut self, pose: Pose, covariance: Matrix3<f64>) {
+        let covariance = symmetrise(&covariance);
+        if !pose.is_finite() || !is_finite_matrix(&covariance) || covariance.cholesky().is_none() {
+            self.stats.rejected_reinitialisations += 1;
+            return;
+        }
+        self.state = Vector3::new(pose.x, pose.y, wrap_angle(pose.heading));
+        self.covariance = covariance;
+        self.stats.reinitialisations += 1;
     }
 
     /// The current pose estimate (heading in (-π, π]).
@@ -598,6 +621,30 @@ mod tests {
         assert_eq!(ekf.stats().updates, 0);
         assert_eq!(ekf.pose(), before.pose());
         assert_eq!(ekf.covariance(), before.covariance());
+    }
+
+    #[test]
+    fn reinitialise_resets_state_and_covariance_and_counts() {
+        let mut ekf = Ekf::new(
+            Pose::new(0.0, 0.0, 0.0),
+            Matrix3::identity(),
+            EkfParams::default(),
+        );
+        let p = Matrix3::from_diagonal(&Vector3::new(0.04, 0.09, 0.01));
+        ekf.reinitialise(Pose::new(5.0, -2.0, 3.0 * std::f64::consts::PI), p);
+        assert_eq!(ekf.pose().x, 5.0);
+        assert_eq!(ekf.pose().y, -2.0);
+        assert!((ekf.pose().heading - std::f64::consts::PI).abs() < 1e-12);
+        assert_eq!(ekf.covariance(), p);
+        assert_eq!(ekf.stats().reinitialisations, 1);
+        // Refused: non-finite pose, indefinite covariance.
+        let before = ekf.clone();
+        ekf.reinitialise(Pose::new(f64::NAN, 0.0, 0.0), p);
+        ekf.reinitialise(Pose::new(1.0, 1.0, 0.0), -p);
+        assert_eq!(ekf.pose(), before.pose());
+        assert_eq!(ekf.covariance(), before.covariance());
+        assert_eq!(ekf.stats().reinitialisations, 1);
+        assert_eq!(ekf.stats().rejected_reinitialisations, 2);
     }
 
     #[test]

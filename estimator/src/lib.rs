@@ -4,6 +4,10 @@
 //! The crate owns:
 //! - [`ekf`]: the extended Kalman filter (Euler unicycle prediction, range-bearing
 //!   correction with a lidar offset, Joseph form, chi-square gating, NIS/NEES);
+//! - [`divergence`]: the NIS monitor that declares the filter diverged (kidnapping,
+//!   spin-out);
+//! - [`relocalise`](mod@relocalise): the pose from one scan of known landmarks, to
+//!   re-initialise a diverged filter;
 //! - [`config`]: the scenario's `[estimator]` section;
 //! - [`dataset`]: recorded runs in the seed's `.mat` layout (`t, v, om, r, b, l`, …);
 //! - [`dataset_csv`]: the same runs as CSV (`bikeloop dataset v1`, e.g. the simulator's
@@ -19,20 +23,24 @@
 pub mod config;
 pub mod dataset;
 pub mod dataset_csv;
+pub mod divergence;
 pub mod ekf;
 pub mod mat5;
 mod mat_scan;
+pub mod relocalise;
 pub mod replay;
 
 pub use config::{ConfigError, EstimatorConfig, PerLandmark};
 pub use dataset::{Dataset, DatasetError, DatasetNoise};
 pub use dataset_csv::{read_dataset_csv, variables_from_csv, write_dataset_csv};
+pub use divergence::{DivergenceConfig, DivergenceMonitor, DivergenceStatus};
 pub use ekf::{
     CorrectionOutcome, Ekf, EkfParams, EkfStats, Gate, Landmark, LandmarkCounts,
     LandmarkObservation, Odometry, jacobian_g, jacobian_h, jacobian_v, measurement_model,
     motion_model, nees,
 };
 pub use mat5::{Mat5Error, MatVariable, write_mat5};
+pub use relocalise::{Relocalisation, relocalise};
 pub use replay::{
     EstimateRecord, NoiseOverrides, NoiseSource, NoiseSources, ReplayConfig, ReplayError,
     ReplayReport, ResolvedNoise, Within3Sigma, replay,
