@@ -209,6 +209,36 @@ impl Summary<'_> {
             "  wall time {:.3} s, {:.0}x real time; trajectory hash {}",
             self.wall_time_s, self.real_time_factor, o.trajectory_hash
         );
+        if let Some(processes) = &self.processes {
+            let _ = writeln!(
+                out,
+                "  processes (run id {}): the lockstep loop took {:.3} s, {:.0}x real time; the rest was start-up",
+                processes.run_id, processes.loop_wall_time_s, processes.loop_real_time_factor
+            );
+            for node in &processes.nodes {
+                let dropped: u64 = node.topics.values().map(|c| c.dropped).sum();
+                let rejected: u64 = node.topics.values().map(|c| c.rejected).sum();
+                let exit = node
+                    .exit
+                    .map_or_else(|| "external".to_owned(), |e| e.to_string());
+                let _ = writeln!(
+                    out,
+                    "    {:<10} {exit}; {dropped} dropped, {rejected} rejected",
+                    node.name
+                );
+            }
+            if let Some(rt) = &processes.realtime {
+                let _ = writeln!(
+                    out,
+                    "  real time x{}: sensor-to-command latency p50 {:.3} ms, p99 {:.3} ms; {} deadline misses, {} late ticks",
+                    rt.speed,
+                    rt.latency_p50_ms,
+                    rt.latency_p99_ms,
+                    rt.deadline_misses,
+                    rt.late_ticks
+                );
+            }
+        }
         let _ = writeln!(out, "  wrote {}", path.display());
         out
     }
