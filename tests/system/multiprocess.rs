@@ -70,6 +70,24 @@ fn spawn_run(dir: &std::path::Path, args: &[&str]) -> Child {
         .expect("spawn bikeloop run")
 }
 
+/// `bikeloop run` in real time at 4x, so a 72 s mission lasts 18 s: long enough to
+/// kill or signal something mid-run.
+fn spawn_realtime_run(dir: &std::path::Path, id: &str, out: &str) -> Child {
+    spawn_run(
+        dir,
+        &[
+            "run",
+            "--run-id",
+            id,
+            "--out",
+            out,
+            "--realtime",
+            "--speed",
+            "4",
+        ],
+    )
+}
+
 fn wait_with_deadline(child: Child, limit: Duration) -> std::process::Output {
     let pid = child.id();
     let (tx, rx) = std::sync::mpsc::channel();
@@ -191,19 +209,7 @@ fn killing_any_node_mid_run_exits_3_naming_it_and_leaves_nothing_behind() {
     let dir = tempfile::tempdir().expect("tempdir");
     for kind in ["sim", "estimator", "planner", "controller"] {
         let id = run_id(&format!("kill-{kind}"));
-        let run = spawn_run(
-            dir.path(),
-            &[
-                "run",
-                "--run-id",
-                &id,
-                "--out",
-                kind,
-                "--realtime",
-                "--speed",
-                "4",
-            ],
-        );
+        let run = spawn_realtime_run(dir.path(), &id, kind);
         let pid = node_pid(&id, kind);
         std::thread::sleep(Duration::from_millis(1500));
         unsafe { libc::kill(pid as i32, libc::SIGKILL) };
@@ -228,19 +234,7 @@ fn killing_any_node_mid_run_exits_3_naming_it_and_leaves_nothing_behind() {
 fn a_run_after_kill_9_of_everything_starts_cleanly() {
     let dir = tempfile::tempdir().expect("tempdir");
     let id = run_id("crash");
-    let run = spawn_run(
-        dir.path(),
-        &[
-            "run",
-            "--run-id",
-            &id,
-            "--out",
-            "crashed",
-            "--realtime",
-            "--speed",
-            "4",
-        ],
-    );
+    let run = spawn_realtime_run(dir.path(), &id, "crashed");
     let launcher = run.id();
     let nodes: Vec<u32> = ["sim", "estimator", "planner", "controller"]
         .iter()
@@ -300,19 +294,7 @@ fn realtime_run_reports_latency_and_completes() {
 fn sigterm_to_the_launcher_stops_the_run_cleanly() {
     let dir = tempfile::tempdir().expect("tempdir");
     let id = run_id("sigterm");
-    let run = spawn_run(
-        dir.path(),
-        &[
-            "run",
-            "--run-id",
-            &id,
-            "--out",
-            "term",
-            "--realtime",
-            "--speed",
-            "4",
-        ],
-    );
+    let run = spawn_realtime_run(dir.path(), &id, "term");
     let launcher = run.id();
     let _ = node_pid(&id, "sim");
     std::thread::sleep(Duration::from_millis(1000));
