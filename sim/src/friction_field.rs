@@ -102,6 +102,42 @@ pub struct ScaleWindow {
     pub scale: f64,
 }
 
+/// A timed change of the friction (a slip fault): active on [start_s, end_s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrictionOverride {
+    /// Window start, simulated time [s] (inclusive).
+    pub start_s: f64,
+    /// Window end, simulated time [s] (exclusive).
+    pub end_s: f64,
+    /// What changes while it is active.
+    pub effect: OverrideEffect,
+}
+
+/// What a [`FrictionOverride`] does.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OverrideEffect {
+    /// A patch that exists only in the window (it wins over the configured patches).
+    Patch(FrictionPatch),
+    /// μ becomes this everywhere (over every patch).
+    Everywhere {
+        /// The friction coefficient [-].
+        mu: f64,
+    },
+    /// One axle's μ is multiplied by `scale` (grip loss on that axle).
+    AxleScale {
+        /// [`crate::FRONT_AXLE`] or [`crate::REAR_AXLE`].
+        axle: usize,
+        /// Multiplier [-], >= 0.
+        scale: f64,
+    },
+}
+
+impl FrictionOverride {
+    fn is_active(&self, time_s: f64) -> bool {
+        time_s >= self.start_s && time_s < self.end_s
+    }
+}
+
 /// The floor's friction coefficient as a function of position and time (see the module doc).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrictionField {
@@ -109,6 +145,7 @@ pub struct FrictionField {
     patches: Vec<FrictionPatch>,
     global_scale: f64,
     scale_windows: Vec<ScaleWindow>,
+    overrides: Vec<FrictionOverride>,
 }
 
 impl FrictionField {
@@ -119,6 +156,7 @@ impl FrictionField {
             patches: Vec::new(),
             global_scale: 1.0,
             scale_windows: Vec::new(),
+            overrides: Vec::new(),
         }
     }
 
@@ -133,9 +171,40 @@ impl FrictionField {
         field
     }
 
-    /// μ at `point` [m] at simulated time `time_s` [s]: the base μ times every active scale.
+    /// μ at `point` [m] at simulated time `time_s` [s]: the base μ (or an active override's)
+    /// times every active scale.
     pub fn mu_at(&self, point: Point, time_s: f64) -> f64 {
-        self.base_mu_at(point) * self.scale_at(time_s)
+        let mut mu = self.base_mu_at(point);
+        for o in self.overrides.iter().filter(|o| o.is_active(time_s)) {
+            match &o.effect {
+                OverrideEffect::Patch(patch) if patch.contains(point) => mu = patch.mu(),
+                OverrideEffect::Everywhere { mu: everywhere } => mu = *everywhere,
+                _ => {}
+            }
+        }
+        mu * self.scale_at(time_s)
+    }
+
+    /// μ under `axle` at `point` at `time_s`: [`Self::mu_at`] times that axle's active
+    /// grip-loss scales.
+    pub fn mu_under_axle(&self, axle: usize, point: Point, time_s: f64) -> f64 {
+        self.overrides.iter().filter(|o| o.is_active(time_s)).fold(
+            self.mu_at(point, time_s),
+            |mu, o| match o.effect {
+                OverrideEffect::AxleScale { axle: a, scale } if a == axle => mu * scale,
+                _ => mu,
+            },
+        )
+    }
+
+    /// Adds a timed override (callers validate it).
+    pub fn add_override(&mut self, o: FrictionOverride) {
+        self.overrides.push(o);
+    }
+
+    /// The timed overrides, in the order added.
+    pub fn overrides(&self) -> &[FrictionOverride] {
+        &self.overrides
     }
 
     /// μ at `point` without any scale: the last patch containing it, else the default.
@@ -173,6 +242,61 @@ impl FrictionField {
     /// The patches, in priority order (later wins).
     pub fn patches(&self) -> &[FrictionPatch] {
         &self.patches
+    }
+}
+
+#[cfg(test)]
+mod override_tests {
+    use super::*;
+
+    fn square(mu: f64) -> FrictionPatch {
+        FrictionPatch::Rectangle {
+            centre: Point::new(0.0, 0.0),
+            half_extents_m: [1.0, 1.0],
+            angle_rad: 0.0,
+            mu,
+        }
+    }
+
+    #[test]
+    fn a_timed_patch_acts_only_inside_its_window_and_region() {
+        let mut field = FrictionField::uniform(0.9);
+        field.add_override(FrictionOverride {
+            start_s: 10.0,
+            end_s: 20.0,
+            effect: OverrideEffect::Patch(square(0.3)),
+        });
+        let inside = Point::new(0.5, 0.0);
+        let outside = Point::new(5.0, 0.0);
+        assert_eq!(field.mu_at(inside, 9.99), 0.9);
+        assert_eq!(field.mu_at(inside, 10.0), 0.3);
+        assert_eq!(field.mu_at(outside, 15.0), 0.9);
+        assert_eq!(field.mu_at(inside, 20.0), 0.9);
+    }
+
+    #[test]
+    fn ice_sets_mu_everywhere_over_patches_and_axle_scales_touch_one_axle() {
+        let mut field = FrictionField::uniform(0.9);
+        field.patches.push(square(1.2));
+        field.add_override(FrictionOverride {
+            start_s: 0.0,
+            end_s: 5.0,
+            effect: OverrideEffect::Everywhere { mu: 0.2 },
+        });
+        field.add_override(FrictionOverride {
+            start_s: 3.0,
+            end_s: 8.0,
+            effect: OverrideEffect::AxleScale {
+                axle: 1,
+                scale: 0.5,
+            },
+        });
+        let p = Point::new(0.0, 0.0);
+        assert_eq!(field.mu_at(p, 1.0), 0.2);
+        assert_eq!(field.mu_under_axle(0, p, 4.0), 0.2);
+        assert_eq!(field.mu_under_axle(1, p, 4.0), 0.1);
+        assert_eq!(field.mu_under_axle(1, p, 6.0), 0.6);
+        assert_eq!(field.mu_under_axle(0, p, 6.0), 1.2);
     }
 }
 

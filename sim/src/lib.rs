@@ -43,9 +43,11 @@ pub use config::{
 pub use drive_command::DriveCommand;
 pub use driven_wheel::MotorConfig;
 pub use error::ConfigError;
-pub use friction_field::{FrictionField, FrictionPatch, ScaleWindow};
+pub use friction_field::{
+    FrictionField, FrictionOverride, FrictionPatch, OverrideEffect, ScaleWindow,
+};
 pub use ground_truth::{AxleTruth, FRONT_AXLE, GroundTruth, REAR_AXLE, Velocity};
-pub use lidar::{LandmarkReading, Lidar, LidarScan};
+pub use lidar::{LandmarkReading, Lidar, LidarScan, MIN_RANGE_M};
 pub use odometry::WheelOdometry;
 pub use steering::SteeringConfig;
 pub use tyre::TyreModel;

@@ -84,6 +84,10 @@ pub struct LidarScan {
     pub observations: Vec<LandmarkReading>,
 }
 
+/// The shortest range a reading reports [m]: noise is floored here, so a reading is
+/// always positive (a dataset's range 0 means "not seen").
+pub const MIN_RANGE_M: f64 = 0.01;
+
 /// The lidar: its configuration, the posts it can identify, and its noise streams.
 #[derive(Debug, Clone)]
 pub struct Lidar {
@@ -221,7 +225,9 @@ impl Lidar {
             if line_of_sight {
                 observations.push(LandmarkReading {
                     landmark_id,
-                    range_m: range_m + range_noise_m,
+                    // A lidar never reports a distance below its minimum range (noise on a
+                    // post right beside it could make it negative).
+                    range_m: (range_m + range_noise_m).max(MIN_RANGE_M),
                     bearing_rad: wrap_angle(bearing_rad + bearing_noise_rad),
                 });
             }
@@ -349,6 +355,27 @@ mod tests {
             0,
         );
         assert_eq!(single.beam_angle_rad(0), 0.0);
+    }
+
+    #[test]
+    fn a_reading_of_a_post_right_beside_the_lidar_is_never_negative() {
+        // Regression: the seed's 0.3 m range noise on a post 0.35 m away gave a negative
+        // range (a spun-out robot against a post), which the run log then refused.
+        let landmarks = [LandmarkConfig {
+            range_var: 1.0,
+            ..post(0.35, 0.0, 0.3)
+        }];
+        let mut lidar = Lidar::new(LidarConfig::default(), &landmarks, 3);
+        let caster = caster_for(&landmarks);
+        let mut floored = 0;
+        for tick in 0..2000 {
+            let scan = lidar.scan(Pose::new(0.0, 0.0, 0.0), &caster, tick, 0.0);
+            for reading in &scan.observations {
+                assert!(reading.range_m >= MIN_RANGE_M, "{reading:?}");
+                floored += usize::from(reading.range_m == MIN_RANGE_M);
+            }
+        }
+        assert!(floored > 100, "the noise did reach below zero: {floored}");
     }
 
     #[test]

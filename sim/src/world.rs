@@ -49,7 +49,7 @@ use crate::config::SimConfig;
 use crate::drive_command::DriveCommand;
 use crate::driven_wheel::{DrivenWheel, WheelGeometry};
 use crate::error::ConfigError;
-use crate::friction_field::{FrictionField, ScaleWindow};
+use crate::friction_field::{FrictionField, FrictionOverride, OverrideEffect, ScaleWindow};
 use crate::ground_truth::{AxleTruth, FRONT_AXLE, GroundTruth, REAR_AXLE, Velocity};
 use crate::lidar::{Lidar, LidarScan, RayCaster, RayHit};
 use crate::odometry::{OdometrySample, OdometrySensor, WheelOdometry};
@@ -342,6 +342,33 @@ impl SimWorld {
         Ok(())
     }
 
+    /// Schedules a timed friction override (a slip fault) on the field.
+    pub fn add_friction_override(&mut self, o: FrictionOverride) -> Result<(), ConfigError> {
+        let mu_ok = match &o.effect {
+            OverrideEffect::Patch(patch) => patch.mu().is_finite() && patch.mu() >= 0.0,
+            OverrideEffect::Everywhere { mu } => mu.is_finite() && *mu >= 0.0,
+            OverrideEffect::AxleScale { axle, scale } => {
+                *axle < 2 && scale.is_finite() && *scale >= 0.0
+            }
+        };
+        if !mu_ok {
+            return Err(ConfigError::new(
+                "friction_override",
+                "needs a finite μ or scale >= 0 and axle 0 or 1",
+                format!("{:?}", o.effect),
+            ));
+        }
+        if !(o.start_s.is_finite() && o.end_s.is_finite() && o.end_s > o.start_s) {
+            return Err(ConfigError::new(
+                "friction_override.end_s",
+                format!("must be finite and > start_s = {}", o.start_s),
+                o.end_s,
+            ));
+        }
+        self.friction.add_override(o);
+        Ok(())
+    }
+
     /// The friction field (with its current scales).
     pub fn friction_field(&self) -> &FrictionField {
         &self.friction
@@ -481,7 +508,7 @@ impl SimWorld {
                 wheel_heading_rad,
                 velocity_longitudinal_mps: cos * vx + sin * vy,
                 velocity_lateral_mps: -sin * vx + cos * vy,
-                mu: self.friction.mu_at(point, time_s),
+                mu: self.friction.mu_under_axle(axle, point, time_s),
                 inv_mass_longitudinal_per_kg: inv_mass + arm_longitudinal.powi(2) * inv_inertia,
                 inv_mass_lateral_per_kg: inv_mass + arm_lateral.powi(2) * inv_inertia,
             }
