@@ -1,0 +1,547 @@
+//! [`parse_spec`]: the `--fault SPEC` grammar.
+//!
+//! ```text
+//! SPEC   = KIND "@" START [ ".." END ] [ ":" PARAMS ]
+//! PARAMS = KEY "=" VALUE { "," KEY "=" VALUE }
+//! ```
+//!
+//! e.g. `lidar-dropout@20..25`, `ice@30..40:mu=0.2`,
+//! `drop@10..30:topic=odometry,probability=0.2`, `kill@12:node=estimator`,
+//! `kidnap@30:dx_m=5`. Times are sim seconds. `..END` is required for windowed kinds and
+//! omitted for instantaneous ones. Parameters not given take the catalogue's defaults.
+//!
+//! The parameters go through the same reader as the TOML form, so a SPEC and a
+//! `[[faults]]` table accept the same keys. Ranges are checked later, by
+//! [`crate::FaultConfig::validate`] / [`crate::FaultSchedule::validate`].
+
+use std::collections::BTreeMap;
+
+use crate::catalogue::{KindInfo, catalogue};
+use crate::fault_config::FaultConfig;
+use crate::fault_error::FaultError;
+use crate::params::RawValue;
+
+/// Parses one `--fault` SPEC (see the module doc for the grammar).
+pub fn parse_spec(spec: &str) -> Result<FaultConfig, FaultError> {
+    let syntax = |reason: &str| FaultError::Syntax {
+        spec: spec.to_owned(),
+        reason: reason.to_owned(),
+    };
+    let (kind, rest) = spec
+        .split_once('@')
+        .ok_or_else(|| syntax("no `@` between the kind and the time"))?;
+    let kind = kind.trim();
+    if kind.is_empty() {
+        return Err(syntax("no kind before `@`"));
+    }
+    let (window, params) = match rest.split_once(':') {
+        Some((window, params)) => (window, Some(params)),
+        None => (rest, None),
+    };
+    let (start, end) = match window.split_once("..") {
+        Some((start, end)) => (start.trim(), Some(end.trim())),
+        None => (window.trim(), None),
+    };
+    if start.is_empty() {
+        return Err(syntax("no start time after `@`"));
+    }
+    if end.is_some_and(|end| end.is_empty() || end.starts_with('.')) {
+        return Err(syntax("the end time after `..` is missing or malformed"));
+    }
+
+    let mut table = BTreeMap::new();
+    table.insert("kind".to_owned(), RawValue::Spec(kind.to_owned()));
+    table.insert("start_s".to_owned(), RawValue::Spec(start.to_owned()));
+    if let Some(end) = end {
+        table.insert("end_s".to_owned(), RawValue::Spec(end.to_owned()));
+    }
+    if let Some(params) = params {
+        for pair in params.split(',') {
+            let (key, value) = pair
+                .split_once('=')
+                .ok_or_else(|| syntax(&format!("parameter `{}` has no `=value`", pair.trim())))?;
+            let (key, value) = (key.trim(), value.trim());
+            if key.is_empty() || value.is_empty() {
+                return Err(syntax(&format!("empty key or value in `{}`", pair.trim())));
+            }
+            if matches!(key, "kind" | "start_s" | "end_s") {
+                return Err(syntax(&format!(
+                    "`{key}` is given by KIND@START..END, not as a parameter"
+                )));
+            }
+            if table
+                .insert(key.to_owned(), RawValue::Spec(value.to_owned()))
+                .is_some()
+            {
+                return Err(syntax(&format!("parameter `{key}` is given twice")));
+            }
+        }
+    }
+
+    // A windowed kind without `..END` is a syntax error here (a TOML table says `end_s`).
+    if end.is_none() && KindInfo::find(kind).is_some_and(|info| !info.instantaneous) {
+        let instantaneous: Vec<&str> = catalogue()
+            .iter()
+            .filter(|info| info.instantaneous)
+            .map(|info| info.name)
+            .collect();
+        return Err(syntax(&format!(
+            "`{kind}` needs a window START..END (only {} take a single time)",
+            instantaneous.join(" and ")
+        )));
+    }
+    FaultConfig::from_table(table, &[])
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+    use crate::fault_kind::{Axle, BusTopic, FaultKind, Node, Sensor};
+
+    fn kind_of(spec: &str) -> FaultKind {
+        parse_spec(spec)
+            .unwrap_or_else(|e| panic!("{spec}: {e}"))
+            .kind
+    }
+
+    #[test]
+    fn the_issue_and_brief_examples_parse_to_the_expected_values() {
+        let dropout = parse_spec("lidar-dropout@20..25").unwrap();
+        assert_eq!(
+            dropout,
+            FaultConfig::new(FaultKind::LidarDropout, 20.0, 25.0)
+        );
+        assert_eq!(
+            parse_spec("ice@30..40:mu=0.2").unwrap(),
+            FaultConfig::new(FaultKind::Ice { mu: 0.2 }, 30.0, 40.0)
+        );
+        assert_eq!(
+            parse_spec("drop@10..30:topic=odometry,probability=0.2").unwrap(),
+            FaultConfig::new(
+                FaultKind::Drop {
+                    topic: BusTopic::Odometry,
+                    probability: 0.2
+                },
+                10.0,
+                30.0
+            )
+        );
+        assert_eq!(
+            parse_spec("kill@12:node=estimator").unwrap(),
+            FaultConfig::at(
+                FaultKind::Kill {
+                    node: Node::Estimator
+                },
+                12.0
+            )
+        );
+        assert_eq!(
+            parse_spec("kidnap@30:dx_m=5").unwrap(),
+            FaultConfig::at(
+                FaultKind::Kidnap {
+                    dx_m: 5.0,
+                    dy_m: 0.0,
+                    dheading_deg: 0.0
+                },
+                30.0
+            )
+        );
+    }
+
+    #[test]
+    fn every_kind_parses_with_all_its_parameters() {
+        let cases = [
+            (
+                "patch@1..2:x_m=3,y_m=-4,half_x_m=1.5,half_y_m=2.5,mu=0.4",
+                FaultKind::Patch {
+                    x_m: 3.0,
+                    y_m: -4.0,
+                    half_x_m: 1.5,
+                    half_y_m: 2.5,
+                    mu: 0.4,
+                },
+            ),
+            ("ice@1..2:mu=0.05", FaultKind::Ice { mu: 0.05 }),
+            (
+                "grip-loss@1..2:axle=front,scale=0.25",
+                FaultKind::GripLoss {
+                    axle: Axle::Front,
+                    scale: 0.25,
+                },
+            ),
+            (
+                "wheel-spin@1..2:scale=0.2",
+                FaultKind::WheelSpin { scale: 0.2 },
+            ),
+            (
+                "kidnap@1:dx_m=1,dy_m=2,dheading_deg=90",
+                FaultKind::Kidnap {
+                    dx_m: 1.0,
+                    dy_m: 2.0,
+                    dheading_deg: 90.0,
+                },
+            ),
+            ("lidar-dropout@1..2", FaultKind::LidarDropout),
+            (
+                "range-bias@1..2:bias_m=-0.3",
+                FaultKind::RangeBias { bias_m: -0.3 },
+            ),
+            (
+                "bearing-bias@1..2:bias_deg=10",
+                FaultKind::BearingBias { bias_deg: 10.0 },
+            ),
+            (
+                "noise-scale@1..2:sensor=odometry,factor=4",
+                FaultKind::NoiseScale {
+                    sensor: Sensor::Odometry,
+                    factor: 4.0,
+                },
+            ),
+            (
+                "outliers@1..2:probability=0.3,max_range_m=20",
+                FaultKind::Outliers {
+                    probability: 0.3,
+                    max_range_m: 20.0,
+                },
+            ),
+            (
+                "landmark-missing@1..2:id=4",
+                FaultKind::LandmarkMissing { id: 4 },
+            ),
+            (
+                "ghost@1..2:probability=1",
+                FaultKind::Ghost { probability: 1.0 },
+            ),
+            (
+                "odometry-scale@1..2:scale=0.9",
+                FaultKind::OdometryScale { scale: 0.9 },
+            ),
+            (
+                "odometry-bias@1..2:v_bias_mps=0.25",
+                FaultKind::OdometryBias { v_bias_mps: 0.25 },
+            ),
+            (
+                "gyro-bias@1..2:bias_radps=-0.1",
+                FaultKind::GyroBias { bias_radps: -0.1 },
+            ),
+            (
+                "stuck@1..2:sensor=lidar",
+                FaultKind::Stuck {
+                    sensor: Sensor::Lidar,
+                },
+            ),
+            (
+                "latency@1..2:sensor=odometry,ticks=12",
+                FaultKind::Latency {
+                    sensor: Sensor::Odometry,
+                    ticks: 12,
+                },
+            ),
+            (
+                "drop@1..2:topic=command,probability=0.5",
+                FaultKind::Drop {
+                    topic: BusTopic::Command,
+                    probability: 0.5,
+                },
+            ),
+            (
+                "delay@1..2:topic=lidar,ticks=4",
+                FaultKind::Delay {
+                    topic: BusTopic::Lidar,
+                    ticks: 4,
+                },
+            ),
+            ("kill@1:node=sim", FaultKind::Kill { node: Node::Sim }),
+            (
+                "hang@1..2:node=controller",
+                FaultKind::Hang {
+                    node: Node::Controller,
+                },
+            ),
+        ];
+        assert_eq!(cases.len(), crate::catalogue().len());
+        for (spec, expected) in cases {
+            assert_eq!(kind_of(spec), expected, "{spec}");
+        }
+    }
+
+    #[test]
+    fn missing_defaults_are_filled_and_spaces_are_allowed() {
+        assert_eq!(kind_of("ice@30..40"), FaultKind::Ice { mu: 0.2 });
+        assert_eq!(
+            kind_of(" outliers @ 1 .. 2 : max_range_m = 10 "),
+            FaultKind::Outliers {
+                probability: 0.1,
+                max_range_m: 10.0
+            }
+        );
+        let window = parse_spec("ice@1.5..2.25").unwrap();
+        assert_eq!((window.start_s, window.end_s), (1.5, 2.25));
+    }
+
+    #[test]
+    fn a_missing_required_parameter_is_named() {
+        assert_eq!(
+            parse_spec("landmark-missing@0..10").unwrap_err(),
+            FaultError::MissingParameter {
+                kind: "landmark-missing",
+                param: "id"
+            }
+        );
+        assert_eq!(
+            parse_spec("patch@0..10:x_m=1").unwrap_err(),
+            FaultError::MissingParameter {
+                kind: "patch",
+                param: "y_m"
+            }
+        );
+    }
+
+    #[test]
+    fn an_unknown_parameter_lists_the_allowed_ones() {
+        let error = parse_spec("ice@30..40:muu=0.2").unwrap_err();
+        assert_eq!(
+            error,
+            FaultError::UnknownParameter {
+                kind: "ice",
+                param: "muu".to_owned(),
+                allowed: "mu".to_owned()
+            }
+        );
+        assert_eq!(
+            error.to_string(),
+            "fault ice: unknown parameter `muu` (allowed: mu)"
+        );
+        let error = parse_spec("lidar-dropout@1..2:x=1").unwrap_err();
+        assert!(error.to_string().contains("(allowed: none)"), "{error}");
+        let error = parse_spec("drop@1..2:topic=lidar,prob=0.1").unwrap_err();
+        assert!(
+            error.to_string().contains("allowed: topic, probability"),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn an_unknown_kind_lists_the_known_ones() {
+        let error = parse_spec("earthquake@1..2").unwrap_err();
+        let FaultError::UnknownKind { kind, known } = &error else {
+            panic!("{error:?}");
+        };
+        assert_eq!(kind, "earthquake");
+        for info in crate::catalogue() {
+            assert!(known.contains(info.name), "{known}");
+        }
+    }
+
+    #[test]
+    fn bad_values_name_the_parameter_and_what_is_allowed() {
+        let cases = [
+            (
+                "ice@1..2:mu=slippery",
+                "mu",
+                "must be a number (got `slippery`)",
+            ),
+            ("ice@x..2", "start_s", "must be a number (got `x`)"),
+            ("ice@1..2..3", "end_s", "must be a number (got `2..3`)"),
+            (
+                "drop@1..2:topic=gps",
+                "topic",
+                "must be one of odometry|lidar|estimate|command (got `gps`)",
+            ),
+            (
+                "latency@1..2:sensor=lidar,ticks=1.5",
+                "ticks",
+                "must be a non-negative integer (got `1.5`)",
+            ),
+            (
+                "landmark-missing@1..2:id=-1",
+                "id",
+                "must be a non-negative integer (got `-1`)",
+            ),
+            (
+                "grip-loss@1..2:axle=middle",
+                "axle",
+                "must be one of front|rear (got `middle`)",
+            ),
+        ];
+        for (spec, param, reason) in cases {
+            let error = parse_spec(spec).unwrap_err();
+            let FaultError::BadValue {
+                param: got_param,
+                reason: got_reason,
+                ..
+            } = &error
+            else {
+                panic!("{spec}: {error:?}");
+            };
+            assert_eq!(
+                (got_param.as_str(), got_reason.as_str()),
+                (param, reason),
+                "{spec}"
+            );
+        }
+    }
+
+    #[test]
+    fn syntax_errors_say_what_is_wrong() {
+        let cases = [
+            ("ice", "no `@`"),
+            ("@1..2", "no kind"),
+            ("ice@", "no start time"),
+            ("ice@1..", "end time"),
+            ("ice@30...40", "end time"),
+            ("ice@1..2:mu", "has no `=value`"),
+            ("ice@1..2:mu=", "empty key or value"),
+            ("ice@1..2:", "has no `=value`"),
+            ("ice@1..2:mu=0.1,mu=0.2", "given twice"),
+            ("ice@1..2:end_s=3", "given by KIND@START..END"),
+            ("ice@30:mu=0.2", "needs a window START..END"),
+        ];
+        for (spec, fragment) in cases {
+            let error = parse_spec(spec).unwrap_err();
+            assert!(
+                matches!(error, FaultError::Syntax { .. }),
+                "{spec}: {error:?}"
+            );
+            let message = error.to_string();
+            assert!(message.contains(fragment), "{spec}: {message}");
+            assert!(message.contains(&format!("`{spec}`")), "{spec}: {message}");
+        }
+    }
+
+    #[test]
+    fn display_prints_the_spec_form_with_every_parameter() {
+        assert_eq!(
+            parse_spec("ice@30..40").unwrap().to_string(),
+            "ice@30..40:mu=0.2"
+        );
+        assert_eq!(
+            parse_spec("kidnap@30:dx_m=5").unwrap().to_string(),
+            "kidnap@30:dx_m=5,dy_m=0,dheading_deg=0"
+        );
+        assert_eq!(
+            parse_spec("lidar-dropout@20.5..25").unwrap().to_string(),
+            "lidar-dropout@20.5..25"
+        );
+        assert_eq!(
+            parse_spec("drop@10..30:probability=0.25,topic=estimate")
+                .unwrap()
+                .to_string(),
+            "drop@10..30:topic=estimate,probability=0.25"
+        );
+        // An (invalid) instantaneous fault with an end keeps it, so nothing is lost.
+        assert_eq!(
+            parse_spec("kill@12..15:node=sim").unwrap().to_string(),
+            "kill@12..15:node=sim"
+        );
+    }
+
+    /// Any finite f64, both signs, subnormals and zeros included.
+    pub(crate) fn finite() -> impl Strategy<Value = f64> + Clone {
+        prop::num::f64::POSITIVE
+            | prop::num::f64::NEGATIVE
+            | prop::num::f64::NORMAL
+            | prop::num::f64::SUBNORMAL
+            | prop::num::f64::ZERO
+    }
+
+    pub(crate) fn sensor() -> impl Strategy<Value = Sensor> {
+        prop_oneof![Just(Sensor::Lidar), Just(Sensor::Odometry)]
+    }
+
+    pub(crate) fn topic() -> impl Strategy<Value = BusTopic> {
+        proptest::sample::select(BusTopic::ALL.to_vec())
+    }
+
+    pub(crate) fn node() -> impl Strategy<Value = Node> {
+        prop_oneof![
+            Just(Node::Sim),
+            Just(Node::Estimator),
+            Just(Node::Planner),
+            Just(Node::Controller)
+        ]
+    }
+
+    /// Every variant with arbitrary (not necessarily valid) parameters.
+    pub(crate) fn any_kind(
+        x: impl Strategy<Value = f64> + Clone + 'static,
+    ) -> BoxedStrategy<FaultKind> {
+        let axle = prop_oneof![Just(Axle::Front), Just(Axle::Rear)];
+        let ticks = 0..=1_000_000u64;
+        prop_oneof![
+            (x.clone(), x.clone(), x.clone(), x.clone(), x.clone()).prop_map(
+                |(x_m, y_m, half_x_m, half_y_m, mu)| FaultKind::Patch {
+                    x_m,
+                    y_m,
+                    half_x_m,
+                    half_y_m,
+                    mu
+                }
+            ),
+            x.clone().prop_map(|mu| FaultKind::Ice { mu }),
+            (axle, x.clone()).prop_map(|(axle, scale)| FaultKind::GripLoss { axle, scale }),
+            x.clone().prop_map(|scale| FaultKind::WheelSpin { scale }),
+            (x.clone(), x.clone(), x.clone()).prop_map(|(dx_m, dy_m, dheading_deg)| {
+                FaultKind::Kidnap {
+                    dx_m,
+                    dy_m,
+                    dheading_deg,
+                }
+            }),
+            Just(FaultKind::LidarDropout),
+            x.clone().prop_map(|bias_m| FaultKind::RangeBias { bias_m }),
+            x.clone()
+                .prop_map(|bias_deg| FaultKind::BearingBias { bias_deg }),
+            (sensor(), x.clone())
+                .prop_map(|(sensor, factor)| FaultKind::NoiseScale { sensor, factor }),
+            (x.clone(), x.clone()).prop_map(|(probability, max_range_m)| FaultKind::Outliers {
+                probability,
+                max_range_m
+            }),
+            (0..1000usize).prop_map(|id| FaultKind::LandmarkMissing { id }),
+            x.clone()
+                .prop_map(|probability| FaultKind::Ghost { probability }),
+            x.clone()
+                .prop_map(|scale| FaultKind::OdometryScale { scale }),
+            x.clone()
+                .prop_map(|v_bias_mps| FaultKind::OdometryBias { v_bias_mps }),
+            x.clone()
+                .prop_map(|bias_radps| FaultKind::GyroBias { bias_radps }),
+            sensor().prop_map(|sensor| FaultKind::Stuck { sensor }),
+            (sensor(), ticks.clone())
+                .prop_map(|(sensor, ticks)| FaultKind::Latency { sensor, ticks }),
+            (topic(), x.clone())
+                .prop_map(|(topic, probability)| FaultKind::Drop { topic, probability }),
+            (topic(), ticks).prop_map(|(topic, ticks)| FaultKind::Delay { topic, ticks }),
+            node().prop_map(|node| FaultKind::Kill { node }),
+            node().prop_map(|node| FaultKind::Hang { node }),
+        ]
+        .boxed()
+    }
+
+    /// A fault with any kind and any finite window (instantaneous kinds: end = start).
+    pub(crate) fn any_fault(
+        x: impl Strategy<Value = f64> + Clone + 'static,
+    ) -> impl Strategy<Value = FaultConfig> {
+        (any_kind(x.clone()), x.clone(), x).prop_map(|(kind, start_s, end_s)| {
+            if kind.is_instantaneous() {
+                FaultConfig::at(kind, start_s)
+            } else {
+                FaultConfig::new(kind, start_s, end_s)
+            }
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        #[test]
+        fn display_then_parse_gives_the_same_fault(fault in any_fault(finite())) {
+            let spec = fault.to_string();
+            let parsed = parse_spec(&spec).map_err(|e| TestCaseError::fail(format!("{spec}: {e}")))?;
+            prop_assert_eq!(parsed, fault, "{}", spec);
+        }
+    }
+}
