@@ -45,6 +45,44 @@ pub struct EstimatorConfig {
     pub gate: Gate,
     /// Distance of the lidar ahead of the robot centre \[m\] (`d`).
     pub lidar_offset_m: f64,
+    /// When the filter counts as diverged, and when it may re-initialise from the lidar.
+    pub divergence: crate::divergence::DivergenceConfig,
+    /// Whether to estimate an odometry scale factor as a fourth state.
+    pub odometry_scale: OdometryScaleConfig,
+}
+
+/// The `[estimator.odometry_scale]` section: the optional scale state of the EKF
+/// ([`crate::ekf::Ekf::with_odometry_scale`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OdometryScaleConfig {
+    /// Estimate it (off: the seed's three-state filter).
+    pub estimate: bool,
+    /// Its standard deviation at the start, around 1 \[-\].
+    pub initial_std: f64,
+    /// Its random walk per square root of a second \[1/√s\].
+    pub walk_std: f64,
+}
+
+impl Default for OdometryScaleConfig {
+    /// On, ±5 % at the start, wandering 1 % per √s.
+    fn default() -> Self {
+        Self {
+            estimate: true,
+            initial_std: 0.05,
+            walk_std: 0.01,
+        }
+    }
+}
+
+impl OdometryScaleConfig {
+    /// The model, when the scale is estimated.
+    pub fn model(&self) -> Option<crate::ekf::ScaleModel> {
+        self.estimate.then_some(crate::ekf::ScaleModel {
+            initial_std: self.initial_std,
+            walk_std: self.walk_std,
+        })
+    }
 }
 
 impl Default for EstimatorConfig {
@@ -60,6 +98,8 @@ impl Default for EstimatorConfig {
             b_var: PerLandmark::All(0.25),
             gate: Gate::default(),
             lidar_offset_m: 0.0,
+            divergence: crate::divergence::DivergenceConfig::default(),
+            odometry_scale: OdometryScaleConfig::default(),
         }
     }
 }
@@ -80,6 +120,27 @@ impl EstimatorConfig {
                 key: "estimator.lidar_offset_m".to_owned(),
                 requirement: "a finite distance in metres",
                 got: self.lidar_offset_m.to_string(),
+            });
+        }
+        self.divergence.validate()?;
+        let scale = &self.odometry_scale;
+        for (key, value) in [
+            ("estimator.odometry_scale.initial_std", scale.initial_std),
+            ("estimator.odometry_scale.walk_std", scale.walk_std),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ConfigError::Invalid {
+                    key: key.to_owned(),
+                    requirement: "a finite standard deviation >= 0",
+                    got: value.to_string(),
+                });
+            }
+        }
+        if scale.estimate && scale.initial_std == 0.0 && scale.walk_std == 0.0 {
+            return Err(ConfigError::Invalid {
+                key: "estimator.odometry_scale".to_owned(),
+                requirement: "initial_std or walk_std > 0 when estimate = true (or estimate = false)",
+                got: "both 0".to_owned(),
             });
         }
         Ok(())

@@ -49,6 +49,10 @@ pub struct DivergenceConfig {
     pub min_observations: usize,
     /// Fraction of the window's observations that must be out of bounds, in (0, 1].
     pub min_out_of_bounds_fraction: f64,
+    /// Fewest distinct landmarks one scan must show for the estimator to re-initialise
+    /// from it (at least 2: two fix a pose, with a 1-dof residual check; more check it
+    /// better). Default 2: the seed route often shows only two posts at a time.
+    pub relocalise_min_landmarks: usize,
 }
 
 impl Default for DivergenceConfig {
@@ -59,6 +63,7 @@ impl Default for DivergenceConfig {
             window_s: 1.0,
             min_observations: 10,
             min_out_of_bounds_fraction: 0.8,
+            relocalise_min_landmarks: 2,
         }
     }
 }
@@ -78,6 +83,13 @@ impl DivergenceConfig {
                 "estimator.divergence.min_observations",
                 "at least 1",
                 self.min_observations.to_string(),
+            ));
+        }
+        if self.relocalise_min_landmarks < 2 {
+            return Err(invalid(
+                "estimator.divergence.relocalise_min_landmarks",
+                "at least 2 (two landmarks fix a pose; 3 also check it)",
+                self.relocalise_min_landmarks.to_string(),
             ));
         }
         let f = self.min_out_of_bounds_fraction;

@@ -71,6 +71,24 @@
 //! A measurement whose `S` is not positive definite, or that would make anything
 //! non-finite, is rejected and counted ([`CorrectionOutcome::Invalid`]); the state is
 //! left untouched. Gated measurements do not change the state either.
+//!
+//! # Odometry scale (optional, [`Ekf::with_odometry_scale`])
+//!
+//! A wheel that slips, or an encoder with the wrong wheel radius, over-reads or
+//! under-reads the speed by a factor the white noise `Q` cannot explain: the filter then
+//! drifts along the track until the gate rejects everything. With the scale on, the state
+//! is augmented by that factor `k` (the true speed is `k v`), a random walk
+//! (`σ_k² Δt` per step) that the landmark corrections observe through the correlations
+//! (the classic state augmentation for a sensor bias; Bar-Shalom et al., sec. 8.2):
+//!
+//! ```text
+//! x' = x + Δt k v cos θ,  y' = y + Δt k v sin θ,  θ' = θ + Δt ω,  k' = k
+//! G₄ = | G(k v)  g_k |,  g_k = [Δt v cos θ, Δt v sin θ, 0]ᵀ,   H₄ = [H 0]
+//!      | 0       1   |
+//! ```
+//!
+//! The pose block, its covariance and every public function above are unchanged;
+//! [`Ekf::odometry_scale`] reads `k` and its standard deviation.
 
 use std::collections::BTreeMap;
 
@@ -252,6 +270,25 @@ pub struct Ekf {
     covariance: Matrix3<f64>,
     params: EkfParams,
     stats: EkfStats,
+    scale: Option<ScaleState>,
+}
+
+/// How the optional odometry scale state starts and wanders.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaleModel {
+    /// Standard deviation of the scale at the start (around 1) \[-\].
+    pub initial_std: f64,
+    /// Random-walk standard deviation per square root of a second \[1/√s\].
+    pub walk_std: f64,
+}
+
+/// The scale factor `k`, its variance, and its covariance with the pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ScaleState {
+    k: f64,
+    var: f64,
+    cross: Vector3<f64>,
+    walk_var_per_s: f64,
 }
 
 impl Ekf {
@@ -264,7 +301,30 @@ impl Ekf {
             covariance: symmetrise(&initial_covariance),
             params,
             stats: EkfStats::default(),
+            scale: None,
         }
+    }
+
+    /// Estimates an odometry scale factor as a fourth state (module doc). A model with a
+    /// non-finite or negative value, or both values zero, leaves the filter without it.
+    pub fn with_odometry_scale(mut self, model: ScaleModel) -> Self {
+        let ok = model.initial_std.is_finite()
+            && model.walk_std.is_finite()
+            && model.initial_std >= 0.0
+            && model.walk_std >= 0.0
+            && (model.initial_std > 0.0 || model.walk_std > 0.0);
+        self.scale = ok.then(|| ScaleState {
+            k: 1.0,
+            var: model.initial_std * model.initial_std,
+            cross: Vector3::zeros(),
+            walk_var_per_s: model.walk_std * model.walk_std,
+        });
+        self
+    }
+
+    /// The estimated odometry scale and its standard deviation, when it is estimated.
+    pub fn odometry_scale(&self) -> Option<(f64, f64)> {
+        self.scale.map(|s| (s.k, s.var.max(0.0).sqrt()))
     }
 
     /// Propagates the state over `dt_s` seconds of `odometry`:
@@ -281,6 +341,10 @@ impl Ekf {
             self.stats.invalid_predictions += 1;
             return;
         }
+        if let Some(scale) = self.scale {
+            self.predict_with_scale(odometry, dt_s, scale);
+            return;
+        }
         let g = jacobian_g(&self.state, odometry, dt_s);
         let v = jacobian_v(&self.state, dt_s);
         let q = Matrix2::new(self.params.v_var, 0.0, 0.0, self.params.om_var);
@@ -292,6 +356,51 @@ impl Ekf {
         }
         self.state = state;
         self.covariance = covariance;
+        self.stats.predictions += 1;
+    }
+
+    /// [`Self::predict`] with the scale state: the pose moves with `k v`, and `P` grows by
+    /// the blocks of `G₄ P₄ G₄ᵀ + V Q Vᵀ` (module doc).
+    fn predict_with_scale(&mut self, odometry: &Odometry, dt_s: f64, scale: ScaleState) {
+        let scaled = Odometry {
+            v_mps: scale.k * odometry.v_mps,
+            omega_radps: odometry.omega_radps,
+        };
+        let g = jacobian_g(&self.state, &scaled, dt_s);
+        let (sin, cos) = self.state[2].sin_cos();
+        let g_k = Vector3::new(
+            dt_s * odometry.v_mps * cos,
+            dt_s * odometry.v_mps * sin,
+            0.0,
+        );
+        // The speed noise is on the measured speed, so it reaches the pose times k.
+        let v = jacobian_v(&self.state, dt_s) * Matrix2::new(scale.k, 0.0, 0.0, 1.0);
+        let q = Matrix2::new(self.params.v_var, 0.0, 0.0, self.params.om_var);
+        let gc = g * scale.cross;
+        let covariance = symmetrise(
+            &(g * self.covariance * g.transpose()
+                + gc * g_k.transpose()
+                + g_k * gc.transpose()
+                + g_k * g_k.transpose() * scale.var
+                + v * q * v.transpose()),
+        );
+        let next = ScaleState {
+            cross: gc + g_k * scale.var,
+            var: scale.var + scale.walk_var_per_s * dt_s,
+            ..scale
+        };
+        let state = motion_model(&self.state, &scaled, dt_s);
+        if !is_finite_vector(&state)
+            || !is_finite_matrix(&covariance)
+            || !is_finite_vector(&next.cross)
+            || !next.var.is_finite()
+        {
+            self.stats.invalid_predictions += 1;
+            return;
+        }
+        self.state = state;
+        self.covariance = covariance;
+        self.scale = Some(next);
         self.stats.predictions += 1;
     }
 
@@ -327,6 +436,11 @@ impl Ekf {
         }
         self.state = Vector3::new(pose.x, pose.y, wrap_angle(pose.heading));
         self.covariance = covariance;
+        // The new pose owes nothing to the old one: the scale keeps its value, not its
+        // correlations.
+        if let Some(scale) = &mut self.scale {
+            scale.cross = Vector3::zeros();
+        }
         self.stats.reinitialisations += 1;
     }
 
@@ -411,8 +525,35 @@ impl Ekf {
         if !is_finite_vector(&state) || !is_finite_matrix(&covariance) {
             return CorrectionOutcome::Invalid;
         }
+        // Joseph form of the 4-state update by blocks, with H₄ = [H 0]:
+        // I - K₄H₄ = [[A, 0], [b, 1]], A = I - K H, b = -K_k H.
+        let scale = match self.scale {
+            None => None,
+            Some(scale) => {
+                let k_k = scale.cross.transpose() * h.transpose() * s_inv;
+                let b = -(k_k * h);
+                let cross = i_kh * self.covariance * b.transpose()
+                    + i_kh * scale.cross
+                    + k * r * k_k.transpose();
+                let var = (b * self.covariance * b.transpose())[0]
+                    + 2.0 * (b * scale.cross)[0]
+                    + scale.var
+                    + (k_k * r * k_k.transpose())[0];
+                let next = ScaleState {
+                    k: scale.k + (k_k * nu)[0],
+                    var,
+                    cross,
+                    ..scale
+                };
+                if !next.k.is_finite() || !next.var.is_finite() || !is_finite_vector(&next.cross) {
+                    return CorrectionOutcome::Invalid;
+                }
+                Some(next)
+            }
+        };
         self.state = state;
         self.covariance = covariance;
+        self.scale = scale;
         CorrectionOutcome::Accepted { nis }
     }
 }
@@ -645,6 +786,109 @@ mod tests {
         assert_eq!(ekf.covariance(), before.covariance());
         assert_eq!(ekf.stats().reinitialisations, 1);
         assert_eq!(ekf.stats().rejected_reinitialisations, 2);
+    }
+
+    /// Drives a circle whose encoder under-reads by 1/1.05 past four landmarks, with
+    /// noise-free observations every 0.1 s; returns the final position error and the scale.
+    fn drive_with_scale_error(scale: Option<ScaleModel>) -> (f64, Option<(f64, f64)>) {
+        let landmarks: Vec<Landmark> = [(20.0, 0.0), (0.0, 20.0), (-20.0, 0.0), (0.0, -20.0)]
+            .iter()
+            .enumerate()
+            .map(|(id, &(x, y))| Landmark {
+                id,
+                position: Point::new(x, y),
+                range_var: 0.01,
+                bearing_var: 0.25,
+            })
+            .collect();
+        let params = EkfParams {
+            gate: Gate::Off,
+            ..EkfParams::default()
+        };
+        let start = Pose::new(10.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let p0 = Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.001));
+        let mut ekf = Ekf::new(start, p0, params);
+        if let Some(model) = scale {
+            ekf = ekf.with_odometry_scale(model);
+        }
+        let (dt, true_v, omega) = (0.02, 5.0, 0.5);
+        let mut truth = Vector3::new(start.x, start.y, start.heading);
+        for step in 0..3000 {
+            let odometry = Odometry {
+                v_mps: true_v,
+                omega_radps: omega,
+            };
+            truth = motion_model(&truth, &odometry, dt);
+            let measured = Odometry {
+                v_mps: true_v / 1.05,
+                omega_radps: omega,
+            };
+            ekf.predict(&measured, dt);
+            if step % 5 == 0 {
+                for landmark in &landmarks {
+                    let z = measurement_model(&truth, landmark.position, 0.0);
+                    let observation = LandmarkObservation {
+                        landmark_id: landmark.id,
+                        range_m: z[0],
+                        bearing_rad: z[1],
+                    };
+                    ekf.correct(&observation, landmark);
+                }
+            }
+        }
+        let pose = ekf.pose();
+        (
+            pose.position().distance_to(Point::new(truth[0], truth[1])),
+            ekf.odometry_scale(),
+        )
+    }
+
+    #[test]
+    fn the_scale_state_learns_a_5_percent_odometry_scale_error() {
+        let model = ScaleModel {
+            initial_std: 0.05,
+            walk_std: 0.01,
+        };
+        let (error_with, scale) = drive_with_scale_error(Some(model));
+        let (k, k_std) = scale.expect("estimated");
+        assert!((k - 1.05).abs() < 0.005, "k = {k}");
+        assert!(k_std < 0.02, "k std {k_std}");
+        let (error_without, none) = drive_with_scale_error(None);
+        assert_eq!(none, None);
+        // The three-state filter lags by the bias every step; the four-state one does not.
+        assert!(
+            error_with < 0.5 * error_without,
+            "{error_with} vs {error_without}"
+        );
+        assert!(error_with < 0.05, "{error_with}");
+    }
+
+    #[test]
+    fn a_scale_model_that_says_nothing_leaves_the_filter_without_it() {
+        let ekf = Ekf::new(
+            Pose::new(0.0, 0.0, 0.0),
+            Matrix3::identity(),
+            EkfParams::default(),
+        );
+        for model in [
+            ScaleModel {
+                initial_std: 0.0,
+                walk_std: 0.0,
+            },
+            ScaleModel {
+                initial_std: f64::NAN,
+                walk_std: 0.01,
+            },
+            ScaleModel {
+                initial_std: -1.0,
+                walk_std: 0.01,
+            },
+        ] {
+            assert_eq!(
+                ekf.clone().with_odometry_scale(model).odometry_scale(),
+                None
+            );
+        }
     }
 
     #[test]

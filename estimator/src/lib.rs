@@ -30,18 +30,18 @@ mod mat_scan;
 pub mod relocalise;
 pub mod replay;
 
-pub use config::{ConfigError, EstimatorConfig, PerLandmark};
+pub use config::{ConfigError, EstimatorConfig, OdometryScaleConfig, PerLandmark};
 pub use dataset::{Dataset, DatasetError, DatasetNoise};
 pub use dataset_csv::{read_dataset_csv, variables_from_csv, write_dataset_csv};
 pub use divergence::{DivergenceConfig, DivergenceMonitor, DivergenceStatus};
 pub use ekf::{
     CorrectionOutcome, Ekf, EkfParams, EkfStats, Gate, Landmark, LandmarkCounts,
-    LandmarkObservation, Odometry, jacobian_g, jacobian_h, jacobian_v, measurement_model,
-    motion_model, nees,
+    LandmarkObservation, Odometry, ScaleModel, jacobian_g, jacobian_h, jacobian_v,
+    measurement_model, motion_model, nees,
 };
 pub use mat5::{Mat5Error, MatVariable, write_mat5};
 pub use relocalise::{Relocalisation, relocalise};
 pub use replay::{
     EstimateRecord, NoiseOverrides, NoiseSource, NoiseSources, ReplayConfig, ReplayError,
-    ReplayReport, ResolvedNoise, Within3Sigma, replay,
+    ReplayReport, ResolvedNoise, Within3Sigma, replay, replay_with_scale,
 };

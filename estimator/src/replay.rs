@@ -264,6 +264,16 @@ pub enum ReplayError {
 
 /// Runs the filter over `dataset` (see the module doc for the step loop).
 pub fn replay(dataset: &Dataset, config: &ReplayConfig) -> Result<ReplayReport, ReplayError> {
+    replay_with_scale(dataset, config, None)
+}
+
+/// [`replay`] with the filter's optional odometry-scale state
+/// ([`crate::ekf::Ekf::with_odometry_scale`]), as `bikeloop run` configures it.
+pub fn replay_with_scale(
+    dataset: &Dataset,
+    config: &ReplayConfig,
+    scale: Option<crate::ekf::ScaleModel>,
+) -> Result<ReplayReport, ReplayError> {
     validate(dataset, config)?;
     let (start, initial) = match config.initial_pose {
         Some(pose) => (0, pose),
@@ -290,6 +300,9 @@ pub fn replay(dataset: &Dataset, config: &ReplayConfig) -> Result<ReplayReport, 
         gate: config.gate,
     };
     let mut ekf = Ekf::new(initial, config.initial_covariance, params);
+    if let Some(model) = scale {
+        ekf = ekf.with_odometry_scale(model);
+    }
     let mut metrics = Metrics::default();
     let mut trajectory = Vec::with_capacity(dataset.n_samples() - start);
     let (t, v, om) = (dataset.t_s(), dataset.v_mps(), dataset.omega_radps());
