@@ -63,7 +63,15 @@ pub struct ControllerConfig {
     /// exceeds this [m] (after a slide, a spin or a kidnapping); 0 turns re-planning off.
     /// Default 10 m: far beyond normal tracking errors (the seed mission stays under 1 m).
     pub replan_distance_m: f64,
+    /// An estimate older than this [s] (sim time) is stale: the controller brakes to a stop
+    /// until a fresh one arrives (dropped or delayed estimates, a stalled estimator).
+    /// Default 0.5 s: 25 control ticks at 50 Hz.
+    pub stale_estimate_s: f64,
 }
+
+/// Longest `stale_estimate_s` [s]: the planner keeps the estimates of this long (at up
+/// to 100 Hz control) to re-plan from.
+pub const MAX_STALE_ESTIMATE_S: f64 = 10.0;
 
 /// The seed's 1 rad lead angle in degrees: λ = 2 v / (κ ρ) with v = 5, κ = 2, ρ = 5.
 const SEED_LEAD_ANGLE_DEG: f64 = 57.295_779_513_082_32;
@@ -78,6 +86,7 @@ impl Default for ControllerConfig {
             max_lateral_accel: 5.0,
             lookahead_m: 1.5,
             replan_distance_m: 10.0,
+            stale_estimate_s: 0.5,
         }
     }
 }
@@ -102,6 +111,13 @@ impl ControllerConfig {
                 key: "controller.replan_distance_m",
                 allowed: ">= 0 and finite (0 = never re-plan)",
                 value: self.replan_distance_m,
+            });
+        }
+        if !(self.stale_estimate_s > 0.0 && self.stale_estimate_s <= MAX_STALE_ESTIMATE_S) {
+            return Err(ConfigError::OutOfRange {
+                key: "controller.stale_estimate_s",
+                allowed: "in (0, 10] seconds",
+                value: self.stale_estimate_s,
             });
         }
         Ok(())
