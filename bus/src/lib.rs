@@ -113,7 +113,7 @@
 //! | 56 | observations | 32 x Observation (24 each): 0 landmark_id u32 · 4 _pad u32 · 8 range_m f64 · 16 bearing_rad f64 |
 //! | 824 | beams_m | 1024 x f32 (recording only; +inf = no return) |
 //!
-//! **`bikeloop::PoseEstimate/v1`** (160)
+//! **`bikeloop::PoseEstimate/v2`** (176)
 //!
 //! | offset | field | type |
 //! |---|---|---|
@@ -123,6 +123,7 @@
 //! | 120 / 128 / 136 | updates / gated / rejected_invalid | u64 (cumulative) |
 //! | 144 | nis_sum | f64 |
 //! | 152 | nis_count | u64 |
+//! | 160 / 168 | reinitialisations / divergences | u64 (cumulative; new in v2) |
 //!
 //! **`bikeloop::Path/v1`** (7464)
 //!

@@ -195,7 +195,7 @@ pub struct LidarScan {
 /// The estimator's pose estimate with its covariance and cumulative counters.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("bikeloop::PoseEstimate/v1")]
+#[type_name("bikeloop::PoseEstimate/v2")]
 pub struct PoseEstimate {
     /// Header.
     pub stamp: Stamp,
@@ -217,6 +217,10 @@ pub struct PoseEstimate {
     pub nis_sum: f64,
     /// Number of terms in `nis_sum`.
     pub nis_count: u64,
+    /// Times the estimator re-initialised itself from the lidar after a divergence.
+    pub reinitialisations: u64,
+    /// Times the estimator declared itself diverged (NIS persistently out of bounds).
+    pub divergences: u64,
 }
 
 /// [`PathSegment::kind`] of a straight line.
@@ -548,6 +552,8 @@ impl PoseEstimate {
             rejected_invalid: 0,
             nis_sum: 0.0,
             nis_count: 0,
+            reinitialisations: 0,
+            divergences: 0,
         }
     }
 }
@@ -869,10 +875,11 @@ assert_layout!(LidarScan, size 4920;
     stamp: Stamp = 0, n_observations: u32 = 24, n_beams: u32 = 28, angle_min_rad: f64 = 32,
     angle_increment_rad: f64 = 40, max_range_m: f64 = 48,
     observations: [Observation; MAX_OBSERVATIONS] = 56, beams_m: [f32; MAX_BEAMS] = 824);
-assert_layout!(PoseEstimate, size 160;
+assert_layout!(PoseEstimate, size 176;
     stamp: Stamp = 0, x_m: f64 = 24, y_m: f64 = 32, heading_rad: f64 = 40,
     covariance: [f64; 9] = 48, updates: u64 = 120, gated: u64 = 128,
-    rejected_invalid: u64 = 136, nis_sum: f64 = 144, nis_count: u64 = 152);
+    rejected_invalid: u64 = 136, nis_sum: f64 = 144, nis_count: u64 = 152,
+    reinitialisations: u64 = 160, divergences: u64 = 168);
 assert_layout!(PathSegment, size 56; kind: u32 = 0, _pad: u32 = 4, a: [f64; 6] = 8);
 assert_layout!(Path, size 7464;
     stamp: Stamp = 0, version: u64 = 24, n_segments: u32 = 32, n_waypoints: u32 = 36,
