@@ -44,6 +44,17 @@ pub enum Command {
     /// Run the mission over a grid of settings x seeds; write sweep.csv, sweep.json, a plot.
     #[command(after_help = SWEEP_AFTER_HELP)]
     Sweep(SweepArgs),
+    /// List every fault kind you can inject (`[[faults]]` or `run --fault SPEC`), with its
+    /// parameters and an example.
+    Faults(FaultsArgs),
+}
+
+/// `bikeloop faults`.
+#[derive(Debug, Args)]
+pub struct FaultsArgs {
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
 }
 
 /// Output format for commands that print results.
@@ -83,9 +94,18 @@ pub struct RunArgs {
     /// Output folder for summary.json. Default: runs/<scenario name>/.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Do not write a Rerun recording (recordings arrive with the Rerun issue).
+    /// Do not write the Rerun recording (`recording.rrd` in the output folder).
     #[arg(long)]
     pub no_record: bool,
+    /// Also stream the recording live to a running Rerun viewer, e.g.
+    /// `rerun+http://127.0.0.1:9876/proxy` (start one with `rerun`).
+    #[arg(long, value_name = "URL")]
+    pub connect: Option<String>,
+    /// Inject a fault, after the scenario's `[[faults]]`: KIND@START..END[:k=v,...] with
+    /// times in sim seconds, e.g. `lidar-dropout@20..25`, `ice@30..40:mu=0.2`,
+    /// `kidnap@30:dx_m=5`. Repeatable. `bikeloop faults` lists every kind.
+    #[arg(long = "fault", value_name = "SPEC")]
+    pub faults: Vec<String>,
     /// Output format of the summary on stdout.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
@@ -123,6 +143,13 @@ pub struct NodeArgs {
     /// wait for commands (real-time mode).
     #[arg(long, value_name = "X")]
     pub realtime_speed: Option<f64>,
+    /// Record this node's entities into this Rerun file (its part of the run's recording;
+    /// the run id is the recording id).
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
+    /// Also stream this node's part to a running Rerun viewer at this URL.
+    #[arg(long, value_name = "URL")]
+    pub connect: Option<String>,
 }
 
 /// `bikeloop bench`.
@@ -236,6 +263,16 @@ pub struct ReplayArgs {
     /// Write the estimated trajectory (t, x, y, heading, variances) to this CSV file.
     #[arg(long, value_name = "estimates.csv")]
     pub out: Option<PathBuf>,
+    /// Write the Rerun recording of the replay here. Default:
+    /// runs/replay-<first dataset's name>/recording.rrd.
+    #[arg(long, value_name = "FILE")]
+    pub recording: Option<PathBuf>,
+    /// Do not write the Rerun recording.
+    #[arg(long, conflicts_with = "recording")]
+    pub no_record: bool,
+    /// Also stream the recording to a running Rerun viewer at this URL.
+    #[arg(long, value_name = "URL")]
+    pub connect: Option<String>,
 }
 
 const SWEEP_AFTER_HELP: &str = "\

@@ -154,6 +154,8 @@ pub fn estimate_to_message(estimate: &Estimate) -> bus::PoseEstimate {
     message.rejected_invalid = estimate.rejected_invalid;
     message.nis_sum = estimate.nis_sum;
     message.nis_count = estimate.nis_count;
+    message.reinitialisations = estimate.reinitialisations;
+    message.divergences = estimate.divergences;
     message
 }
 
@@ -169,6 +171,8 @@ pub fn estimate_from_message(message: &bus::PoseEstimate) -> Estimate {
         rejected_invalid: message.rejected_invalid,
         nis_sum: message.nis_sum,
         nis_count: message.nis_count,
+        reinitialisations: message.reinitialisations,
+        divergences: message.divergences,
     }
 }
 
@@ -326,7 +330,7 @@ mod tests {
             let estimate = estimator.update(
                 frame.tick,
                 frame.time_s,
-                &frame.odometry,
+                Some(&frame.odometry),
                 frame.scan.as_deref(),
             );
             assert_eq!(

@@ -4,6 +4,7 @@
 //! - [`node`]: what each node does at one control tick, without the bus.
 //! - [`scoring`]: the figures of a run, from the values the nodes exchange.
 //! - [`convert`]: node values <-> bus messages, bit for bit.
+//! - [`fault`]: the fault schedule applied to a run, the same in both modes.
 //! - [`mission`]: the whole mission in one process, in lockstep (the nodes composed).
 //! - [`sweep`]: parameter sweeps: the run grid, rows, aggregates, consistency tests, the plot.
 //!
@@ -12,6 +13,7 @@
 #![warn(missing_docs)]
 
 pub mod convert;
+pub mod fault;
 pub mod mission;
 pub mod node;
 pub mod scenario;

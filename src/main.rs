@@ -8,6 +8,7 @@ mod cmd;
 mod exit;
 mod launch;
 mod output;
+mod record;
 
 use std::process::ExitCode;
 
@@ -35,5 +36,6 @@ fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Scenario(args) => cmd::scenario::run(&args),
         cli::Command::Replay(args) => cmd::replay::run(&args),
         cli::Command::Sweep(args) => cmd::sweep::run(&args),
+        cli::Command::Faults(args) => cmd::faults::run(&args),
     }
 }

@@ -1,6 +1,7 @@
 //! The scenario file: one TOML document per mission, composed of the sections the
 //! member crates own (`[mission]` and `[planner]` from `planner`, `[controller]` from
-//! `controller`, `[estimator]` from `estimator`, `[sim]` from `sim`).
+//! `controller`, `[estimator]` from `estimator`, `[sim]` from `sim`, `[[faults]]` from
+//! `faults`).
 //!
 //! This module only reads, composes and validates. Every unknown key is an error
 //! (`deny_unknown_fields` on every section), and every validation error names the key.
@@ -35,6 +36,9 @@ pub struct Scenario {
     /// Default: the seed world (six landmarks around the seed route).
     #[serde(default)]
     pub sim: sim::SimConfig,
+    /// Faults to inject (`[[faults]]` tables, see `bikeloop faults`); none by default.
+    #[serde(default, skip_serializing_if = "faults::FaultSchedule::is_empty")]
+    pub faults: faults::FaultSchedule,
 }
 
 /// Where a scenario came from, for messages.
@@ -153,6 +157,8 @@ impl Scenario {
         self.controller.validate().map_err(|e| e.to_string())?;
         self.estimator.validate().map_err(|e| e.to_string())?;
         self.sim.validate().map_err(|e| e.to_string())?;
+        // Process faults need a multi-process run; `bikeloop run --in-process` checks again.
+        crate::fault::validate(self, true)?;
         Ok(())
     }
 

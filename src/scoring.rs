@@ -92,12 +92,27 @@ pub struct MissionOutcome {
     pub slip: SlipSummary,
     /// Re-plans the controller asked for (the robot was far off the path).
     pub replans: u64,
+    /// Times the estimator re-initialised itself from the lidar after a divergence.
+    pub reinitialisations: u64,
+    /// What each injected fault did (empty without faults).
+    pub faults: Vec<crate::fault::FaultOutcome>,
     /// The sensor log in the seed's dataset layout (written as `log.mat` and `log.csv`).
     #[serde(skip)]
     pub log: Vec<MatVariable>,
     /// NEES at each control tick (NaN where it is undefined), for Monte-Carlo consistency tests.
     #[serde(skip)]
     pub nees_series: Vec<f64>,
+}
+
+/// What [`Scorer::record`] scored at one control tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickScore {
+    /// Estimate minus truth: x [m], y [m], heading [rad] (wrapped).
+    pub error: [f64; 3],
+    /// Cross-track error of the true pose [m] (NaN when the follower has none).
+    pub truth_cross_track_m: f64,
+    /// Dead reckoning from the same odometry, with the EKF's motion model.
+    pub dead_reckoning: Pose,
 }
 
 /// Accumulates the figures of a run, one control tick at a time.
@@ -116,6 +131,7 @@ pub struct Scorer {
     last_estimate: Option<Estimate>,
     log: RunLog,
     replans: u64,
+    fault_watch: crate::fault::FaultWatch,
 }
 
 impl Scorer {
@@ -144,6 +160,7 @@ impl Scorer {
             last_estimate: None,
             log: RunLog::default(),
             replans: 0,
+            fault_watch: crate::fault::FaultWatch::new(&scenario.faults),
         })
     }
 
@@ -154,8 +171,13 @@ impl Scorer {
         Ok(())
     }
 
-    /// Records one control tick.
-    pub fn record(&mut self, frame: &SensorFrame, estimate: &Estimate, steering: &Steering) {
+    /// Records one control tick; returns what it scored at this tick (for recording).
+    pub fn record(
+        &mut self,
+        frame: &SensorFrame,
+        estimate: &Estimate,
+        steering: &Steering,
+    ) -> TickScore {
         let truth = frame.truth.pose;
         let dt_s = self.last_time_s.map_or(0.0, |last| frame.time_s - last);
         self.last_time_s = Some(frame.time_s);
@@ -189,7 +211,9 @@ impl Scorer {
             .dead_reckoning_max_error_m
             .max(dead_reckoning.position().distance_to(truth.position()));
 
-        self.sums.record_estimate(estimate, truth);
+        let error = self.sums.record_estimate(estimate, truth);
+        self.fault_watch
+            .record(estimate, error[0].hypot(error[1]), steering);
         let truth_guidance = self.truth_follower.update(truth, self.speed_mps);
         self.sums
             .record_tracking(truth_guidance.cross_track_m, steering, dt_s);
@@ -199,6 +223,11 @@ impl Scorer {
             .referee
             .judge(frame.time_s, truth, speed, steering.finished);
         self.last_estimate = Some(*estimate);
+        TickScore {
+            error,
+            truth_cross_track_m: truth_guidance.cross_track_m,
+            dead_reckoning,
+        }
     }
 
     fn record_slip(&mut self, frame: &SensorFrame, dt_s: f64) {
@@ -261,6 +290,12 @@ impl Scorer {
             odometry_only_max_error_m: self.dead_reckoning_max_error_m,
             slip: self.slip,
             replans: self.replans,
+            reinitialisations: last.map_or(0, |e| e.reinitialisations),
+            faults: {
+                let mut faults = self.fault_watch.outcomes();
+                crate::fault::add_effects(&mut faults, &report.sensor_effects);
+                faults
+            },
             nees_series: sums.nees_series.clone(),
             log: self.log.into_variables(scenario, &self.landmarks)?,
         })
@@ -366,7 +401,7 @@ struct Sums {
 }
 
 impl Sums {
-    fn record_estimate(&mut self, estimate: &Estimate, truth: Pose) {
+    fn record_estimate(&mut self, estimate: &Estimate, truth: Pose) -> [f64; 3] {
         let pose = estimate.pose;
         let (ex, ey) = (pose.x - truth.x, pose.y - truth.y);
         let eh = wrap_angle(pose.heading - truth.heading);
@@ -383,6 +418,7 @@ impl Sums {
         } else {
             self.nees_series.push(f64::NAN);
         }
+        [ex, ey, eh]
     }
 
     fn record_tracking(&mut self, cross_track_m: f64, steering: &Steering, dt_s: f64) {

@@ -9,7 +9,7 @@ use std::process::{Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use bikeloop::mission::run_in_process;
+use bikeloop::mission::{run_in_process, run_in_process_observed};
 use bikeloop::scenario::Scenario;
 use bus::{Bus, Topic};
 
@@ -40,14 +40,36 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     let control_ticks = (sim_time_s * scenario.sim.control_rate_hz).round().max(1.0);
     let in_process_s = median(&mut in_process);
 
+    // In process, recording to a file (the default of `bikeloop run`), flush and footer
+    // included.
+    let record_dir = tempfile_dir("recorded")?;
+    let mut recorded = Vec::new();
+    let mut recording_bytes = 0;
+    for _ in 0..args.runs {
+        let file = record_dir.join("recording.rrd");
+        let target = crate::record::Target {
+            file: Some(file.clone()),
+            connect: None,
+        };
+        let started = Instant::now();
+        let mut recorder = crate::record::MissionRecorder::open(&scenario, &target, "bench")?;
+        run_in_process_observed(&scenario, &mut recorder)?;
+        recorder.close()?;
+        recorded.push(started.elapsed().as_secs_f64());
+        recording_bytes = std::fs::metadata(&file).map_or(0, |m| m.len());
+    }
+    let recorded_s = median(&mut recorded);
+
     // Multi-process, lockstep.
-    let out_dir = tempfile_dir()?;
+    let out_dir = tempfile_dir("plain")?;
     let (mut total, mut loops) = (Vec::new(), Vec::new());
     for _ in 0..args.runs {
         let options = LaunchOptions {
             run_id: new_run_id(),
             external: Vec::new(),
             realtime_speed: None,
+            record: false,
+            connect: None,
         };
         let started = Instant::now();
         let launched = run_multi_process(&scenario, &out_dir, &options)?;
@@ -57,6 +79,25 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     let _ = std::fs::remove_dir_all(&out_dir);
     let multi_total_s = median(&mut total);
     let multi_loop_s = median(&mut loops);
+
+    // Multi-process, every node recording its part, merged at the end.
+    let (mut total_recorded, mut loops_recorded) = (Vec::new(), Vec::new());
+    for _ in 0..args.runs {
+        let options = LaunchOptions {
+            run_id: new_run_id(),
+            external: Vec::new(),
+            realtime_speed: None,
+            record: true,
+            connect: None,
+        };
+        let started = Instant::now();
+        let launched = run_multi_process(&scenario, &record_dir, &options)?;
+        total_recorded.push(started.elapsed().as_secs_f64());
+        loops_recorded.push(launched.loop_wall_time_s);
+    }
+    let _ = std::fs::remove_dir_all(&record_dir);
+    let multi_total_recorded_s = median(&mut total_recorded);
+    let multi_loop_recorded_s = median(&mut loops_recorded);
 
     // The raw bus: three hops, same messages.
     let mut round_trips_us = raw_round_trips(args.round_trips)?;
@@ -104,7 +145,27 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     );
     let _ = writeln!(
         report,
-        "  recording: off (recordings arrive with the Rerun issue)"
+        "  recording: the figures above record nothing; with recording.rrd (budget: +25% of the run's wall time):"
+    );
+    let _ = writeln!(
+        report,
+        "    in-process          {:>9.1} ms  +{:.1}% ({:.1} us per control tick), file {:.1} MB",
+        recorded_s * 1e3,
+        (recorded_s / in_process_s - 1.0) * 100.0,
+        (recorded_s - in_process_s) / control_ticks * 1e6,
+        recording_bytes as f64 / 1e6
+    );
+    let _ = writeln!(
+        report,
+        "    multi-process loop  {:>9.1} ms  +{:.1}%",
+        multi_loop_recorded_s * 1e3,
+        (multi_loop_recorded_s / multi_loop_s - 1.0) * 100.0
+    );
+    let _ = writeln!(
+        report,
+        "    multi-process total {:>9.1} ms  +{:.1}% (with the merge of the four parts)",
+        multi_total_recorded_s * 1e3,
+        (multi_total_recorded_s / multi_total_s - 1.0) * 100.0
     );
     print_stdout(&report)?;
     Ok(ExitCode::SUCCESS)
@@ -122,8 +183,8 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
-fn tempfile_dir() -> anyhow::Result<std::path::PathBuf> {
-    let dir = std::env::temp_dir().join(format!("bikeloop-bench-{}", std::process::id()));
+fn tempfile_dir(what: &str) -> anyhow::Result<std::path::PathBuf> {
+    let dir = std::env::temp_dir().join(format!("bikeloop-bench-{}-{what}", std::process::id()));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     Ok(dir)
 }

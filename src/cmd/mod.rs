@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod check;
+pub mod faults;
 pub mod node;
 pub mod plan;
 pub mod replay;

@@ -23,6 +23,9 @@ use bus::{Bus, ControlKind, NodeId, Publisher, RunControl, Subscriber, Topic, To
 use serde::Serialize;
 
 use crate::cli::{NodeArgs, NodeKind};
+use crate::record;
+use bikeloop::fault::{BusLink, ProcessFault, fault_seed, process_fault};
+use faults::BusTopic;
 
 /// How long a node waits for the others at startup.
 const STARTUP_TIMEOUT: Duration = Duration::from_secs(20);
@@ -38,24 +41,68 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<ExitCode> {
     let (scenario, _) = Scenario::load_or_seed(Some(&args.scenario))?;
     let id = node_id(args.kind);
     let mut shell = Shell::open(&args.run_id, id, args.report.clone())?;
+    let target = record::Target {
+        file: args.record.clone(),
+        connect: args.connect.clone(),
+    };
+    // Each node records its own entities into its own part; the sim sends the blueprint.
+    let recording = if target.is_off() {
+        None
+    } else {
+        let role = if args.kind == NodeKind::Sim {
+            record::Role::Primary
+        } else {
+            record::Role::Part
+        };
+        Some(record::open(&target, &args.run_id, role)?)
+    };
+    let rec = recording.clone();
     let result = match args.kind {
         NodeKind::Sim => match args.realtime_speed {
-            None => run_sim(&mut shell, &scenario),
+            None => run_sim(&mut shell, &scenario, rec),
             Some(speed) if speed.is_finite() && speed > 0.0 => {
-                run_sim_realtime(&mut shell, &scenario, speed)
+                run_sim_realtime(&mut shell, &scenario, speed, rec)
             }
             Some(speed) => bail!("--realtime-speed must be a finite number > 0 (got {speed})"),
         },
-        NodeKind::Estimator => run_estimator(&mut shell, &scenario),
-        NodeKind::Planner => run_planner(&mut shell, &scenario),
-        NodeKind::Controller => run_controller(&mut shell, &scenario),
+        NodeKind::Estimator => run_estimator(&mut shell, &scenario, rec),
+        NodeKind::Planner => run_planner(&mut shell, &scenario, rec),
+        NodeKind::Controller => run_controller(&mut shell, &scenario, rec),
     };
+    if let Some(recording) = recording {
+        record::close(recording).with_context(|| format!("node {}", id.name()))?;
+    }
     match result {
         Ok(report) => {
             shell.write_report(report)?;
             Ok(ExitCode::SUCCESS)
         }
         Err(err) => Err(err.context(format!("node {}", id.name()))),
+    }
+}
+
+/// Estimates the planner keeps to re-plan from: 10 s at 100 Hz.
+const RECENT_ESTIMATES: usize = 1000;
+
+/// Carries out a process fault on this very process: `kill` dies at once by SIGKILL
+/// (no flush, no report: as a crash would), `hang` stops answering for good (no messages,
+/// no heartbeats; in lockstep the whole run waits, and the launcher's watchdog ends it).
+fn carry_out(fault: Option<ProcessFault>, node: &str) {
+    match fault {
+        None => {}
+        Some(ProcessFault::Kill) => {
+            eprintln!("{node}: fault injected: kill (SIGKILL to myself)");
+            // SAFETY: raise has no memory-safety preconditions; SIGKILL cannot be caught.
+            unsafe {
+                libc::raise(libc::SIGKILL);
+            }
+        }
+        Some(ProcessFault::Hang) => {
+            eprintln!("{node}: fault injected: hang (no more messages or heartbeats)");
+            loop {
+                std::thread::sleep(Duration::from_secs(1));
+            }
+        }
     }
 }
 
@@ -107,6 +154,9 @@ pub struct NodeReport {
     pub sim: Option<SimVerdict>,
     /// The run's figures, scored by the sim node (which alone sees the truth) in lockstep.
     pub outcome: Option<bikeloop::scoring::MissionOutcome>,
+    /// What the bus faults did at this node's receiving ends, by schedule index.
+    #[serde(default)]
+    pub fault_effects: Vec<(usize, faults::FaultEffects)>,
 }
 
 /// Real-time figures of the sim node.
@@ -367,11 +417,23 @@ struct SimShell {
     estimate_in: Subscriber<bus::PoseEstimate>,
     path_in: Subscriber<bus::Path>,
     final_truth: geometry::Pose,
+    recorder: Option<record::SimRecorder>,
+    command_link: BusLink<bikeloop::node::Steering>,
+    applied: Option<bikeloop::node::Steering>,
+    last_time_s: f64,
 }
 
 impl SimShell {
     /// Opens the ports and completes the handshake; `None` when stopped before Start.
-    fn open(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<Option<Self>> {
+    fn open(
+        shell: &mut Shell,
+        scenario: &Scenario,
+        recording: Option<rerun::RecordingStream>,
+    ) -> anyhow::Result<Option<Self>> {
+        let recorder = match recording {
+            Some(rec) => Some(record::SimRecorder::new(rec, scenario)?),
+            None => None,
+        };
         let mut node = Self {
             sim: SimNode::new(scenario)?,
             scorer: new_scorer(scenario)?,
@@ -382,6 +444,15 @@ impl SimShell {
             estimate_in: shell.bus.subscriber(Topic::PoseEstimate)?,
             path_in: shell.bus.subscriber(Topic::Path)?,
             final_truth: scenario.mission.start.to_pose(),
+            recorder,
+            command_link: BusLink::new(
+                &scenario.faults,
+                fault_seed(scenario),
+                BusTopic::Command,
+                bikeloop::fault::ticks_per_control(scenario),
+            ),
+            applied: None,
+            last_time_s: 0.0,
         };
         let inputs: &mut [&mut dyn Attach] = &mut [
             &mut node.command_in,
@@ -405,6 +476,29 @@ impl SimShell {
         Ok(())
     }
 
+    /// Stopped before the end (another node failed): keep what was recorded so far.
+    fn abandon(self) -> anyhow::Result<NodeReport> {
+        if let Some(recorder) = self.recorder {
+            recorder.close()?;
+        }
+        Ok(NodeReport::default())
+    }
+
+    /// The command the sim acts on: this tick's, unless a bus fault lost or delayed it
+    /// (then the last one in force, as in process).
+    fn receive_command(
+        &mut self,
+        frame: &bikeloop::node::SensorFrame,
+        command: bikeloop::node::Steering,
+    ) -> bikeloop::node::Steering {
+        let steering = match self.command_link.pass(frame.tick, frame.time_s, command) {
+            Some(delivered) => delivered,
+            None => bikeloop::mission::held_command(self.applied.as_ref(), frame.tick),
+        };
+        self.applied = Some(steering);
+        steering
+    }
+
     /// Scores the tick (against a re-planned path if one came) and steps the world.
     fn score_and_act(
         &mut self,
@@ -420,7 +514,10 @@ impl SimShell {
                     .set_path(convert::path_from_message(&path), scenario)?;
             }
         }
-        self.scorer.record(frame, estimate, steering);
+        let score = self.scorer.record(frame, estimate, steering);
+        if let Some(recorder) = &mut self.recorder {
+            recorder.tick(frame, estimate, &score)?;
+        }
         self.final_truth = frame.truth.pose;
         Ok(self.sim.act(frame, steering))
     }
@@ -457,11 +554,17 @@ impl SimShell {
             counters(&self.path_in),
         ]
         .into();
-        let outcome = self.scorer.finish(scenario, &report, self.final_truth)?;
+        let mut outcome = self.scorer.finish(scenario, &report, self.final_truth)?;
+        bikeloop::fault::add_effects(&mut outcome.faults, &self.command_link.effects());
+        if let Some(mut recorder) = self.recorder {
+            recorder.finish(&outcome)?;
+            recorder.close()?;
+        }
         shell.write_logs(&outcome)?;
         Ok(NodeReport {
             topics,
             outcome: Some(outcome),
+            fault_effects: Vec::new(),
             sim: Some(SimVerdict {
                 loop_wall_time_s,
                 realtime,
@@ -474,28 +577,42 @@ impl SimShell {
     }
 }
 
-fn run_sim(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport> {
-    let Some(mut node) = SimShell::open(shell, scenario)? else {
+fn run_sim(
+    shell: &mut Shell,
+    scenario: &Scenario,
+    recording: Option<rerun::RecordingStream>,
+) -> anyhow::Result<NodeReport> {
+    let Some(mut node) = SimShell::open(shell, scenario, recording)? else {
         return Ok(NodeReport::default());
     };
     let loop_started = Instant::now();
     let end = loop {
         let frame = node.sim.sense();
+        carry_out(
+            process_fault(
+                &scenario.faults,
+                faults::Node::Sim,
+                node.last_time_s,
+                frame.time_s,
+            ),
+            "sim",
+        );
+        node.last_time_s = frame.time_s;
         node.publish(&frame)?;
         let tick = frame.tick;
         let command =
             match shell.wait_for(&mut node.command_in, "command", |c| c.stamp.tick == tick)? {
                 Waited::Got(command) => command,
-                Waited::Stopped => return Ok(NodeReport::default()),
+                Waited::Stopped => return node.abandon(),
             };
         // The estimate the command answered was published before it.
         let estimate = match shell.wait_for(&mut node.estimate_in, "pose estimate", |e| {
             e.stamp.tick == tick
         })? {
             Waited::Got(estimate) => convert::estimate_from_message(&estimate),
-            Waited::Stopped => return Ok(NodeReport::default()),
+            Waited::Stopped => return node.abandon(),
         };
-        let steering = convert::steering_from_message(&command);
+        let steering = node.receive_command(&frame, convert::steering_from_message(&command));
         if let Some(end) = node.score_and_act(scenario, &frame, &estimate, &steering)? {
             break end;
         }
@@ -508,8 +625,9 @@ fn run_sim_realtime(
     shell: &mut Shell,
     scenario: &Scenario,
     speed: f64,
+    recording: Option<rerun::RecordingStream>,
 ) -> anyhow::Result<NodeReport> {
-    let Some(mut node) = SimShell::open(shell, scenario)? else {
+    let Some(mut node) = SimShell::open(shell, scenario, recording)? else {
         return Ok(NodeReport::default());
     };
     let wall_start = Instant::now();
@@ -557,10 +675,10 @@ fn run_sim_realtime(
                     latencies_ms.push(at.elapsed().as_secs_f64() * 1e3);
                 }
                 answered_previous |= command.stamp.tick == frame.tick;
-                steering = convert::steering_from_message(&command);
+                steering = node.receive_command(&frame, convert::steering_from_message(&command));
             }
             if shell.stop_requested()? {
-                return Ok(NodeReport::default());
+                return node.abandon();
             }
             shell.heartbeat_if_due()?;
             let left = next_due.saturating_duration_since(Instant::now());
@@ -604,13 +722,26 @@ fn run_sim_realtime(
     node.finish(shell, scenario, end, loop_wall_time_s, Some(realtime))
 }
 
-fn run_estimator(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport> {
+fn run_estimator(
+    shell: &mut Shell,
+    scenario: &Scenario,
+    recording: Option<rerun::RecordingStream>,
+) -> anyhow::Result<NodeReport> {
     let mut estimator = EstimatorNode::new(scenario)?;
+    let mut recorder = match recording {
+        Some(rec) => Some(record::EstimatorRecorder::new(rec, scenario)?),
+        None => None,
+    };
     let mut odometry_in = shell.bus.subscriber::<bus::Odometry>(Topic::Odometry)?;
     let mut scan_in = shell.bus.subscriber::<bus::LidarScan>(Topic::LidarScan)?;
     let mut estimate_out = shell
         .bus
         .publisher::<bus::PoseEstimate>(Topic::PoseEstimate)?;
+    let seed = fault_seed(scenario);
+    let k = bikeloop::fault::ticks_per_control(scenario);
+    let mut odometry_link = BusLink::new(&scenario.faults, seed, BusTopic::Odometry, k);
+    let mut scan_link = BusLink::new(&scenario.faults, seed, BusTopic::Lidar, k);
+    let mut last_time_s = 0.0;
     if let Waited::Stopped =
         shell.handshake(&mut [&mut odometry_in as &mut dyn Attach, &mut scan_in])?
     {
@@ -621,24 +752,40 @@ fn run_estimator(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeR
             Waited::Got(odometry) => odometry,
             Waited::Stopped => break,
         };
-        let tick = odometry.stamp.tick;
+        let (tick, time_s) = (odometry.stamp.tick, odometry.stamp.sim_time_s);
+        carry_out(
+            process_fault(
+                &scenario.faults,
+                faults::Node::Estimator,
+                last_time_s,
+                time_s,
+            ),
+            "estimator",
+        );
+        last_time_s = time_s;
         let scan = if odometry.scan_follows != 0 {
             // The sim publishes the scan before the odometry of the same tick.
             match shell.wait_for(&mut scan_in, "lidar scan", |s| s.stamp.tick == tick)? {
-                Waited::Got(scan) => Some(convert::observations_from_message(&scan)),
+                Waited::Got(scan) => {
+                    scan_link.pass(tick, time_s, convert::observations_from_message(&scan))
+                }
                 Waited::Stopped => break,
             }
         } else {
             None
         };
-        let estimate = estimator.update(
-            tick,
-            odometry.stamp.sim_time_s,
-            &convert::odometry_from_message(&odometry),
-            scan.as_deref(),
-        );
+        let odometry = odometry_link.pass(tick, time_s, convert::odometry_from_message(&odometry));
+        let estimate = estimator.update(tick, time_s, odometry.as_ref(), scan.as_deref());
         estimate_out.send(convert::estimate_to_message(&estimate))?;
+        if let Some(recorder) = &mut recorder {
+            recorder.tick(&estimate, estimator.corrections())?;
+        }
     }
+    if let Some(recorder) = recorder {
+        recorder.close()?;
+    }
+    let mut fault_effects = odometry_link.effects();
+    fault_effects.extend(scan_link.effects());
     Ok(NodeReport {
         topics: [
             counters(&odometry_in),
@@ -646,22 +793,30 @@ fn run_estimator(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeR
             sent(&estimate_out),
         ]
         .into(),
+        fault_effects,
         ..NodeReport::default()
     })
 }
 
-fn run_planner(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport> {
+fn run_planner(
+    shell: &mut Shell,
+    scenario: &Scenario,
+    recording: Option<rerun::RecordingStream>,
+) -> anyhow::Result<NodeReport> {
     let mut planner = PlannerNode::new(scenario);
     let mut path_out = shell.bus.publisher::<bus::Path>(Topic::Path)?;
     let mut estimate_in = shell
         .bus
         .subscriber::<bus::PoseEstimate>(Topic::PoseEstimate)?;
-    path_out.send(convert::path_to_message(
-        &planner.mission_path(scenario)?,
-        0,
-        0,
-        0.0,
-    )?)?;
+    let mut recorder = match recording {
+        Some(rec) => Some(record::PlannerRecorder::new(rec, scenario)?),
+        None => None,
+    };
+    let mission_path = planner.mission_path(scenario)?;
+    if let Some(recorder) = &mut recorder {
+        recorder.path(&mission_path, 0, 0, 0.0)?;
+    }
+    path_out.send(convert::path_to_message(&mission_path, 0, 0, 0.0)?)?;
     if let Waited::Stopped = shell
         .handshake_serving(&mut [&mut estimate_in as &mut dyn Attach], &mut || {
             Ok(path_out.update_connections()?)
@@ -674,10 +829,19 @@ fn run_planner(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeRep
     let mut recent: std::collections::VecDeque<bus::PoseEstimate> =
         std::collections::VecDeque::new();
     let mut replans = 0u64;
+    let mut last_time_s = 0.0;
     'serve: loop {
         while let Some(estimate) = estimate_in.try_recv()? {
+            let time_s = estimate.stamp.sim_time_s;
+            carry_out(
+                process_fault(&scenario.faults, faults::Node::Planner, last_time_s, time_s),
+                "planner",
+            );
+            last_time_s = time_s;
             recent.push_back(estimate);
-            if recent.len() > 64 {
+            // A re-plan starts from the controller's newest estimate, which a bus fault can
+            // leave up to `controller.stale_estimate_s` (<= 10 s) old.
+            if recent.len() > RECENT_ESTIMATES {
                 recent.pop_front();
             }
         }
@@ -708,6 +872,9 @@ fn run_planner(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeRep
                         request.from.y,
                         request.next_waypoint + 1
                     );
+                    if let Some(recorder) = &mut recorder {
+                        recorder.path(&path, version, tick, estimate.stamp.sim_time_s)?;
+                    }
                     path_out.send(convert::path_to_message(
                         &path,
                         version,
@@ -733,7 +900,15 @@ fn run_planner(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeRep
     })
 }
 
-fn run_controller(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<NodeReport> {
+fn run_controller(
+    shell: &mut Shell,
+    scenario: &Scenario,
+    recording: Option<rerun::RecordingStream>,
+) -> anyhow::Result<NodeReport> {
+    let mut recorder = match recording {
+        Some(rec) => Some(record::ControllerRecorder::new(rec, scenario)?),
+        None => None,
+    };
     let mut path_in = shell.bus.subscriber::<bus::Path>(Topic::Path)?;
     let mut estimate_in = shell
         .bus
@@ -751,13 +926,39 @@ fn run_controller(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<Node
         return Ok(NodeReport::default());
     }
     let mut path_version = 0u64;
+    let mut estimate_link = BusLink::new(
+        &scenario.faults,
+        fault_seed(scenario),
+        BusTopic::Estimate,
+        bikeloop::fault::ticks_per_control(scenario),
+    );
+    let mut latest: Option<bikeloop::node::Estimate> = None;
+    let mut last_time_s = 0.0;
     loop {
-        let estimate = match shell.wait_for(&mut estimate_in, "pose estimate", |_| true)? {
-            Waited::Got(estimate) => convert::estimate_from_message(&estimate),
+        let message = match shell.wait_for(&mut estimate_in, "pose estimate", |_| true)? {
+            Waited::Got(estimate) => estimate,
             Waited::Stopped => break,
         };
-        let mut steering = controller.update(&estimate);
-        if let Some(request) = controller.replan_request(&estimate, &steering) {
+        let (tick, time_s) = (message.stamp.tick, message.stamp.sim_time_s);
+        carry_out(
+            process_fault(
+                &scenario.faults,
+                faults::Node::Controller,
+                last_time_s,
+                time_s,
+            ),
+            "controller",
+        );
+        last_time_s = time_s;
+        if let Some(delivered) =
+            estimate_link.pass(tick, time_s, convert::estimate_from_message(&message))
+        {
+            latest = Some(delivered);
+        }
+        let mut steering = controller.command(tick, time_s, latest.as_ref());
+        if let Some(estimate) = latest.filter(|_| !controller.is_braking())
+            && let Some(request) = controller.replan_request(&estimate, &steering)
+        {
             // Lockstep: the command waits for the new path, so both modes re-plan alike.
             let code = i32::try_from(request.next_waypoint).unwrap_or(i32::MAX);
             shell.say(ControlKind::ReplanRequest, code, estimate.tick)?;
@@ -768,10 +969,19 @@ fn run_controller(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<Node
                     Waited::Stopped => break,
                 };
             path_version = wanted;
+            if let Some(recorder) = &mut recorder {
+                recorder.replanned(wanted, estimate.tick, estimate.time_s)?;
+            }
             controller.set_path(convert::path_from_message(&path), &request, estimate.time_s)?;
-            steering = controller.update(&estimate);
+            steering = controller.command(tick, time_s, Some(&estimate));
         }
-        command_out.send(convert::steering_to_message(&steering, estimate.time_s))?;
+        command_out.send(convert::steering_to_message(&steering, time_s))?;
+        if let Some(recorder) = &mut recorder {
+            recorder.tick(tick, time_s, &steering)?;
+        }
+    }
+    if let Some(recorder) = recorder {
+        recorder.close()?;
     }
     Ok(NodeReport {
         topics: [
@@ -780,6 +990,7 @@ fn run_controller(shell: &mut Shell, scenario: &Scenario) -> anyhow::Result<Node
             sent(&command_out),
         ]
         .into(),
+        fault_effects: estimate_link.effects(),
         ..NodeReport::default()
     })
 }

@@ -38,7 +38,11 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         .transpose()?;
 
     let started = Instant::now();
-    let report = estimator::replay(&dataset, &config).context("replaying the dataset")?;
+    // The same filter as `bikeloop run` (the scenario's odometry-scale state included);
+    // the divergence recovery of the estimator node is not part of a replay.
+    let report =
+        estimator::replay_with_scale(&dataset, &config, scenario.estimator.odometry_scale.model())
+            .context("replaying the dataset")?;
     let wall_time_s = started.elapsed().as_secs_f64();
     if report.invalid_predictions > 0 || report.rejected_invalid > 0 {
         eprintln!(
@@ -48,6 +52,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         );
     }
 
+    let recording = record_replay(args, &dataset, &report)?;
     if let (Some(file), Some(path)) = (estimates_file, &args.out) {
         write_estimates_csv(file, &report)
             .map_err(|err| Internal(format!("writing estimates to {}: {err}", path.display())))?;
@@ -63,12 +68,60 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             .map(|p| p.display().to_string())
             .collect(),
         wall_time_s,
+        recording: recording.map(|p| p.display().to_string()),
     };
     match args.format {
         Format::Json => print_stdout(&(serde_json::to_string_pretty(&output)? + "\n"))?,
         Format::Table => print_stdout(&output.table())?,
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Writes (or streams) the replay's recording; the file written, if any.
+fn record_replay(
+    args: &ReplayArgs,
+    dataset: &Dataset,
+    report: &ReplayReport,
+) -> anyhow::Result<Option<std::path::PathBuf>> {
+    let file = if args.no_record {
+        None
+    } else {
+        Some(args.recording.clone().unwrap_or_else(|| {
+            let stem = args.datasets[0].file_stem().map_or_else(
+                || "dataset".to_owned(),
+                |s| s.to_string_lossy().into_owned(),
+            );
+            std::path::PathBuf::from("runs")
+                .join(format!("replay-{stem}"))
+                .join("recording.rrd")
+        }))
+    };
+    let target = crate::record::Target {
+        file: file.clone(),
+        connect: args.connect.clone(),
+    };
+    if target.is_off() {
+        return Ok(None);
+    }
+    if let Some(dir) = file
+        .as_ref()
+        .and_then(|f| f.parent())
+        .filter(|d| !d.as_os_str().is_empty())
+    {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the folder {}", dir.display()))?;
+    }
+    let stem = args.datasets[0]
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let rec = crate::record::open(
+        &target,
+        &format!("bikeloop-replay-{stem}"),
+        crate::record::Role::Primary,
+    )?;
+    crate::record::record_replay(&rec, dataset, report)?;
+    crate::record::close(rec)?;
+    Ok(file)
 }
 
 /// Turns the raw flags, the scenario and the dataset into one validated replay configuration.
@@ -207,6 +260,8 @@ struct ReplayOutput<'a> {
     max_range_m: Option<f64>,
     datasets: Vec<String>,
     wall_time_s: f64,
+    /// The Rerun recording written (`null` with --no-record).
+    recording: Option<String>,
 }
 
 impl ReplayOutput<'_> {

@@ -15,14 +15,15 @@ use serde::Serialize;
 use crate::cli::{Format, RunArgs};
 use crate::exit::{self, Internal};
 use crate::output::print_stdout;
-use bikeloop::mission::run_in_process;
+use bikeloop::mission::{run_in_process, run_in_process_observed};
 use bikeloop::node::EndReason;
 use bikeloop::scenario::Scenario;
 use bikeloop::scoring::MissionOutcome;
 
 /// Runs `bikeloop run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
-    let (scenario, source) = Scenario::load_or_seed(args.scenario.as_deref())?;
+    let (mut scenario, source) = Scenario::load_or_seed(args.scenario.as_deref())?;
+    add_faults(&mut scenario, &args.faults, args.in_process)?;
     for warning in scenario.warnings() {
         eprintln!("warning: {warning}");
     }
@@ -41,10 +42,23 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         if args.realtime {
             anyhow::bail!("--realtime needs a multi-process run: drop --in-process");
         }
-        (
-            run_in_process(&scenario).with_context(|| format!("running {source}"))?,
-            None,
-        )
+        let outcome = if args.no_record && args.connect.is_none() {
+            run_in_process(&scenario)
+        } else {
+            let target = crate::record::Target {
+                file: (!args.no_record).then(|| out_dir.join("recording.rrd")),
+                connect: args.connect.clone(),
+            };
+            let mut recorder = crate::record::MissionRecorder::open(
+                &scenario,
+                &target,
+                &in_process_id(&scenario),
+            )?;
+            let outcome = run_in_process_observed(&scenario, &mut recorder);
+            recorder.close()?;
+            outcome
+        };
+        (outcome.with_context(|| format!("running {source}"))?, None)
     } else {
         let run_id = match &args.run_id {
             Some(id) => id.clone(),
@@ -58,6 +72,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
             run_id: run_id.clone(),
             external: args.external.clone(),
             realtime_speed: args.realtime.then_some(args.speed),
+            record: !args.no_record,
+            connect: args.connect.clone(),
         };
         let launched = crate::launch::run::run_multi_process(&scenario, &out_dir, &options)
             .map_err(
@@ -89,6 +105,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         } else {
             "in-process"
         },
+        recording: (!args.no_record).then(|| out_dir.join("recording.rrd").display().to_string()),
+        recording_id: (!args.no_record || args.connect.is_some()).then(|| {
+            processes
+                .as_ref()
+                .map_or_else(|| in_process_id(&scenario), |p| p.run_id.clone())
+        }),
         processes,
         completed: outcome.end_reason == EndReason::Completed,
         wall_time_s,
@@ -114,6 +136,43 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
+/// Appends the `--fault` SPECs to the scenario's schedule and checks the whole schedule
+/// for this run's mode, before anything runs.
+fn add_faults(scenario: &mut Scenario, specs: &[String], in_process: bool) -> anyhow::Result<()> {
+    for spec in specs {
+        let fault = faults::parse_spec(spec).map_err(|err| {
+            anyhow::anyhow!("--fault {spec}: {err} (`bikeloop faults` lists every kind)")
+        })?;
+        scenario.faults.faults.push(fault);
+    }
+    bikeloop::fault::validate(scenario, !in_process).map_err(|message| {
+        let hint = if in_process && message.contains("multi-process") {
+            " (drop --in-process)"
+        } else {
+            ""
+        };
+        anyhow::anyhow!("faults: {message}{hint}")
+    })?;
+    Ok(())
+}
+
+/// The recording id of an in-process run: the same scenario and seed give the same id
+/// (a multi-process run uses its run id).
+fn in_process_id(scenario: &Scenario) -> String {
+    let name: String = scenario
+        .name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    format!("bikeloop-{name}-{}", scenario.seed)
+}
+
 /// The multi-process part of `summary.json`.
 #[derive(Debug, Serialize)]
 struct Processes {
@@ -133,6 +192,11 @@ struct Summary<'a> {
     scenario: String,
     seed: u64,
     mode: &'static str,
+    /// The Rerun recording written (`null` with --no-record).
+    recording: Option<String>,
+    /// Its recording id (the run id when multi-process).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    recording_id: Option<String>,
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     processes: Option<Processes>,
     completed: bool,
@@ -204,6 +268,54 @@ impl Summary<'_> {
             "  dead reckoning from the same odometry: final error {:.3} m, max {:.3} m",
             o.odometry_only_final_error_m, o.odometry_only_max_error_m
         );
+        if o.replans > 0 || o.reinitialisations > 0 {
+            let _ = writeln!(
+                out,
+                "  recovery: {} re-plan(s); the EKF re-initialised itself from the lidar {} time(s)",
+                o.replans, o.reinitialisations
+            );
+        }
+        for f in &o.faults {
+            let e = &f.effects;
+            let recovered = f.recovered_after_s.map_or_else(
+                || "not recovered".to_owned(),
+                |s| format!("recovered after {s:.2} s"),
+            );
+            let rmse = f
+                .position_rmse_in_window_m
+                .map_or_else(|| "n/a".to_owned(), |v| format!("{v:.3} m"));
+            let _ = writeln!(
+                out,
+                "  fault {} `{}`: in window {} gated / {} accepted, position RMSE {rmse}; max error {:.3} m, {recovered}",
+                f.index, f.spec, f.gated_in_window, f.updates_in_window, f.max_position_error_m
+            );
+            let mut did = Vec::new();
+            for (n, what) in [
+                (e.scans_dropped, "scans dropped"),
+                (e.observations_removed, "observations removed"),
+                (e.observations_corrupted, "observations corrupted"),
+                (e.spurious_added, "spurious observations"),
+                (e.odometry_samples_altered, "odometry samples altered"),
+                (e.samples_frozen, "samples frozen"),
+                (e.samples_delayed, "samples delayed"),
+                (e.messages_dropped, "messages dropped"),
+                (e.messages_delayed, "messages delayed"),
+                (f.braked_ticks, "ticks braking for a stale estimate"),
+            ] {
+                if n > 0 {
+                    did.push(format!("{n} {what}"));
+                }
+            }
+            if let Some(d) = f.detected_after_s {
+                did.push(format!("divergence detected {d:.2} s after the start"));
+            }
+            if let Some(r) = f.reinitialised_after_s {
+                did.push(format!("EKF re-initialised {r:.2} s after the start"));
+            }
+            if !did.is_empty() {
+                let _ = writeln!(out, "      {}", did.join(", "));
+            }
+        }
         let _ = writeln!(
             out,
             "  wall time {:.3} s, {:.0}x real time; trajectory hash {}",
@@ -240,6 +352,12 @@ impl Summary<'_> {
             }
         }
         let _ = writeln!(out, "  wrote {}", path.display());
+        if let Some(recording) = &self.recording {
+            let _ = writeln!(
+                out,
+                "  recording: {recording} (open it with `rerun {recording}`)"
+            );
+        }
         out
     }
 }

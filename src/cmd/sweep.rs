@@ -275,6 +275,8 @@ where
 /// One run in this process; an error or a panic is the row's error.
 fn run_one_in_process(plan: &SweepPlan, spec: &RunSpec) -> RunRecord {
     guarded(plan, spec, |scenario| {
+        // Process faults cannot happen in one process: refuse them rather than ignore them.
+        bikeloop::fault::validate(scenario, false)?;
         run_in_process(scenario).map_err(|err| format!("{err:#}"))
     })
 }
@@ -307,6 +309,8 @@ fn run_multi_process(plan: &SweepPlan, spec: &RunSpec, runs_dir: &Path) -> Optio
             run_id: format!("sw{}-{}", std::process::id(), spec.index),
             external: Vec::new(),
             realtime_speed: None,
+            record: false,
+            connect: None,
         };
         match crate::launch::run::run_multi_process(scenario, &run_dir, &options) {
             Ok(launched) => Ok(launched.outcome),

@@ -52,6 +52,10 @@ pub struct LaunchOptions {
     pub external: Vec<NodeKind>,
     /// `Some(speed)`: real-time mode at that speed.
     pub realtime_speed: Option<f64>,
+    /// Record the run: each node writes its part, merged into `recording.rrd` at the end.
+    pub record: bool,
+    /// Also stream every node's part to a running viewer at this URL.
+    pub connect: Option<String>,
 }
 
 /// One node's line in `summary.json`.
@@ -181,9 +185,50 @@ pub fn run_multi_process(
     bus::remove_run_resources(run_id).context("removing leftovers of an earlier run")?;
     let result = launch(scenario, out_dir, options);
     let cleanup = bus::remove_run_resources(run_id);
+    // Merge what the nodes recorded, also after a failure: the recording shows the run up
+    // to the moment it broke.
+    let merged = if options.record {
+        merge_recording(out_dir)
+    } else {
+        Ok(())
+    };
     let outcome = result?;
     cleanup.context("removing the run's shared memory")?;
+    merged?;
     Ok(outcome)
+}
+
+/// Where node `name` writes its part of the recording.
+fn part_path(out_dir: &Path, name: &str) -> PathBuf {
+    out_dir.join("parts").join(format!("{name}.rrd"))
+}
+
+/// Merges the nodes' parts into `recording.rrd` and removes them.
+fn merge_recording(out_dir: &Path) -> anyhow::Result<()> {
+    let parts: Vec<PathBuf> = NODES
+        .iter()
+        .map(|k| part_path(out_dir, kind_name(*k)))
+        .collect();
+    let out = out_dir.join("recording.rrd");
+    let report = crate::record::merge_parts(&parts, &out)
+        .with_context(|| format!("merging the nodes' recordings into {}", out.display()))?;
+    for (part, why) in &report.truncated {
+        eprintln!(
+            "warning: the recording part {} ends early ({why}); {} keeps what it holds",
+            part.display(),
+            out.display()
+        );
+    }
+    for part in &report.missing {
+        eprintln!(
+            "warning: no recording part {} (its node never recorded)",
+            part.display()
+        );
+    }
+    if report.truncated.is_empty() {
+        let _ = std::fs::remove_dir_all(out_dir.join("parts"));
+    }
+    Ok(())
 }
 
 fn launch(
@@ -207,6 +252,12 @@ fn launch(
     };
 
     let exe = std::env::current_exe().context("finding the bikeloop executable")?;
+    if options.record {
+        let parts = out_dir.join("parts");
+        let _ = std::fs::remove_dir_all(&parts);
+        std::fs::create_dir_all(&parts)
+            .with_context(|| format!("cannot create {}", parts.display()))?;
+    }
     let mut supervisor = Supervisor::default();
     let mut reports: BTreeMap<&'static str, PathBuf> = BTreeMap::new();
     for kind in NODES {
@@ -223,6 +274,15 @@ fn launch(
         args.extend(["--report".to_owned(), report.display().to_string()]);
         if let (NodeKind::Sim, Some(speed)) = (kind, options.realtime_speed) {
             args.extend(["--realtime-speed".to_owned(), speed.to_string()]);
+        }
+        if options.record {
+            args.extend([
+                "--record".to_owned(),
+                part_path(out_dir, name).display().to_string(),
+            ]);
+        }
+        if let Some(url) = &options.connect {
+            args.extend(["--connect".to_owned(), url.clone()]);
         }
         reports.insert(name, report);
         if external.contains(&kind) {
@@ -330,9 +390,13 @@ fn launch(
     }
     let node_reports = reports_read(&reports);
     let sim_report = node_reports.get("sim");
-    let Some(outcome) = sim_report.and_then(|r| r.outcome.clone()) else {
+    let Some(mut outcome) = sim_report.and_then(|r| r.outcome.clone()) else {
         bail!("the sim node ended without its report (see its messages above)");
     };
+    // The bus faults act at the receivers: add what they did there.
+    for report in node_reports.values() {
+        bikeloop::fault::add_effects(&mut outcome.faults, &report.fault_effects);
+    }
     let realtime = sim_report
         .and_then(|r| r.sim.as_ref())
         .and_then(|v| v.realtime.clone());

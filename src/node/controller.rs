@@ -22,6 +22,13 @@ pub struct ControllerNode {
     waypoint_offset: usize,
     last_replan_s: Option<f64>,
     replans: u64,
+    braking: bool,
+    stale_ticks: u64,
+    stale_stops: u64,
+    last_target: geometry::Point,
+    last_progress_m: f64,
+    last_cross_track_m: f64,
+    last_segment: u32,
 }
 
 impl ControllerNode {
@@ -34,6 +41,13 @@ impl ControllerNode {
             waypoint_offset: 0,
             last_replan_s: None,
             replans: 0,
+            braking: false,
+            stale_ticks: 0,
+            stale_stops: 0,
+            last_target: scenario.mission.start.to_pose().position(),
+            last_progress_m: 0.0,
+            last_cross_track_m: 0.0,
+            last_segment: 0,
         })
     }
 
@@ -88,9 +102,60 @@ impl ControllerNode {
         self.replans
     }
 
+    /// The command at control tick `tick` (`time_s`) from the newest estimate the
+    /// controller has (`None`: none yet). When that estimate is older than
+    /// `controller.stale_estimate_s`, or there is none, it brakes: v = 0, ω = 0, until a
+    /// fresh one arrives. Without bus faults the estimate is always this tick's, and this
+    /// is [`Self::update`].
+    pub fn command(&mut self, tick: u64, time_s: f64, latest: Option<&Estimate>) -> Steering {
+        match latest {
+            Some(estimate) if time_s - estimate.time_s <= self.config.stale_estimate_s => {
+                self.braking = false;
+                Steering {
+                    tick,
+                    ..self.update(estimate)
+                }
+            }
+            _ => {
+                if !self.braking {
+                    self.braking = true;
+                    self.stale_stops += 1;
+                }
+                self.stale_ticks += 1;
+                Steering {
+                    tick,
+                    v_mps: 0.0,
+                    omega_radps: 0.0,
+                    target: latest.map_or(self.last_target, |e| e.pose.position()),
+                    // Finite: the bus refuses NaN (the last guidance value, as shown).
+                    cross_track_m: self.last_cross_track_m,
+                    progress_m: self.last_progress_m,
+                    segment_idx: self.last_segment,
+                    finished: false,
+                }
+            }
+        }
+    }
+
+    /// True while the controller brakes for want of a fresh estimate.
+    pub fn is_braking(&self) -> bool {
+        self.braking
+    }
+
+    /// Control ticks spent braking for a stale estimate, and how many times it started.
+    pub fn stale(&self) -> (u64, u64) {
+        (self.stale_ticks, self.stale_stops)
+    }
+
     /// The command for one estimate.
     pub fn update(&mut self, estimate: &Estimate) -> Steering {
         let guidance = self.follower.update(estimate.pose, self.speed_mps);
+        self.last_target = guidance.target;
+        self.last_progress_m = guidance.progress_m;
+        if guidance.cross_track_m.is_finite() {
+            self.last_cross_track_m = guidance.cross_track_m;
+        }
+        self.last_segment = u32::try_from(guidance.segment_idx).unwrap_or(u32::MAX);
         Steering {
             tick: estimate.tick,
             v_mps: guidance.command.v_mps,
@@ -120,6 +185,8 @@ mod tests {
             rejected_invalid: 0,
             nis_sum: 0.0,
             nis_count: 0,
+            reinitialisations: 0,
+            divergences: 0,
         }
     }
 
@@ -168,6 +235,43 @@ mod tests {
             "cooldown of 2 s"
         );
         assert_eq!(controller.replans(), 1);
+    }
+
+    #[test]
+    fn a_stale_estimate_brakes_and_a_fresh_one_resumes() {
+        let (mut controller, scenario) = seed_controller();
+        let stale_s = scenario.controller.stale_estimate_s;
+        let start = scenario.mission.start.to_pose();
+        let estimate = estimate_at(start, 1.0);
+        let fresh = controller.command(50, 1.0, Some(&estimate));
+        assert!(fresh.v_mps > 0.0, "{fresh:?}");
+        assert!(!controller.is_braking());
+        // Just inside the limit it still drives on the old estimate, stamped now.
+        let aging = controller.command(60, 1.0 + stale_s, Some(&estimate));
+        assert!(aging.v_mps > 0.0);
+        assert_eq!(aging.tick, 60);
+        // Past it: brake.
+        let stale = controller.command(61, 1.0 + stale_s + 0.02, Some(&estimate));
+        assert_eq!((stale.v_mps, stale.omega_radps), (0.0, 0.0));
+        // Every field finite: the bus refuses a Command with NaN.
+        assert!(stale.cross_track_m.is_finite() && stale.target.x.is_finite());
+        assert!(bus_accepts(&stale));
+        assert!(controller.is_braking());
+        let none = controller.command(62, 2.0, None);
+        assert_eq!(none.v_mps, 0.0);
+        // A fresh estimate resumes.
+        let back = estimate_at(start, 3.0);
+        let resumed = controller.command(150, 3.0, Some(&back));
+        assert!(resumed.v_mps > 0.0);
+        assert!(!controller.is_braking());
+        assert_eq!(controller.stale(), (2, 1));
+    }
+
+    fn bus_accepts(steering: &Steering) -> bool {
+        use bus::Validate as _;
+        crate::convert::steering_to_message(steering, 1.0)
+            .validate()
+            .is_ok()
     }
 
     #[test]

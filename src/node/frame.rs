@@ -61,6 +61,10 @@ pub struct Estimate {
     pub nis_sum: f64,
     /// Number of NIS values in that sum.
     pub nis_count: u64,
+    /// Times the estimator re-initialised itself from the lidar so far.
+    pub reinitialisations: u64,
+    /// Times it declared itself diverged so far.
+    pub divergences: u64,
 }
 
 /// The controller's output at one control tick.

@@ -1,6 +1,10 @@
 //! The sim node's logic: owns the [`SimWorld`] and the [`Referee`], hands out a
 //! [`SensorFrame`] at each control tick, applies the controller's [`Steering`] and steps the
 //! physics to the next control tick. It owns time: nothing else advances it.
+//!
+//! It also carries out the schedule's slip faults (timed friction overrides), kidnaps
+//! (during the physics step they fall in) and sensor faults (on the frame, before anyone
+//! sees it); see `crate::fault`.
 
 use estimator::{LandmarkObservation, Odometry};
 use sim::{DriveCommand, SimWorld};
@@ -20,6 +24,8 @@ pub struct SimReport {
     pub sim_time_s: f64,
     /// FNV-1a 64 over the bits of the true pose (x, y, heading) after every physics step.
     pub trajectory_hash: u64,
+    /// What each sensor fault did, by schedule index.
+    pub sensor_effects: Vec<(usize, faults::FaultEffects)>,
 }
 
 /// The sim node: world, referee, trajectory fingerprint.
@@ -28,16 +34,21 @@ pub struct SimNode {
     referee: Referee,
     time_limit_s: f64,
     hash: Fnv1a,
+    schedule: faults::FaultSchedule,
+    sensor_faults: faults::SensorFaults,
 }
 
 impl SimNode {
     /// Builds the world of `scenario` with the robot at the mission start.
     pub fn new(scenario: &Scenario) -> anyhow::Result<Self> {
-        let world = SimWorld::new(
+        let mut world = SimWorld::new(
             &scenario.sim,
             scenario.mission.start.to_pose(),
             scenario.seed,
         )?;
+        for o in crate::fault::friction_overrides(&scenario.faults) {
+            world.add_friction_override(o)?;
+        }
         let waypoints = scenario
             .mission
             .waypoints
@@ -49,6 +60,8 @@ impl SimNode {
             referee: Referee::new(waypoints, scenario.mission.waypoint_radius),
             time_limit_s: scenario.sim.time_limit_s,
             hash: Fnv1a::new(),
+            schedule: scenario.faults.clone(),
+            sensor_faults: crate::fault::sensor_faults(scenario),
         })
     }
 
@@ -72,13 +85,29 @@ impl SimNode {
         } else {
             (None, Vec::new())
         };
-        SensorFrame {
-            tick: truth.tick,
-            time_s: truth.time_s,
-            odometry: Odometry {
+        // The sensors as the faults leave them; called at every control tick.
+        let odometry = self.sensor_faults.apply_odometry(
+            truth.tick,
+            truth.time_s,
+            Odometry {
                 v_mps: wheel.v_mps,
                 omega_radps: wheel.omega_radps,
             },
+        );
+        // A faulty lidar still reports no range below its minimum (a negative bias).
+        let scan = self
+            .sensor_faults
+            .apply_scan(truth.tick, truth.time_s, scan)
+            .map(|mut observations| {
+                for o in &mut observations {
+                    o.range_m = o.range_m.max(sim::MIN_RANGE_M);
+                }
+                observations
+            });
+        SensorFrame {
+            tick: truth.tick,
+            time_s: truth.time_s,
+            odometry,
             scan,
             beams_m,
             truth: TruthSample {
@@ -110,7 +139,9 @@ impl SimNode {
             if self.world.time_s() >= self.time_limit_s {
                 return Some(EndReason::TimeLimit);
             }
+            let before_s = self.world.time_s();
             self.world.step();
+            self.kidnap_if_due(before_s, self.world.time_s());
             let pose = self.world.ground_truth().pose;
             self.hash.write_f64(pose.x);
             self.hash.write_f64(pose.y);
@@ -121,6 +152,31 @@ impl SimNode {
         }
     }
 
+    /// Moves the robot for every kidnap that starts in `[t0_s, t1_s)`.
+    fn kidnap_if_due(&mut self, t0_s: f64, t1_s: f64) {
+        let offsets: Vec<(f64, f64, f64)> = self
+            .schedule
+            .starting_in(t0_s, t1_s)
+            .filter_map(|(_, fault)| match fault.kind {
+                faults::FaultKind::Kidnap {
+                    dx_m,
+                    dy_m,
+                    dheading_deg,
+                } => Some((dx_m, dy_m, dheading_deg.to_radians())),
+                _ => None,
+            })
+            .collect();
+        for (dx, dy, dheading) in offsets {
+            let pose = self.world.ground_truth().pose;
+            // Validated offsets on a finite pose: the world refuses only non-finite poses.
+            let _ = self.world.kidnap(geometry::Pose::new(
+                pose.x + dx,
+                pose.y + dy,
+                pose.heading + dheading,
+            ));
+        }
+    }
+
     /// The report at the end of the run.
     pub fn report(&self, end_reason: EndReason) -> SimReport {
         SimReport {
@@ -128,6 +184,7 @@ impl SimNode {
             ticks: self.world.tick(),
             sim_time_s: self.world.time_s(),
             trajectory_hash: self.hash.finish(),
+            sensor_effects: self.sensor_faults.effects(),
         }
     }
 

@@ -6,10 +6,12 @@
 mod harness;
 
 mod check;
+mod faults;
 mod multiprocess;
 mod output;
 mod plan;
 mod python;
+mod recording;
 mod replay;
 mod run;
 mod sweep;

@@ -1,0 +1,138 @@
+//! Columnar buffers: per-tick values are kept in memory and sent with `send_columns`, a
+//! few thousand rows per call, instead of one `log` call per row. On the seed mission this
+//! is what keeps recording within its budget (`bikeloop bench` measures it).
+//!
+//! Every row is stamped on both sim timelines: `tick` (the physics tick) and `sim_time`.
+//! Styles (colours, radii, names) are logged once, statically, by the role recorders.
+
+use rerun::{Arrows2D, LineStrips2D, Points2D, RecordingStream, Scalars, TimeColumn};
+
+/// Physics-tick timeline.
+pub const TICK: &str = "tick";
+/// Sim-time timeline.
+pub const SIM_TIME: &str = "sim_time";
+
+/// One row's value of a column.
+pub trait RowValue: Sized {
+    /// Sends `rows` (one per time) to `path`.
+    fn send(
+        rec: &RecordingStream,
+        path: &str,
+        index: [TimeColumn; 2],
+        rows: Vec<Self>,
+    ) -> anyhow::Result<()>;
+}
+
+impl RowValue for f64 {
+    fn send(
+        rec: &RecordingStream,
+        path: &str,
+        index: [TimeColumn; 2],
+        rows: Vec<Self>,
+    ) -> anyhow::Result<()> {
+        rec.send_columns(path, index, Scalars::new(rows).columns_of_unit_batches()?)?;
+        Ok(())
+    }
+}
+
+/// One point per row.
+#[derive(Debug, Clone, Copy)]
+pub struct Point(pub [f32; 2]);
+
+impl RowValue for Point {
+    fn send(
+        rec: &RecordingStream,
+        path: &str,
+        index: [TimeColumn; 2],
+        rows: Vec<Self>,
+    ) -> anyhow::Result<()> {
+        let points = Points2D::new(rows.into_iter().map(|p| p.0));
+        rec.send_columns(path, index, points.columns_of_unit_batches()?)?;
+        Ok(())
+    }
+}
+
+/// One arrow per row.
+#[derive(Debug, Clone, Copy)]
+pub struct Arrow {
+    /// Tail.
+    pub origin: [f32; 2],
+    /// Tail to head.
+    pub vector: [f32; 2],
+}
+
+impl RowValue for Arrow {
+    fn send(
+        rec: &RecordingStream,
+        path: &str,
+        index: [TimeColumn; 2],
+        rows: Vec<Self>,
+    ) -> anyhow::Result<()> {
+        let arrows = Arrows2D::from_vectors(rows.iter().map(|a| a.vector))
+            .with_origins(rows.iter().map(|a| a.origin));
+        rec.send_columns(path, index, arrows.columns_of_unit_batches()?)?;
+        Ok(())
+    }
+}
+
+/// Any number of line strips per row (zero clears what the previous row showed).
+#[derive(Debug, Clone, Default)]
+pub struct Strips(pub Vec<Vec<[f32; 2]>>);
+
+impl RowValue for Strips {
+    fn send(
+        rec: &RecordingStream,
+        path: &str,
+        index: [TimeColumn; 2],
+        rows: Vec<Self>,
+    ) -> anyhow::Result<()> {
+        let lengths: Vec<usize> = rows.iter().map(|row| row.0.len()).collect();
+        let strips = LineStrips2D::new(rows.into_iter().flat_map(|row| row.0));
+        rec.send_columns(path, index, strips.columns(lengths)?)?;
+        Ok(())
+    }
+}
+
+/// A time-indexed column of one entity, flushed in bulk.
+pub struct Column<V: RowValue> {
+    path: String,
+    ticks: Vec<i64>,
+    times_s: Vec<f64>,
+    rows: Vec<V>,
+}
+
+impl<V: RowValue> Column<V> {
+    /// An empty column for the entity at `path`.
+    pub fn new(path: impl Into<String>) -> Self {
+        Self {
+            path: path.into(),
+            ticks: Vec::new(),
+            times_s: Vec::new(),
+            rows: Vec::new(),
+        }
+    }
+
+    /// Appends the row of `tick` at `time_s`.
+    pub fn push(&mut self, tick: u64, time_s: f64, value: V) {
+        self.ticks.push(i64::try_from(tick).unwrap_or(i64::MAX));
+        self.times_s.push(time_s);
+        self.rows.push(value);
+    }
+
+    /// Sends what is buffered and empties the buffer.
+    pub fn flush(&mut self, rec: &RecordingStream) -> anyhow::Result<()> {
+        if self.rows.is_empty() {
+            return Ok(());
+        }
+        let index = [
+            TimeColumn::new_sequence(TICK, std::mem::take(&mut self.ticks)),
+            TimeColumn::new_duration_secs(SIM_TIME, std::mem::take(&mut self.times_s)),
+        ];
+        V::send(rec, &self.path, index, std::mem::take(&mut self.rows))
+    }
+}
+
+/// A world point as the recording stores it (f32).
+pub fn point(x: f64, y: f64) -> [f32; 2] {
+    [x as f32, y as f32]
+}

@@ -1,0 +1,221 @@
+//! Rerun recordings: one `recording.rrd` per run that `rerun recording.rrd` opens as one
+//! recording with every node's data.
+//!
+//! Each role records its own entities (`sim.rs`: truth, lidar, tyres, the scorer's errors;
+//! `estimator.rs`: estimate, covariance, observations, NIS; `controller.rs`: carrot,
+//! commands; `planner.rs`: the paths and waypoints). In process one stream takes them all;
+//! multi-process, each node writes its own part file with the same application id
+//! (`bikeloop`) and the run id as recording id, and the launcher merges the parts
+//! (`merge.rs`). The entity tree is listed in `docs/recording.md`.
+//!
+//! Time comes from the sim only: timelines `tick` and `sim_time`; the SDK's wall-clock
+//! `log_time` is turned off, so the same scenario and seed record the same data.
+//!
+//! This is shell code (it does IO); the node cores know nothing of it.
+
+mod blueprint;
+pub mod columns;
+mod controller;
+mod estimator;
+mod merge;
+mod planner;
+mod replay;
+mod sim;
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use rerun::{RecordingStream, RecordingStreamBuilder, TextLog};
+
+pub use controller::ControllerRecorder;
+pub use estimator::EstimatorRecorder;
+pub use merge::merge_parts;
+pub use planner::PlannerRecorder;
+pub use replay::record_replay;
+pub use sim::SimRecorder;
+
+/// The application id every process of every run records under.
+pub const APPLICATION_ID: &str = "bikeloop";
+
+/// Control ticks between bulk flushes: what a killed node can lose at most (5 s sim at
+/// 50 Hz).
+const FLUSH_EVERY_TICKS: u64 = 250;
+
+/// Where a recording goes.
+#[derive(Debug, Clone, Default)]
+pub struct Target {
+    /// Write an `.rrd` file here.
+    pub file: Option<PathBuf>,
+    /// Also stream to a running viewer (`rerun+http://HOST:PORT/proxy`).
+    pub connect: Option<String>,
+}
+
+impl Target {
+    /// No file and no viewer: record nothing.
+    pub fn is_off(&self) -> bool {
+        self.file.is_none() && self.connect.is_none()
+    }
+}
+
+/// Who opens a stream: the primary (the sim, or the single in-process stream) also sends
+/// the recording's name and the default blueprint; the others send only their data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// Sends properties and the blueprint.
+    Primary,
+    /// Sends data only.
+    Part,
+}
+
+/// Opens a stream to `target` for the recording `recording_id`.
+pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<RecordingStream> {
+    // `recording_id` turns properties off; the primary turns them back on (after it).
+    let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).recording_id(recording_id);
+    if role == Role::Primary {
+        builder = builder
+            .send_properties(true)
+            .recording_name(format!("bikeloop {recording_id}"))
+            .with_blueprint(blueprint::default_blueprint());
+    }
+    let rec = match (&target.file, &target.connect) {
+        (Some(file), None) => builder
+            .save(file)
+            .with_context(|| format!("cannot create the recording {}", file.display()))?,
+        (None, Some(url)) => builder
+            .connect_grpc_opts(url.clone())
+            .with_context(|| format!("cannot stream to the viewer at {url}"))?,
+        (Some(file), Some(url)) => {
+            let uri: rerun::external::re_uri::ProxyUri = url.parse().with_context(|| {
+                format!("--connect {url}: expected rerun+http://HOST:PORT/proxy")
+            })?;
+            let rec = builder.buffered()?;
+            rec.set_sinks((
+                rerun::sink::GrpcSink::new(uri),
+                rerun::sink::FileSink::new(file)
+                    .with_context(|| format!("cannot create the recording {}", file.display()))?,
+            ));
+            rec
+        }
+        (None, None) => anyhow::bail!("no recording target (internal)"),
+    };
+    rec.set_log_time_enabled(false);
+    Ok(rec)
+}
+
+/// Logs one line of a node's text log at a sim time.
+pub fn text(
+    rec: &RecordingStream,
+    node: &str,
+    tick: u64,
+    time_s: f64,
+    level: &str,
+    message: impl Into<String>,
+) -> anyhow::Result<()> {
+    set_time(rec, tick, time_s);
+    rec.log(
+        format!("log/{node}"),
+        &TextLog::new(message.into()).with_level(level),
+    )?;
+    Ok(())
+}
+
+/// Sets both sim timelines for the row-wise `log` calls that follow (this thread only).
+pub fn set_time(rec: &RecordingStream, tick: u64, time_s: f64) {
+    rec.set_time_sequence(columns::TICK, i64::try_from(tick).unwrap_or(i64::MAX));
+    rec.set_duration_secs(columns::SIM_TIME, time_s);
+}
+
+/// Counts control ticks and says when the bulk buffers are due.
+#[derive(Debug, Default)]
+pub struct FlushClock(u64);
+
+impl FlushClock {
+    /// One more tick; true every [`FLUSH_EVERY_TICKS`].
+    pub fn tick(&mut self) -> bool {
+        self.0 += 1;
+        self.0.is_multiple_of(FLUSH_EVERY_TICKS)
+    }
+
+    /// Ticks counted so far.
+    pub fn count(&self) -> u64 {
+        self.0
+    }
+}
+
+/// Closes a stream: flushes and writes the file's footer.
+pub fn close(rec: RecordingStream) -> anyhow::Result<()> {
+    rec.flush_blocking()
+        .map_err(|err| anyhow::anyhow!("cannot finish the recording: {err}"))?;
+    drop(rec);
+    Ok(())
+}
+
+/// All four roles on one stream: the in-process run's recorder.
+pub struct MissionRecorder {
+    rec: RecordingStream,
+    sim: SimRecorder,
+    estimator: EstimatorRecorder,
+    controller: ControllerRecorder,
+    planner: PlannerRecorder,
+}
+
+impl MissionRecorder {
+    /// Opens the stream and logs the static world.
+    pub fn open(
+        scenario: &bikeloop::scenario::Scenario,
+        target: &Target,
+        recording_id: &str,
+    ) -> anyhow::Result<Self> {
+        let rec = open(target, recording_id, Role::Primary)?;
+        Ok(Self {
+            sim: SimRecorder::new(rec.clone(), scenario)?,
+            estimator: EstimatorRecorder::new(rec.clone(), scenario)?,
+            controller: ControllerRecorder::new(rec.clone(), scenario)?,
+            planner: PlannerRecorder::new(rec.clone(), scenario)?,
+            rec,
+        })
+    }
+
+    /// Flushes and closes the file.
+    pub fn close(self) -> anyhow::Result<()> {
+        let Self {
+            rec,
+            sim,
+            estimator,
+            controller,
+            planner,
+        } = self;
+        sim.close()?;
+        estimator.close()?;
+        controller.close()?;
+        planner.close()?;
+        close(rec)
+    }
+}
+
+impl bikeloop::mission::MissionObserver for MissionRecorder {
+    fn path(
+        &mut self,
+        path: &::planner::Path,
+        version: u64,
+        tick: u64,
+        time_s: f64,
+    ) -> anyhow::Result<()> {
+        self.planner.path(path, version, tick, time_s)?;
+        if version > 0 {
+            self.controller.replanned(version, tick, time_s)?;
+        }
+        Ok(())
+    }
+
+    fn tick(&mut self, view: &bikeloop::mission::TickView<'_>) -> anyhow::Result<()> {
+        self.sim.tick(view.frame, view.estimate, view.score)?;
+        self.estimator.tick(view.estimate, view.corrections)?;
+        self.controller
+            .tick(view.frame.tick, view.frame.time_s, view.commanded)
+    }
+
+    fn finish(&mut self, outcome: &bikeloop::scoring::MissionOutcome) -> anyhow::Result<()> {
+        self.sim.finish(outcome)
+    }
+}

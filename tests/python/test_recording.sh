@@ -1,0 +1,127 @@
+#!/usr/bin/env bash
+# System test of the Rerun recordings: runs the seed mission in-process and multi-process
+# (and once more with the estimator killed by a fault),
+# each writing DIR/recording.rrd, and checks each file against its DIR/summary.json with
+# tests/python/check_recording.py (rrd verify, one `bikeloop` recording + blueprint, the
+# timelines, RMSE and cross-track maximum recomputed from the recording, truth vs estimate,
+# landmarks, and in multi-process mode every node's text log).
+#
+#   bash tests/python/test_recording.sh
+#
+# Env: BIKELOOP_BIN (default: $CARGO_TARGET_DIR/debug/bikeloop, else target/debug/bikeloop,
+# relative to the repo root), PYTHON (default: .venv/bin/python; scripts/install-python.sh
+# creates it when missing, with rerun-sdk==0.36.3).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+ROOT="$(pwd)"
+
+RUN_DEADLINE=180
+CHECK_DEADLINE=300
+
+fail() {
+    echo "test_recording: FAIL: $*" >&2
+    exit 1
+}
+
+BIN="${BIKELOOP_BIN:-${CARGO_TARGET_DIR:-target}/debug/bikeloop}"
+case "$BIN" in /*) ;; *) BIN="$ROOT/$BIN" ;; esac
+[ -x "$BIN" ] || fail "bikeloop binary not found at $BIN (build it, or set BIKELOOP_BIN)"
+
+IMPORTS='import rerun, datafusion, iceoryx2'
+if [ -z "${PYTHON:-}" ]; then
+    PYTHON="$ROOT/.venv/bin/python"
+    "$PYTHON" -c "$IMPORTS" >/dev/null 2>&1 || bash scripts/install-python.sh
+fi
+"$PYTHON" -c "$IMPORTS" >/dev/null 2>&1 \
+    || fail "$PYTHON cannot import rerun, datafusion and iceoryx2 (run scripts/install-python.sh)"
+
+RUN_ID="rectest-$$-$(date +%s)"         # unique: no other run shares its shared memory
+TMP="$(mktemp -d "${TMPDIR:-/tmp}/bikeloop-rectest.XXXXXX")"
+
+# Removes the temp dir and whatever the multi-process run left in shared memory
+# (the run's processes are gone: each `timeout` below kills its run on the deadline).
+cleanup() {
+    rm -rf "$TMP"
+    # A killed run leaves its node files behind: creating an iceoryx2 node under the
+    # run's prefix removes the resources of its dead nodes (iceoryx2's default).
+    if compgen -G "/tmp/iceoryx2/nodes/bikeloop_${RUN_ID}_*" >/dev/null; then
+        "$PYTHON" - "$RUN_ID" >/dev/null 2>&1 <<'REAP' || true
+import sys, iceoryx2 as iox2
+iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+config = iox2.config.default()
+config.global_cfg.prefix = iox2.FileName.new(f"bikeloop_{sys.argv[1]}_")
+iox2.NodeBuilder.new().config(config).create(iox2.ServiceType.Ipc).try_cleanup_dead_nodes()
+REAP
+    fi
+    # Each prefix leaves a small global_mgmt segment behind even after a clean exit.
+    rm -f /dev/shm/bikeloop_"$RUN_ID"_* 2>/dev/null || true
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+show_logs() {
+    local name="$1" f
+    for f in "$TMP/$name.out" "$TMP/$name.err"; do
+        [ -s "$f" ] && { echo "--- $(basename "$f")"; tail -n 30 "$f"; }
+    done >&2
+    return 0
+}
+
+# The seed scenario's landmark count, for the checker's landmark check.
+landmarks="$("$BIN" scenario print | grep -c '^\[\[sim\.landmarks\]\]' || true)"
+[ "$landmarks" -gt 0 ] || fail "\`bikeloop scenario print\` shows no [[sim.landmarks]]"
+
+# run_and_check NAME CHECKER_ARGS... -- RUN_ARGS...: runs the seed mission into $TMP/NAME,
+# then the checker on its recording.rrd and summary.json.
+run_and_check() {
+    local name="$1" out="$TMP/$1" check_args=() rc=0
+    shift
+    while [ "$1" != "--" ]; do check_args+=("$1"); shift; done
+    shift
+    timeout --kill-after=5 "$RUN_DEADLINE" "$BIN" run --out "$out" "$@" \
+        >"$TMP/$name.out" 2>"$TMP/$name.err" || rc=$?
+    if [ "$rc" -ne 0 ]; then
+        show_logs "$name"
+        fail "bikeloop run $* exited with $rc (124 = killed after ${RUN_DEADLINE} s)"
+    fi
+    [ -f "$out/recording.rrd" ] || { show_logs "$name"; fail "bikeloop run $* wrote no recording.rrd"; }
+    [ -f "$out/summary.json" ] || { show_logs "$name"; fail "bikeloop run $* wrote no summary.json"; }
+    rc=0
+    timeout --kill-after=5 "$CHECK_DEADLINE" "$PYTHON" tests/python/check_recording.py \
+        "$out/recording.rrd" "$out/summary.json" --landmarks "$landmarks" "${check_args[@]}" \
+        >"$TMP/$name.check" 2>&1 || rc=$?
+    if [ "$rc" -ne 0 ]; then
+        cat "$TMP/$name.check" >&2
+        fail "the $name recording failed its checks (check_recording.py exited with $rc)"
+    fi
+    echo "test_recording: $name: $(tail -n 1 "$TMP/$name.check")"
+}
+
+run_and_check in-process -- --in-process
+run_and_check multi-process --multi-process -- --run-id "$RUN_ID"
+
+# A node killed by a fault: the run fails with exit 3, and the recording it leaves (the
+# killed node's part is cut short) still verifies and holds the run up to the kill.
+KILLED="$TMP/killed"
+rc=0
+timeout --kill-after=5 "$RUN_DEADLINE" "$BIN" run --out "$KILLED" --run-id "$RUN_ID-k" \
+    --fault kill@20:node=estimator >"$TMP/killed.log" 2>&1 || rc=$?
+[ "$rc" -eq 3 ] || { cat "$TMP/killed.log" >&2; fail "a killed estimator must end the run with exit 3 (got $rc)"; }
+[ -f "$KILLED/recording.rrd" ] || fail "the killed run left no recording.rrd"
+"$ROOT/.venv/bin/rerun" rrd verify "$KILLED/recording.rrd" >"$TMP/killed.verify" 2>&1 \
+    || { cat "$TMP/killed.verify" >&2; fail "rerun rrd verify fails on the killed run's recording"; }
+last_s="$("$PYTHON" - "$KILLED/recording.rrd" <<'LAST'
+import sys
+from rerun.experimental import RrdReader
+store = RrdReader(sys.argv[1]).stream().collect()
+t = store.reader(index="sim_time", contents=["/world/robot/truth/position"]).to_arrow_table()
+times = t.column("sim_time").cast("int64").to_pylist()
+print(max(times) / 1e9 if times else -1)
+LAST
+)"
+# The sim flushes every 5 s of sim time, and it ran on until the launcher stopped it.
+"$PYTHON" -c "import sys; t = float('$last_s'); sys.exit(0 if 14.0 <= t <= 21.0 else 1)" \
+    || fail "the killed run's recording should reach the kill at 20 s (last truth at $last_s s)"
+echo "test_recording: killed: exit 3, rrd verify ok, truth recorded up to $last_s s"
+
+echo "test_recording: ok (recording checks: 3 runs)"

@@ -1,0 +1,244 @@
+//! Fault injection (`--fault`, `[[faults]]`): each kind shows its effect in `summary.json`,
+//! the seed mission survives the list of faults, bad faults are refused before
+//! the run, and process faults end a multi-process run with exit 3.
+
+use serde_json::Value;
+
+use crate::harness::bikeloop_in;
+
+/// Runs the seed mission in process with `faults`, returns (exit code, summary).
+fn run_with(faults: &[&str]) -> (i32, Value) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut args = vec!["run", "--in-process", "--no-record", "--format", "json"];
+    for fault in faults {
+        args.extend(["--fault", fault]);
+    }
+    let run = bikeloop_in(dir.path(), &args);
+    let code = run.code.unwrap_or(-1);
+    assert!(
+        code == 0 || code == 1,
+        "the run must score (exit 0 or 1), got {code}: {}",
+        run.stderr
+    );
+    (code, run.json())
+}
+
+fn fault(summary: &Value, index: usize) -> &Value {
+    &summary["faults"][index]
+}
+
+fn num(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} is not a number in {v}"))
+}
+
+fn effect(v: &Value, key: &str) -> u64 {
+    v["effects"][key]
+        .as_u64()
+        .unwrap_or_else(|| panic!("effects.{key} missing in {v}"))
+}
+
+fn baseline() -> Value {
+    run_with(&[]).1
+}
+
+#[test]
+fn a_lidar_dropout_stops_the_corrections_inside_its_window_only() {
+    let (code, s) = run_with(&["lidar-dropout@20..25"]);
+    assert_eq!(code, 0, "the mission completes: {s}");
+    let f = fault(&s, 0);
+    assert_eq!(f["kind"], "lidar-dropout");
+    assert_eq!(num(f, "updates_in_window"), 0.0, "{f}");
+    // 5 s at 10 Hz.
+    assert_eq!(effect(f, "scans_dropped"), 50, "{f}");
+    let base = baseline();
+    assert!(
+        num(&s["estimator"], "updates") < num(&base["estimator"], "updates"),
+        "fewer corrections than without the fault"
+    );
+}
+
+#[test]
+fn outliers_are_gated_and_the_error_stays_bounded() {
+    let (code, s) = run_with(&["outliers@0..70:probability=0.1"]);
+    assert_eq!(code, 0, "{s}");
+    let f = fault(&s, 0);
+    let corrupted = effect(f, "observations_corrupted");
+    assert!(corrupted > 100, "{f}");
+    // Most spurious ranges are far off: the gate catches them.
+    let base = baseline();
+    let extra_gated = num(&s["estimator"], "gated") - num(&base["estimator"], "gated");
+    assert!(
+        extra_gated > 0.5 * corrupted as f64,
+        "gated {extra_gated} of {corrupted}: {s}"
+    );
+    assert!(num(&s["estimator"], "max_position_error_m") < 1.5, "{s}");
+}
+
+#[test]
+fn an_odometry_scale_error_alters_every_sample_in_its_window() {
+    let (code, s) = run_with(&["odometry-scale@0..80:scale=1.05"]);
+    assert_eq!(code, 0, "{s}");
+    let f = fault(&s, 0);
+    assert!(effect(f, "odometry_samples_altered") > 3000, "{f}");
+    let base = baseline();
+    assert!(
+        num(&s, "odometry_only_final_error_m") != num(&base, "odometry_only_final_error_m"),
+        "dead reckoning sees the scale error"
+    );
+    assert!(num(&s["estimator"], "max_position_error_m") < 1.5, "{s}");
+}
+
+#[test]
+fn odometry_drops_are_counted_and_the_mission_completes() {
+    let (code, s) = run_with(&["drop@0..80:topic=odometry,probability=0.2"]);
+    assert_eq!(code, 0, "{s}");
+    let f = fault(&s, 0);
+    let dropped = effect(f, "messages_dropped");
+    let seen = effect(f, "messages_in_window");
+    let rate = dropped as f64 / seen as f64;
+    assert!((0.17..0.23).contains(&rate), "{dropped} of {seen}");
+}
+
+#[test]
+fn a_low_friction_patch_over_an_arc_is_survived() {
+    // Waypoint 1 (80, 120) lies on the first arc of the seed route.
+    let (code, s) = run_with(&["patch@0..80:x_m=80,y_m=120,half_x_m=6,half_y_m=6,mu=0.3"]);
+    assert_eq!(code, 0, "{s}");
+    assert!(num(&s["slip"], "time_on_low_friction_s") > 0.5, "{s}");
+}
+
+#[test]
+fn a_kidnapping_of_5_m_is_detected_and_the_estimate_recovers() {
+    let (code, s) = run_with(&["kidnap@30:dx_m=5"]);
+    assert_eq!(code, 0, "{s}");
+    let f = fault(&s, 0);
+    assert!(num(f, "max_position_error_m") > 4.0, "the jump shows: {f}");
+    let reinit = num(f, "reinitialised_after_s");
+    assert!(reinit > 0.0 && reinit < 5.0, "{f}");
+    let recovered = num(f, "recovered_after_s");
+    assert!(recovered < 10.0, "{f}");
+}
+
+#[test]
+fn a_bad_fault_is_refused_before_the_run_naming_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (spec, needle) in [
+        ("tornado@1..2", "tornado"),
+        ("outliers@1..2:probability=1.5", "probability"),
+        ("ice@1..2:mu=0.2,bogus=1", "bogus"),
+        ("landmark-missing@1..2:id=99", "99"),
+        ("kill@12:node=estimator", "multi-process"),
+    ] {
+        let run = bikeloop_in(
+            dir.path(),
+            &["run", "--in-process", "--no-record", "--fault", spec],
+        );
+        run.expect_code(2);
+        assert!(run.stderr.contains(needle), "{spec}: {}", run.stderr);
+        assert!(!dir.path().join("runs").exists(), "{spec}: nothing ran");
+    }
+}
+
+#[test]
+fn bikeloop_faults_lists_every_kind_with_an_example_that_parses() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = bikeloop_in(dir.path(), &["faults", "--format", "json"]);
+    run.expect_code(0);
+    let kinds = run.json();
+    let kinds = kinds.as_array().expect("array");
+    assert_eq!(kinds.len(), 21);
+    for kind in kinds {
+        let example = kind["example"].as_str().expect("example");
+        assert!(example.starts_with(kind["name"].as_str().expect("name")));
+    }
+}
+
+/// Runs the seed mission with `faults` in both modes and returns both summaries.
+fn both_modes(faults: &[&str]) -> (Value, Value) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut modes = Vec::new();
+    for (mode, run_id) in [(Some("--in-process"), None), (None, Some("faults-equal"))] {
+        let mut args = vec!["run", "--no-record", "--format", "json"];
+        args.extend(mode);
+        if let Some(id) = run_id {
+            args.extend(["--run-id", id]);
+        }
+        for fault in faults {
+            args.extend(["--fault", fault]);
+        }
+        let run = bikeloop_in(dir.path(), &args);
+        assert!(
+            matches!(run.code, Some(0 | 1)),
+            "{:?}: {}",
+            mode,
+            run.stderr
+        );
+        modes.push(run.json());
+    }
+    let multi = modes.pop().expect("multi");
+    let in_process = modes.pop().expect("in process");
+    (in_process, multi)
+}
+
+#[test]
+fn bus_sensor_and_slip_faults_give_the_same_run_in_both_modes() {
+    let (a, b) = both_modes(&[
+        "drop@5..15:topic=odometry,probability=0.3",
+        "delay@20..24:topic=estimate,ticks=40",
+        "drop@30..32:topic=command,probability=0.5",
+        "outliers@35..45:probability=0.2",
+        "kidnap@50:dx_m=3",
+    ]);
+    assert_eq!(a["trajectory_hash"], b["trajectory_hash"], "{a}\n{b}");
+    assert_eq!(a["faults"], b["faults"], "every fault figure agrees");
+    assert_eq!(a["estimator"], b["estimator"]);
+    // The 40-tick estimate delay (0.8 s > stale_estimate_s) made the controller brake.
+    assert!(
+        a["faults"][1]["braked_ticks"].as_u64().expect("braked") > 0,
+        "{a}"
+    );
+}
+
+#[test]
+fn a_killed_node_ends_the_run_with_exit_3_naming_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = bikeloop_in(
+        dir.path(),
+        &[
+            "run",
+            "--no-record",
+            "--run-id",
+            "faults-kill",
+            "--fault",
+            "kill@10:node=estimator",
+        ],
+    );
+    run.expect_code(3);
+    assert!(run.stderr.contains("estimator"), "{}", run.stderr);
+    assert!(
+        run.stderr.contains("signal") || run.stderr.contains("killed"),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn a_hung_node_is_caught_by_the_watchdog() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = bikeloop_in(
+        dir.path(),
+        &[
+            "run",
+            "--no-record",
+            "--run-id",
+            "faults-hang",
+            "--fault",
+            "hang@10..20:node=controller",
+        ],
+    );
+    run.expect_code(3);
+    assert!(run.stderr.contains("controller"), "{}", run.stderr);
+    assert!(run.stderr.contains("stopped answering"), "{}", run.stderr);
+}

@@ -1,0 +1,29 @@
+//! The Rerun recordings of `bikeloop run`, in-process and multi-process, checked from Python
+//! (PyPI `rerun-sdk==0.36.3`) against each run's `summary.json`. The script
+//! `tests/python/test_recording.sh` runs both missions and `tests/python/check_recording.py`
+//! on each file; `scripts/install.sh` sets up its virtual environment. This module does not
+//! look inside the recordings itself.
+
+use std::process::Command;
+
+#[test]
+fn recordings_of_both_modes_pass_the_python_checks() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let output = Command::new("bash")
+        .arg(root.join("tests/python/test_recording.sh"))
+        .env("BIKELOOP_BIN", env!("CARGO_BIN_EXE_bikeloop"))
+        .env_remove("RUST_LOG")
+        .current_dir(root)
+        .output()
+        .expect("run tests/python/test_recording.sh");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        output.status.success(),
+        "the recording checks failed\n--- stdout\n{stdout}\n--- stderr\n{stderr}"
+    );
+    assert!(
+        stdout.contains("ok (recording checks: 3 runs)"),
+        "the script reports both checked runs:\n{stdout}\n{stderr}"
+    );
+}
