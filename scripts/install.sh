@@ -21,7 +21,10 @@ fi
 if [ ! -f ../shared/data/mrclam2_robot1.mat ]; then
     echo "install.sh: warning: ../shared/data/mrclam2_robot1.mat is missing; the real-data replay test will fail" >&2
 fi
-# The Python example (examples/python/) and its system test: a venv with iceoryx2==0.10.0.
+# The Python example (examples/python/), the recording checks and the Rerun viewer: a venv
+# with iceoryx2==0.10.0, rerun-sdk==0.36.3, datafusion and pandas (scripts/install-python.sh).
+# Headless screenshots need Mesa's software Vulkan too: scripts/screenshot.sh installs it
+# with apt when you first use it (the tests do not need it).
 bash scripts/install-python.sh
 
 echo "install.sh: ok"

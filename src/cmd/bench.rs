@@ -60,44 +60,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     }
     let recorded_s = median(&mut recorded);
 
-    // Multi-process, lockstep.
+    // Multi-process, lockstep; then with every node recording its part, merged at the end.
     let out_dir = tempfile_dir("plain")?;
-    let (mut total, mut loops) = (Vec::new(), Vec::new());
-    for _ in 0..args.runs {
-        let options = LaunchOptions {
-            run_id: new_run_id(),
-            external: Vec::new(),
-            realtime_speed: None,
-            record: false,
-            connect: None,
-        };
-        let started = Instant::now();
-        let launched = run_multi_process(&scenario, &out_dir, &options)?;
-        total.push(started.elapsed().as_secs_f64());
-        loops.push(launched.loop_wall_time_s);
-    }
+    let (multi_total_s, multi_loop_s) =
+        multi_process_medians(&scenario, &out_dir, args.runs, false)?;
     let _ = std::fs::remove_dir_all(&out_dir);
-    let multi_total_s = median(&mut total);
-    let multi_loop_s = median(&mut loops);
-
-    // Multi-process, every node recording its part, merged at the end.
-    let (mut total_recorded, mut loops_recorded) = (Vec::new(), Vec::new());
-    for _ in 0..args.runs {
-        let options = LaunchOptions {
-            run_id: new_run_id(),
-            external: Vec::new(),
-            realtime_speed: None,
-            record: true,
-            connect: None,
-        };
-        let started = Instant::now();
-        let launched = run_multi_process(&scenario, &record_dir, &options)?;
-        total_recorded.push(started.elapsed().as_secs_f64());
-        loops_recorded.push(launched.loop_wall_time_s);
-    }
+    let (multi_total_recorded_s, multi_loop_recorded_s) =
+        multi_process_medians(&scenario, &record_dir, args.runs, true)?;
     let _ = std::fs::remove_dir_all(&record_dir);
-    let multi_total_recorded_s = median(&mut total_recorded);
-    let multi_loop_recorded_s = median(&mut loops_recorded);
 
     // The raw bus: three hops, same messages.
     let mut round_trips_us = raw_round_trips(args.round_trips)?;
@@ -169,6 +139,30 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     );
     print_stdout(&report)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Median wall time of `runs` multi-process runs: (whole run, the lockstep loop alone) [s].
+fn multi_process_medians(
+    scenario: &Scenario,
+    out_dir: &std::path::Path,
+    runs: usize,
+    record: bool,
+) -> anyhow::Result<(f64, f64)> {
+    let (mut total, mut loops) = (Vec::new(), Vec::new());
+    for _ in 0..runs {
+        let options = LaunchOptions {
+            run_id: new_run_id(),
+            external: Vec::new(),
+            realtime_speed: None,
+            record,
+            connect: None,
+        };
+        let started = Instant::now();
+        let launched = run_multi_process(scenario, out_dir, &options)?;
+        total.push(started.elapsed().as_secs_f64());
+        loops.push(launched.loop_wall_time_s);
+    }
+    Ok((median(&mut total), median(&mut loops)))
 }
 
 fn median(values: &mut [f64]) -> f64 {
