@@ -88,8 +88,14 @@ impl ControllerRecorder {
                 "controller: following the mission path",
             )?;
         }
-        self.carrot
-            .push(tick, t, Point(point(steering.target.x, steering.target.y)));
+        if self
+            .flush
+            .count()
+            .is_multiple_of(super::GEOMETRY_EVERY_TICKS)
+        {
+            self.carrot
+                .push(tick, t, Point(point(steering.target.x, steering.target.y)));
+        }
         self.v.push(tick, t, steering.v_mps);
         self.omega.push(tick, t, steering.omega_radps);
         self.lateral

@@ -103,9 +103,15 @@ impl EstimatorRecorder {
         }
         let pose = estimate.pose;
         self.position.push(tick, t, Point(point(pose.x, pose.y)));
-        self.heading.push(tick, t, heading_arrow(pose, 2.0));
-        self.covariance
-            .push(tick, t, Strips(ellipse_3sigma(pose, &estimate.covariance)));
+        if self
+            .flush
+            .count()
+            .is_multiple_of(super::GEOMETRY_EVERY_TICKS)
+        {
+            self.heading.push(tick, t, heading_arrow(pose, 2.0));
+            self.covariance
+                .push(tick, t, Strips(ellipse_3sigma(pose, &estimate.covariance)));
+        }
         if let Some(corrections) = corrections {
             let sensor = pose.transform_point(geometry::Point::new(self.lidar_offset_m, 0.0));
             let mut rays: [Vec<Vec<[f32; 2]>>; 3] = Default::default();

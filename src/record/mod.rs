@@ -37,6 +37,11 @@ pub use sim::SimRecorder;
 /// The application id every process of every run records under.
 pub const APPLICATION_ID: &str = "bikeloop";
 
+/// The drawn shapes (body outline, heading arrows, covariance ellipse, carrot) are
+/// recorded every this many control ticks (10 Hz at 50 Hz control): what they cost is
+/// what made recording expensive; the plotted series keep every tick.
+pub const GEOMETRY_EVERY_TICKS: u64 = 5;
+
 /// Control ticks between bulk flushes: what a killed node can lose at most (5 s sim at
 /// 50 Hz).
 const FLUSH_EVERY_TICKS: u64 = 250;

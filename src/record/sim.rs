@@ -7,7 +7,7 @@ use geometry::{Point as WorldPoint, Pose};
 use rerun::{Color, LineStrips2D, Points2D, RecordingStream, SeriesLines, TextLogLevel};
 
 use super::columns::{Arrow, Column, Point, Strips, point};
-use super::{FlushClock, set_time, text};
+use super::{FlushClock, GEOMETRY_EVERY_TICKS, set_time, text};
 use bikeloop::node::{Estimate, SensorFrame};
 use bikeloop::scenario::Scenario;
 use bikeloop::scoring::{MissionOutcome, TickScore};
@@ -15,7 +15,7 @@ use bikeloop::scoring::{MissionOutcome, TickScore};
 /// Control ticks between trail updates (1 s at 50 Hz).
 const TRAIL_EVERY_TICKS: u64 = 50;
 /// Beams drawn per scan at most (every k-th beam).
-const MAX_BEAMS_DRAWN: usize = 120;
+const MAX_BEAMS_DRAWN: usize = 60;
 
 /// Records the sim node's entities.
 pub struct SimRecorder {
@@ -179,9 +179,11 @@ impl SimRecorder {
         let truth = frame.truth.pose;
         self.truth_position
             .push(tick, t, Point(point(truth.x, truth.y)));
-        self.truth_heading.push(tick, t, heading_arrow(truth, 2.0));
-        self.truth_body
-            .push(tick, t, Strips(vec![self.body_outline(truth)]));
+        if self.flush.count().is_multiple_of(GEOMETRY_EVERY_TICKS) {
+            self.truth_heading.push(tick, t, heading_arrow(truth, 2.0));
+            self.truth_body
+                .push(tick, t, Strips(vec![self.body_outline(truth)]));
+        }
         if frame.scan.is_some() {
             self.beams
                 .push(tick, t, Strips(self.beam_strips(truth, &frame.beams_m)));
