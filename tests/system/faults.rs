@@ -242,3 +242,50 @@ fn a_hung_node_is_caught_by_the_watchdog() {
     assert!(run.stderr.contains("controller"), "{}", run.stderr);
     assert!(run.stderr.contains("stopped answering"), "{}", run.stderr);
 }
+
+#[test]
+fn every_other_kind_changes_the_run_and_says_what_it_did() {
+    let base = baseline();
+    let base_hash = base["trajectory_hash"].clone();
+    // (spec, the effect counter that must be > 0, or "" when only the run changes)
+    for (spec, counter) in [
+        ("ice@30..40:mu=0.2", ""),
+        ("grip-loss@10..20:axle=front,scale=0.3", ""),
+        ("wheel-spin@10..15", ""),
+        ("range-bias@10..30:bias_m=0.5", "observations_corrupted"),
+        ("bearing-bias@10..30:bias_deg=10", "observations_corrupted"),
+        (
+            "noise-scale@10..30:sensor=lidar,factor=3",
+            "observations_corrupted",
+        ),
+        ("landmark-missing@0..80:id=1", "observations_removed"),
+        ("ghost@0..80:probability=0.2", "spurious_added"),
+        (
+            "odometry-bias@10..30:v_bias_mps=0.3",
+            "odometry_samples_altered",
+        ),
+        (
+            "gyro-bias@10..30:bias_radps=0.05",
+            "odometry_samples_altered",
+        ),
+        ("stuck@20..22:sensor=odometry", "samples_frozen"),
+        ("latency@20..30:sensor=lidar,ticks=5", "samples_delayed"),
+        ("delay@20..24:topic=estimate,ticks=40", "messages_delayed"),
+    ] {
+        let (_, s) = run_with(&[spec]);
+        assert_ne!(s["trajectory_hash"], base_hash, "{spec} changed nothing");
+        let f = fault(&s, 0);
+        if !counter.is_empty() {
+            assert!(effect(f, counter) > 0, "{spec}: {counter} = 0 in {f}");
+        }
+        if spec.starts_with("ice") || spec.starts_with("grip") || spec.starts_with("wheel") {
+            // Slip faults act through the tyres: the truth shows it.
+            assert!(
+                s["slip"]["max_abs_slip_angle_rad"] != base["slip"]["max_abs_slip_angle_rad"]
+                    || s["slip"]["min_mu"] != base["slip"]["min_mu"],
+                "{spec}: {}",
+                s["slip"]
+            );
+        }
+    }
+}
