@@ -3,7 +3,7 @@
 //! the estimated sensor, and the NIS of each scan with its χ² bounds. Gated observations are
 //! also text-logged.
 
-use estimator::{CorrectionOutcome, Landmark, LandmarkObservation};
+use estimator::{CorrectionOutcome, LandmarkObservation};
 use geometry::Pose;
 use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
@@ -23,7 +23,8 @@ const NIS_BAND: f64 = 0.95;
 pub struct EstimatorRecorder {
     rec: RecordingStream,
     lidar_offset_m: f64,
-    landmarks: Vec<Landmark>,
+    /// Landmarks on the map (ids 1..=n).
+    n_landmarks: usize,
     flush: FlushClock,
     position: Column<Point>,
     heading: Column<Arrow>,
@@ -66,11 +67,10 @@ impl EstimatorRecorder {
         )?;
         style(&rec, "plots/nis/lower", "χ² 2.5%", [120, 120, 120])?;
         style(&rec, "plots/nis/upper", "χ² 97.5%", [120, 120, 120])?;
-        let node = bikeloop::node::EstimatorNode::new(scenario)?;
         Ok(Self {
             rec,
             lidar_offset_m: scenario.sim.lidar.offset_m,
-            landmarks: node.landmarks().to_vec(),
+            n_landmarks: scenario.sim.landmarks.len(),
             flush: FlushClock::default(),
             position: Column::new("world/robot/estimate/position"),
             heading: Column::new("world/robot/estimate/heading"),
@@ -148,10 +148,7 @@ impl EstimatorRecorder {
                     }
                     CorrectionOutcome::Invalid => {
                         rays[2].push(ray);
-                        let known = self
-                            .landmarks
-                            .iter()
-                            .any(|l| l.id == observation.landmark_id);
+                        let known = (1..=self.n_landmarks).contains(&observation.landmark_id);
                         text(
                             &self.rec,
                             "estimator",
