@@ -552,8 +552,10 @@ fn a_file_not_named_csv_and_not_csv_is_still_read_as_mat() {
 
 #[test]
 fn the_real_dataset_round_trips_bit_exactly() {
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/mrclam2_robot1.mat");
+    // Read at run time (see tests/mrclam.rs).
+    let path = std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")), PathBuf::from)
+        .join("../../shared/data/mrclam2_robot1.mat");
     let original = Dataset::load(&[&path]).unwrap();
     let start = std::time::Instant::now();
     let text = csv_text(&original);

@@ -10,8 +10,12 @@ use std::time::Instant;
 use estimator::{Dataset, Gate, ReplayConfig, ReplayReport, ResolvedNoise, replay};
 use nalgebra::{Matrix3, Vector3};
 
+/// The shared data beside the checkout that `cargo test` runs (read at run time: a test
+/// binary built from another clone sharing the target dir would carry that clone's path).
 fn path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/mrclam2_robot1.mat")
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")), PathBuf::from)
+        .join("../../shared/data/mrclam2_robot1.mat")
 }
 
 fn load() -> Dataset {

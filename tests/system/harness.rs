@@ -91,9 +91,16 @@ pub fn bikeloop(args: &[&str]) -> Run {
     bikeloop_in(dir.path(), args)
 }
 
+/// The checkout under test, as `cargo test` says when it runs the tests. Not the compile-time
+/// `env!`: clones that share one target dir (CI's and a developer's) reuse each other's test
+/// binaries when their sources have not changed, and a baked-in path would point the tests
+/// at the other checkout's files.
+pub fn repo_root() -> PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")), PathBuf::from)
+}
+
 /// The repository's `../shared/data` folder (beside the clone, in CI too).
 pub fn shared_data(file: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(file)
+    repo_root().join("../shared/data").join(file)
 }

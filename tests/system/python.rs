@@ -6,7 +6,7 @@ use std::process::Command;
 
 #[test]
 fn python_client_receives_poses_from_a_live_run() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = &crate::harness::repo_root();
     let output = Command::new("bash")
         .arg(root.join("tests/python/test_pose_listener.sh"))
         .env("BIKELOOP_BIN", env!("CARGO_BIN_EXE_bikeloop"))

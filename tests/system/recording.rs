@@ -8,7 +8,7 @@ use std::process::Command;
 
 #[test]
 fn recordings_of_both_modes_pass_the_python_checks() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = &crate::harness::repo_root();
     let output = Command::new("bash")
         .arg(root.join("tests/python/test_recording.sh"))
         .env("BIKELOOP_BIN", env!("CARGO_BIN_EXE_bikeloop"))
