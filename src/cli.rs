@@ -163,6 +163,9 @@ pub struct BenchArgs {
     /// Raw bus round trips to time.
     #[arg(long, default_value_t = 10_000)]
     pub round_trips: usize,
+    /// Only the in-process figures (with and without recording): a few seconds.
+    #[arg(long)]
+    pub in_process_only: bool,
 }
 
 /// `bikeloop bench-relay`.

@@ -26,26 +26,24 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     let mut report = String::new();
     use std::fmt::Write as _;
 
-    // In process.
-    let mut in_process = Vec::new();
+    // In process, without and with recording to a file (the default of `bikeloop run`;
+    // flush and footer included). The two are interleaved run by run, so that a slow spell
+    // of the machine falls on both.
+    let record_dir = tempfile_dir("recorded")?;
+    let (mut in_process, mut recorded) = (Vec::new(), Vec::new());
+    // Of the recorded runs: opening the stream (static world, blueprint), and closing it
+    // (the last flush, the writer catching up, the footer).
+    let (mut opening, mut closing) = (Vec::new(), Vec::new());
     let mut sim_time_s = 0.0;
     let mut ticks = 0;
+    let mut recording_bytes = 0;
     for _ in 0..args.runs {
         let started = Instant::now();
         let outcome = run_in_process(&scenario)?;
         in_process.push(started.elapsed().as_secs_f64());
         sim_time_s = outcome.sim_time_s;
         ticks = outcome.ticks;
-    }
-    let control_ticks = (sim_time_s * scenario.sim.control_rate_hz).round().max(1.0);
-    let in_process_s = median(&mut in_process);
 
-    // In process, recording to a file (the default of `bikeloop run`), flush and footer
-    // included.
-    let record_dir = tempfile_dir("recorded")?;
-    let mut recorded = Vec::new();
-    let mut recording_bytes = 0;
-    for _ in 0..args.runs {
         let file = record_dir.join("recording.rrd");
         let target = crate::record::Target {
             file: Some(file.clone()),
@@ -53,35 +51,34 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         };
         let started = Instant::now();
         let mut recorder = crate::record::MissionRecorder::open(&scenario, &target, "bench")?;
+        let opened_s = started.elapsed().as_secs_f64();
         run_in_process_observed(&scenario, &mut recorder)?;
+        let ran_s = started.elapsed().as_secs_f64();
         recorder.close()?;
-        recorded.push(started.elapsed().as_secs_f64());
+        let total_s = started.elapsed().as_secs_f64();
+        recorded.push(total_s);
+        opening.push(opened_s);
+        closing.push(total_s - ran_s);
         recording_bytes = std::fs::metadata(&file).map_or(0, |m| m.len());
     }
+    let control_ticks = (sim_time_s * scenario.sim.control_rate_hz).round().max(1.0);
+    let in_process_s = median(&mut in_process);
     let recorded_s = median(&mut recorded);
-
-    // Multi-process, lockstep; then with every node recording its part, merged at the end.
-    let out_dir = tempfile_dir("plain")?;
-    let (multi_total_s, multi_loop_s) =
-        multi_process_medians(&scenario, &out_dir, args.runs, false)?;
-    let _ = std::fs::remove_dir_all(&out_dir);
-    let (multi_total_recorded_s, multi_loop_recorded_s) =
-        multi_process_medians(&scenario, &record_dir, args.runs, true)?;
-    let _ = std::fs::remove_dir_all(&record_dir);
-
-    // The raw bus: three hops, same messages.
-    let mut round_trips_us = raw_round_trips(args.round_trips)?;
-    round_trips_us.sort_by(f64::total_cmp);
-    let rt_p50 = percentile(&round_trips_us, 0.5);
-    let rt_p99 = percentile(&round_trips_us, 0.99);
-    let per_tick_us = multi_loop_s / control_ticks * 1e6;
-    let in_process_per_tick_us = in_process_s / control_ticks * 1e6;
-
+    let recording_line = format!(
+        "in-process          {:>9.1} ms  +{:.1}% ({:.1} us per control tick; open {:.1} ms, close {:.1} ms), file {:.1} MB",
+        recorded_s * 1e3,
+        (recorded_s / in_process_s - 1.0) * 100.0,
+        (recorded_s - in_process_s) / control_ticks * 1e6,
+        median(&mut opening) * 1e3,
+        median(&mut closing) * 1e3,
+        recording_bytes as f64 / 1e6
+    );
     let _ = writeln!(
         report,
         "bikeloop bench: mission `{}`, {sim_time_s:.2} s sim time, {ticks} physics steps, {control_ticks} control ticks; median of {} runs",
         scenario.name, args.runs
     );
+    let in_process_per_tick_us = in_process_s / control_ticks * 1e6;
     let _ = writeln!(
         report,
         "  in-process          {:>9.1} ms  {:>8.0}x real time   {:>7.1} us per control tick",
@@ -89,6 +86,36 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         sim_time_s / in_process_s,
         in_process_per_tick_us
     );
+    if args.in_process_only {
+        let _ = std::fs::remove_dir_all(&record_dir);
+        let _ = writeln!(
+            report,
+            "  recording: with recording.rrd (budget: +25% of the run's wall time):\n    {recording_line}"
+        );
+        print_stdout(&report)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+
+    // Multi-process, lockstep, without and with every node recording its part (merged at
+    // the end), interleaved the same way.
+    let out_dir = tempfile_dir("plain")?;
+    let multi = multi_process_medians(&scenario, &out_dir, &record_dir, args.runs)?;
+    let _ = std::fs::remove_dir_all(&out_dir);
+    let _ = std::fs::remove_dir_all(&record_dir);
+    let [
+        multi_total_s,
+        multi_loop_s,
+        multi_total_recorded_s,
+        multi_loop_recorded_s,
+    ] = multi;
+
+    // The raw bus: three hops, same messages.
+    let mut round_trips_us = raw_round_trips(args.round_trips)?;
+    round_trips_us.sort_by(f64::total_cmp);
+    let rt_p50 = percentile(&round_trips_us, 0.5);
+    let rt_p99 = percentile(&round_trips_us, 0.99);
+    let per_tick_us = multi_loop_s / control_ticks * 1e6;
+
     let _ = writeln!(
         report,
         "  multi-process loop  {:>9.1} ms  {:>8.0}x real time   {:>7.1} us per control tick",
@@ -117,14 +144,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         report,
         "  recording: the figures above record nothing; with recording.rrd (budget: +25% of the run's wall time):"
     );
-    let _ = writeln!(
-        report,
-        "    in-process          {:>9.1} ms  +{:.1}% ({:.1} us per control tick), file {:.1} MB",
-        recorded_s * 1e3,
-        (recorded_s / in_process_s - 1.0) * 100.0,
-        (recorded_s - in_process_s) / control_ticks * 1e6,
-        recording_bytes as f64 / 1e6
-    );
+    let _ = writeln!(report, "    {recording_line}");
     let _ = writeln!(
         report,
         "    multi-process loop  {:>9.1} ms  +{:.1}%",
@@ -141,28 +161,33 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Median wall time of `runs` multi-process runs: (whole run, the lockstep loop alone) [s].
+/// Median wall times of `runs` multi-process runs, each without recording (in `plain_dir`)
+/// and then with (in `recorded_dir`): [whole run, the lockstep loop alone, the same two
+/// recorded] [s].
 fn multi_process_medians(
     scenario: &Scenario,
-    out_dir: &std::path::Path,
+    plain_dir: &std::path::Path,
+    recorded_dir: &std::path::Path,
     runs: usize,
-    record: bool,
-) -> anyhow::Result<(f64, f64)> {
-    let (mut total, mut loops) = (Vec::new(), Vec::new());
+) -> anyhow::Result<[f64; 4]> {
+    let mut times: [Vec<f64>; 4] = Default::default();
     for _ in 0..runs {
-        let options = LaunchOptions {
-            run_id: new_run_id(),
-            external: Vec::new(),
-            realtime_speed: None,
-            record,
-            connect: None,
-        };
-        let started = Instant::now();
-        let launched = run_multi_process(scenario, out_dir, &options)?;
-        total.push(started.elapsed().as_secs_f64());
-        loops.push(launched.loop_wall_time_s);
+        for (record, out_dir) in [(false, plain_dir), (true, recorded_dir)] {
+            let options = LaunchOptions {
+                run_id: new_run_id(),
+                external: Vec::new(),
+                realtime_speed: None,
+                record,
+                connect: None,
+            };
+            let started = Instant::now();
+            let launched = run_multi_process(scenario, out_dir, &options)?;
+            let k = if record { 2 } else { 0 };
+            times[k].push(started.elapsed().as_secs_f64());
+            times[k + 1].push(launched.loop_wall_time_s);
+        }
     }
-    Ok((median(&mut total), median(&mut loops)))
+    Ok(times.map(|mut t| median(&mut t)))
 }
 
 fn median(values: &mut [f64]) -> f64 {
