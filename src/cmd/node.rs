@@ -87,10 +87,19 @@ const RECENT_ESTIMATES: usize = 1000;
 /// Carries out a process fault on this very process: `kill` dies at once by SIGKILL
 /// (no flush, no report: as a crash would), `hang` stops answering for good (no messages,
 /// no heartbeats; in lockstep the whole run waits, and the launcher's watchdog ends it).
-fn carry_out(fault: Option<ProcessFault>, node: &str) {
+/// `flush_recording` first writes out what the node's recorder holds: a kill fault stands
+/// for a crash of the node, but the recording should still show the node up to its end.
+fn carry_out(
+    fault: Option<ProcessFault>,
+    node: &str,
+    flush_recording: impl FnOnce() -> anyhow::Result<()>,
+) {
     match fault {
         None => {}
         Some(ProcessFault::Kill) => {
+            if let Err(err) = flush_recording() {
+                eprintln!("{node}: cannot write out the recording before the kill: {err:#}");
+            }
             eprintln!("{node}: fault injected: kill (SIGKILL to myself)");
             // SAFETY: raise has no memory-safety preconditions; SIGKILL cannot be caught.
             unsafe {
@@ -596,6 +605,7 @@ fn run_sim(
                 frame.time_s,
             ),
             "sim",
+            || node.recorder.as_mut().map_or(Ok(()), |r| r.flush_now()),
         );
         node.last_time_s = frame.time_s;
         node.publish(&frame)?;
@@ -761,6 +771,7 @@ fn run_estimator(
                 time_s,
             ),
             "estimator",
+            || recorder.as_mut().map_or(Ok(()), |r| r.flush_now()),
         );
         last_time_s = time_s;
         let scan = if odometry.scan_follows != 0 {
@@ -836,6 +847,7 @@ fn run_planner(
             carry_out(
                 process_fault(&scenario.faults, faults::Node::Planner, last_time_s, time_s),
                 "planner",
+                || recorder.as_mut().map_or(Ok(()), |r| r.flush_now()),
             );
             last_time_s = time_s;
             recent.push_back(estimate);
@@ -948,6 +960,7 @@ fn run_controller(
                 time_s,
             ),
             "controller",
+            || recorder.as_mut().map_or(Ok(()), |r| r.flush_now()),
         );
         last_time_s = time_s;
         if let Some(delivered) =

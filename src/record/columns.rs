@@ -4,8 +4,14 @@
 //!
 //! Every row is stamped on both sim timelines: `tick` (the physics tick) and `sim_time`.
 //! Styles (colours, radii, names) are logged once, statically, by the role recorders.
+//!
+//! Series plotted together (a value and its bounds, front and rear axle) are one entity
+//! with one scalar per series in each row: what a recording costs goes mostly by its
+//! number of chunks, that is entities times flushes, not by its number of values.
 
-use rerun::{Arrows2D, LineStrips2D, Points2D, RecordingStream, Scalars, TimeColumn};
+use rerun::{
+    Arrows2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines, TimeColumn,
+};
 
 /// Physics-tick timeline.
 pub const TICK: &str = "tick";
@@ -23,16 +29,40 @@ pub trait RowValue: Sized {
     ) -> anyhow::Result<()>;
 }
 
-impl RowValue for f64 {
+/// `N` scalars per row: the series `0..N` of one plot entity (named by [`series`]); `[v]`
+/// for a plot of one series.
+impl<const N: usize> RowValue for [f64; N] {
     fn send(
         rec: &RecordingStream,
         path: &str,
         index: [TimeColumn; 2],
         rows: Vec<Self>,
     ) -> anyhow::Result<()> {
-        rec.send_columns(path, index, Scalars::new(rows).columns_of_unit_batches()?)?;
+        let lengths = vec![N; rows.len()];
+        let scalars = Scalars::new(rows.into_iter().flatten());
+        rec.send_columns(path, index, scalars.columns(lengths)?)?;
         Ok(())
     }
+}
+
+/// Names and colours the series of a plot entity (static, once): the k-th (name, colour)
+/// is the k-th scalar of each row.
+pub fn series<S: AsRef<str>>(
+    rec: &RecordingStream,
+    path: &str,
+    styles: &[(S, [u8; 3])],
+) -> anyhow::Result<()> {
+    rec.log_static(
+        path,
+        &SeriesLines::new()
+            .with_names(styles.iter().map(|(name, _)| name.as_ref()))
+            .with_colors(
+                styles
+                    .iter()
+                    .map(|(_, [r, g, b])| Color::from_rgb(*r, *g, *b)),
+            ),
+    )?;
+    Ok(())
 }
 
 /// One point per row.

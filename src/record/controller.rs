@@ -4,8 +4,7 @@
 
 use rerun::{Color, Points2D, RecordingStream, TextLogLevel};
 
-use super::columns::{Column, Point, point};
-use super::sim::style;
+use super::columns::{Column, Point, point, series};
 use super::{FlushClock, text};
 use bikeloop::node::Steering;
 use bikeloop::scenario::Scenario;
@@ -17,12 +16,11 @@ pub struct ControllerRecorder {
     flush: FlushClock,
     finished: bool,
     carrot: Column<Point>,
-    v: Column<f64>,
-    omega: Column<f64>,
-    lateral: Column<f64>,
-    limit_plus: Column<f64>,
-    limit_minus: Column<f64>,
-    cross_track: Column<f64>,
+    /// v, ω.
+    command: Column<[f64; 2]>,
+    /// v·ω, +limit, −limit.
+    lateral: Column<[f64; 3]>,
+    cross_track: Column<[f64; 1]>,
 }
 
 impl ControllerRecorder {
@@ -35,31 +33,24 @@ impl ControllerRecorder {
                 .with_radii([0.3])
                 .with_labels(["carrot"]),
         )?;
-        style(&rec, "plots/command/v", "v [m/s]", [40, 110, 230])?;
-        style(&rec, "plots/command/omega", "ω [rad/s]", [230, 140, 30])?;
-        style(
+        series(
             &rec,
-            "plots/lateral_accel/value",
-            "v·ω [m/s²]",
-            [40, 110, 230],
+            "plots/command",
+            &[("v [m/s]", [40, 110, 230]), ("ω [rad/s]", [230, 140, 30])],
         )?;
-        style(
+        series(
             &rec,
-            "plots/lateral_accel/limit_plus",
-            "limit",
-            [220, 60, 60],
+            "plots/lateral_accel",
+            &[
+                ("v·ω [m/s²]", [40, 110, 230]),
+                ("limit", [220, 60, 60]),
+                ("-limit", [220, 60, 60]),
+            ],
         )?;
-        style(
-            &rec,
-            "plots/lateral_accel/limit_minus",
-            "-limit",
-            [220, 60, 60],
-        )?;
-        style(
+        series(
             &rec,
             "plots/cross_track/estimate",
-            "cross-track of the estimate [m]",
-            [40, 110, 230],
+            &[("cross-track of the estimate [m]", [40, 110, 230])],
         )?;
         Ok(Self {
             rec,
@@ -67,11 +58,8 @@ impl ControllerRecorder {
             flush: FlushClock::default(),
             finished: false,
             carrot: Column::new("world/controller/carrot"),
-            v: Column::new("plots/command/v"),
-            omega: Column::new("plots/command/omega"),
-            lateral: Column::new("plots/lateral_accel/value"),
-            limit_plus: Column::new("plots/lateral_accel/limit_plus"),
-            limit_minus: Column::new("plots/lateral_accel/limit_minus"),
+            command: Column::new("plots/command"),
+            lateral: Column::new("plots/lateral_accel"),
             cross_track: Column::new("plots/cross_track/estimate"),
         })
     }
@@ -96,13 +84,18 @@ impl ControllerRecorder {
             self.carrot
                 .push(tick, t, Point(point(steering.target.x, steering.target.y)));
         }
-        self.v.push(tick, t, steering.v_mps);
-        self.omega.push(tick, t, steering.omega_radps);
-        self.lateral
-            .push(tick, t, steering.v_mps * steering.omega_radps);
-        self.limit_plus.push(tick, t, self.limit_mps2);
-        self.limit_minus.push(tick, t, -self.limit_mps2);
-        self.cross_track.push(tick, t, steering.cross_track_m);
+        self.command
+            .push(tick, t, [steering.v_mps, steering.omega_radps]);
+        self.lateral.push(
+            tick,
+            t,
+            [
+                steering.v_mps * steering.omega_radps,
+                self.limit_mps2,
+                -self.limit_mps2,
+            ],
+        );
+        self.cross_track.push(tick, t, [steering.cross_track_m]);
         if steering.finished && !self.finished {
             self.finished = true;
             text(
@@ -137,14 +130,18 @@ impl ControllerRecorder {
         self.flush_columns()
     }
 
+    /// Sends what is buffered and waits until the file has it: before a `kill` fault, so
+    /// that the recording keeps the node's data up to its end.
+    pub fn flush_now(&mut self) -> anyhow::Result<()> {
+        self.flush_columns()?;
+        super::flush_blocking(&self.rec)
+    }
+
     fn flush_columns(&mut self) -> anyhow::Result<()> {
         let rec = &self.rec;
         self.carrot.flush(rec)?;
-        self.v.flush(rec)?;
-        self.omega.flush(rec)?;
+        self.command.flush(rec)?;
         self.lateral.flush(rec)?;
-        self.limit_plus.flush(rec)?;
-        self.limit_minus.flush(rec)?;
         self.cross_track.flush(rec)
     }
 }

@@ -8,8 +8,8 @@ use geometry::Pose;
 use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-use super::columns::{Arrow, Column, Point, Strips, point};
-use super::sim::{heading_arrow, style};
+use super::columns::{Arrow, Column, Point, Strips, point, series};
+use super::sim::heading_arrow;
 use super::{FlushClock, text};
 use bikeloop::node::Estimate;
 use bikeloop::scenario::Scenario;
@@ -32,9 +32,11 @@ pub struct EstimatorRecorder {
     accepted: Column<Strips>,
     gated: Column<Strips>,
     invalid: Column<Strips>,
-    nis: Column<f64>,
-    nis_lower: Column<f64>,
-    nis_upper: Column<f64>,
+    /// The scan's mean NIS, the band's lower and upper bound.
+    nis: Column<[f64; 3]>,
+    /// [`chi2_band`] of 2n dof for n = 1, 2, …: computed once per n (the inverse χ² CDF is
+    /// an iterative solve, too dear for every scan).
+    nis_bands: Vec<(f64, f64)>,
 }
 
 impl EstimatorRecorder {
@@ -59,14 +61,15 @@ impl EstimatorRecorder {
                 .with_colors([Color::from_rgb(40, 110, 230)])
                 .with_radii([0.15]),
         )?;
-        style(
+        series(
             &rec,
-            "plots/nis/value",
-            "NIS (mean of the scan)",
-            [40, 110, 230],
+            "plots/nis",
+            &[
+                ("NIS (mean of the scan)", [40, 110, 230]),
+                ("χ² 2.5%", [120, 120, 120]),
+                ("χ² 97.5%", [120, 120, 120]),
+            ],
         )?;
-        style(&rec, "plots/nis/lower", "χ² 2.5%", [120, 120, 120])?;
-        style(&rec, "plots/nis/upper", "χ² 97.5%", [120, 120, 120])?;
         Ok(Self {
             rec,
             lidar_offset_m: scenario.sim.lidar.offset_m,
@@ -78,9 +81,8 @@ impl EstimatorRecorder {
             accepted: Column::new("world/lidar/accepted"),
             gated: Column::new("world/lidar/gated"),
             invalid: Column::new("world/lidar/invalid"),
-            nis: Column::new("plots/nis/value"),
-            nis_lower: Column::new("plots/nis/lower"),
-            nis_upper: Column::new("plots/nis/upper"),
+            nis: Column::new("plots/nis"),
+            nis_bands: Vec::new(),
         })
     }
 
@@ -169,13 +171,16 @@ impl EstimatorRecorder {
             self.gated.push(tick, t, Strips(gated));
             self.invalid.push(tick, t, Strips(invalid));
             if !nis_accepted.is_empty() {
-                let n = nis_accepted.len() as f64;
+                let count = nis_accepted.len();
+                let n = count as f64;
                 let mean = nis_accepted.iter().sum::<f64>() / n;
                 // n observations of 2 dof: n·mean ~ χ²(2n).
-                let (lower, upper) = chi2_band(2.0 * n);
-                self.nis.push(tick, t, mean);
-                self.nis_lower.push(tick, t, lower / n);
-                self.nis_upper.push(tick, t, upper / n);
+                while self.nis_bands.len() < count {
+                    let dof = 2.0 * (self.nis_bands.len() + 1) as f64;
+                    self.nis_bands.push(chi2_band(dof));
+                }
+                let (lower, upper) = self.nis_bands[count - 1];
+                self.nis.push(tick, t, [mean, lower / n, upper / n]);
             }
         }
         if self.flush.tick() {
@@ -189,6 +194,13 @@ impl EstimatorRecorder {
         self.flush_columns()
     }
 
+    /// Sends what is buffered and waits until the file has it: before a `kill` fault, so
+    /// that the recording keeps the node's data up to its end.
+    pub fn flush_now(&mut self) -> anyhow::Result<()> {
+        self.flush_columns()?;
+        super::flush_blocking(&self.rec)
+    }
+
     fn flush_columns(&mut self) -> anyhow::Result<()> {
         let rec = &self.rec;
         self.position.flush(rec)?;
@@ -197,9 +209,7 @@ impl EstimatorRecorder {
         self.accepted.flush(rec)?;
         self.gated.flush(rec)?;
         self.invalid.flush(rec)?;
-        self.nis.flush(rec)?;
-        self.nis_lower.flush(rec)?;
-        self.nis_upper.flush(rec)
+        self.nis.flush(rec)
     }
 }
 

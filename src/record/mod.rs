@@ -21,6 +21,7 @@ mod merge;
 mod planner;
 mod replay;
 mod sim;
+mod worker;
 
 use std::path::PathBuf;
 
@@ -33,6 +34,7 @@ pub use merge::merge_parts;
 pub use planner::PlannerRecorder;
 pub use replay::record_replay;
 pub use sim::SimRecorder;
+pub use worker::Worker;
 
 /// The application id every process of every run records under.
 pub const APPLICATION_ID: &str = "bikeloop";
@@ -42,9 +44,10 @@ pub const APPLICATION_ID: &str = "bikeloop";
 /// what made recording expensive; the plotted series keep every tick.
 pub const GEOMETRY_EVERY_TICKS: u64 = 5;
 
-/// Control ticks between bulk flushes: what a killed node can lose at most (5 s sim at
-/// 50 Hz).
-const FLUSH_EVERY_TICKS: u64 = 250;
+/// Control ticks between bulk flushes (20 s sim at 50 Hz): what a killed node can lose at
+/// most. A recording's cost goes mostly by its number of chunks (one per entity and
+/// flush): at 5 s the file writer's thread worked half as long as the mission itself.
+const FLUSH_EVERY_TICKS: u64 = 1000;
 
 /// Where a recording goes.
 #[derive(Debug, Clone, Default)]
@@ -147,21 +150,32 @@ impl FlushClock {
     }
 }
 
+/// Waits until everything logged to `rec` so far has reached its sinks.
+fn flush_blocking(rec: &RecordingStream) -> anyhow::Result<()> {
+    rec.flush_blocking()
+        .map_err(|err| anyhow::anyhow!("cannot write the recording: {err}"))
+}
+
 /// Closes a stream: flushes and writes the file's footer.
 pub fn close(rec: RecordingStream) -> anyhow::Result<()> {
-    rec.flush_blocking()
-        .map_err(|err| anyhow::anyhow!("cannot finish the recording: {err}"))?;
+    flush_blocking(&rec)?;
     drop(rec);
     Ok(())
 }
 
-/// All four roles on one stream: the in-process run's recorder.
-pub struct MissionRecorder {
-    rec: RecordingStream,
+/// The four role recorders of one stream.
+struct Roles {
     sim: SimRecorder,
     estimator: EstimatorRecorder,
     controller: ControllerRecorder,
     planner: PlannerRecorder,
+}
+
+/// All four roles on one stream: the in-process run's recorder. The recording work runs on
+/// a [`Worker`] thread; the mission loop only hands over copies of each tick's data.
+pub struct MissionRecorder {
+    rec: RecordingStream,
+    roles: Worker<Roles>,
 }
 
 impl MissionRecorder {
@@ -172,29 +186,31 @@ impl MissionRecorder {
         recording_id: &str,
     ) -> anyhow::Result<Self> {
         let rec = open(target, recording_id, Role::Primary)?;
-        Ok(Self {
+        let roles = Roles {
             sim: SimRecorder::new(rec.clone(), scenario)?,
             estimator: EstimatorRecorder::new(rec.clone(), scenario)?,
             controller: ControllerRecorder::new(rec.clone(), scenario)?,
             planner: PlannerRecorder::new(rec.clone(), scenario)?,
+        };
+        Ok(Self {
+            roles: Worker::spawn("recorder", roles)?,
             rec,
         })
     }
 
-    /// Flushes and closes the file.
+    /// Waits for the recorder thread, flushes and closes the file.
     pub fn close(self) -> anyhow::Result<()> {
-        let Self {
-            rec,
+        let Roles {
             sim,
             estimator,
             controller,
             planner,
-        } = self;
+        } = self.roles.finish()?;
         sim.close()?;
         estimator.close()?;
         controller.close()?;
         planner.close()?;
-        close(rec)
+        close(self.rec)
     }
 }
 
@@ -206,21 +222,29 @@ impl bikeloop::mission::MissionObserver for MissionRecorder {
         tick: u64,
         time_s: f64,
     ) -> anyhow::Result<()> {
-        self.planner.path(path, version, tick, time_s)?;
-        if version > 0 {
-            self.controller.replanned(version, tick, time_s)?;
-        }
-        Ok(())
+        let path = path.clone();
+        self.roles.submit(move |roles| {
+            roles.planner.path(&path, version, tick, time_s)?;
+            if version > 0 {
+                roles.controller.replanned(version, tick, time_s)?;
+            }
+            Ok(())
+        })
     }
 
     fn tick(&mut self, view: &bikeloop::mission::TickView<'_>) -> anyhow::Result<()> {
-        self.sim.tick(view.frame, view.estimate, view.score)?;
-        self.estimator.tick(view.estimate, view.corrections)?;
-        self.controller
-            .tick(view.frame.tick, view.frame.time_s, view.commanded)
+        let frame = view.frame.clone();
+        let (estimate, score, commanded) = (*view.estimate, *view.score, *view.commanded);
+        let corrections = view.corrections.map(<[_]>::to_vec);
+        self.roles.submit(move |roles| {
+            roles.sim.tick(&frame, &estimate, &score)?;
+            roles.estimator.tick(&estimate, corrections.as_deref())?;
+            roles.controller.tick(frame.tick, frame.time_s, &commanded)
+        })
     }
 
     fn finish(&mut self, outcome: &bikeloop::scoring::MissionOutcome) -> anyhow::Result<()> {
-        self.sim.finish(outcome)
+        let outcome = outcome.clone();
+        self.roles.submit(move |roles| roles.sim.finish(&outcome))
     }
 }

@@ -102,6 +102,11 @@ impl PlannerRecorder {
     pub fn close(self) -> anyhow::Result<()> {
         Ok(())
     }
+
+    /// Waits until the file has what was logged (paths are logged as they come).
+    pub fn flush_now(&mut self) -> anyhow::Result<()> {
+        super::flush_blocking(&self.rec)
+    }
 }
 
 /// The path sampled and cut into legs (start to waypoint 1, waypoint 1 to 2, ...).

@@ -6,8 +6,8 @@ use estimator::{Dataset, ReplayReport};
 use geometry::{Pose, wrap_angle};
 use rerun::{Color, LineStrips2D, Points2D, RecordingStream};
 
-use super::columns::{Column, Point, point};
-use super::sim::style;
+use super::columns::{Column, Point, point, series};
+use super::sim::error_styles;
 
 /// Records a finished replay in bulk.
 pub fn record_replay(
@@ -26,32 +26,16 @@ pub fn record_replay(
     let axes = ["x", "y", "heading"];
     for (k, axis) in axes.iter().enumerate() {
         let unit = if k == 2 { "rad" } else { "m" };
-        style(
+        series(
             rec,
-            &format!("plots/error/{axis}/value"),
-            &format!("{axis} error [{unit}]"),
-            [220, 60, 60],
-        )?;
-        style(
-            rec,
-            &format!("plots/error/{axis}/plus_3sigma"),
-            "+3σ",
-            [120, 120, 120],
-        )?;
-        style(
-            rec,
-            &format!("plots/error/{axis}/minus_3sigma"),
-            "-3σ",
-            [120, 120, 120],
+            &format!("plots/error/{axis}"),
+            &error_styles(axis, unit),
         )?;
     }
     let mut estimate = Column::<Point>::new("world/robot/estimate/position");
     let mut truth = Column::<Point>::new("world/robot/truth/position");
-    let mut error: [Column<f64>; 3] = axes.map(|a| Column::new(format!("plots/error/{a}/value")));
-    let mut plus: [Column<f64>; 3] =
-        axes.map(|a| Column::new(format!("plots/error/{a}/plus_3sigma")));
-    let mut minus: [Column<f64>; 3] =
-        axes.map(|a| Column::new(format!("plots/error/{a}/minus_3sigma")));
+    // Per axis: the error, +3σ, −3σ.
+    let mut error: [Column<[f64; 3]>; 3] = axes.map(|a| Column::new(format!("plots/error/{a}")));
     let mut truth_trail = Vec::new();
     let mut estimate_trail = Vec::new();
     for (k, e) in report.trajectory.iter().enumerate() {
@@ -64,18 +48,14 @@ pub fn record_replay(
             let err = errors(Pose::new(e.x, e.y, e.heading), pose);
             let sigma = [e.var_x, e.var_y, e.var_heading].map(|v| v.max(0.0).sqrt());
             for a in 0..3 {
-                error[a].push(tick, e.t, err[a]);
-                plus[a].push(tick, e.t, 3.0 * sigma[a]);
-                minus[a].push(tick, e.t, -3.0 * sigma[a]);
+                error[a].push(tick, e.t, [err[a], 3.0 * sigma[a], -3.0 * sigma[a]]);
             }
         }
     }
     estimate.flush(rec)?;
     truth.flush(rec)?;
-    for a in 0..3 {
-        error[a].flush(rec)?;
-        plus[a].flush(rec)?;
-        minus[a].flush(rec)?;
+    for error in &mut error {
+        error.flush(rec)?;
     }
     rec.log_static(
         "world/robot/truth/trail",

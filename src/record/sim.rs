@@ -4,9 +4,9 @@
 //! Only the sim sees the truth, so in a multi-process run these come from the sim node.
 
 use geometry::{Point as WorldPoint, Pose};
-use rerun::{Color, LineStrips2D, Points2D, RecordingStream, SeriesLines, TextLogLevel};
+use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 
-use super::columns::{Arrow, Column, Point, Strips, point};
+use super::columns::{Arrow, Column, Point, Strips, point, series};
 use super::{FlushClock, GEOMETRY_EVERY_TICKS, set_time, text};
 use bikeloop::node::{Estimate, SensorFrame};
 use bikeloop::scenario::Scenario;
@@ -31,20 +31,28 @@ pub struct SimRecorder {
     truth_heading: Column<Arrow>,
     truth_body: Column<Strips>,
     beams: Column<Strips>,
-    error: [Column<f64>; 3],
-    error_plus: [Column<f64>; 3],
-    error_minus: [Column<f64>; 3],
-    cross_track: Column<f64>,
-    slip_ratio: [Column<f64>; 2],
-    slip_angle_deg: [Column<f64>; 2],
-    mu: [Column<f64>; 2],
+    /// Per axis: the error, +3σ, −3σ.
+    error: [Column<[f64; 3]>; 3],
+    cross_track: Column<[f64; 1]>,
+    /// Front, rear.
+    slip_ratio: Column<[f64; 2]>,
+    slip_angle_deg: Column<[f64; 2]>,
+    mu: Column<[f64; 2]>,
     started: bool,
     /// Each fault with its 0/1 "active" series and whether it was active last tick.
-    faults: Vec<(faults::FaultConfig, Column<f64>, bool)>,
+    faults: Vec<(faults::FaultConfig, Column<[f64; 1]>, bool)>,
 }
 
 const AXES: [&str; 3] = ["x", "y", "heading"];
-const AXLES: [&str; 2] = ["front", "rear"];
+
+/// The series of `plots/error/<axis>`: the error and its ±3σ bounds.
+pub fn error_styles(axis: &str, unit: &str) -> [(String, [u8; 3]); 3] {
+    [
+        (format!("{axis} error [{unit}]"), [220, 60, 60]),
+        ("+3σ".to_owned(), [120, 120, 120]),
+        ("-3σ".to_owned(), [120, 120, 120]),
+    ]
+}
 
 impl SimRecorder {
     /// Logs the static world of `scenario` and the plot styles.
@@ -52,54 +60,29 @@ impl SimRecorder {
         log_world(&rec, scenario)?;
         for (k, axis) in AXES.iter().enumerate() {
             let unit = if k == 2 { "rad" } else { "m" };
-            style(
+            series(
                 &rec,
-                &format!("plots/error/{axis}/value"),
-                &format!("{axis} error [{unit}]"),
-                [220, 60, 60],
-            )?;
-            style(
-                &rec,
-                &format!("plots/error/{axis}/plus_3sigma"),
-                "+3σ",
-                [120, 120, 120],
-            )?;
-            style(
-                &rec,
-                &format!("plots/error/{axis}/minus_3sigma"),
-                "-3σ",
-                [120, 120, 120],
+                &format!("plots/error/{axis}"),
+                &error_styles(axis, unit),
             )?;
         }
-        style(
+        series(
             &rec,
             "plots/cross_track/truth",
-            "true cross-track [m]",
-            [40, 160, 40],
+            &[("true cross-track [m]", [40, 160, 40])],
         )?;
-        for (a, axle) in AXLES.iter().enumerate() {
-            let colour = if a == 0 {
-                [60, 120, 220]
-            } else {
-                [230, 140, 30]
-            };
-            style(
+        for (plot, what) in [
+            ("slip_ratio", "slip ratio"),
+            ("slip_angle", "slip angle [deg]"),
+            ("mu", "μ"),
+        ] {
+            series(
                 &rec,
-                &format!("plots/tyres/slip_ratio/{axle}"),
-                &format!("slip ratio {axle}"),
-                colour,
-            )?;
-            style(
-                &rec,
-                &format!("plots/tyres/slip_angle/{axle}"),
-                &format!("slip angle {axle} [deg]"),
-                colour,
-            )?;
-            style(
-                &rec,
-                &format!("plots/tyres/mu/{axle}"),
-                &format!("μ {axle}"),
-                colour,
+                &format!("plots/tyres/{plot}"),
+                &[
+                    (format!("{what} front"), [60, 120, 220]),
+                    (format!("{what} rear"), [230, 140, 30]),
+                ],
             )?;
         }
         rec.log_static(
@@ -123,11 +106,10 @@ impl SimRecorder {
         let mut fault_series = Vec::new();
         for (index, fault) in scenario.faults.faults.iter().enumerate() {
             let path = format!("plots/faults/{index}-{}", fault.kind.name());
-            style(
+            series(
                 &rec,
                 &path,
-                &format!("fault {index}: {fault}"),
-                [220, 60, 160],
+                &[(format!("fault {index}: {fault}"), [220, 60, 160])],
             )?;
             fault_series.push((*fault, Column::new(path), false));
         }
@@ -144,13 +126,11 @@ impl SimRecorder {
             truth_heading: Column::new("world/robot/truth/heading"),
             truth_body: Column::new("world/robot/truth/body"),
             beams: Column::new("world/lidar/beams"),
-            error: AXES.map(|a| Column::new(format!("plots/error/{a}/value"))),
-            error_plus: AXES.map(|a| Column::new(format!("plots/error/{a}/plus_3sigma"))),
-            error_minus: AXES.map(|a| Column::new(format!("plots/error/{a}/minus_3sigma"))),
+            error: AXES.map(|a| Column::new(format!("plots/error/{a}"))),
             cross_track: Column::new("plots/cross_track/truth"),
-            slip_ratio: AXLES.map(|a| Column::new(format!("plots/tyres/slip_ratio/{a}"))),
-            slip_angle_deg: AXLES.map(|a| Column::new(format!("plots/tyres/slip_angle/{a}"))),
-            mu: AXLES.map(|a| Column::new(format!("plots/tyres/mu/{a}"))),
+            slip_ratio: Column::new("plots/tyres/slip_ratio"),
+            slip_angle_deg: Column::new("plots/tyres/slip_angle"),
+            mu: Column::new("plots/tyres/mu"),
             started: false,
             faults: fault_series,
             rec,
@@ -193,7 +173,7 @@ impl SimRecorder {
             let active = fault.is_active(t)
                 || (fault.start_s == fault.end_s
                     && fault.starts_in(t - 0.5 * self.dt_s, t + 0.5 * self.dt_s));
-            series.push(tick, t, if active { 1.0 } else { 0.0 });
+            series.push(tick, t, [if active { 1.0 } else { 0.0 }]);
             if active != *was_active {
                 *was_active = active;
                 let what = if active { "starts" } else { "ends" };
@@ -213,16 +193,14 @@ impl SimRecorder {
             estimate.covariance[8].max(0.0).sqrt(),
         ];
         for (k, sigma) in sigma.iter().enumerate() {
-            self.error[k].push(tick, t, score.error[k]);
-            self.error_plus[k].push(tick, t, 3.0 * sigma);
-            self.error_minus[k].push(tick, t, -3.0 * sigma);
+            self.error[k].push(tick, t, [score.error[k], 3.0 * sigma, -3.0 * sigma]);
         }
-        self.cross_track.push(tick, t, score.truth_cross_track_m);
-        for a in 0..2 {
-            self.slip_ratio[a].push(tick, t, frame.truth.slip_ratio[a]);
-            self.slip_angle_deg[a].push(tick, t, frame.truth.slip_angle_rad[a].to_degrees());
-            self.mu[a].push(tick, t, frame.truth.mu[a]);
-        }
+        self.cross_track.push(tick, t, [score.truth_cross_track_m]);
+        let tyres = &frame.truth;
+        self.slip_ratio.push(tick, t, tyres.slip_ratio);
+        self.slip_angle_deg
+            .push(tick, t, tyres.slip_angle_rad.map(f64::to_degrees));
+        self.mu.push(tick, t, tyres.mu);
         if self.flush.count().is_multiple_of(TRAIL_EVERY_TICKS) {
             self.trail.push(point(truth.x, truth.y));
             let dr = score.dead_reckoning;
@@ -286,23 +264,26 @@ impl SimRecorder {
         self.flush_columns()
     }
 
+    /// Sends what is buffered and waits until the file has it: before a `kill` fault, so
+    /// that the recording keeps the node's data up to its end.
+    pub fn flush_now(&mut self) -> anyhow::Result<()> {
+        self.flush_columns()?;
+        super::flush_blocking(&self.rec)
+    }
+
     fn flush_columns(&mut self) -> anyhow::Result<()> {
         let rec = &self.rec;
         self.truth_position.flush(rec)?;
         self.truth_heading.flush(rec)?;
         self.truth_body.flush(rec)?;
         self.beams.flush(rec)?;
-        for k in 0..3 {
-            self.error[k].flush(rec)?;
-            self.error_plus[k].flush(rec)?;
-            self.error_minus[k].flush(rec)?;
+        for error in &mut self.error {
+            error.flush(rec)?;
         }
         self.cross_track.flush(rec)?;
-        for a in 0..2 {
-            self.slip_ratio[a].flush(rec)?;
-            self.slip_angle_deg[a].flush(rec)?;
-            self.mu[a].flush(rec)?;
-        }
+        self.slip_ratio.flush(rec)?;
+        self.slip_angle_deg.flush(rec)?;
+        self.mu.flush(rec)?;
         for (_, series, _) in &mut self.faults {
             series.flush(rec)?;
         }
@@ -352,17 +333,6 @@ pub fn heading_arrow(pose: Pose, length_m: f64) -> Arrow {
         origin: point(pose.x, pose.y),
         vector: point(length_m * pose.heading.cos(), length_m * pose.heading.sin()),
     }
-}
-
-/// Names and colours a plot series (static, once).
-pub fn style(rec: &RecordingStream, path: &str, name: &str, rgb: [u8; 3]) -> anyhow::Result<()> {
-    rec.log_static(
-        path,
-        &SeriesLines::new()
-            .with_names([name])
-            .with_colors([Color::from_rgb(rgb[0], rgb[1], rgb[2])]),
-    )?;
-    Ok(())
 }
 
 /// The static world: landmarks with labels, walls, friction patches coloured by μ.

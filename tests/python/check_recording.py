@@ -12,7 +12,8 @@ Reads the file with the Python package rerun-sdk==0.36.3 (`rerun rrd verify` and
      store with the same application id exists.
   3. The recording has the timelines `tick` (int64) and `sim_time` (duration), and no
      `log_time` (the wall-clock timeline would make recordings of one seed differ).
-  4. The error series (x, y, heading; one scalar per control tick) cover the whole run
+  4. The error series (x, y, heading; one row per control tick of three scalars: the error,
+     +3 sigma, -3 sigma) cover the whole run
      (more than 90 % of sim_time_s * 50 Hz rows, first and last sim_time at the run's ends)
      and their RMSE equals summary["estimator"]["rmse_*"] to 1e-9 relative.
   5. At every tick of the error series, estimate - truth of the logged positions (Points2D,
@@ -46,9 +47,11 @@ IN_PROCESS_RECORDING_PREFIX = "bikeloop-"
 TICK = "tick"  # int64 sequence timeline
 SIM_TIME = "sim_time"  # duration timeline
 FORBIDDEN_TIMELINE = "log_time"
-ERROR_X = "/plots/error/x/value"
-ERROR_Y = "/plots/error/y/value"
-ERROR_HEADING = "/plots/error/heading/value"
+# Each error entity has three series per row: the error, +3 sigma, -3 sigma.
+ERROR_X = "/plots/error/x"
+ERROR_Y = "/plots/error/y"
+ERROR_HEADING = "/plots/error/heading"
+ERROR_SERIES = 3
 TRUTH_POSITION = "/world/robot/truth/position"
 ESTIMATE_POSITION = "/world/robot/estimate/position"
 LANDMARKS = "/world/landmarks"
@@ -228,7 +231,7 @@ def check_rmse(store, summary: dict):
     estimator = summary.get("estimator", {})
     series = {}
     for axis, entity in (("x", ERROR_X), ("y", ERROR_Y), ("heading", ERROR_HEADING)):
-        series[axis] = read_scalars(store, entity)
+        series[axis] = read_scalars(store, entity, ERROR_SERIES)
     ticks = series["x"]["ticks"]
     for axis in ("y", "heading"):
         if series[axis]["ticks"] != ticks:
@@ -274,8 +277,9 @@ def entity_of(axis: str) -> str:
     return {"x": ERROR_X, "y": ERROR_Y, "heading": ERROR_HEADING}[axis]
 
 
-def read_scalars(store, entity: str) -> dict:
-    """One scalar per row of `entity`, sorted by tick; fails on missing or multi-value rows."""
+def read_scalars(store, entity: str, series: int = 1) -> dict:
+    """The first series of `entity` (rows of `series` scalars each), sorted by tick; fails on
+    missing rows or rows of another width."""
     column = f"{entity}:{SCALARS}"
     table = read_table(store, entity, column)
     ticks, sim_time_s, values = [], [], []
@@ -283,8 +287,8 @@ def read_scalars(store, entity: str) -> dict:
         cell = row[column]
         if cell is None:
             continue
-        if len(cell) != 1:
-            raise CheckFailed(f"{entity} has {len(cell)} scalars at tick {row[TICK]}, expected 1")
+        if len(cell) != series:
+            raise CheckFailed(f"{entity} has {len(cell)} scalars at tick {row[TICK]}, expected {series}")
         if row[SIM_TIME] is None:
             raise CheckFailed(f"{entity} has a row without {SIM_TIME} at tick {row[TICK]}")
         ticks.append(row[TICK])

@@ -101,27 +101,31 @@ run_and_check in-process -- --in-process
 run_and_check multi-process --multi-process -- --run-id "$RUN_ID"
 
 # A node killed by a fault: the run fails with exit 3, and the recording it leaves (the
-# killed node's part is cut short) still verifies and holds the run up to the kill.
+# killed node's part has no footer) still verifies and holds the run up to the kill: the
+# killed estimator's data (it writes out its buffers before the kill; its first regular
+# flush would come at 20 s) and the sim's truth (told to stop, it flushes too).
+KILL_S=15
 KILLED="$TMP/killed"
 rc=0
 timeout --kill-after=5 "$RUN_DEADLINE" "$BIN" run --out "$KILLED" --run-id "$RUN_ID-k" \
-    --fault kill@20:node=estimator >"$TMP/killed.log" 2>&1 || rc=$?
+    --fault "kill@$KILL_S:node=estimator" >"$TMP/killed.log" 2>&1 || rc=$?
 [ "$rc" -eq 3 ] || { cat "$TMP/killed.log" >&2; fail "a killed estimator must end the run with exit 3 (got $rc)"; }
 [ -f "$KILLED/recording.rrd" ] || fail "the killed run left no recording.rrd"
 "$ROOT/.venv/bin/rerun" rrd verify "$KILLED/recording.rrd" >"$TMP/killed.verify" 2>&1 \
     || { cat "$TMP/killed.verify" >&2; fail "rerun rrd verify fails on the killed run's recording"; }
-last_s="$("$PYTHON" - "$KILLED/recording.rrd" <<'LAST'
+last="$("$PYTHON" - "$KILLED/recording.rrd" <<'LAST'
 import sys
 from rerun.experimental import RrdReader
 store = RrdReader(sys.argv[1]).stream().collect()
-t = store.reader(index="sim_time", contents=["/world/robot/truth/position"]).to_arrow_table()
-times = t.column("sim_time").cast("int64").to_pylist()
-print(max(times) / 1e9 if times else -1)
+for entity in ("/world/robot/truth/position", "/world/robot/estimate/position"):
+    t = store.reader(index="sim_time", contents=[entity]).to_arrow_table()
+    times = t.column("sim_time").cast("int64").to_pylist()
+    print(max(times) / 1e9 if times else -1, end=" ")
 LAST
 )"
-# The sim flushes every 5 s of sim time, and it ran on until the launcher stopped it.
-"$PYTHON" -c "import sys; t = float('$last_s'); sys.exit(0 if 14.0 <= t <= 21.0 else 1)" \
-    || fail "the killed run's recording should reach the kill at 20 s (last truth at $last_s s)"
-echo "test_recording: killed: exit 3, rrd verify ok, truth recorded up to $last_s s"
+read -r truth_s estimate_s <<<"$last"
+"$PYTHON" -c "import sys; t, e, k = $truth_s, $estimate_s, $KILL_S; sys.exit(0 if k - 0.5 <= t <= k + 1.0 and k - 0.5 <= e <= k + 0.1 else 1)" \
+    || fail "the killed run's recording should reach the kill at $KILL_S s (last truth at $truth_s s, last estimate at $estimate_s s)"
+echo "test_recording: killed: exit 3, rrd verify ok, truth recorded up to $truth_s s, the killed estimator up to $estimate_s s"
 
 echo "test_recording: ok (recording checks: 3 runs)"
