@@ -98,8 +98,10 @@ impl Topic {
     ///   **safe overflow on**: the publisher never blocks, whatever a subscriber does (a
     ///   dead or stuck node cannot hang the sim, unlike `RetryUntilDelivered`), and a slow
     ///   reader in real-time mode gets the newest data. Lockstep has at most one sample
-    ///   per topic in flight, so nothing is overwritten; if something ever is, the
-    ///   subscriber sees a `seq` gap and counts it in `dropped`.
+    ///   per topic in flight between the nodes of its loop, so nothing is overwritten
+    ///   there; a reader outside the loop (the planner, sampling the estimates) can fall
+    ///   behind on a loaded machine. Every overwritten sample is a `seq` gap that the
+    ///   subscriber counts in `dropped`.
     /// - Path: history 1 (latched), so a late subscriber gets the current plan as soon as
     ///   the planner next sends or calls `update_connections`.
     /// - RunControl: a queue of 64 (ready/stop/heartbeat of all nodes), up to 8 publishers.

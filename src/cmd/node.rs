@@ -809,6 +809,26 @@ fn run_estimator(
     })
 }
 
+/// Where the estimate a re-plan request names is.
+#[derive(Debug, PartialEq)]
+enum Lookup {
+    /// In the planner's history.
+    Found(bus::PoseEstimate),
+    /// Not there, but newer ones are: it was dropped.
+    Missed,
+    /// Not arrived yet.
+    NotYet,
+}
+
+/// Finds the estimate of `tick` among the `recent` ones (oldest first).
+fn find_estimate(recent: &std::collections::VecDeque<bus::PoseEstimate>, tick: u64) -> Lookup {
+    match recent.iter().rev().find(|e| e.stamp.tick == tick) {
+        Some(estimate) => Lookup::Found(*estimate),
+        None if recent.back().is_some_and(|e| e.stamp.tick > tick) => Lookup::Missed,
+        None => Lookup::NotYet,
+    }
+}
+
 fn run_planner(
     shell: &mut Shell,
     scenario: &Scenario,
@@ -862,9 +882,18 @@ fn run_planner(
                 Ok(ControlKind::Stop) => break 'serve,
                 Ok(ControlKind::ReplanRequest) => {
                     let tick = message.value;
-                    let estimate = match recent.iter().rev().find(|e| e.stamp.tick == tick) {
-                        Some(estimate) => *estimate,
-                        None => match shell.wait_for(
+                    let estimate = match find_estimate(&recent, tick) {
+                        Lookup::Found(estimate) => estimate,
+                        // Dropped while this process was not scheduled (a delayed estimate
+                        // under a bus fault, on a loaded machine): waiting would stall the
+                        // run, so say so instead.
+                        Lookup::Missed => bail!(
+                            "cannot re-plan from the estimate of tick {tick}: the planner \
+                             missed it ({} estimates dropped so far; the machine is too \
+                             loaded for this run)",
+                            estimate_in.counters().dropped
+                        ),
+                        Lookup::NotYet => match shell.wait_for(
                             &mut estimate_in,
                             "pose estimate to re-plan from",
                             |e| e.stamp.tick == tick,
@@ -1006,4 +1035,32 @@ fn run_controller(
         fault_effects: estimate_link.effects(),
         ..NodeReport::default()
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn estimates(ticks: &[u64]) -> std::collections::VecDeque<bus::PoseEstimate> {
+        ticks
+            .iter()
+            .map(|&tick| {
+                let mut e = bus::PoseEstimate::zeroed();
+                e.stamp = bus::Stamp::new(tick, tick as f64 * 0.02);
+                e
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_replan_estimate_dropped_before_newer_ones_is_missed_not_awaited() {
+        // Regression: the planner waited forever for an estimate its subscriber had dropped
+        // (a delayed estimate under a bus fault, with the planner starved of CPU).
+        let recent = estimates(&[100, 104, 108, 112]);
+        assert!(matches!(find_estimate(&recent, 104), Lookup::Found(e) if e.stamp.tick == 104));
+        assert_eq!(find_estimate(&recent, 96), Lookup::Missed);
+        assert_eq!(find_estimate(&recent, 106), Lookup::Missed);
+        assert_eq!(find_estimate(&recent, 116), Lookup::NotYet);
+        assert_eq!(find_estimate(&estimates(&[]), 4), Lookup::NotYet);
+    }
 }

@@ -159,8 +159,14 @@ fn multi_process_seed_mission_completes_with_the_in_process_trajectory_hash() {
         );
         assert!(node["pid"].as_u64().is_some());
         for (port, counters) in node["topics"].as_object().expect("topics") {
-            assert_eq!(counters["dropped"], 0, "{} {port}", node["name"]);
             assert_eq!(counters["rejected"], 0, "{} {port}", node["name"]);
+            // The planner is outside the lockstep loop: it samples the estimates (its clock
+            // for process faults), and on a loaded machine it may fall 16 behind and skip
+            // some, counted as dropped. Every port of the loop itself is lossless.
+            if node["name"] == "planner" && port == "pose_estimate (in)" {
+                continue;
+            }
+            assert_eq!(counters["dropped"], 0, "{} {port}", node["name"]);
         }
     }
     // Lockstep is lossless: every command the controller sent reached the sim and the launcher.
