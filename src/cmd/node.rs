@@ -84,11 +84,12 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<ExitCode> {
 /// Estimates the planner keeps to re-plan from: 10 s at 100 Hz.
 const RECENT_ESTIMATES: usize = 1000;
 
-/// Carries out a process fault on this very process: `kill` dies at once by SIGKILL
-/// (no flush, no report: as a crash would), `hang` stops answering for good (no messages,
-/// no heartbeats; in lockstep the whole run waits, and the launcher's watchdog ends it).
-/// `flush_recording` first writes out what the node's recorder holds: a kill fault stands
-/// for a crash of the node, but the recording should still show the node up to its end.
+/// Carries out a process fault on this very process: `kill` dies by SIGKILL (no report:
+/// as a crash would), `hang` stops answering for good (no messages, no heartbeats; in
+/// lockstep the whole run waits, and the launcher's watchdog ends it). Both first call
+/// `flush_recording` to write out what the node's recorder holds: the fault stands for a
+/// crash or a stuck node, but the recording should still show the node up to its end (a
+/// real crash loses what the recorder buffered, up to 20 s).
 fn carry_out(
     fault: Option<ProcessFault>,
     node: &str,
@@ -107,6 +108,9 @@ fn carry_out(
             }
         }
         Some(ProcessFault::Hang) => {
+            if let Err(err) = flush_recording() {
+                eprintln!("{node}: cannot write out the recording before the hang: {err:#}");
+            }
             eprintln!("{node}: fault injected: hang (no more messages or heartbeats)");
             loop {
                 std::thread::sleep(Duration::from_secs(1));

@@ -55,8 +55,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
                 &in_process_id(&scenario),
             )?;
             let outcome = run_in_process_observed(&scenario, &mut recorder);
-            recorder.close()?;
-            outcome
+            // The run's own error first: a recorder error ends the run too, and closing
+            // then reports it again.
+            let closed = recorder.close();
+            outcome.and_then(|outcome| closed.map(|()| outcome))
         };
         (outcome.with_context(|| format!("running {source}"))?, None)
     } else {

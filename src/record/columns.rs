@@ -9,6 +9,7 @@
 //! with one scalar per series in each row: what a recording costs goes mostly by its
 //! number of chunks, that is entities times flushes, not by its number of values.
 
+use anyhow::Context;
 use rerun::{
     Arrows2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines, TimeColumn,
 };
@@ -61,7 +62,8 @@ pub fn series<S: AsRef<str>>(
                     .iter()
                     .map(|(_, [r, g, b])| Color::from_rgb(*r, *g, *b)),
             ),
-    )?;
+    )
+    .with_context(|| format!("cannot record the style of {path}"))?;
     Ok(())
 }
 
@@ -159,6 +161,7 @@ impl<V: RowValue> Column<V> {
             TimeColumn::new_duration_secs(SIM_TIME, std::mem::take(&mut self.times_s)),
         ];
         V::send(rec, &self.path, index, std::mem::take(&mut self.rows))
+            .with_context(|| format!("cannot record {}", self.path))
     }
 }
 

@@ -25,6 +25,8 @@ pub struct Worker<R: Send + 'static> {
     batches: Option<SyncSender<Vec<Job<R>>>>,
     pending: Vec<Job<R>>,
     thread: Option<JoinHandle<anyhow::Result<R>>>,
+    /// Why the thread stopped, once a call has seen it: every later call says the same.
+    failed: Option<String>,
 }
 
 impl<R: Send + 'static> Worker<R> {
@@ -46,6 +48,7 @@ impl<R: Send + 'static> Worker<R> {
             batches: Some(batches),
             pending: Vec::with_capacity(BATCH_JOBS),
             thread: Some(thread),
+            failed: None,
         })
     }
 
@@ -54,6 +57,9 @@ impl<R: Send + 'static> Worker<R> {
         &mut self,
         job: impl FnOnce(&mut R) -> anyhow::Result<()> + Send + 'static,
     ) -> anyhow::Result<()> {
+        if let Some(why) = &self.failed {
+            anyhow::bail!("{why}");
+        }
         self.pending.push(Box::new(job));
         if self.pending.len() < BATCH_JOBS {
             return Ok(());
@@ -63,6 +69,9 @@ impl<R: Send + 'static> Worker<R> {
 
     /// Waits for every job submitted and gives the recorder back.
     pub fn finish(mut self) -> anyhow::Result<R> {
+        if let Some(why) = &self.failed {
+            anyhow::bail!("{why}");
+        }
         self.hand_over()?;
         self.batches = None;
         self.join()
@@ -78,12 +87,14 @@ impl<R: Send + 'static> Worker<R> {
         if sent {
             return Ok(());
         }
-        // The thread has stopped: it failed (or panicked). Report why.
+        // The thread has stopped: it failed (or panicked). Report why, now and later.
         self.batches = None;
-        match self.join() {
-            Ok(_) => anyhow::bail!("the recorder stopped (internal)"),
-            Err(err) => Err(err),
-        }
+        let err = match self.join() {
+            Ok(_) => anyhow::anyhow!("the recorder stopped (internal)"),
+            Err(err) => err,
+        };
+        self.failed = Some(format!("{err:#}"));
+        Err(err)
     }
 
     fn join(&mut self) -> anyhow::Result<R> {
@@ -93,14 +104,22 @@ impl<R: Send + 'static> Worker<R> {
             .context("the recorder has already stopped (internal)")?;
         match thread.join() {
             Ok(result) => result,
-            Err(_) => anyhow::bail!("the recorder thread panicked (internal)"),
+            Err(payload) => {
+                let what = payload
+                    .downcast_ref::<&str>()
+                    .map(|s| (*s).to_owned())
+                    .or_else(|| payload.downcast_ref::<String>().cloned())
+                    .unwrap_or_default();
+                anyhow::bail!("the recorder thread panicked (internal): {what}")
+            }
         }
     }
 }
 
 impl<R: Send + 'static> Drop for Worker<R> {
-    /// Dropped without `finish` (an error elsewhere): still let the queued jobs run, so that
-    /// what was recorded reaches the file.
+    /// Dropped without `finish` (an error elsewhere): the queued jobs still run, but what
+    /// they leave in the recorder's own buffers is lost with it (call `finish` and close
+    /// the recorder to keep it).
     fn drop(&mut self) {
         if !self.pending.is_empty() {
             let _ = self.hand_over();
@@ -148,6 +167,11 @@ mod tests {
             }
         }
         assert_eq!(reported.as_deref(), Some("disk full at tick 7"));
+        // Regression: finish used to answer "already stopped (internal)" here, hiding why.
+        assert_eq!(
+            worker.finish().unwrap_err().to_string(),
+            "disk full at tick 7"
+        );
 
         let mut worker = Worker::spawn("test", 0_u32).unwrap();
         worker.submit(|_| anyhow::bail!("bad row")).unwrap();

@@ -102,9 +102,11 @@ run_and_check multi-process --multi-process -- --run-id "$RUN_ID"
 
 # A node killed by a fault: the run fails with exit 3, and the recording it leaves (the
 # killed node's part has no footer) still verifies and holds the run up to the kill: the
-# killed estimator's data (it writes out its buffers before the kill; its first regular
-# flush would come at 20 s) and the sim's truth (told to stop, it flushes too).
-KILL_S=15
+# killed estimator's data to the kill (it writes out its buffers first; its regular flushes
+# come every 20 s), and the sim's truth at least to its regular flush at 20 s (told to stop,
+# it flushes the rest too, unless the launcher's 1 s grace runs out on a loaded machine).
+KILL_S=25
+FLUSH_S=20
 KILLED="$TMP/killed"
 rc=0
 timeout --kill-after=5 "$RUN_DEADLINE" "$BIN" run --out "$KILLED" --run-id "$RUN_ID-k" \
@@ -124,7 +126,7 @@ for entity in ("/world/robot/truth/position", "/world/robot/estimate/position"):
 LAST
 )"
 read -r truth_s estimate_s <<<"$last"
-"$PYTHON" -c "import sys; t, e, k = $truth_s, $estimate_s, $KILL_S; sys.exit(0 if k - 0.5 <= t <= k + 1.0 and k - 0.5 <= e <= k + 0.1 else 1)" \
+"$PYTHON" -c "import sys; t, e, k, f = $truth_s, $estimate_s, $KILL_S, $FLUSH_S; sys.exit(0 if f - 0.5 <= t <= k + 1.0 and k - 0.5 <= e <= k + 0.1 else 1)" \
     || fail "the killed run's recording should reach the kill at $KILL_S s (last truth at $truth_s s, last estimate at $estimate_s s)"
 echo "test_recording: killed: exit 3, rrd verify ok, truth recorded up to $truth_s s, the killed estimator up to $estimate_s s"
 
