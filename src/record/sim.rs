@@ -71,17 +71,17 @@ impl SimRecorder {
             "plots/cross_track/truth",
             &[("true cross-track [m]", [40, 160, 40])],
         )?;
-        for (plot, what) in [
-            ("slip_ratio", "slip ratio"),
-            ("slip_angle", "slip angle [deg]"),
-            ("mu", "μ"),
+        for (plot, what, unit) in [
+            ("slip_ratio", "slip ratio", ""),
+            ("slip_angle", "slip angle", " [deg]"),
+            ("mu", "μ", ""),
         ] {
             series(
                 &rec,
                 &format!("plots/tyres/{plot}"),
                 &[
-                    (format!("{what} front"), [60, 120, 220]),
-                    (format!("{what} rear"), [230, 140, 30]),
+                    (format!("{what} front{unit}"), [60, 120, 220]),
+                    (format!("{what} rear{unit}"), [230, 140, 30]),
                 ],
             )?;
         }
