@@ -42,6 +42,9 @@ pub struct TickView<'a> {
     pub steering: &'a Steering,
     /// What the scorer made of it.
     pub score: &'a TickScore,
+    /// The controller brakes because its newest estimate is too old
+    /// (`controller.stale_estimate_s`).
+    pub braking: bool,
 }
 
 /// Watches a mission run in process. Errors end the run.
@@ -129,6 +132,7 @@ pub fn run_in_process_observed(
             commanded: &commanded,
             steering: &steering,
             score: &score,
+            braking: controller.is_braking(),
         })?;
         if let Some(end) = sim.act(&frame, &steering) {
             break (end, frame.truth.pose);

@@ -1023,7 +1023,7 @@ fn run_controller(
         }
         command_out.send(convert::steering_to_message(&steering, time_s))?;
         if let Some(recorder) = &mut recorder {
-            recorder.tick(tick, time_s, &steering)?;
+            recorder.tick(tick, time_s, &steering, controller.is_braking())?;
         }
     }
     if let Some(recorder) = recorder {

@@ -1,6 +1,7 @@
 //! The controller's part of the recording: the carrot (or virtual target), the commanded
 //! v and ω, the lateral acceleration v·ω against the configured limit, the cross-track
-//! error of the estimate, and re-plans in its text log.
+//! error of the estimate, and in its text log re-plans and the stretches it brakes for want
+//! of a fresh estimate (the estimate timed out: `controller.stale_estimate_s`).
 
 use rerun::{Color, Points2D, RecordingStream, TextLogLevel};
 
@@ -13,8 +14,10 @@ use bikeloop::scenario::Scenario;
 pub struct ControllerRecorder {
     rec: RecordingStream,
     limit_mps2: f64,
+    stale_estimate_s: f64,
     flush: FlushClock,
     finished: bool,
+    braking: bool,
     carrot: Column<Point>,
     /// v, ω.
     command: Column<[f64; 2]>,
@@ -55,8 +58,10 @@ impl ControllerRecorder {
         Ok(Self {
             rec,
             limit_mps2: scenario.controller.max_lateral_accel,
+            stale_estimate_s: scenario.controller.stale_estimate_s,
             flush: FlushClock::default(),
             finished: false,
+            braking: false,
             carrot: Column::new("world/controller/carrot"),
             command: Column::new("plots/command"),
             lateral: Column::new("plots/lateral_accel"),
@@ -64,8 +69,33 @@ impl ControllerRecorder {
         })
     }
 
-    /// One control tick: the command the controller gave at `tick` (`time_s`).
-    pub fn tick(&mut self, tick: u64, t: f64, steering: &Steering) -> anyhow::Result<()> {
+    /// One control tick: the command the controller gave at `tick` (`time_s`), and whether
+    /// it brakes for want of a fresh estimate.
+    pub fn tick(
+        &mut self,
+        tick: u64,
+        t: f64,
+        steering: &Steering,
+        braking: bool,
+    ) -> anyhow::Result<()> {
+        if braking != self.braking {
+            self.braking = braking;
+            let (level, message) = if braking {
+                (
+                    TextLogLevel::WARN,
+                    format!(
+                        "controller: no estimate newer than {} s, braking to a stop",
+                        self.stale_estimate_s
+                    ),
+                )
+            } else {
+                (
+                    TextLogLevel::INFO,
+                    "controller: a fresh estimate again, moving on".to_owned(),
+                )
+            };
+            text(&self.rec, "controller", tick, t, level, message)?;
+        }
         if self.flush.count() == 0 {
             text(
                 &self.rec,

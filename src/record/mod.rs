@@ -235,11 +235,13 @@ impl bikeloop::mission::MissionObserver for MissionRecorder {
     fn tick(&mut self, view: &bikeloop::mission::TickView<'_>) -> anyhow::Result<()> {
         let frame = view.frame.clone();
         let (estimate, score, commanded) = (*view.estimate, *view.score, *view.commanded);
-        let corrections = view.corrections.map(<[_]>::to_vec);
+        let (corrections, braking) = (view.corrections.map(<[_]>::to_vec), view.braking);
         self.roles.submit(move |roles| {
             roles.sim.tick(&frame, &estimate, &score)?;
             roles.estimator.tick(&estimate, corrections.as_deref())?;
-            roles.controller.tick(frame.tick, frame.time_s, &commanded)
+            roles
+                .controller
+                .tick(frame.tick, frame.time_s, &commanded, braking)
         })
     }
 

@@ -100,6 +100,24 @@ run_and_check() {
 run_and_check in-process -- --in-process
 run_and_check multi-process --multi-process -- --run-id "$RUN_ID"
 
+# A fault that starves the controller of estimates (each delayed by 40 control ticks for
+# 4 s): the recording passes the same checks, and the controller's log has the stretch it
+# braked for want of a fresh estimate, start and end.
+run_and_check stale-estimate -- --in-process --fault "delay@20..24:topic=estimate,ticks=40"
+braking="$("$PYTHON" - "$TMP/stale-estimate/recording.rrd" <<'BRAKING'
+import sys
+from rerun.experimental import RrdReader
+store = RrdReader(sys.argv[1]).stream().collect()
+table = store.reader(index="sim_time", contents=["/log/controller"]).to_arrow_table()
+lines = [c[0] for c in table.column("/log/controller:TextLog:text").to_pylist() if c]
+print(sum("braking to a stop" in l for l in lines), sum("moving on" in l for l in lines))
+BRAKING
+)"
+read -r braked resumed <<<"$braking"
+[ "$braked" -ge 1 ] && [ "$resumed" -ge 1 ] \
+    || fail "the stale-estimate run's /log/controller should say when it braked and resumed (braked $braked, resumed $resumed)"
+echo "test_recording: stale-estimate: /log/controller says it braked $braked time(s) and resumed $resumed"
+
 # A node killed by a fault: the run fails with exit 3, and the recording it leaves (the
 # killed node's part has no footer) still verifies and holds the run up to the kill: the
 # killed estimator's data to the kill (it writes out its buffers first; its regular flushes
@@ -130,4 +148,4 @@ read -r truth_s estimate_s <<<"$last"
     || fail "the killed run's recording should reach the kill at $KILL_S s (last truth at $truth_s s, last estimate at $estimate_s s)"
 echo "test_recording: killed: exit 3, rrd verify ok, truth recorded up to $truth_s s, the killed estimator up to $estimate_s s"
 
-echo "test_recording: ok (recording checks: 3 runs)"
+echo "test_recording: ok (recording checks: 4 runs)"
