@@ -1,6 +1,7 @@
 //! A recorder on its own thread: the control loop hands each tick's data over and goes on,
 //! and the thread does the recording work (buffering columns, building shapes, calling the
-//! SDK). On two cores this keeps the cost of recording off the loop's wall time; the data
+//! SDK). On two cores this keeps most of the cost of recording off the loop's wall time
+//! (not all: on this project's VM work on one core slows the other by about 10%). The data
 //! recorded is the same, since every row carries its sim time, not the time it was sent.
 //!
 //! Jobs run in the order they were submitted. They are handed over in batches (waking a
