@@ -160,8 +160,8 @@ impl ControllerRecorder {
         self.flush_columns()
     }
 
-    /// Sends what is buffered and waits until the file has it: before a `kill` fault, so
-    /// that the recording keeps the node's data up to its end.
+    /// Sends what is buffered and waits until the file has it: before a `kill` or `hang`
+    /// fault, so that the recording keeps the node's data up to its end.
     pub fn flush_now(&mut self) -> anyhow::Result<()> {
         self.flush_columns()?;
         super::flush_blocking(&self.rec)

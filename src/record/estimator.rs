@@ -194,8 +194,8 @@ impl EstimatorRecorder {
         self.flush_columns()
     }
 
-    /// Sends what is buffered and waits until the file has it: before a `kill` fault, so
-    /// that the recording keeps the node's data up to its end.
+    /// Sends what is buffered and waits until the file has it: before a `kill` or `hang`
+    /// fault, so that the recording keeps the node's data up to its end.
     pub fn flush_now(&mut self) -> anyhow::Result<()> {
         self.flush_columns()?;
         super::flush_blocking(&self.rec)
