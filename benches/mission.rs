@@ -4,9 +4,9 @@
 //!
 //! `cargo bench --bench mission`
 
-use bikeloop::mission::run_in_process;
-use bikeloop::scenario::Scenario;
 use criterion::{Criterion, criterion_group, criterion_main};
+use runtime::mission::run_in_process;
+use runtime::scenario::Scenario;
 
 fn seed_mission(c: &mut Criterion) {
     let scenario = Scenario::seed().expect("the built-in seed scenario parses");

@@ -90,7 +90,10 @@ pub struct RunArgs {
     /// Do not spawn this node; wait for one you start yourself with `bikeloop node ...`
     /// (your own estimator or controller). Repeatable.
     #[arg(long, value_enum, value_name = "NODE")]
-    pub external: Vec<NodeKind>,
+    pub external: Vec<RoleArg>,
+    /// How long every node (an external one included) has to join and say Ready [s].
+    #[arg(long = "startup-timeout", value_name = "SECONDS", default_value_t = shell::protocol::STARTUP_TIMEOUT.as_secs_f64())]
+    pub startup_timeout_s: f64,
     /// Output folder for summary.json. Default: runs/<scenario name>/.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -111,25 +114,38 @@ pub struct RunArgs {
     pub format: Format,
 }
 
-/// The nodes of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum NodeKind {
-    /// The physics world: owns time, publishes odometry, scans and truth.
-    Sim,
-    /// The EKF: odometry + scans in, pose estimates out.
-    Estimator,
-    /// The Dubins planner: publishes the mission path (latched).
-    Planner,
-    /// The path follower: pose estimates in, commands out.
-    Controller,
+/// A node of a run on the command line: `sim`, `estimator`, `planner` or `controller`
+/// (the roles are `faults::Node`; this only adds their help texts).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RoleArg(pub faults::Node);
+
+impl ValueEnum for RoleArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[
+            RoleArg(faults::Node::Sim),
+            RoleArg(faults::Node::Estimator),
+            RoleArg(faults::Node::Planner),
+            RoleArg(faults::Node::Controller),
+        ]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let help = match self.0 {
+            faults::Node::Sim => "The physics world: owns time, publishes odometry and scans",
+            faults::Node::Estimator => "The EKF: odometry + scans in, pose estimates out",
+            faults::Node::Planner => "The Dubins planner: the mission path (latched), re-plans",
+            faults::Node::Controller => "The path follower: pose estimates in, commands out",
+        };
+        Some(clap::builder::PossibleValue::new(self.0.name()).help(help))
+    }
 }
 
 /// `bikeloop node`.
 #[derive(Debug, Args)]
 pub struct NodeArgs {
     /// Which node to run.
-    #[arg(value_enum)]
-    pub kind: NodeKind,
+    #[arg(value_enum, value_name = "NODE")]
+    pub role: RoleArg,
     /// The run to join (the launcher prints it; letters, digits and '-').
     #[arg(long)]
     pub run_id: String,

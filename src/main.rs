@@ -8,7 +8,6 @@ mod cmd;
 mod exit;
 mod launch;
 mod output;
-mod record;
 
 use std::process::ExitCode;
 
@@ -16,6 +15,7 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
+    init_logging();
     match run(cli) {
         Ok(code) => code,
         Err(err) => {
@@ -23,6 +23,21 @@ fn main() -> ExitCode {
             exit::classify(&err)
         }
     }
+}
+
+/// Diagnostics go through `tracing` to stderr: warnings by default, `RUST_LOG=info` for the
+/// lifecycle (start, re-plans, stop), `RUST_LOG=trace` for every tick. What the user asked
+/// for (summaries, tables) goes to stdout; errors and warnings about their input are plain
+/// `error:`/`warning:` lines.
+fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .without_time()
+        .try_init();
 }
 
 fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {

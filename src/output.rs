@@ -1,6 +1,7 @@
 //! Writing results to stdout and files without panicking: `print!` panics when stdout is
 //! closed or full; these helpers return errors instead, and treat a closed pipe
-//! (`bikeloop plan | head`) as the reader's choice, not a failure.
+//! (`bikeloop plan | head`) as the reader's choice, not a failure. Also the run's sensor
+//! log files, which both run modes write.
 
 use std::io::Write;
 
@@ -18,4 +19,24 @@ pub fn print_stdout(text: &str) -> anyhow::Result<()> {
         Err(err) if err.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         Err(err) => Err(Internal(format!("cannot write to stdout: {err}")).into()),
     }
+}
+
+/// Writes the run's sensor log as `log.mat` and `log.csv` into `out_dir`.
+pub fn write_logs(
+    out_dir: &std::path::Path,
+    outcome: &runtime::scoring::MissionOutcome,
+) -> anyhow::Result<()> {
+    let log_path = out_dir.join("log.mat");
+    let log_file = std::fs::File::create(&log_path)
+        .map_err(|err| Internal(format!("cannot create {}: {err}", log_path.display())))?;
+    estimator::write_mat5(std::io::BufWriter::new(log_file), &outcome.log)
+        .map_err(|err| Internal(format!("cannot write {}: {err}", log_path.display())))?;
+    let log_dataset = estimator::Dataset::from_variables(&outcome.log, "log")
+        .map_err(|err| Internal(format!("the run log is not a valid dataset: {err}")))?;
+    let csv_path = out_dir.join("log.csv");
+    let csv_file = std::fs::File::create(&csv_path)
+        .map_err(|err| Internal(format!("cannot create {}: {err}", csv_path.display())))?;
+    estimator::write_dataset_csv(csv_file, &log_dataset)
+        .map_err(|err| Internal(format!("cannot write {}: {err}", csv_path.display())))?;
+    Ok(())
 }

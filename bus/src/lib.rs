@@ -187,9 +187,9 @@ mod transport;
 pub use cleanup::{CleanupReport, leftover_files, remove_run_resources};
 pub use error::BusError;
 pub use messages::{
-    Command, ControlKind, GroundTruth, InvalidMessage, LidarScan, MAX_BEAMS, MAX_OBSERVATIONS,
-    MAX_SEGMENTS, MAX_WAYPOINTS, Message, NodeId, Observation, Odometry, Path, PathSegment,
-    PoseEstimate, RunControl, SEGMENT_ARC, SEGMENT_LINE, Stamp, Validate,
+    Command, ControlKind, InvalidMessage, LidarScan, MAX_OBSERVATIONS, MAX_SEGMENTS, MAX_WAYPOINTS,
+    Message, NodeId, Observation, Odometry, Path, PathSegment, PoseEstimate, ReplanRequest,
+    RunControl, SEGMENT_ARC, SEGMENT_LINE, Stamp, Validate,
 };
 pub use topic::{MAX_RUN_ID_LEN, Qos, Topic, run_config, run_prefix};
 pub use transport::{Bus, Publisher, Rejection, Subscriber, TopicCounters, Wakeable, wait_any};

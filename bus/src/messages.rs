@@ -11,9 +11,8 @@
 //! the `/vN` suffix of the type's `type_name` (iceoryx2 matches types by that name, size
 //! and alignment only, never by fields).
 //!
-//! Numbers the cores consume are `f64`, so the multi-process run hands the cores the very
-//! same bits as the in-process run. `LidarScan::beams_m` is `f32` because it is recorded,
-//! never consumed.
+//! Numbers are `f64`, so the multi-process run hands the cores the very same bits as the
+//! in-process run.
 //!
 //! This file deliberately knows nothing of the transport (see `transport.rs`) nor of the
 //! core types (`sim`, `estimator`, `planner`, `controller`): converting between those and
@@ -28,8 +27,6 @@ use crate::topic::Topic;
 
 /// Capacity of [`LidarScan::observations`].
 pub const MAX_OBSERVATIONS: usize = 32;
-/// Capacity of [`LidarScan::beams_m`].
-pub const MAX_BEAMS: usize = 1024;
 /// Capacity of [`Path::segments`].
 pub const MAX_SEGMENTS: usize = 128;
 /// Capacity of [`Path::waypoint_s_m`].
@@ -50,8 +47,7 @@ pub trait Message: Debug + Copy + ZeroCopySend + Validate + 'static {
 ///
 /// Rules: every `f64` is finite; every count is within its array bound (only the first
 /// `count` entries of an array are checked, the rest is ignored); every enum code and
-/// 0/1 flag is known. `LidarScan::beams_m` may hold `+INFINITY` (no return) but no NaN
-/// and no negative value. `_pad` fields are ignored.
+/// 0/1 flag is known. `_pad` fields are ignored.
 pub trait Validate {
     /// `Ok(())` if the message may be handed to a core, otherwise the first violation.
     fn validate(&self) -> Result<(), InvalidMessage>;
@@ -94,16 +90,6 @@ pub enum InvalidMessage {
         value: i64,
         /// The allowed codes, for the error text.
         allowed: &'static str,
-    },
-    /// A recorded beam range is NaN or negative (`+INFINITY` means "no return" and is allowed).
-    #[error("{message}.{field} must be >= 0 or +inf (got {value})")]
-    BadBeam {
-        /// The message type.
-        message: &'static str,
-        /// The field path.
-        field: String,
-        /// The offending value.
-        value: f32,
     },
 }
 
@@ -169,27 +155,20 @@ pub struct Observation {
     pub bearing_rad: f64,
 }
 
-/// A lidar scan: the landmark observations the estimator uses, and the raw beams for recording.
+/// A lidar scan: the landmark observations the estimator uses. (The raw beams stay in the
+/// sim, which records them; v1 carried them, unused, at 4.9 KB a scan.)
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("bikeloop::LidarScan/v1")]
+#[type_name("bikeloop::LidarScan/v2")]
 pub struct LidarScan {
     /// Header.
     pub stamp: Stamp,
     /// Number of valid entries in `observations` (<= [`MAX_OBSERVATIONS`]).
     pub n_observations: u32,
-    /// Number of valid entries in `beams_m` (<= [`MAX_BEAMS`]).
-    pub n_beams: u32,
-    /// Angle of beam 0 [rad], robot frame.
-    pub angle_min_rad: f64,
-    /// Angle between consecutive beams [rad].
-    pub angle_increment_rad: f64,
-    /// Maximum range of the sensor [m].
-    pub max_range_m: f64,
-    /// Landmark observations; entries past `n_observations` are ignored.
+    /// Padding, write 0.
+    pub _pad: u32,
+    /// Landmark observations, in the sim's order; entries past `n_observations` are ignored.
     pub observations: [Observation; MAX_OBSERVATIONS],
-    /// Beam ranges [m] for recording only; `f32::INFINITY` = no return.
-    pub beams_m: [f32; MAX_BEAMS],
 }
 
 /// The estimator's pose estimate with its covariance and cumulative counters.
@@ -286,32 +265,25 @@ pub struct Command {
     pub finished: u32,
 }
 
-/// The sim's ground truth, for recording and metrics only: the estimator and controller
-/// must never subscribe to it.
+/// The controller asks the planner for a new path from a pose through the mission
+/// waypoints not reached yet. The planner answers with a [`Path`] whose `stamp.tick` is
+/// this request's and whose `version` is one more than the last.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("bikeloop::GroundTruth/v1")]
-pub struct GroundTruth {
-    /// Header.
+#[type_name("bikeloop::ReplanRequest/v1")]
+pub struct ReplanRequest {
+    /// Header; `tick` and `sim_time_s` are those of the estimate the re-plan starts from.
     pub stamp: Stamp,
-    /// True x [m], world frame.
+    /// Start of the new path: x [m], world frame.
     pub x_m: f64,
-    /// True y [m], world frame.
+    /// Start of the new path: y [m], world frame.
     pub y_m: f64,
-    /// True heading [rad], world frame.
+    /// Start heading [rad], world frame, counter-clockwise from the x axis.
     pub heading_rad: f64,
-    /// Velocity x [m/s], world frame.
-    pub vx_mps: f64,
-    /// Velocity y [m/s], world frame.
-    pub vy_mps: f64,
-    /// Yaw rate [rad/s].
-    pub yaw_rate_radps: f64,
-    /// Longitudinal slip ratio, front and rear wheel.
-    pub slip_ratio: [f64; 2],
-    /// Slip angle [rad], front and rear wheel.
-    pub slip_angle_rad: [f64; 2],
-    /// Friction coefficient under the front and rear wheel.
-    pub mu: [f64; 2],
+    /// Index (0-based) of the first mission waypoint the new path must pass.
+    pub next_waypoint: u32,
+    /// Padding, write 0.
+    pub _pad: u32,
 }
 
 /// What a [`RunControl`] message says.
@@ -326,10 +298,8 @@ pub enum ControlKind {
     Stop = 3,
     /// Liveness beat (`value` = a counter).
     Heartbeat = 4,
-    /// A node is done (`code` = its outcome).
+    /// The sim ended the run (`code` = the end reason, `value` = the trajectory hash).
     Finished = 5,
-    /// The controller asks the planner for a new path from the current estimate.
-    ReplanRequest = 6,
 }
 
 /// Which process a [`RunControl`] message comes from (or is about).
@@ -346,14 +316,12 @@ pub enum NodeId {
     Planner = 3,
     /// The controller.
     Controller = 4,
-    /// A user-started program (`--external`).
-    External = 5,
 }
 
-/// Run supervision: ready/start/stop handshakes, heartbeats, re-plan requests.
+/// Run supervision: ready/start/stop handshakes, heartbeats, the end of the run.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("bikeloop::RunControl/v1")]
+#[type_name("bikeloop::RunControl/v2")]
 pub struct RunControl {
     /// Header.
     pub stamp: Stamp,
@@ -371,13 +339,12 @@ pub struct RunControl {
 
 impl ControlKind {
     /// Every kind, in code order.
-    pub const ALL: [ControlKind; 6] = [
+    pub const ALL: [ControlKind; 5] = [
         ControlKind::Ready,
         ControlKind::Start,
         ControlKind::Stop,
         ControlKind::Heartbeat,
         ControlKind::Finished,
-        ControlKind::ReplanRequest,
     ];
 
     /// The wire code.
@@ -393,13 +360,12 @@ impl ControlKind {
 
 impl NodeId {
     /// Every node id, in code order.
-    pub const ALL: [NodeId; 6] = [
+    pub const ALL: [NodeId; 5] = [
         NodeId::Launcher,
         NodeId::Sim,
         NodeId::Estimator,
         NodeId::Planner,
         NodeId::Controller,
-        NodeId::External,
     ];
 
     /// The wire code.
@@ -420,7 +386,6 @@ impl NodeId {
             NodeId::Estimator => "estimator",
             NodeId::Planner => "planner",
             NodeId::Controller => "controller",
-            NodeId::External => "external",
         }
     }
 }
@@ -439,8 +404,8 @@ impl TryFrom<u32> for NodeId {
     }
 }
 
-const CONTROL_KINDS: &str = "1 Ready, 2 Start, 3 Stop, 4 Heartbeat, 5 Finished, 6 ReplanRequest";
-const NODE_IDS: &str = "0 Launcher, 1 Sim, 2 Estimator, 3 Planner, 4 Controller, 5 External";
+const CONTROL_KINDS: &str = "1 Ready, 2 Start, 3 Stop, 4 Heartbeat, 5 Finished";
+const NODE_IDS: &str = "0 Launcher, 1 Sim, 2 Estimator, 3 Planner, 4 Controller";
 
 fn unknown_code(field: &str, code: u32, allowed: &'static str) -> InvalidMessage {
     InvalidMessage::UnknownCode {
@@ -513,28 +478,19 @@ impl Observation {
 }
 
 impl LidarScan {
-    /// All fields zero (no observations, no beams).
+    /// All fields zero (no observations).
     pub const fn zeroed() -> Self {
         Self {
             stamp: Stamp::zeroed(),
             n_observations: 0,
-            n_beams: 0,
-            angle_min_rad: 0.0,
-            angle_increment_rad: 0.0,
-            max_range_m: 0.0,
+            _pad: 0,
             observations: [Observation::zeroed(); MAX_OBSERVATIONS],
-            beams_m: [0.0; MAX_BEAMS],
         }
     }
 
     /// The valid observations (`n_observations` clamped to the capacity).
     pub fn observations(&self) -> &[Observation] {
         &self.observations[..clamp_count(self.n_observations, MAX_OBSERVATIONS)]
-    }
-
-    /// The valid beams (`n_beams` clamped to the capacity).
-    pub fn beams(&self) -> &[f32] {
-        &self.beams_m[..clamp_count(self.n_beams, MAX_BEAMS)]
     }
 }
 
@@ -610,7 +566,7 @@ impl Command {
     }
 }
 
-impl GroundTruth {
+impl ReplanRequest {
     /// All fields zero.
     pub const fn zeroed() -> Self {
         Self {
@@ -618,12 +574,8 @@ impl GroundTruth {
             x_m: 0.0,
             y_m: 0.0,
             heading_rad: 0.0,
-            vx_mps: 0.0,
-            vy_mps: 0.0,
-            yaw_rate_radps: 0.0,
-            slip_ratio: [0.0; 2],
-            slip_angle_rad: [0.0; 2],
-            mu: [0.0; 2],
+            next_waypoint: 0,
+            _pad: 0,
         }
     }
 }
@@ -653,23 +605,9 @@ impl Validate for LidarScan {
         let c = Check("LidarScan");
         c.stamp(&self.stamp)?;
         c.count("n_observations", self.n_observations, MAX_OBSERVATIONS)?;
-        c.count("n_beams", self.n_beams, MAX_BEAMS)?;
-        c.finite("angle_min_rad", self.angle_min_rad)?;
-        c.finite("angle_increment_rad", self.angle_increment_rad)?;
-        c.finite("max_range_m", self.max_range_m)?;
         for (i, o) in self.observations().iter().enumerate() {
             c.finite_with(|| format!("observations[{i}].range_m"), o.range_m)?;
             c.finite_with(|| format!("observations[{i}].bearing_rad"), o.bearing_rad)?;
-        }
-        for (i, &b) in self.beams().iter().enumerate() {
-            // +inf (no return) passes; NaN, -inf and negative ranges do not.
-            if b.is_nan() || b < 0.0 {
-                return Err(InvalidMessage::BadBeam {
-                    message: c.0,
-                    field: format!("beams_m[{i}]"),
-                    value: b,
-                });
-            }
         }
         Ok(())
     }
@@ -737,22 +675,14 @@ impl Validate for Command {
     }
 }
 
-impl Validate for GroundTruth {
+impl Validate for ReplanRequest {
     fn validate(&self) -> Result<(), InvalidMessage> {
-        let c = Check("GroundTruth");
+        let c = Check("ReplanRequest");
         c.stamp(&self.stamp)?;
         c.finite("x_m", self.x_m)?;
         c.finite("y_m", self.y_m)?;
         c.finite("heading_rad", self.heading_rad)?;
-        c.finite("vx_mps", self.vx_mps)?;
-        c.finite("vy_mps", self.vy_mps)?;
-        c.finite("yaw_rate_radps", self.yaw_rate_radps)?;
-        for i in 0..2 {
-            c.finite_with(|| format!("slip_ratio[{i}]"), self.slip_ratio[i])?;
-            c.finite_with(|| format!("slip_angle_rad[{i}]"), self.slip_angle_rad[i])?;
-            c.finite_with(|| format!("mu[{i}]"), self.mu[i])?;
-        }
-        Ok(())
+        c.count("next_waypoint", self.next_waypoint, MAX_WAYPOINTS - 1)
     }
 }
 
@@ -849,7 +779,7 @@ impl_message! {
     PoseEstimate => PoseEstimate,
     Path => Path,
     Command => Command,
-    GroundTruth => GroundTruth,
+    ReplanRequest => ReplanRequest,
     RunControl => RunControl,
 }
 
@@ -871,10 +801,9 @@ assert_layout!(Odometry, size 48;
     stamp: Stamp = 0, v_mps: f64 = 24, omega_radps: f64 = 32, scan_follows: u32 = 40, _pad: u32 = 44);
 assert_layout!(Observation, size 24;
     landmark_id: u32 = 0, _pad: u32 = 4, range_m: f64 = 8, bearing_rad: f64 = 16);
-assert_layout!(LidarScan, size 4920;
-    stamp: Stamp = 0, n_observations: u32 = 24, n_beams: u32 = 28, angle_min_rad: f64 = 32,
-    angle_increment_rad: f64 = 40, max_range_m: f64 = 48,
-    observations: [Observation; MAX_OBSERVATIONS] = 56, beams_m: [f32; MAX_BEAMS] = 824);
+assert_layout!(LidarScan, size 800;
+    stamp: Stamp = 0, n_observations: u32 = 24, _pad: u32 = 28,
+    observations: [Observation; MAX_OBSERVATIONS] = 32);
 assert_layout!(PoseEstimate, size 176;
     stamp: Stamp = 0, x_m: f64 = 24, y_m: f64 = 32, heading_rad: f64 = 40,
     covariance: [f64; 9] = 48, updates: u64 = 120, gated: u64 = 128,
@@ -888,10 +817,9 @@ assert_layout!(Command, size 80;
     stamp: Stamp = 0, v_mps: f64 = 24, omega_radps: f64 = 32, target_x_m: f64 = 40,
     target_y_m: f64 = 48, cross_track_m: f64 = 56, progress_m: f64 = 64,
     segment_idx: u32 = 72, finished: u32 = 76);
-assert_layout!(GroundTruth, size 120;
-    stamp: Stamp = 0, x_m: f64 = 24, y_m: f64 = 32, heading_rad: f64 = 40, vx_mps: f64 = 48,
-    vy_mps: f64 = 56, yaw_rate_radps: f64 = 64, slip_ratio: [f64; 2] = 72,
-    slip_angle_rad: [f64; 2] = 88, mu: [f64; 2] = 104);
+assert_layout!(ReplanRequest, size 56;
+    stamp: Stamp = 0, x_m: f64 = 24, y_m: f64 = 32, heading_rad: f64 = 40,
+    next_waypoint: u32 = 48, _pad: u32 = 52);
 assert_layout!(RunControl, size 48;
     stamp: Stamp = 0, kind: u32 = 24, node: u32 = 28, code: i32 = 32, _pad: u32 = 36,
     value: u64 = 40);

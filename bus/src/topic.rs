@@ -44,8 +44,8 @@ pub enum Topic {
     Path,
     /// [`crate::Command`] from the controller.
     Command,
-    /// [`crate::GroundTruth`] from the sim (recording and metrics only).
-    GroundTruth,
+    /// [`crate::ReplanRequest`] from the controller to the planner.
+    ReplanRequest,
     /// [`crate::RunControl`] from every node and the launcher.
     RunControl,
 }
@@ -75,7 +75,7 @@ impl Topic {
         Topic::PoseEstimate,
         Topic::Path,
         Topic::Command,
-        Topic::GroundTruth,
+        Topic::ReplanRequest,
         Topic::RunControl,
     ];
 
@@ -87,24 +87,24 @@ impl Topic {
             Topic::PoseEstimate => "pose_estimate",
             Topic::Path => "path",
             Topic::Command => "command",
-            Topic::GroundTruth => "ground_truth",
+            Topic::ReplanRequest => "replan_request",
             Topic::RunControl => "run_control",
         }
     }
 
     /// The QoS of this topic; the one place it is decided.
     ///
-    /// - Streams (odometry, scan, estimate, command, truth): no history, a queue of 16,
-    ///   **safe overflow on**: the publisher never blocks, whatever a subscriber does (a
-    ///   dead or stuck node cannot hang the sim, unlike `RetryUntilDelivered`), and a slow
-    ///   reader in real-time mode gets the newest data. Lockstep has at most one sample
-    ///   per topic in flight between the nodes of its loop, so nothing is overwritten
-    ///   there; a reader outside the loop (the planner, sampling the estimates) can fall
-    ///   behind on a loaded machine. Every overwritten sample is a `seq` gap that the
-    ///   subscriber counts in `dropped`.
+    /// - Streams (odometry, scan, estimate, command, re-plan requests): no history, a
+    ///   queue of 16, **safe overflow on**: the publisher never blocks, whatever a
+    ///   subscriber does (a dead or stuck node cannot hang the sim, unlike
+    ///   `RetryUntilDelivered`), and a slow reader in real-time mode gets the newest data.
+    ///   Lockstep has at most one sample per topic in flight, so nothing is overwritten
+    ///   there. Every overwritten sample is a `seq` gap that the subscriber counts in
+    ///   `dropped`.
     /// - Path: history 1 (latched), so a late subscriber gets the current plan as soon as
     ///   the planner next sends or calls `update_connections`.
-    /// - RunControl: a queue of 64 (ready/stop/heartbeat of all nodes), up to 8 publishers.
+    /// - RunControl: a queue of 64 (ready/stop/heartbeat of all nodes), up to 16
+    ///   publishers (the launcher, and each node's loop and heartbeat thread).
     pub const fn qos(self) -> Qos {
         let stream = Qos {
             history_size: 0,
@@ -122,7 +122,7 @@ impl Topic {
             },
             Topic::RunControl => Qos {
                 subscriber_max_buffer_size: 64,
-                max_publishers: 8,
+                max_publishers: 16,
                 ..stream
             },
             _ => stream,

@@ -119,6 +119,11 @@ impl PoseConfig {
 }
 
 impl MissionConfig {
+    /// The waypoints in SI units, in travel order.
+    pub fn waypoint_poses(&self) -> Vec<Pose> {
+        self.waypoints.iter().map(PoseConfig::to_pose).collect()
+    }
+
     /// Checks the section: finite poses, at least one waypoint, finite speed > 0.
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.start.validate_as("mission.start")?;

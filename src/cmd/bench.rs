@@ -9,12 +9,12 @@ use std::process::{Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use bikeloop::mission::{run_in_process, run_in_process_observed};
-use bikeloop::scenario::Scenario;
 use bus::{Bus, Topic};
+use runtime::mission::{run_in_process, run_in_process_observed};
+use runtime::scenario::Scenario;
 
 use crate::cli::{BenchArgs, BenchRelayArgs};
-use crate::launch::run::{LaunchOptions, new_run_id, run_multi_process};
+use crate::launch::launcher::{LaunchOptions, new_run_id, run_multi_process};
 use crate::output::print_stdout;
 
 /// Runs `bikeloop bench`.
@@ -45,12 +45,12 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         ticks = outcome.ticks;
 
         let file = record_dir.join("recording.rrd");
-        let target = crate::record::Target {
+        let target = record::Target {
             file: Some(file.clone()),
             connect: None,
         };
         let started = Instant::now();
-        let mut recorder = crate::record::MissionRecorder::open(&scenario, &target, "bench")?;
+        let mut recorder = record::MissionRecorder::open(&scenario, &target, "bench")?;
         let opened_s = started.elapsed().as_secs_f64();
         run_in_process_observed(&scenario, &mut recorder)?;
         let ran_s = started.elapsed().as_secs_f64();
@@ -176,6 +176,7 @@ fn multi_process_medians(
             let options = LaunchOptions {
                 run_id: new_run_id(),
                 external: Vec::new(),
+                startup_timeout: shell::protocol::STARTUP_TIMEOUT,
                 realtime_speed: None,
                 record,
                 connect: None,

@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use crate::cli::CheckArgs;
 use crate::exit;
-use bikeloop::scenario::Scenario;
+use runtime::scenario::Scenario;
 
 /// Runs `bikeloop check`. Exit 2 if any file is bad; every file is reported.
 pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {

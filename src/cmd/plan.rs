@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::cli::{Format, PlanArgs};
 use crate::output::print_stdout;
-use bikeloop::scenario::Scenario;
+use runtime::scenario::Scenario;
 
 /// Runs `bikeloop plan`.
 pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {

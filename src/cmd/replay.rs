@@ -18,7 +18,7 @@ use serde::Serialize;
 use crate::cli::{Format, ReplayArgs};
 use crate::exit::Internal;
 use crate::output::print_stdout;
-use bikeloop::scenario::Scenario;
+use runtime::scenario::Scenario;
 
 /// Runs `bikeloop replay`.
 pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
@@ -96,7 +96,7 @@ fn record_replay(
                 .join("recording.rrd")
         }))
     };
-    let target = crate::record::Target {
+    let target = record::Target {
         file: file.clone(),
         connect: args.connect.clone(),
     };
@@ -114,13 +114,13 @@ fn record_replay(
     let stem = args.datasets[0]
         .file_stem()
         .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-    let rec = crate::record::open(
+    let rec = record::open(
         &target,
         &format!("bikeloop-replay-{stem}"),
-        crate::record::Role::Primary,
+        record::Role::Primary,
     )?;
-    crate::record::record_replay(&rec, dataset, report)?;
-    crate::record::close(rec)?;
+    record::record_replay(&rec, dataset, report)?;
+    record::close(rec)?;
     Ok(file)
 }
 

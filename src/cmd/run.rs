@@ -15,10 +15,10 @@ use serde::Serialize;
 use crate::cli::{Format, RunArgs};
 use crate::exit::{self, Internal};
 use crate::output::print_stdout;
-use bikeloop::mission::{run_in_process, run_in_process_observed};
-use bikeloop::node::EndReason;
-use bikeloop::scenario::Scenario;
-use bikeloop::scoring::MissionOutcome;
+use runtime::mission::{run_in_process, run_in_process_observed};
+use runtime::node::EndReason;
+use runtime::scenario::Scenario;
+use runtime::scoring::MissionOutcome;
 
 /// Runs `bikeloop run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
@@ -45,15 +45,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         let outcome = if args.no_record && args.connect.is_none() {
             run_in_process(&scenario)
         } else {
-            let target = crate::record::Target {
+            let target = record::Target {
                 file: (!args.no_record).then(|| out_dir.join("recording.rrd")),
                 connect: args.connect.clone(),
             };
-            let mut recorder = crate::record::MissionRecorder::open(
-                &scenario,
-                &target,
-                &in_process_id(&scenario),
-            )?;
+            let mut recorder =
+                record::MissionRecorder::open(&scenario, &target, &in_process_id(&scenario))?;
             let outcome = run_in_process_observed(&scenario, &mut recorder);
             // The run's own error first: a recorder error ends the run too, and closing
             // then reports it again.
@@ -64,23 +61,24 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     } else {
         let run_id = match &args.run_id {
             Some(id) => id.clone(),
-            None => crate::launch::run::new_run_id(),
+            None => crate::launch::launcher::new_run_id(),
         };
         bus::run_prefix(&run_id).map_err(|err| anyhow::anyhow!("--run-id: {err}"))?;
         if args.realtime && !(args.speed.is_finite() && args.speed > 0.0) {
             anyhow::bail!("--speed must be a finite number > 0 (got {})", args.speed);
         }
-        let options = crate::launch::run::LaunchOptions {
+        let options = crate::launch::launcher::LaunchOptions {
             run_id: run_id.clone(),
-            external: args.external.clone(),
+            external: args.external.iter().map(|role| role.0).collect(),
+            startup_timeout: std::time::Duration::from_secs_f64(args.startup_timeout_s),
             realtime_speed: args.realtime.then_some(args.speed),
             record: !args.no_record,
             connect: args.connect.clone(),
         };
-        let launched = crate::launch::run::run_multi_process(&scenario, &out_dir, &options)
+        let launched = crate::launch::launcher::run_multi_process(&scenario, &out_dir, &options)
             .map_err(
-                |err| match err.downcast::<crate::launch::run::LaunchError>() {
-                    Ok(crate::launch::run::LaunchError::Interrupted) => {
+                |err| match err.downcast::<crate::launch::launcher::LaunchError>() {
+                    Ok(crate::launch::launcher::LaunchError::Interrupted) => {
                         anyhow::Error::new(exit::Interrupted)
                     }
                     Ok(died) => anyhow::Error::new(exit::NodeDied(died.to_string())),
@@ -121,7 +119,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     };
     if summary.processes.is_none() {
         // In multi-process runs the sim node writes the log itself.
-        write_logs(&out_dir, &outcome)?;
+        crate::output::write_logs(&out_dir, &outcome)?;
     }
     let json = serde_json::to_string_pretty(&summary)?;
     let summary_path = out_dir.join("summary.json");
@@ -147,7 +145,7 @@ fn add_faults(scenario: &mut Scenario, specs: &[String], in_process: bool) -> an
         })?;
         scenario.faults.faults.push(fault);
     }
-    bikeloop::fault::validate(scenario, !in_process).map_err(|message| {
+    runtime::fault::validate(scenario, !in_process).map_err(|message| {
         let hint = if in_process && message.contains("multi-process") {
             " (drop --in-process)"
         } else {
@@ -184,8 +182,8 @@ struct Processes {
     /// Sim time over that loop time.
     loop_real_time_factor: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
-    realtime: Option<crate::cmd::node::RealtimeStats>,
-    nodes: Vec<crate::launch::run::NodeSummary>,
+    realtime: Option<shell::RealtimeStats>,
+    nodes: Vec<crate::launch::launcher::NodeSummary>,
 }
 
 /// `summary.json`.
@@ -362,21 +360,4 @@ impl Summary<'_> {
         }
         out
     }
-}
-
-/// Writes the run's sensor log as `log.mat` and `log.csv` into `out_dir`.
-pub fn write_logs(out_dir: &std::path::Path, outcome: &MissionOutcome) -> anyhow::Result<()> {
-    let log_path = out_dir.join("log.mat");
-    let log_file = std::fs::File::create(&log_path)
-        .map_err(|err| Internal(format!("cannot create {}: {err}", log_path.display())))?;
-    estimator::write_mat5(std::io::BufWriter::new(log_file), &outcome.log)
-        .map_err(|err| Internal(format!("cannot write {}: {err}", log_path.display())))?;
-    let log_dataset = estimator::Dataset::from_variables(&outcome.log, "log")
-        .map_err(|err| Internal(format!("the run log is not a valid dataset: {err}")))?;
-    let csv_path = out_dir.join("log.csv");
-    let csv_file = std::fs::File::create(&csv_path)
-        .map_err(|err| Internal(format!("cannot create {}: {err}", csv_path.display())))?;
-    estimator::write_dataset_csv(csv_file, &log_dataset)
-        .map_err(|err| Internal(format!("cannot write {}: {err}", csv_path.display())))?;
-    Ok(())
 }

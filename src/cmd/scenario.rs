@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use crate::cli::{ScenarioAction, ScenarioArgs};
 use crate::output::print_stdout;
-use bikeloop::scenario::SEED_SCENARIO_TOML;
+use runtime::scenario::SEED_SCENARIO_TOML;
 
 /// Runs `bikeloop scenario ...`.
 pub fn run(args: &ScenarioArgs) -> anyhow::Result<ExitCode> {

@@ -1,5 +1,5 @@
 //! `bikeloop sweep [FILE] --set KEY=V1,V2,... --seeds A..B`: the shell around
-//! `bikeloop::sweep`. It reads the scenario, has the library build and validate every run
+//! `sweep`. It reads the scenario, has the library build and validate every run
 //! (exit 2 naming the key before anything runs), runs them on a pool of `--jobs` threads
 //! (in-process, or each through the multi-process launcher), shows a progress bar with an
 //! ETA on stderr, and writes `sweep.csv`, `sweep.json` and `sweep.svg`.
@@ -16,14 +16,14 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::Context;
-use bikeloop::mission::run_in_process;
-use bikeloop::scenario::{SEED_SCENARIO_TOML, Source};
-use bikeloop::sweep::{
+use indicatif::{ProgressBar, ProgressStyle};
+use runtime::mission::run_in_process;
+use runtime::scenario::{SEED_SCENARIO_TOML, Source};
+use serde::Serialize;
+use sweep::{
     RunRecord, RunSpec, SeedRange, SetArg, SettingAggregate, SweepPlan, aggregate, csv, plot_key,
     plot_svg, table,
 };
-use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
 
 use crate::cli::{Format, SweepArgs};
 use crate::exit::{self, Internal};
@@ -276,7 +276,7 @@ where
 fn run_one_in_process(plan: &SweepPlan, spec: &RunSpec) -> RunRecord {
     guarded(plan, spec, |scenario| {
         // Process faults cannot happen in one process: refuse them rather than ignore them.
-        bikeloop::fault::validate(scenario, false)?;
+        runtime::fault::validate(scenario, false)?;
         run_in_process(scenario).map_err(|err| format!("{err:#}"))
     })
 }
@@ -284,7 +284,7 @@ fn run_one_in_process(plan: &SweepPlan, spec: &RunSpec) -> RunRecord {
 /// Times `body` on the run's scenario and turns its result, or its panic, into the row.
 fn guarded<F>(plan: &SweepPlan, spec: &RunSpec, body: F) -> RunRecord
 where
-    F: FnOnce(&bikeloop::scenario::Scenario) -> Result<bikeloop::scoring::MissionOutcome, String>,
+    F: FnOnce(&runtime::scenario::Scenario) -> Result<runtime::scoring::MissionOutcome, String>,
 {
     let started = Instant::now();
     let result = match plan.scenario(spec) {
@@ -305,19 +305,20 @@ fn run_multi_process(plan: &SweepPlan, spec: &RunSpec, runs_dir: &Path) -> Optio
     let record = guarded(plan, spec, |scenario| {
         std::fs::create_dir_all(&run_dir)
             .map_err(|err| format!("cannot create {}: {err}", run_dir.display()))?;
-        let options = crate::launch::run::LaunchOptions {
+        let options = crate::launch::launcher::LaunchOptions {
             run_id: format!("sw{}-{}", std::process::id(), spec.index),
             external: Vec::new(),
+            startup_timeout: shell::protocol::STARTUP_TIMEOUT,
             realtime_speed: None,
             record: false,
             connect: None,
         };
-        match crate::launch::run::run_multi_process(scenario, &run_dir, &options) {
+        match crate::launch::launcher::run_multi_process(scenario, &run_dir, &options) {
             Ok(launched) => Ok(launched.outcome),
             Err(err) => {
                 if matches!(
-                    err.downcast_ref::<crate::launch::run::LaunchError>(),
-                    Some(crate::launch::run::LaunchError::Interrupted)
+                    err.downcast_ref::<crate::launch::launcher::LaunchError>(),
+                    Some(crate::launch::launcher::LaunchError::Interrupted)
                 ) {
                     stopped = true;
                 }

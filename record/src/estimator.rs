@@ -1,0 +1,292 @@
+//! The estimator's part of the recording: the estimated pose with its 3σ covariance
+//! ellipse, the landmark observations of each scan (accepted, gated, invalid) drawn from
+//! the estimated sensor, and the NIS of each scan with its χ² bounds. Gated observations are
+//! also text-logged.
+
+use estimator::{CorrectionOutcome, LandmarkObservation};
+use geometry::Pose;
+use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
+use statrs::distribution::{ChiSquared, ContinuousCDF};
+
+use super::Recorder as _;
+use super::columns::{Arrow, Column, Point, Strips, point, series};
+use super::sim::heading_arrow;
+use super::{FlushClock, text};
+use runtime::node::Estimate;
+use runtime::scenario::Scenario;
+
+/// Points on the covariance ellipse.
+const ELLIPSE_POINTS: usize = 36;
+/// The NIS band: two-sided, this much probability inside.
+const NIS_BAND: f64 = 0.95;
+
+/// Records the estimator node's entities.
+pub struct EstimatorRecorder {
+    rec: RecordingStream,
+    lidar_offset_m: f64,
+    /// Landmarks on the map (ids 1..=n).
+    n_landmarks: usize,
+    flush: FlushClock,
+    position: Column<Point>,
+    heading: Column<Arrow>,
+    covariance: Column<Strips>,
+    accepted: Column<Strips>,
+    gated: Column<Strips>,
+    invalid: Column<Strips>,
+    /// The scan's mean NIS, the band's lower and upper bound.
+    nis: Column<[f64; 3]>,
+    /// [`chi2_band`] of 2n dof for n = 1, 2, …: computed once per n (the inverse χ² CDF is
+    /// an iterative solve, too dear for every scan).
+    nis_bands: Vec<(f64, f64)>,
+}
+
+impl EstimatorRecorder {
+    /// Logs the styles of the estimator's entities.
+    pub fn new(rec: RecordingStream, scenario: &Scenario) -> anyhow::Result<Self> {
+        for (path, rgb, radius) in [
+            ("world/robot/estimate/covariance", [40, 110, 230], 0.05),
+            ("world/lidar/accepted", [40, 180, 60], 0.06),
+            ("world/lidar/gated", [230, 40, 40], 0.08),
+            ("world/lidar/invalid", [160, 40, 160], 0.08),
+        ] {
+            rec.log_static(
+                path,
+                &LineStrips2D::update_fields()
+                    .with_colors([Color::from_rgb(rgb[0], rgb[1], rgb[2])])
+                    .with_radii([radius]),
+            )?;
+        }
+        rec.log_static(
+            "world/robot/estimate/position",
+            &Points2D::update_fields()
+                .with_colors([Color::from_rgb(40, 110, 230)])
+                .with_radii([0.15]),
+        )?;
+        series(
+            &rec,
+            "plots/nis",
+            &[
+                ("NIS (mean of the scan)", [40, 110, 230]),
+                ("χ² 2.5%", [120, 120, 120]),
+                ("χ² 97.5%", [120, 120, 120]),
+            ],
+        )?;
+        Ok(Self {
+            rec,
+            lidar_offset_m: scenario.sim.lidar.offset_m,
+            n_landmarks: scenario.sim.landmarks.len(),
+            flush: FlushClock::default(),
+            position: Column::new("world/robot/estimate/position"),
+            heading: Column::new("world/robot/estimate/heading"),
+            covariance: Column::new("world/robot/estimate/covariance"),
+            accepted: Column::new("world/lidar/accepted"),
+            gated: Column::new("world/lidar/gated"),
+            invalid: Column::new("world/lidar/invalid"),
+            nis: Column::new("plots/nis"),
+            nis_bands: Vec::new(),
+        })
+    }
+
+    /// One control tick: the estimate and, on scan ticks, what became of each observation.
+    pub fn tick(
+        &mut self,
+        estimate: &Estimate,
+        corrections: Option<&[(LandmarkObservation, CorrectionOutcome)]>,
+    ) -> anyhow::Result<()> {
+        let (tick, t) = (estimate.tick, estimate.time_s);
+        if self.flush.count() == 0 {
+            text(
+                &self.rec,
+                "estimator",
+                tick,
+                t,
+                TextLogLevel::INFO,
+                "estimator: EKF started at the mission start",
+            )?;
+        }
+        let pose = estimate.pose;
+        self.position.push(tick, t, Point(point(pose.x, pose.y)));
+        if self
+            .flush
+            .count()
+            .is_multiple_of(super::GEOMETRY_EVERY_TICKS)
+        {
+            self.heading.push(tick, t, heading_arrow(pose, 2.0));
+            self.covariance
+                .push(tick, t, Strips(ellipse_3sigma(pose, &estimate.covariance)));
+        }
+        if let Some(corrections) = corrections {
+            let sensor = pose.transform_point(geometry::Point::new(self.lidar_offset_m, 0.0));
+            let mut rays: [Vec<Vec<[f32; 2]>>; 3] = Default::default();
+            let mut nis_accepted = Vec::new();
+            for (observation, outcome) in corrections {
+                let angle = pose.heading + observation.bearing_rad;
+                let ray = vec![
+                    point(sensor.x, sensor.y),
+                    point(
+                        sensor.x + observation.range_m * angle.cos(),
+                        sensor.y + observation.range_m * angle.sin(),
+                    ),
+                ];
+                match outcome {
+                    CorrectionOutcome::Accepted { nis } => {
+                        nis_accepted.push(*nis);
+                        rays[0].push(ray);
+                    }
+                    CorrectionOutcome::Gated { nis } => {
+                        rays[1].push(ray);
+                        text(
+                            &self.rec,
+                            "estimator",
+                            tick,
+                            t,
+                            TextLogLevel::WARN,
+                            format!(
+                                "estimator: gated L{} (NIS {nis:.1}; range {:.2} m, bearing {:.1} deg)",
+                                observation.landmark_id,
+                                observation.range_m,
+                                observation.bearing_rad.to_degrees()
+                            ),
+                        )?;
+                    }
+                    CorrectionOutcome::Invalid => {
+                        rays[2].push(ray);
+                        let known = (1..=self.n_landmarks).contains(&observation.landmark_id);
+                        text(
+                            &self.rec,
+                            "estimator",
+                            tick,
+                            t,
+                            TextLogLevel::WARN,
+                            format!(
+                                "estimator: refused an observation of L{}{}",
+                                observation.landmark_id,
+                                if known { "" } else { " (not on the map)" }
+                            ),
+                        )?;
+                    }
+                }
+            }
+            let [accepted, gated, invalid] = rays;
+            self.accepted.push(tick, t, Strips(accepted));
+            self.gated.push(tick, t, Strips(gated));
+            self.invalid.push(tick, t, Strips(invalid));
+            if !nis_accepted.is_empty() {
+                let count = nis_accepted.len();
+                let n = count as f64;
+                let mean = nis_accepted.iter().sum::<f64>() / n;
+                // n observations of 2 dof: n·mean ~ χ²(2n).
+                while self.nis_bands.len() < count {
+                    let dof = 2.0 * (self.nis_bands.len() + 1) as f64;
+                    self.nis_bands.push(chi2_band(dof));
+                }
+                let (lower, upper) = self.nis_bands[count - 1];
+                self.nis.push(tick, t, [mean, lower / n, upper / n]);
+            }
+        }
+        if self.flush.tick() {
+            self.flush_columns()?;
+        }
+        Ok(())
+    }
+}
+
+impl super::Recorder for EstimatorRecorder {
+    fn stream(&self) -> &RecordingStream {
+        &self.rec
+    }
+
+    fn flush_columns(&mut self) -> anyhow::Result<()> {
+        let rec = &self.rec;
+        self.position.flush(rec)?;
+        self.heading.flush(rec)?;
+        self.covariance.flush(rec)?;
+        self.accepted.flush(rec)?;
+        self.gated.flush(rec)?;
+        self.invalid.flush(rec)?;
+        self.nis.flush(rec)
+    }
+}
+
+/// The two-sided [`NIS_BAND`] interval of χ²(dof).
+fn chi2_band(dof: f64) -> (f64, f64) {
+    match ChiSquared::new(dof) {
+        Ok(chi2) => {
+            let tail = (1.0 - NIS_BAND) / 2.0;
+            (chi2.inverse_cdf(tail), chi2.inverse_cdf(1.0 - tail))
+        }
+        Err(_) => (f64::NAN, f64::NAN),
+    }
+}
+
+/// The 3σ ellipse of the position block of a row-major (x, y, heading) covariance, as a
+/// closed line strip around the estimate. Empty when the block is not a covariance.
+pub fn ellipse_3sigma(pose: Pose, covariance: &[f64; 9]) -> Vec<Vec<[f32; 2]>> {
+    let (a, b, d) = (covariance[0], covariance[1], covariance[4]);
+    // Eigen-decomposition of [[a, b], [b, d]].
+    let mean = 0.5 * (a + d);
+    let radius = (0.25 * (a - d) * (a - d) + b * b).sqrt();
+    let (l1, l2) = (mean + radius, mean - radius);
+    if !(l1.is_finite() && l2 >= 0.0) {
+        return Vec::new();
+    }
+    let phi = 0.5 * (2.0 * b).atan2(a - d);
+    let (s1, s2) = (3.0 * l1.sqrt(), 3.0 * l2.sqrt());
+    let strip = (0..=ELLIPSE_POINTS)
+        .map(|k| {
+            let theta = std::f64::consts::TAU * k as f64 / ELLIPSE_POINTS as f64;
+            let (u, v) = (s1 * theta.cos(), s2 * theta.sin());
+            point(
+                pose.x + u * phi.cos() - v * phi.sin(),
+                pose.y + u * phi.sin() + v * phi.cos(),
+            )
+        })
+        .collect();
+    vec![strip]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ellipse_of_a_diagonal_covariance_has_3_sigma_half_axes() {
+        let pose = Pose::new(10.0, 20.0, 0.3);
+        let strips = ellipse_3sigma(pose, &[4.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.1]);
+        let strip = &strips[0];
+        // θ = 0 lies on the major axis (σx = 2): 6 m along x; θ = 90° on the minor: 3 m.
+        assert!((strip[0][0] - 16.0).abs() < 1e-4 && (strip[0][1] - 20.0).abs() < 1e-4);
+        let quarter = strip[ELLIPSE_POINTS / 4];
+        assert!((quarter[0] - 10.0).abs() < 1e-4 && (quarter[1] - 23.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn a_correlated_covariance_tilts_the_ellipse_by_45_degrees() {
+        // [[2, 1], [1, 2]]: eigenvalues 3 and 1, major axis along (1, 1).
+        let strips = ellipse_3sigma(
+            Pose::new(0.0, 0.0, 0.0),
+            &[2.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 1.0],
+        );
+        let p = strips[0][0];
+        let major = 3.0 * 3.0_f32.sqrt() / 2.0_f32.sqrt();
+        assert!(
+            (p[0] - major).abs() < 1e-4 && (p[1] - major).abs() < 1e-4,
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn a_negative_or_nan_covariance_draws_nothing() {
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        assert!(ellipse_3sigma(pose, &[-1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]).is_empty());
+        assert!(ellipse_3sigma(pose, &[f64::NAN; 9]).is_empty());
+    }
+
+    #[test]
+    fn the_chi2_band_of_2_dof_is_the_closed_form() {
+        // χ²(2): cdf 1 - exp(-x/2), so the p-quantile is -2 ln(1 - p).
+        let (lower, upper) = chi2_band(2.0);
+        assert!((lower - (-2.0 * (1.0_f64 - 0.025).ln())).abs() < 1e-9);
+        assert!((upper - (-2.0 * 0.025_f64.ln())).abs() < 1e-9);
+    }
+}

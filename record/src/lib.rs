@@ -1,0 +1,194 @@
+//! Rerun recordings: one `recording.rrd` per run that `rerun recording.rrd` opens as one
+//! recording with every node's data.
+//!
+//! Each role records its own entities (`sim.rs`: truth, lidar, tyres, the scorer's errors;
+//! `estimator.rs`: estimate, covariance, observations, NIS; `controller.rs`: carrot,
+//! commands; `planner.rs`: the paths and waypoints). In process one stream takes them all;
+//! multi-process, each node writes its own part file with the same application id
+//! (`bikeloop`) and the run id as recording id, and the launcher merges the parts
+//! (`merge.rs`). The entity tree is listed in `docs/recording.md`.
+//!
+//! Time comes from the sim only: timelines `tick` and `sim_time`; the SDK's wall-clock
+//! `log_time` is turned off, so the same scenario and seed record the same data.
+//!
+//! This is the only crate that knows rerun; the node steps know nothing of it: they show
+//! what they do to a `runtime::observer::Observer`, which the recorders here implement.
+
+mod blueprint;
+pub mod columns;
+mod controller;
+mod estimator;
+mod merge;
+mod mission;
+mod node;
+mod planner;
+mod replay;
+mod sim;
+mod worker;
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use rerun::{RecordingStream, RecordingStreamBuilder, TextLog};
+
+pub use controller::ControllerRecorder;
+pub use estimator::EstimatorRecorder;
+pub use merge::merge_parts;
+pub use mission::MissionRecorder;
+pub use node::NodeRecorder;
+pub use planner::PlannerRecorder;
+pub use replay::record_replay;
+pub use sim::SimRecorder;
+pub use worker::Worker;
+
+/// The application id every process of every run records under.
+pub const APPLICATION_ID: &str = "bikeloop";
+
+/// The drawn shapes (body outline, heading arrows, covariance ellipse, carrot) are
+/// recorded every this many control ticks (10 Hz at 50 Hz control): what they cost is
+/// what made recording expensive; the plotted series keep every tick.
+pub const GEOMETRY_EVERY_TICKS: u64 = 5;
+
+/// Control ticks between bulk flushes (20 s sim at 50 Hz): what a killed node can lose at
+/// most. A recording's cost goes mostly by its number of chunks (one per entity and
+/// flush): at 5 s the file writer's thread worked half as long as the mission itself.
+const FLUSH_EVERY_TICKS: u64 = 1000;
+
+/// Where a recording goes.
+#[derive(Debug, Clone, Default)]
+pub struct Target {
+    /// Write an `.rrd` file here.
+    pub file: Option<PathBuf>,
+    /// Also stream to a running viewer (`rerun+http://HOST:PORT/proxy`).
+    pub connect: Option<String>,
+}
+
+impl Target {
+    /// No file and no viewer: record nothing.
+    pub fn is_off(&self) -> bool {
+        self.file.is_none() && self.connect.is_none()
+    }
+}
+
+/// Who opens a stream: the primary (the sim, or the single in-process stream) also sends
+/// the recording's name and the default blueprint; the others send only their data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// Sends properties and the blueprint.
+    Primary,
+    /// Sends data only.
+    Part,
+}
+
+/// Opens a stream to `target` for the recording `recording_id`.
+pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<RecordingStream> {
+    // `recording_id` turns properties off; the primary turns them back on (after it).
+    let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).recording_id(recording_id);
+    if role == Role::Primary {
+        builder = builder
+            .send_properties(true)
+            .recording_name(format!("bikeloop {recording_id}"))
+            .with_blueprint(blueprint::default_blueprint());
+    }
+    let rec = match (&target.file, &target.connect) {
+        (Some(file), None) => builder
+            .save(file)
+            .with_context(|| format!("cannot create the recording {}", file.display()))?,
+        (None, Some(url)) => builder
+            .connect_grpc_opts(url.clone())
+            .with_context(|| format!("cannot stream to the viewer at {url}"))?,
+        (Some(file), Some(url)) => {
+            let uri: rerun::external::re_uri::ProxyUri = url.parse().with_context(|| {
+                format!("--connect {url}: expected rerun+http://HOST:PORT/proxy")
+            })?;
+            let rec = builder.buffered()?;
+            rec.set_sinks((
+                rerun::sink::GrpcSink::new(uri),
+                rerun::sink::FileSink::new(file)
+                    .with_context(|| format!("cannot create the recording {}", file.display()))?,
+            ));
+            rec
+        }
+        (None, None) => anyhow::bail!("no recording target (internal)"),
+    };
+    rec.set_log_time_enabled(false);
+    Ok(rec)
+}
+
+/// Logs one line of a node's text log at a sim time.
+pub fn text(
+    rec: &RecordingStream,
+    node: &str,
+    tick: u64,
+    time_s: f64,
+    level: &str,
+    message: impl Into<String>,
+) -> anyhow::Result<()> {
+    set_time(rec, tick, time_s);
+    rec.log(
+        format!("log/{node}"),
+        &TextLog::new(message.into()).with_level(level),
+    )?;
+    Ok(())
+}
+
+/// Sets both sim timelines for the row-wise `log` calls that follow (this thread only).
+pub fn set_time(rec: &RecordingStream, tick: u64, time_s: f64) {
+    rec.set_time_sequence(columns::TICK, i64::try_from(tick).unwrap_or(i64::MAX));
+    rec.set_duration_secs(columns::SIM_TIME, time_s);
+}
+
+/// Counts control ticks and says when the bulk buffers are due.
+#[derive(Debug, Default)]
+pub struct FlushClock(u64);
+
+impl FlushClock {
+    /// One more tick; true every [`FLUSH_EVERY_TICKS`].
+    pub fn tick(&mut self) -> bool {
+        self.0 += 1;
+        self.0.is_multiple_of(FLUSH_EVERY_TICKS)
+    }
+
+    /// Ticks counted so far.
+    pub fn count(&self) -> u64 {
+        self.0
+    }
+}
+
+/// Waits until everything logged to `rec` so far has reached its sinks.
+fn flush_blocking(rec: &RecordingStream) -> anyhow::Result<()> {
+    rec.flush_blocking()
+        .map_err(|err| anyhow::anyhow!("cannot write the recording: {err}"))
+}
+
+/// Closes a stream: flushes and writes the file's footer.
+pub fn close(rec: RecordingStream) -> anyhow::Result<()> {
+    flush_blocking(&rec)?;
+    drop(rec);
+    Ok(())
+}
+
+/// What every role recorder does with its buffered columns: flush them every
+/// [`FLUSH_EVERY_TICKS`], at the end, and at once before a process fault.
+trait Recorder {
+    /// The stream the recorder writes to.
+    fn stream(&self) -> &RecordingStream;
+
+    /// Sends the buffered columns (they are cheaper sent in bulk).
+    fn flush_columns(&mut self) -> anyhow::Result<()>;
+
+    /// Sends what is buffered at the end.
+    fn close(mut self) -> anyhow::Result<()>
+    where
+        Self: Sized,
+    {
+        self.flush_columns()
+    }
+
+    /// Sends what is buffered and waits until the file has it: before a `kill` or `hang`
+    /// fault, so that the recording keeps the node's data up to its end.
+    fn flush_now(&mut self) -> anyhow::Result<()> {
+        self.flush_columns()?;
+        flush_blocking(self.stream())
+    }
+}

@@ -1,0 +1,132 @@
+//! [`MissionRecorder`]: all four roles on one stream, the in-process run's recorder. The
+//! recording work runs on a [`Worker`] thread; the mission loop only hands over copies of
+//! each tick's data, one job per tick.
+
+use estimator::{CorrectionOutcome, LandmarkObservation};
+use planner::Path;
+use rerun::RecordingStream;
+use runtime::node::{Estimate, SensorFrame, Steering};
+use runtime::observer::Observer;
+use runtime::scenario::Scenario;
+use runtime::scoring::{MissionOutcome, TickScore};
+
+use super::{
+    ControllerRecorder, EstimatorRecorder, PlannerRecorder, Recorder, Role, SimRecorder, Target,
+    Worker,
+};
+
+/// The four role recorders of one stream.
+struct Roles {
+    sim: SimRecorder,
+    estimator: EstimatorRecorder,
+    controller: ControllerRecorder,
+    planner: PlannerRecorder,
+}
+
+/// What the estimator and the controller said in the tick being collected.
+type Corrections = Option<Vec<(LandmarkObservation, CorrectionOutcome)>>;
+
+/// All four roles on one stream, recording on a thread of its own.
+pub struct MissionRecorder {
+    rec: RecordingStream,
+    roles: Worker<Roles>,
+    /// The tick's estimate and command, handed over with the sim's part of the tick.
+    estimate: Option<(Estimate, Corrections)>,
+    command: Option<(u64, f64, Steering, bool)>,
+}
+
+impl MissionRecorder {
+    /// Opens the stream and logs the static world.
+    pub fn open(scenario: &Scenario, target: &Target, recording_id: &str) -> anyhow::Result<Self> {
+        let rec = super::open(target, recording_id, Role::Primary)?;
+        let roles = Roles {
+            sim: SimRecorder::new(rec.clone(), scenario)?,
+            estimator: EstimatorRecorder::new(rec.clone(), scenario)?,
+            controller: ControllerRecorder::new(rec.clone(), scenario)?,
+            planner: PlannerRecorder::new(rec.clone(), scenario)?,
+        };
+        Ok(Self {
+            roles: Worker::spawn("recorder", roles)?,
+            rec,
+            estimate: None,
+            command: None,
+        })
+    }
+
+    /// Waits for the recorder thread, flushes and closes the file.
+    pub fn close(self) -> anyhow::Result<()> {
+        let Roles {
+            sim,
+            estimator,
+            controller,
+            planner,
+        } = self.roles.finish()?;
+        sim.close()?;
+        estimator.close()?;
+        controller.close()?;
+        planner.close()?;
+        super::close(self.rec)
+    }
+}
+
+impl Observer for MissionRecorder {
+    fn path(&mut self, path: &Path, version: u64, tick: u64, time_s: f64) -> anyhow::Result<()> {
+        let path = path.clone();
+        self.roles.submit(move |roles| {
+            roles.planner.path(&path, version, tick, time_s)?;
+            if version > 0 {
+                roles.controller.replanned(version, tick, time_s)?;
+            }
+            Ok(())
+        })
+    }
+
+    fn estimate(
+        &mut self,
+        estimate: &Estimate,
+        corrections: Option<&[(LandmarkObservation, CorrectionOutcome)]>,
+    ) -> anyhow::Result<()> {
+        self.estimate = Some((*estimate, corrections.map(<[_]>::to_vec)));
+        Ok(())
+    }
+
+    fn command(
+        &mut self,
+        tick: u64,
+        time_s: f64,
+        commanded: &Steering,
+        braking: bool,
+    ) -> anyhow::Result<()> {
+        self.command = Some((tick, time_s, *commanded, braking));
+        Ok(())
+    }
+
+    fn sim_tick(
+        &mut self,
+        frame: &SensorFrame,
+        estimate: &Estimate,
+        _applied: &Steering,
+        score: &TickScore,
+    ) -> anyhow::Result<()> {
+        let (frame, estimate, score) = (frame.clone(), *estimate, *score);
+        let said = self.estimate.take();
+        let command = self.command.take();
+        self.roles.submit(move |roles| {
+            roles.sim.tick(&frame, &estimate, &score)?;
+            if let Some((estimate, corrections)) = said {
+                roles.estimator.tick(&estimate, corrections.as_deref())?;
+            }
+            match command {
+                Some((tick, time_s, commanded, braking)) => {
+                    roles.controller.tick(tick, time_s, &commanded, braking)
+                }
+                None => Ok(()),
+            }
+        })
+    }
+
+    fn finish(&mut self, outcome: &MissionOutcome) -> anyhow::Result<()> {
+        let outcome = outcome.clone();
+        self.roles.submit(move |roles| roles.sim.finish(&outcome))
+    }
+}

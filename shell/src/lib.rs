@@ -1,0 +1,31 @@
+//! The bus around each node's step: what turns `runtime`'s node logic into a process of a
+//! multi-process run, and what an outside Rust node uses to take a built-in node's place.
+//!
+//! | file | owns |
+//! |---|---|
+//! | `protocol.rs` | the protocol's version, timeouts and periods, [`StopReason`] |
+//! | `session.rs` | [`Session`]: handshake, Start, lockstep waits, heartbeats, Stop, process faults |
+//! | `sim.rs`, `estimator.rs`, `controller.rs`, `planner.rs` | one process loop per role |
+//! | `convert.rs` | node values <-> bus messages, bit for bit |
+//! | `report.rs` | [`NodeReport`], what a node tells the launcher at its end |
+//!
+//! It knows iceoryx2 only through `bus`, and nothing of the recorder: a loop shows what it
+//! does to a `runtime::observer::Observer`.
+#![warn(missing_docs)]
+
+mod controller;
+pub mod convert;
+mod estimator;
+mod planner;
+pub mod protocol;
+pub mod report;
+mod session;
+mod sim;
+
+pub use controller::serve_controller;
+pub use estimator::serve_estimator;
+pub use planner::serve_planner;
+pub use protocol::StopReason;
+pub use report::{NodeReport, PortCounters, RealtimeStats, SimVerdict};
+pub use session::{Attach, Session, Waited};
+pub use sim::{serve_sim, serve_sim_realtime};

@@ -1,0 +1,139 @@
+//! The node protocol's numbers, in one place: its version, every timeout and period, and
+//! what a Stop says. `docs/protocol.md` explains them; the launcher, the node processes,
+//! the Python package (`python/bikeloop`, which reads them from `bikeloop bus schema`) and
+//! the tests all take them from here.
+
+use std::time::Duration;
+
+/// The node protocol's version, sent in every Ready (`RunControl.code`). Bump it whenever
+/// the handshake, the lockstep contract or the meaning of a field changes; the launcher
+/// refuses a node that speaks another version.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// How long the launcher waits, from spawning, for every node's Ready (the default of
+/// `bikeloop run --startup-timeout`). Generous: a Python node's imports can take seconds.
+pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(60);
+/// How often a node repeats Ready until Start.
+pub const READY_PERIOD: Duration = Duration::from_millis(100);
+/// How often every participant (launcher included) sends a Heartbeat after Start.
+pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(200);
+/// A participant that sent nothing on `run_control` for this long counts as hung: the
+/// launcher stops the run (exit 3); a node whose launcher fell silent exits.
+pub const HUNG_AFTER: Duration = Duration::from_secs(3);
+/// How long a lockstep node waits for its next input before it gives up naming the node
+/// that did not answer.
+pub const LOCKSTEP_TIMEOUT: Duration = Duration::from_secs(30);
+/// How long the nodes get to exit after a failure's Stop before the launcher kills them.
+pub const STOP_GRACE: Duration = Duration::from_secs(1);
+/// How long the nodes get to exit after the normal end's Stop (the sim writes its log).
+pub const FINISH_GRACE: Duration = Duration::from_secs(10);
+/// How long the sim stays after Finished for the launcher's Stop before it exits anyway.
+pub const FINISHED_LINGER: Duration = Duration::from_secs(5);
+/// How long one blocking wait of a node's loop lasts before it looks at Stop again.
+pub const WAIT_SLICE: Duration = Duration::from_millis(100);
+
+/// Why the launcher says Stop (`RunControl.code` of a Stop; `value` is the code of the node
+/// it is about, or 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum StopReason {
+    /// The sim said Finished: the run is over (whether the mission succeeded is in the
+    /// summary, not here).
+    Finished,
+    /// A node exited, died, stopped answering or broke the protocol (`value` names it).
+    NodeFailed,
+    /// The launcher was interrupted (SIGINT or SIGTERM).
+    Interrupted,
+    /// Not every node became ready in time (`value` names the first missing one).
+    StartupFailed,
+}
+
+impl StopReason {
+    /// Every reason, in code order.
+    pub const ALL: [StopReason; 4] = [
+        StopReason::Finished,
+        StopReason::NodeFailed,
+        StopReason::Interrupted,
+        StopReason::StartupFailed,
+    ];
+
+    /// The wire code.
+    pub const fn code(self) -> i32 {
+        match self {
+            StopReason::Finished => 0,
+            StopReason::NodeFailed => 1,
+            StopReason::Interrupted => 2,
+            StopReason::StartupFailed => 3,
+        }
+    }
+
+    /// The reason of a wire code.
+    pub fn from_code(code: i32) -> Option<Self> {
+        Self::ALL.into_iter().find(|r| r.code() == code)
+    }
+
+    /// Lower-case name, for logs and the schema.
+    pub const fn name(self) -> &'static str {
+        match self {
+            StopReason::Finished => "finished",
+            StopReason::NodeFailed => "node_failed",
+            StopReason::Interrupted => "interrupted",
+            StopReason::StartupFailed => "startup_failed",
+        }
+    }
+}
+
+/// The wire id of a node role.
+pub fn node_id(role: faults::Node) -> bus::NodeId {
+    match role {
+        faults::Node::Sim => bus::NodeId::Sim,
+        faults::Node::Estimator => bus::NodeId::Estimator,
+        faults::Node::Planner => bus::NodeId::Planner,
+        faults::Node::Controller => bus::NodeId::Controller,
+    }
+}
+
+/// The role of a wire id (`None` for the launcher).
+pub fn role_of(id: bus::NodeId) -> Option<faults::Node> {
+    match id {
+        bus::NodeId::Launcher => None,
+        bus::NodeId::Sim => Some(faults::Node::Sim),
+        bus::NodeId::Estimator => Some(faults::Node::Estimator),
+        bus::NodeId::Planner => Some(faults::Node::Planner),
+        bus::NodeId::Controller => Some(faults::Node::Controller),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stop_reasons_round_trip_their_codes() {
+        for reason in StopReason::ALL {
+            assert_eq!(StopReason::from_code(reason.code()), Some(reason));
+        }
+        assert_eq!(StopReason::from_code(99), None);
+    }
+
+    #[test]
+    fn every_role_has_a_wire_id_and_back() {
+        for role in [
+            faults::Node::Sim,
+            faults::Node::Estimator,
+            faults::Node::Planner,
+            faults::Node::Controller,
+        ] {
+            assert_eq!(role_of(node_id(role)), Some(role));
+        }
+        assert_eq!(role_of(bus::NodeId::Launcher), None);
+    }
+
+    #[test]
+    fn a_node_notices_a_silent_launcher_well_before_its_lockstep_timeout() {
+        // The ordering the docs promise: heartbeats several times per hang window, the
+        // grace after a failure shorter than the hang window.
+        assert!(HEARTBEAT_PERIOD * 5 <= HUNG_AFTER);
+        assert!(STOP_GRACE < HUNG_AFTER && HUNG_AFTER < LOCKSTEP_TIMEOUT);
+        assert!(WAIT_SLICE < STOP_GRACE);
+    }
+}

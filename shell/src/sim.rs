@@ -1,0 +1,262 @@
+//! The sim's process loop. Lockstep: at each control tick publish the scan (when due) and
+//! the odometry, wait for the tick's Command and PoseEstimate, then score, judge and step.
+//! Real time: pace the ticks to the wall clock and act on whatever command arrived last.
+//! Either way the sim ends the run with Finished and scores it.
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use bus::{Publisher, Subscriber, Topic};
+use runtime::node::{EndReason, Estimate, SensorFrame, SimNode, Steering};
+use runtime::observer::Observer;
+use runtime::scenario::Scenario;
+
+use crate::convert;
+use crate::protocol::{FINISHED_LINGER, WAIT_SLICE};
+use crate::report::{NodeReport, RealtimeStats, SimVerdict};
+use crate::session::{Session, Waited};
+
+/// The sim's ports.
+struct Ports {
+    scan_out: Publisher<bus::LidarScan>,
+    odometry_out: Publisher<bus::Odometry>,
+    command_in: Subscriber<bus::Command>,
+    estimate_in: Subscriber<bus::PoseEstimate>,
+    path_in: Subscriber<bus::Path>,
+}
+
+impl Ports {
+    /// Subscribers first, then publishers (the handshake's order).
+    fn open(session: &Session) -> anyhow::Result<Self> {
+        let bus = session.bus();
+        let command_in = bus.subscriber(Topic::Command)?;
+        let estimate_in = bus.subscriber(Topic::PoseEstimate)?;
+        let path_in = bus.subscriber(Topic::Path)?;
+        Ok(Self {
+            scan_out: bus.publisher(Topic::LidarScan)?,
+            odometry_out: bus.publisher(Topic::Odometry)?,
+            command_in,
+            estimate_in,
+            path_in,
+        })
+    }
+
+    /// Publishes the frame's scan (when due), then its odometry.
+    fn publish(&mut self, frame: &SensorFrame) -> anyhow::Result<()> {
+        let (scan, odometry) = convert::frame_to_messages(frame)?;
+        if let Some(scan) = scan {
+            self.scan_out.send(scan)?;
+        }
+        self.odometry_out.send(odometry)?;
+        Ok(())
+    }
+
+    /// A re-plan reached the controller before its command: score against the new path.
+    fn take_paths(&mut self, node: &mut SimNode) -> anyhow::Result<()> {
+        while let Some(path) = self.path_in.try_recv()? {
+            if path.version > 0 {
+                node.set_path(convert::path_from_message(&path))?;
+            }
+        }
+        Ok(())
+    }
+
+    fn report(&self) -> NodeReport {
+        NodeReport::default()
+            .with_output(&self.scan_out)
+            .with_output(&self.odometry_out)
+            .with_input(&self.command_in)
+            .with_input(&self.estimate_in)
+            .with_input(&self.path_in)
+    }
+}
+
+/// Runs the sim of `scenario` in lockstep until the run ends (or Stop).
+pub fn serve_sim(
+    session: &mut Session,
+    scenario: &Scenario,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<NodeReport> {
+    let mut node = SimNode::new(scenario)?;
+    let mut ports = Ports::open(session)?;
+    if let Waited::Stopped = session.handshake(
+        &mut [
+            &mut ports.command_in,
+            &mut ports.estimate_in,
+            &mut ports.path_in,
+        ],
+        &mut || Ok(()),
+    )? {
+        return Ok(ports.report());
+    }
+    let started = Instant::now();
+    let end = loop {
+        let frame = node.sense();
+        let tick = frame.tick;
+        session.advance(frame.time_s, observer);
+        ports.publish(&frame)?;
+        let command =
+            match session.wait_for(&mut ports.command_in, "command", "controller", |c| {
+                c.stamp.tick == tick
+            })? {
+                Waited::Got(command) => convert::steering_from_message(&command),
+                Waited::Stopped => return Ok(ports.report()),
+            };
+        // The estimate the command answered was published before it.
+        let estimate =
+            match session.wait_for(&mut ports.estimate_in, "pose estimate", "estimator", |e| {
+                e.stamp.tick == tick
+            })? {
+                Waited::Got(estimate) => convert::estimate_from_message(&estimate),
+                Waited::Stopped => return Ok(ports.report()),
+            };
+        ports.take_paths(&mut node)?;
+        let done = node.step(&frame, command, &estimate);
+        if let Some(score) = &done.score {
+            observer.sim_tick(&frame, &estimate, &done.steering, score)?;
+        }
+        if let Some(end) = done.end {
+            break end;
+        }
+    };
+    let loop_wall_time_s = started.elapsed().as_secs_f64();
+    finish(session, node, ports, end, loop_wall_time_s, None, observer)
+}
+
+/// Runs the sim of `scenario` paced to the wall clock at `speed` sim seconds per second:
+/// it does not wait for commands, and acts on the latest one in force.
+pub fn serve_sim_realtime(
+    session: &mut Session,
+    scenario: &Scenario,
+    speed: f64,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<NodeReport> {
+    let mut node = SimNode::new(scenario)?;
+    let mut ports = Ports::open(session)?;
+    if let Waited::Stopped = session.handshake(
+        &mut [
+            &mut ports.command_in,
+            &mut ports.estimate_in,
+            &mut ports.path_in,
+        ],
+        &mut || Ok(()),
+    )? {
+        return Ok(ports.report());
+    }
+    let control_period_s = 1.0 / scenario.sim.control_rate_hz;
+    let wall_start = Instant::now();
+    let mut latest_estimate: Option<Estimate> = None;
+    let mut published_at: VecDeque<(u64, Instant)> = VecDeque::new();
+    let mut latencies_ms: Vec<f64> = Vec::new();
+    let mut steering = Steering::standstill(0, scenario.mission.start.to_pose().position());
+    let (mut deadline_misses, mut late_ticks) = (0u64, 0u64);
+    let mut answered_previous = true;
+    let end = loop {
+        let frame = node.sense();
+        session.advance(frame.time_s, observer);
+        // Pace: this tick is due at its sim time divided by the speed.
+        let due = wall_start + Duration::from_secs_f64(frame.time_s / speed);
+        if Instant::now() > due + Duration::from_millis(5) {
+            late_ticks += 1;
+        }
+        if !answered_previous {
+            deadline_misses += 1;
+        }
+        ports.publish(&frame)?;
+        published_at.push_back((frame.tick, Instant::now()));
+        if published_at.len() > 64 {
+            published_at.pop_front();
+        }
+        answered_previous = false;
+        // Until the next tick is due, take whatever commands arrive; act on the latest.
+        let next_due =
+            wall_start + Duration::from_secs_f64((frame.time_s + control_period_s) / speed);
+        loop {
+            while let Some(command) = ports.command_in.try_recv()? {
+                if let Some((_, at)) = published_at
+                    .iter()
+                    .find(|(tick, _)| *tick == command.stamp.tick)
+                {
+                    latencies_ms.push(at.elapsed().as_secs_f64() * 1e3);
+                }
+                answered_previous |= command.stamp.tick == frame.tick;
+                steering = node.receive_command(&frame, convert::steering_from_message(&command));
+            }
+            if let Waited::Stopped = session.check()? {
+                return Ok(ports.report());
+            }
+            let left = next_due.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                break;
+            }
+            bus::wait_any(&[&ports.command_in], left.min(WAIT_SLICE))?;
+        }
+        // Score the tick with whatever the estimator last said (real time: it may lag).
+        while let Some(estimate) = ports.estimate_in.try_recv()? {
+            latest_estimate = Some(convert::estimate_from_message(&estimate));
+        }
+        ports.take_paths(&mut node)?;
+        let done = node.score_and_act(&frame, latest_estimate.as_ref(), &steering);
+        if let (Some(estimate), Some(score)) = (&latest_estimate, &done.score) {
+            observer.sim_tick(&frame, estimate, &done.steering, score)?;
+        }
+        if let Some(end) = done.end {
+            break end;
+        }
+    };
+    let loop_wall_time_s = wall_start.elapsed().as_secs_f64();
+    latencies_ms.sort_by(f64::total_cmp);
+    let percentile = |p: f64| {
+        if latencies_ms.is_empty() {
+            f64::NAN
+        } else {
+            latencies_ms[((latencies_ms.len() - 1) as f64 * p).round() as usize]
+        }
+    };
+    let realtime = RealtimeStats {
+        speed,
+        commands: latencies_ms.len() as u64,
+        latency_p50_ms: percentile(0.5),
+        latency_p99_ms: percentile(0.99),
+        deadline_misses,
+        late_ticks,
+    };
+    finish(
+        session,
+        node,
+        ports,
+        end,
+        loop_wall_time_s,
+        Some(realtime),
+        observer,
+    )
+}
+
+/// Says Finished, waits for Stop, scores, and reports.
+fn finish(
+    session: &mut Session,
+    node: SimNode,
+    ports: Ports,
+    end: EndReason,
+    loop_wall_time_s: f64,
+    realtime: Option<RealtimeStats>,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<NodeReport> {
+    let report = node.report(end);
+    let stamp = bus::Stamp::new(report.ticks, report.sim_time_s);
+    session.finish_run(stamp, end.code(), report.trajectory_hash, FINISHED_LINGER)?;
+    let outcome = node.finish(end)?;
+    observer.finish(&outcome)?;
+    Ok(NodeReport {
+        outcome: Some(outcome),
+        sim: Some(SimVerdict {
+            loop_wall_time_s,
+            realtime,
+            end_reason: end.code(),
+            ticks: report.ticks,
+            sim_time_s: report.sim_time_s,
+            trajectory_hash: report.trajectory_hash,
+        }),
+        ..ports.report()
+    })
+}

@@ -1,0 +1,539 @@
+//! `bikeloop run` without `--in-process`: one OS process per node, in lockstep over the bus.
+//!
+//! The launcher spawns `bikeloop node <role>` for each node from its own executable (except
+//! `--external` ones, which the user starts), waits until every node said Ready, says
+//! Start, and then watches its children and the heartbeats. The sim node scores the run as
+//! it goes (it alone sees the truth, and lockstep makes that lossless). When the sim says
+//! Finished the launcher says Stop and collects the nodes' reports. When a node dies, stops
+//! answering or breaks the protocol, it says Stop, gives the others [`STOP_GRACE`], kills
+//! what is left, and fails naming the node. The run's shared memory is removed at the end
+//! in every case. The protocol and its numbers: `docs/protocol.md`, `shell::protocol`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use bus::{Bus, ControlKind, NodeId, RunControl, Subscriber, Topic};
+use runtime::scenario::Scenario;
+use runtime::scoring::MissionOutcome;
+use serde::Serialize;
+use shell::protocol::{
+    FINISH_GRACE, HEARTBEAT_PERIOD, HUNG_AFTER, PROTOCOL_VERSION, STOP_GRACE, StopReason, node_id,
+    role_of,
+};
+use shell::{NodeReport, PortCounters, RealtimeStats};
+
+use super::supervisor::{ChildExit, Supervisor};
+
+/// The nodes of a run, in start order.
+pub const NODES: [faults::Node; 4] = [
+    faults::Node::Planner,
+    faults::Node::Controller,
+    faults::Node::Estimator,
+    faults::Node::Sim,
+];
+
+/// How to launch a run.
+#[derive(Debug, Clone)]
+pub struct LaunchOptions {
+    /// The run id.
+    pub run_id: String,
+    /// Nodes the user starts.
+    pub external: Vec<faults::Node>,
+    /// How long every node has to say Ready.
+    pub startup_timeout: Duration,
+    /// `Some(speed)`: real-time mode at that speed.
+    pub realtime_speed: Option<f64>,
+    /// Record the run: each node writes its part, merged into `recording.rrd` at the end.
+    pub record: bool,
+    /// Also stream every node's part to a running viewer at this URL.
+    pub connect: Option<String>,
+}
+
+/// One node's line in `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct NodeSummary {
+    /// Node name.
+    pub name: String,
+    /// Process id (`null` for an external node).
+    pub pid: Option<u32>,
+    /// How it ended (`null` for an external node).
+    pub exit: Option<ChildExit>,
+    /// Its message counters (from its report; empty when it wrote none).
+    pub topics: BTreeMap<String, PortCounters>,
+}
+
+/// What a multi-process run gives back.
+pub struct LaunchOutcome {
+    /// The figures, as in-process.
+    pub outcome: MissionOutcome,
+    /// Real-time figures of the sim (real-time mode only).
+    pub realtime: Option<RealtimeStats>,
+    /// Wall time of the sim's loop, Start to Finished, without process start-up [s].
+    pub loop_wall_time_s: f64,
+    /// The nodes.
+    pub nodes: Vec<NodeSummary>,
+    /// The run id.
+    pub run_id: String,
+}
+
+/// Why a multi-process run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    /// A node exited, was killed, stopped answering or broke the protocol before the run
+    /// ended.
+    #[error("node {node} {how}; the run was stopped")]
+    NodeDied {
+        /// The node ("external controller" for one the user started).
+        node: String,
+        /// What happened to it.
+        how: String,
+    },
+    /// SIGINT or SIGTERM reached the launcher.
+    #[error("interrupted; the run was stopped and its nodes ended")]
+    Interrupted,
+}
+
+/// Set by SIGINT/SIGTERM: the launcher then stops the run cleanly instead of dying with
+/// its nodes and leaving the run's shared memory behind.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+extern "C" fn on_interrupt(_signal: libc::c_int) {
+    INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
+}
+
+fn install_interrupt_handler() {
+    let handler = on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t;
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, handler);
+        libc::signal(libc::SIGTERM, handler);
+    }
+}
+
+fn interrupted() -> bool {
+    INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst)
+}
+
+/// A fresh run id: letters, digits and '-', unique on this machine.
+pub fn new_run_id() -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    format!("r{}-{:08x}", std::process::id(), nanos)
+}
+
+/// The launcher's view of the bus: run control only.
+struct Watch {
+    control_out: bus::Publisher<RunControl>,
+    control_in: Subscriber<RunControl>,
+    external: Vec<faults::Node>,
+    next_beat: Instant,
+}
+
+impl Watch {
+    /// How messages name `role`: "external controller" for one the user started.
+    fn label(&self, role: faults::Node) -> String {
+        if self.external.contains(&role) {
+            format!("external {}", role.name())
+        } else {
+            role.name().to_owned()
+        }
+    }
+
+    fn say(&mut self, kind: ControlKind, code: i32, value: u64) {
+        let _ = self
+            .control_out
+            .send(RunControl::new(kind, NodeId::Launcher, code, value));
+    }
+
+    fn stop(&mut self, reason: StopReason, about: Option<faults::Node>) {
+        let about = about.map_or(0, |role| u64::from(node_id(role).code()));
+        self.say(ControlKind::Stop, reason.code(), about);
+    }
+
+    /// The launcher's own heartbeat: nodes exit when it falls silent.
+    fn beat_if_due(&mut self) {
+        if Instant::now() >= self.next_beat {
+            self.say(ControlKind::Heartbeat, 0, 0);
+            self.next_beat = Instant::now() + HEARTBEAT_PERIOD;
+        }
+    }
+
+    /// Says Stop, gives the nodes [`STOP_GRACE`], kills the rest: the failure path.
+    fn fail(
+        &mut self,
+        supervisor: &mut Supervisor,
+        reason: StopReason,
+        role: Option<faults::Node>,
+        node: String,
+        how: String,
+    ) -> anyhow::Error {
+        self.stop(reason, role);
+        supervisor.stop_all(STOP_GRACE);
+        LaunchError::NodeDied { node, how }.into()
+    }
+
+    /// The next control message, and the first protocol violation it shows (an invalid
+    /// message or a node speaking another protocol version).
+    fn next(&mut self) -> anyhow::Result<Option<Result<RunControl, String>>> {
+        if let Some(message) = self.control_in.try_recv()? {
+            if message.control_kind() == Ok(ControlKind::Ready)
+                && message.code != PROTOCOL_VERSION as i32
+            {
+                let who = message.node_id().map_or("unknown", NodeId::name);
+                return Ok(Some(Err(format!(
+                    "the {who} node speaks protocol version {} but this bikeloop speaks {PROTOCOL_VERSION} \
+                     (update the node or bikeloop; docs/protocol.md)",
+                    message.code
+                ))));
+            }
+            return Ok(Some(Ok(message)));
+        }
+        if let Some(rejection) = self.control_in.take_first_rejection() {
+            return Ok(Some(Err(format!(
+                "a node sent an invalid RunControl: {} (an outside node sends the id of the \
+                 role it takes, 1 sim to 4 controller; docs/protocol.md)",
+                rejection.error
+            ))));
+        }
+        Ok(None)
+    }
+}
+
+/// Runs the mission with one process per node.
+pub fn run_multi_process(
+    scenario: &Scenario,
+    out_dir: &Path,
+    options: &LaunchOptions,
+) -> anyhow::Result<LaunchOutcome> {
+    let run_id = options.run_id.as_str();
+    install_interrupt_handler();
+    // Leftovers of an earlier crashed run with this id must not break this one.
+    bus::remove_run_resources(run_id).context("removing leftovers of an earlier run")?;
+    let result = launch(scenario, out_dir, options);
+    let cleanup = bus::remove_run_resources(run_id);
+    // Merge what the nodes recorded, also after a failure: the recording shows the run up
+    // to the moment it broke.
+    let merged = if options.record {
+        merge_recording(out_dir)
+    } else {
+        Ok(())
+    };
+    let outcome = result?;
+    cleanup.context("removing the run's shared memory")?;
+    merged?;
+    Ok(outcome)
+}
+
+/// Where node `name` writes its part of the recording.
+fn part_path(out_dir: &Path, name: &str) -> PathBuf {
+    out_dir.join("parts").join(format!("{name}.rrd"))
+}
+
+/// Merges the nodes' parts into `recording.rrd` and removes them.
+fn merge_recording(out_dir: &Path) -> anyhow::Result<()> {
+    let parts: Vec<PathBuf> = NODES
+        .iter()
+        .map(|role| part_path(out_dir, role.name()))
+        .collect();
+    let out = out_dir.join("recording.rrd");
+    let report = record::merge_parts(&parts, &out)
+        .with_context(|| format!("merging the nodes' recordings into {}", out.display()))?;
+    for (part, why) in &report.truncated {
+        tracing::warn!(
+            "the recording part {} ends early ({why}); {} keeps what it holds",
+            part.display(),
+            out.display()
+        );
+    }
+    for part in &report.missing {
+        tracing::warn!(
+            "no recording part {} (its node never recorded)",
+            part.display()
+        );
+    }
+    if report.truncated.is_empty() {
+        let _ = std::fs::remove_dir_all(out_dir.join("parts"));
+    }
+    Ok(())
+}
+
+/// The arguments of `bikeloop node ROLE` for this run.
+fn node_args(
+    role: faults::Node,
+    scenario_path: &Path,
+    report: &Path,
+    out_dir: &Path,
+    options: &LaunchOptions,
+) -> Vec<String> {
+    let name = role.name();
+    let mut args = vec![
+        "node".to_owned(),
+        name.to_owned(),
+        "--run-id".to_owned(),
+        options.run_id.clone(),
+        "--scenario".to_owned(),
+        scenario_path.display().to_string(),
+        "--report".to_owned(),
+        report.display().to_string(),
+    ];
+    if let (faults::Node::Sim, Some(speed)) = (role, options.realtime_speed) {
+        args.extend(["--realtime-speed".to_owned(), speed.to_string()]);
+    }
+    if options.record {
+        args.extend([
+            "--record".to_owned(),
+            part_path(out_dir, name).display().to_string(),
+        ]);
+    }
+    if let Some(url) = &options.connect {
+        args.extend(["--connect".to_owned(), url.clone()]);
+    }
+    args
+}
+
+fn launch(
+    scenario: &Scenario,
+    out_dir: &Path,
+    options: &LaunchOptions,
+) -> anyhow::Result<LaunchOutcome> {
+    let run_id = options.run_id.as_str();
+    let scenario_path = out_dir.join("scenario.toml");
+    std::fs::write(
+        &scenario_path,
+        toml::to_string(scenario).context("serialising the scenario")?,
+    )
+    .with_context(|| format!("writing {}", scenario_path.display()))?;
+
+    let bus = Bus::open(run_id, "launcher").context("opening the run's bus")?;
+    let mut watch = Watch {
+        control_in: bus.subscriber(Topic::RunControl)?,
+        control_out: bus.publisher(Topic::RunControl)?,
+        external: options.external.clone(),
+        next_beat: Instant::now(),
+    };
+    watch.beat_if_due();
+
+    let exe = std::env::current_exe().context("finding the bikeloop executable")?;
+    if options.record {
+        let parts = out_dir.join("parts");
+        let _ = std::fs::remove_dir_all(&parts);
+        std::fs::create_dir_all(&parts)
+            .with_context(|| format!("cannot create {}", parts.display()))?;
+    }
+    let mut supervisor = Supervisor::default();
+    let mut reports: BTreeMap<&'static str, PathBuf> = BTreeMap::new();
+    for role in NODES {
+        let name = role.name();
+        let report = out_dir.join(format!("node-{name}.json"));
+        let _ = std::fs::remove_file(&report);
+        let args = node_args(role, &scenario_path, &report, out_dir, options);
+        reports.insert(name, report);
+        if options.external.contains(&role) {
+            eprintln!(
+                "waiting up to {:?} for the external {name} node: start it with\n  bikeloop {}",
+                options.startup_timeout,
+                args.join(" ")
+            );
+            continue;
+        }
+        let mut command = Command::new(&exe);
+        command
+            .args(&args)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null());
+        supervisor
+            .spawn(name, command)
+            .with_context(|| format!("starting the {name} node"))?;
+    }
+
+    // Startup: every node Ready.
+    let deadline = Instant::now() + options.startup_timeout;
+    let mut ready: Vec<faults::Node> = Vec::new();
+    while ready.len() < NODES.len() {
+        if interrupted() {
+            watch.fail(
+                &mut supervisor,
+                StopReason::Interrupted,
+                None,
+                "launcher".into(),
+                "interrupted".into(),
+            );
+            return Err(LaunchError::Interrupted.into());
+        }
+        if let Some((name, exit)) = supervisor.poll().into_iter().next() {
+            let role = NODES.into_iter().find(|r| r.name() == name);
+            return Err(watch.fail(
+                &mut supervisor,
+                StopReason::StartupFailed,
+                role,
+                name,
+                format!("exited during startup ({exit})"),
+            ));
+        }
+        while let Some(message) = watch.next()? {
+            match message {
+                Err(violation) => {
+                    return Err(watch.fail(
+                        &mut supervisor,
+                        StopReason::StartupFailed,
+                        None,
+                        "?".into(),
+                        violation,
+                    ));
+                }
+                Ok(message) if message.control_kind() == Ok(ControlKind::Ready) => {
+                    if let Some(role) = message.node_id().ok().and_then(role_of)
+                        && !ready.contains(&role)
+                    {
+                        ready.push(role);
+                    }
+                }
+                Ok(_) => {}
+            }
+        }
+        if Instant::now() > deadline {
+            let missing: Vec<faults::Node> =
+                NODES.into_iter().filter(|r| !ready.contains(r)).collect();
+            let names: Vec<String> = missing.iter().map(|r| watch.label(*r)).collect();
+            return Err(watch.fail(
+                &mut supervisor,
+                StopReason::StartupFailed,
+                missing.first().copied(),
+                names.join(", "),
+                format!(
+                    "sent no Ready within {:?} (the startup timeout, --startup-timeout)",
+                    options.startup_timeout
+                ),
+            ));
+        }
+        watch.beat_if_due();
+        bus::wait_any(&[&watch.control_in], Duration::from_millis(20))?;
+    }
+    watch.say(ControlKind::Start, 0, 0);
+    tracing::info!(run_id, "every node is ready: Start");
+
+    // The run: watch the children and the heartbeats until the sim says Finished.
+    let mut last_heard: Vec<(faults::Node, Instant)> =
+        NODES.iter().map(|role| (*role, Instant::now())).collect();
+    loop {
+        if interrupted() {
+            watch.fail(
+                &mut supervisor,
+                StopReason::Interrupted,
+                None,
+                "launcher".into(),
+                "interrupted".into(),
+            );
+            return Err(LaunchError::Interrupted.into());
+        }
+        if let Some((name, exit)) = supervisor.poll().into_iter().next() {
+            let role = NODES.into_iter().find(|r| r.name() == name);
+            return Err(watch.fail(
+                &mut supervisor,
+                StopReason::NodeFailed,
+                role,
+                name,
+                format!("died ({exit})"),
+            ));
+        }
+        let mut finished = false;
+        while let Some(message) = watch.next()? {
+            let message = match message {
+                Ok(message) => message,
+                Err(violation) => {
+                    return Err(watch.fail(
+                        &mut supervisor,
+                        StopReason::NodeFailed,
+                        None,
+                        "?".into(),
+                        violation,
+                    ));
+                }
+            };
+            if let Some(role) = message.node_id().ok().and_then(role_of)
+                && let Some((_, heard)) = last_heard.iter_mut().find(|(r, _)| *r == role)
+            {
+                *heard = Instant::now();
+            }
+            finished |= message.control_kind() == Ok(ControlKind::Finished);
+        }
+        if finished {
+            break;
+        }
+        if let Some((role, _)) = last_heard.iter().find(|(_, t)| t.elapsed() > HUNG_AFTER) {
+            let role = *role;
+            return Err(watch.fail(
+                &mut supervisor,
+                StopReason::NodeFailed,
+                Some(role),
+                watch.label(role),
+                format!("stopped answering (no heartbeat for {HUNG_AFTER:?})"),
+            ));
+        }
+        watch.beat_if_due();
+        bus::wait_any(&[&watch.control_in], Duration::from_millis(50))?;
+    }
+
+    watch.stop(StopReason::Finished, None);
+    // The sim scores and writes the log after Stop: give it time.
+    let killed = supervisor.stop_all(FINISH_GRACE);
+    if !killed.is_empty() {
+        tracing::warn!(
+            "node(s) {} did not exit within {FINISH_GRACE:?} of Stop and were killed",
+            killed.join(", ")
+        );
+    }
+    let node_reports: BTreeMap<&str, NodeReport> = reports
+        .iter()
+        .filter_map(|(name, path)| NodeReport::read(path).map(|r| (*name, r)))
+        .collect();
+    let sim_report = node_reports.get("sim");
+    let Some(mut outcome) = sim_report.and_then(|r| r.outcome.clone()) else {
+        bail!("the sim node ended without its report (see its messages above)");
+    };
+    // The bus faults act at the receivers: add what they did there.
+    for (name, report) in &node_reports {
+        if *name != "sim" {
+            runtime::fault::add_effects(&mut outcome.faults, &report.fault_effects);
+        }
+    }
+    let verdict = sim_report.and_then(|r| r.sim.as_ref());
+    Ok(LaunchOutcome {
+        outcome,
+        realtime: verdict.and_then(|v| v.realtime.clone()),
+        loop_wall_time_s: verdict.map_or(f64::NAN, |v| v.loop_wall_time_s),
+        nodes: summarise(&supervisor, &node_reports, &options.external),
+        run_id: run_id.to_owned(),
+    })
+}
+
+fn summarise(
+    supervisor: &Supervisor,
+    reports: &BTreeMap<&str, NodeReport>,
+    external: &[faults::Node],
+) -> Vec<NodeSummary> {
+    NODES
+        .iter()
+        .map(|role| {
+            let name = role.name();
+            let child = supervisor.children().iter().find(|c| c.name == name);
+            NodeSummary {
+                name: name.to_owned(),
+                pid: child.map(|c| c.pid()),
+                exit: if external.contains(role) {
+                    None
+                } else {
+                    child.map(|c| c.exit())
+                },
+                topics: reports
+                    .get(name)
+                    .map(|r| r.topics.clone())
+                    .unwrap_or_default(),
+            }
+        })
+        .collect()
+}

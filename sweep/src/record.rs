@@ -1,0 +1,259 @@
+//! [`RunRecord`]: one run of a sweep as a row of `sweep.csv` / `sweep.json`.
+//!
+//! A row holds the run's settings and seed, whether it completed and why it ended, the
+//! summary metrics ([`RunMetrics`], from `MissionOutcome`), its wall time, and the error
+//! when the run could not finish (an error or a panic inside it): a failed run is a row,
+//! never a crashed sweep. It does not measure time; the shell passes the wall time in.
+
+use serde::Serialize;
+
+use super::plan::{RunSpec, SweepPlan};
+use runtime::node::EndReason;
+use runtime::scoring::MissionOutcome;
+
+/// The summary figures of a run that finished (completed or not).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunMetrics {
+    /// Waypoints reached.
+    pub waypoints_reached: usize,
+    /// Sim time at the end [s].
+    pub sim_time_s: f64,
+    /// RMS of the true cross-track error [m].
+    pub cte_rms_m: f64,
+    /// Largest |true cross-track error| [m].
+    pub cte_max_m: f64,
+    /// ∫(v ω)² dt [m²/s³].
+    pub control_effort: f64,
+    /// EKF RMSE of x [m].
+    pub rmse_x_m: f64,
+    /// EKF RMSE of y [m].
+    pub rmse_y_m: f64,
+    /// EKF RMSE of the heading [rad].
+    pub rmse_heading_rad: f64,
+    /// Largest EKF position error [m].
+    pub max_position_error_m: f64,
+    /// Mean NEES (3 if consistent).
+    pub nees_mean: f64,
+    /// Mean NIS of accepted observations (2 if consistent).
+    pub nis_mean: f64,
+    /// Accepted observations.
+    pub updates: u64,
+    /// Observations rejected by the gate.
+    pub gated: u64,
+    /// Re-plans.
+    pub replans: u64,
+}
+
+/// One row of the sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunRecord {
+    /// Position in the plan.
+    pub run: usize,
+    /// Index of the setting.
+    pub setting: usize,
+    /// The `--set` values of this run, key -> value.
+    pub settings: serde_json::Map<String, serde_json::Value>,
+    /// The run's seed.
+    pub seed: u64,
+    /// Every waypoint reached.
+    pub completed: bool,
+    /// Why the mission ended (`null` when the run failed).
+    pub end_reason: Option<EndReason>,
+    /// The figures (`null` when the run failed).
+    pub metrics: Option<RunMetrics>,
+    /// Wall time of the run [s].
+    pub wall_time_s: f64,
+    /// Why the run failed (`null` when it finished).
+    pub error: Option<String>,
+    /// NEES per control tick (for the consistency test; not written).
+    #[serde(skip)]
+    pub nees_series: Vec<f64>,
+}
+
+impl RunRecord {
+    /// The row of `run`, from its result.
+    pub fn new(
+        plan: &SweepPlan,
+        run: &RunSpec,
+        result: Result<MissionOutcome, String>,
+        wall_time_s: f64,
+    ) -> RunRecord {
+        let mut settings = serde_json::Map::new();
+        if let Some(setting) = plan.settings.get(run.setting) {
+            for (key, value) in plan.keys.iter().zip(&setting.values) {
+                let json = serde_json::to_value(&value.value)
+                    .unwrap_or_else(|_| serde_json::Value::String(value.text.clone()));
+                settings.insert(key.clone(), json);
+            }
+        }
+        let mut record = RunRecord {
+            run: run.index,
+            setting: run.setting,
+            settings,
+            seed: run.seed,
+            completed: false,
+            end_reason: None,
+            metrics: None,
+            wall_time_s,
+            error: None,
+            nees_series: Vec::new(),
+        };
+        match result {
+            Ok(outcome) => {
+                let (e, c) = (&outcome.estimator, &outcome.controller);
+                record.completed = outcome.end_reason == EndReason::Completed;
+                record.end_reason = Some(outcome.end_reason);
+                record.metrics = Some(RunMetrics {
+                    waypoints_reached: outcome.waypoints_reached,
+                    sim_time_s: outcome.sim_time_s,
+                    cte_rms_m: c.cte_rms_m,
+                    cte_max_m: c.cte_max_m,
+                    control_effort: c.control_effort,
+                    rmse_x_m: e.rmse_x_m,
+                    rmse_y_m: e.rmse_y_m,
+                    rmse_heading_rad: e.rmse_heading_rad,
+                    max_position_error_m: e.max_position_error_m,
+                    nees_mean: e.nees_mean,
+                    nis_mean: e.nis_mean,
+                    updates: e.updates,
+                    gated: e.gated,
+                    replans: outcome.replans,
+                });
+                record.nees_series = outcome.nees_series;
+            }
+            Err(message) => record.error = Some(message),
+        }
+        record
+    }
+}
+
+/// The metric columns of `sweep.csv`, after the keys, seed, completed and end_reason.
+pub const METRIC_COLUMNS: [&str; 14] = [
+    "waypoints_reached",
+    "sim_time_s",
+    "cte_rms_m",
+    "cte_max_m",
+    "control_effort",
+    "rmse_x_m",
+    "rmse_y_m",
+    "rmse_heading_rad",
+    "max_position_error_m",
+    "nees_mean",
+    "nis_mean",
+    "updates",
+    "gated",
+    "replans",
+];
+
+/// `sweep.csv`: a header, then one line per record: the `--set` keys, `seed`, `completed`,
+/// `end_reason`, [`METRIC_COLUMNS`], `wall_time_s`, `error` (empty cells where a failed run
+/// has no value). Cells with a comma, quote or newline are quoted.
+pub fn csv(plan: &SweepPlan, records: &[RunRecord]) -> String {
+    let mut header: Vec<String> = plan.keys.clone();
+    header.extend(
+        ["seed", "completed", "end_reason"]
+            .iter()
+            .chain(METRIC_COLUMNS.iter())
+            .chain(["wall_time_s", "error"].iter())
+            .map(|s| (*s).to_owned()),
+    );
+    let mut out = line(&header);
+    for record in records {
+        let mut cells: Vec<String> = match plan.settings.get(record.setting) {
+            Some(setting) => setting.values.iter().map(|v| v.text.clone()).collect(),
+            None => vec![String::new(); plan.keys.len()],
+        };
+        cells.push(record.seed.to_string());
+        cells.push(record.completed.to_string());
+        cells.push(
+            record
+                .end_reason
+                .and_then(|r| serde_json::to_value(r).ok())
+                .and_then(|v| v.as_str().map(str::to_owned))
+                .unwrap_or_default(),
+        );
+        match &record.metrics {
+            Some(m) => cells.extend([
+                m.waypoints_reached.to_string(),
+                m.sim_time_s.to_string(),
+                m.cte_rms_m.to_string(),
+                m.cte_max_m.to_string(),
+                m.control_effort.to_string(),
+                m.rmse_x_m.to_string(),
+                m.rmse_y_m.to_string(),
+                m.rmse_heading_rad.to_string(),
+                m.max_position_error_m.to_string(),
+                m.nees_mean.to_string(),
+                m.nis_mean.to_string(),
+                m.updates.to_string(),
+                m.gated.to_string(),
+                m.replans.to_string(),
+            ]),
+            None => cells.extend(METRIC_COLUMNS.iter().map(|_| String::new())),
+        }
+        cells.push(record.wall_time_s.to_string());
+        cells.push(record.error.clone().unwrap_or_default());
+        out.push_str(&line(&cells));
+    }
+    out
+}
+
+fn line(cells: &[String]) -> String {
+    let quoted: Vec<String> = cells
+        .iter()
+        .map(|cell| {
+            if cell.contains([',', '"', '\n', '\r']) {
+                format!("\"{}\"", cell.replace('"', "\"\""))
+            } else {
+                cell.clone()
+            }
+        })
+        .collect();
+    format!("{}\n", quoted.join(","))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{SeedRange, SetArg};
+    use runtime::scenario::{SEED_SCENARIO_TOML, Source};
+
+    #[test]
+    fn a_failed_run_is_a_row_with_its_error_and_empty_metrics() {
+        let sets = [SetArg::parse("controller.gain=1,4").expect("flag")];
+        let plan = SweepPlan::new(
+            SEED_SCENARIO_TOML,
+            &Source::BuiltIn,
+            &sets,
+            &SeedRange::parse("0..2").expect("seeds"),
+        )
+        .expect("plan");
+        let runs = plan.runs();
+        let record = RunRecord::new(
+            &plan,
+            &runs[3],
+            Err("panicked: boom, \"quoted\"".to_owned()),
+            0.5,
+        );
+        assert!(!record.completed);
+        assert_eq!(record.seed, 1);
+        assert_eq!(record.settings["controller.gain"], serde_json::json!(4));
+        let text = csv(&plan, std::slice::from_ref(&record));
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 2);
+        assert_eq!(
+            lines[0],
+            "controller.gain,seed,completed,end_reason,waypoints_reached,sim_time_s,cte_rms_m,\
+             cte_max_m,control_effort,rmse_x_m,rmse_y_m,rmse_heading_rad,max_position_error_m,\
+             nees_mean,nis_mean,updates,gated,replans,wall_time_s,error"
+        );
+        assert_eq!(
+            lines[1],
+            "4,1,false,,,,,,,,,,,,,,,,0.5,\"panicked: boom, \"\"quoted\"\"\""
+        );
+        let json = serde_json::to_value(&record).expect("json");
+        assert_eq!(json["error"], "panicked: boom, \"quoted\"");
+        assert!(json["metrics"].is_null());
+        assert!(json.get("nees_series").is_none());
+    }
+}
