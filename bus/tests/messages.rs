@@ -12,7 +12,7 @@ fn sample_messages_of_every_type_are_valid() {
     assert_eq!(pose_estimate(3).validate(), Ok(()));
     assert_eq!(path(3, 1).validate(), Ok(()));
     assert_eq!(command(3).validate(), Ok(()));
-    assert_eq!(ground_truth(3).validate(), Ok(()));
+    assert_eq!(replan_request(3).validate(), Ok(()));
     assert_eq!(
         run_control(ControlKind::Stop, NodeId::Sim).validate(),
         Ok(())
@@ -54,9 +54,12 @@ fn nan_and_infinity_are_rejected_with_the_field_named() {
         Err(InvalidMessage::NonFinite { ref field, .. }) if field == "stamp.sim_time_s"
     ));
 
-    let mut g = ground_truth(1);
-    g.mu[1] = f64::NAN;
-    assert!(g.validate().is_err());
+    let mut r = replan_request(1);
+    r.x_m = f64::INFINITY;
+    assert!(matches!(
+        r.validate(),
+        Err(InvalidMessage::NonFinite { message: "ReplanRequest", ref field, .. }) if field == "x_m"
+    ));
 
     let mut path = path(1, 1);
     path.segments[127].a[5] = f64::NAN;
@@ -71,11 +74,8 @@ fn entries_past_the_count_are_not_checked() {
     let mut s = lidar_scan(1);
     s.n_observations = 2;
     s.observations[2].range_m = f64::NAN;
-    s.n_beams = 10;
-    s.beams_m[10] = f32::NAN;
     assert_eq!(s.validate(), Ok(()));
     assert_eq!(s.observations().len(), 2);
-    assert_eq!(s.beams().len(), 10);
 
     let mut p = path(1, 1);
     p.n_segments = 1;
@@ -98,16 +98,23 @@ fn counts_beyond_the_arrays_are_rejected() {
         })
     );
     let mut s = lidar_scan(1);
-    s.n_beams = u32::MAX;
+    s.n_observations = u32::MAX;
+    // The slice helpers clamp instead of panicking.
+    assert_eq!(s.observations().len(), MAX_OBSERVATIONS);
+
+    let mut r = replan_request(1);
+    r.next_waypoint = MAX_WAYPOINTS as u32;
     assert!(matches!(
-        s.validate(),
+        r.validate(),
         Err(InvalidMessage::CountOutOfRange {
-            field: "n_beams",
+            field: "next_waypoint",
             ..
         })
     ));
-    // The slice helpers clamp instead of panicking.
-    assert_eq!(s.beams().len(), MAX_BEAMS);
+    r.next_waypoint = MAX_WAYPOINTS as u32 - 1;
+    assert_eq!(r.validate(), Ok(()));
+    r.heading_rad = f64::NAN;
+    assert!(r.validate().is_err());
 
     let mut p = path(1, 1);
     p.n_waypoints = 33;
@@ -139,21 +146,6 @@ fn counts_beyond_the_arrays_are_rejected() {
     ));
     c.segment_idx = MAX_SEGMENTS as u32 - 1;
     assert_eq!(c.validate(), Ok(()));
-}
-
-#[test]
-fn beams_allow_infinity_but_not_nan_or_negative() {
-    let mut s = lidar_scan(1);
-    s.beams_m[7] = f32::INFINITY;
-    assert_eq!(s.validate(), Ok(()));
-    s.beams_m[7] = f32::NAN;
-    assert!(
-        matches!(s.validate(), Err(InvalidMessage::BadBeam { ref field, .. }) if field == "beams_m[7]")
-    );
-    s.beams_m[7] = f32::NEG_INFINITY;
-    assert!(s.validate().is_err());
-    s.beams_m[7] = -0.5;
-    assert!(s.validate().is_err());
 }
 
 #[test]
@@ -190,7 +182,6 @@ fn control_codes_round_trip_and_match_the_documented_numbers() {
         (ControlKind::Stop, 3),
         (ControlKind::Heartbeat, 4),
         (ControlKind::Finished, 5),
-        (ControlKind::ReplanRequest, 6),
     ];
     for (k, code) in expected_kinds {
         assert_eq!(k.code(), code);
@@ -201,13 +192,15 @@ fn control_codes_round_trip_and_match_the_documented_numbers() {
         assert_eq!(n.code(), i as u32);
         assert_eq!(NodeId::from_code(i as u32), Some(n));
     }
-    assert_eq!(NodeId::from_code(6), None);
+    // v1 had 5 External; an outside node sends the id of the role it takes.
+    assert_eq!(NodeId::from_code(5), None);
     assert_eq!(NodeId::Estimator.name(), "estimator");
+    assert_eq!(ControlKind::from_code(6), None, "v1's ReplanRequest is a topic now");
 
-    let r = RunControl::new(ControlKind::ReplanRequest, NodeId::Controller, 2, 9);
-    assert_eq!(r.control_kind(), Ok(ControlKind::ReplanRequest));
-    assert_eq!(r.node_id(), Ok(NodeId::Controller));
-    assert_eq!((r.kind, r.node, r.code, r.value), (6, 4, 2, 9));
+    let r = RunControl::new(ControlKind::Finished, NodeId::Sim, 2, 9);
+    assert_eq!(r.control_kind(), Ok(ControlKind::Finished));
+    assert_eq!(r.node_id(), Ok(NodeId::Sim));
+    assert_eq!((r.kind, r.node, r.code, r.value), (5, 1, 2, 9));
 }
 
 #[test]
@@ -216,11 +209,11 @@ fn sizes_match_the_documented_layouts() {
     let sizes = [
         (size_of::<Stamp>(), 24),
         (size_of::<Odometry>(), 48),
-        (size_of::<LidarScan>(), 4920),
+        (size_of::<LidarScan>(), 800),
         (size_of::<PoseEstimate>(), 176),
         (size_of::<Path>(), 7464),
         (size_of::<Command>(), 80),
-        (size_of::<GroundTruth>(), 120),
+        (size_of::<ReplanRequest>(), 56),
         (size_of::<RunControl>(), 48),
     ];
     for (got, want) in sizes {

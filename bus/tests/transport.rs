@@ -64,7 +64,7 @@ fn every_message_type_round_trips_bit_for_bit() {
     check("pose", pose_estimate(13));
     check("path", path(14, 3));
     check("cmd", command(15));
-    check("truth", ground_truth(16));
+    check("replan", replan_request(16));
     check(
         "ctl",
         run_control(ControlKind::Heartbeat, NodeId::Estimator),

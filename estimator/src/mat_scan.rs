@@ -37,19 +37,32 @@ pub(crate) enum Problem {
     Corrupt(String),
 }
 
-/// Walks the elements of `bytes`. A file without a valid MAT v5 header passes
-/// (the reader rejects it with its own error); so does anything inside compressed
-/// elements.
+/// Walks the elements of `bytes`, compressed ones inflated. A file without a valid MAT v5
+/// header passes (the reader rejects it with its own error); so does a compressed element
+/// that does not inflate (the reader says so too).
 pub(crate) fn scan(bytes: &[u8]) -> Result<(), Problem> {
     let Some(little_endian) = v5_endianness(bytes) else {
         return Ok(());
     };
-    let mut offset = HEADER_BYTES;
-    let mut element = 1;
+    scan_elements(bytes, HEADER_BYTES, &mut 1, little_endian)
+}
+
+/// Largest inflated size of one compressed element the walk looks into [bytes]: beyond
+/// it, the reader's own limits apply.
+const MAX_INFLATED_BYTES: u64 = 1 << 31;
+
+/// Walks the elements of `bytes` from `offset` on, numbering them from `*element`.
+fn scan_elements(
+    bytes: &[u8],
+    mut offset: usize,
+    element: &mut usize,
+    little_endian: bool,
+) -> Result<(), Problem> {
     while offset < bytes.len() {
+        let element_now = *element;
         let available = bytes.len() - offset;
         let truncated = |needed: u64| Problem::Truncated {
-            element,
+            element: element_now,
             offset: offset as u64,
             needed,
             available: available as u64,
@@ -65,9 +78,17 @@ pub(crate) fn scan(bytes: &[u8]) -> Result<(), Problem> {
         if needed > available as u64 {
             return Err(truncated(needed));
         }
+        let payload = &bytes[offset..offset + needed as usize];
+        let payload = tag.payload(payload);
         if tag.data_type == MI_MATRIX && !tag.small {
-            let payload = &bytes[offset + TAG_BYTES..offset + TAG_BYTES + tag.size as usize];
-            check_matrix(payload, element, little_endian)?;
+            check_matrix(payload, element_now, little_endian)?;
+        }
+        if tag.data_type == MI_COMPRESSED && !tag.small {
+            // The inflated bytes are elements of their own (one variable, usually).
+            if let Some(inflated) = inflate(payload) {
+                scan_elements(&inflated, 0, element, little_endian)?;
+                *element -= 1;
+            }
         }
         let padding = if tag.data_type == MI_COMPRESSED {
             0
@@ -75,9 +96,22 @@ pub(crate) fn scan(bytes: &[u8]) -> Result<(), Problem> {
             tag.padding()
         };
         offset += (needed + padding).min(available as u64) as usize;
-        element += 1;
+        *element += 1;
     }
     Ok(())
+}
+
+/// The zlib stream `payload` inflated, or `None` when it does not inflate (or inflates
+/// beyond [`MAX_INFLATED_BYTES`]).
+fn inflate(payload: &[u8]) -> Option<Vec<u8>> {
+    use std::io::Read as _;
+    let decoder = libflate::zlib::Decoder::new(payload).ok()?;
+    let mut inflated = Vec::new();
+    decoder
+        .take(MAX_INFLATED_BYTES)
+        .read_to_end(&mut inflated)
+        .ok()?;
+    Some(inflated)
 }
 
 const HEADER_BYTES: usize = 128;

@@ -241,6 +241,12 @@ impl Session {
         self.clock.as_ref().is_some_and(FaultClock::is_armed)
     }
 
+    /// The loop took a step without waiting for an input (the real-time sim): the node
+    /// is alive.
+    pub fn stepped(&self) {
+        self.shared.progress.fetch_add(1, Ordering::Relaxed);
+    }
+
     /// The launcher said Stop (or the launcher is gone: an error).
     pub fn check(&self) -> anyhow::Result<Waited<()>> {
         if self.shared.launcher_gone.load(Ordering::SeqCst) {

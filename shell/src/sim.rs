@@ -153,6 +153,7 @@ pub fn serve_sim_realtime(
     let mut answered_previous = true;
     let end = loop {
         let frame = node.sense();
+        session.stepped();
         session.advance(frame.time_s, observer);
         // Pace: this tick is due at its sim time divided by the speed.
         let due = wall_start + Duration::from_secs_f64(frame.time_s / speed);

@@ -44,10 +44,19 @@ impl Run {
 
 /// Runs `bikeloop args...` with `dir` as the working directory, killing it after [`DEADLINE`].
 pub fn bikeloop_in(dir: &Path, args: &[&str]) -> Run {
-    let mut child = Command::new(bikeloop_bin())
+    bikeloop_logging(dir, args, None)
+}
+
+/// [`bikeloop_in`] with `RUST_LOG` set to `filter` (`None`: unset, the default warnings).
+pub fn bikeloop_logging(dir: &Path, args: &[&str], filter: Option<&str>) -> Run {
+    let mut command = Command::new(bikeloop_bin());
+    match filter {
+        Some(filter) => command.env("RUST_LOG", filter),
+        None => command.env_remove("RUST_LOG"),
+    };
+    let mut child = command
         .args(args)
         .current_dir(dir)
-        .env_remove("RUST_LOG")
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

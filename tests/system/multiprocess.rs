@@ -5,7 +5,7 @@
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::harness::{bikeloop_bin, bikeloop_in};
+use crate::harness::{bikeloop_bin, bikeloop_in, bikeloop_logging};
 
 /// A run id unique to this test process and `tag`.
 fn run_id(tag: &str) -> String {
@@ -414,7 +414,7 @@ fn replanning_far_off_the_path_gives_the_same_run_in_both_modes() {
     );
     std::fs::write(dir.path().join("replan.toml"), text).expect("write");
     let id = run_id("replan");
-    let multi = bikeloop_in(
+    let multi = bikeloop_logging(
         dir.path(),
         &[
             "run",
@@ -426,11 +426,12 @@ fn replanning_far_off_the_path_gives_the_same_run_in_both_modes() {
             "--format",
             "json",
         ],
+        Some("info"),
     );
     multi.expect_code(0);
     assert!(
         multi.stderr.contains("planner: re-plan 1 at tick"),
-        "the planner says when it re-plans: {}",
+        "with RUST_LOG=info the planner says when it re-plans: {}",
         multi.stderr
     );
     let single = bikeloop_in(

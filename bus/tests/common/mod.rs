@@ -66,21 +66,10 @@ pub fn lidar_scan(tick: u64) -> LidarScan {
     let mut s = LidarScan::zeroed();
     s.stamp = stamp(tick);
     s.n_observations = MAX_OBSERVATIONS as u32;
-    s.n_beams = MAX_BEAMS as u32;
-    s.angle_min_rad = -std::f64::consts::FRAC_PI_2;
-    s.angle_increment_rad = std::f64::consts::PI / 1023.0;
-    s.max_range_m = 12.5;
     for (i, o) in s.observations.iter_mut().enumerate() {
         o.landmark_id = 100 + i as u32;
         o.range_m = 0.1 + i as f64 / 7.0;
         o.bearing_rad = (i as f64).sin();
-    }
-    for (i, b) in s.beams_m.iter_mut().enumerate() {
-        *b = if i % 5 == 0 {
-            f32::INFINITY
-        } else {
-            i as f32 * 0.01
-        };
     }
     s
 }
@@ -130,18 +119,14 @@ pub fn command(tick: u64) -> Command {
     }
 }
 
-pub fn ground_truth(tick: u64) -> GroundTruth {
-    GroundTruth {
+pub fn replan_request(tick: u64) -> ReplanRequest {
+    ReplanRequest {
         stamp: stamp(tick),
         x_m: 1.5,
-        y_m: 2.5,
-        heading_rad: -0.5,
-        vx_mps: 0.9,
-        vy_mps: -0.01,
-        yaw_rate_radps: 0.2,
-        slip_ratio: [0.01, -0.02],
-        slip_angle_rad: [0.03, 0.04],
-        mu: [0.9, 0.35],
+        y_m: -2.5,
+        heading_rad: 0.75,
+        next_waypoint: 3,
+        _pad: 0,
     }
 }
 

@@ -261,9 +261,9 @@ mod tests {
         assert_eq!(request.from, far.pose);
         assert_eq!(request.next_waypoint, 0, "no waypoint passed yet");
 
-        let mut planner = crate::node::PlannerNode::new(&Scenario::seed().expect("seed"));
-        let (path, version) = planner.replan(&request).expect("replan");
-        assert_eq!(version, 1);
+        let mut planner =
+            crate::node::PlannerNode::new(&Scenario::seed().expect("seed")).expect("planner");
+        let path = crate::node::PlannerStep::replan(&mut planner, &request).expect("replan");
         assert_eq!(
             path.waypoint_s_m.len(),
             5,
@@ -300,7 +300,7 @@ mod tests {
         assert_eq!((stale.v_mps, stale.omega_radps), (0.0, 0.0));
         // Every field finite: the bus refuses a Command with NaN.
         assert!(stale.cross_track_m.is_finite() && stale.target.x.is_finite());
-        assert!(bus_accepts(&stale));
+        assert!(every_field_finite(&stale));
         assert!(controller.is_braking());
         let none = controller.command(62, 2.0, None);
         assert_eq!(none.v_mps, 0.0);
@@ -312,11 +312,18 @@ mod tests {
         assert_eq!(controller.stale(), (2, 1));
     }
 
-    fn bus_accepts(steering: &Steering) -> bool {
-        use bus::Validate as _;
-        crate::convert::steering_to_message(steering, 1.0)
-            .validate()
-            .is_ok()
+    /// What the bus asks of a Command (it refuses NaN and infinities).
+    fn every_field_finite(steering: &Steering) -> bool {
+        [
+            steering.v_mps,
+            steering.omega_radps,
+            steering.target.x,
+            steering.target.y,
+            steering.cross_track_m,
+            steering.progress_m,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
     }
 
     #[test]
