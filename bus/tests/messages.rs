@@ -195,7 +195,11 @@ fn control_codes_round_trip_and_match_the_documented_numbers() {
     // v1 had 5 External; an outside node sends the id of the role it takes.
     assert_eq!(NodeId::from_code(5), None);
     assert_eq!(NodeId::Estimator.name(), "estimator");
-    assert_eq!(ControlKind::from_code(6), None, "v1's ReplanRequest is a topic now");
+    assert_eq!(
+        ControlKind::from_code(6),
+        None,
+        "v1's ReplanRequest is a topic now"
+    );
 
     let r = RunControl::new(ControlKind::Finished, NodeId::Sim, 2, 9);
     assert_eq!(r.control_kind(), Ok(ControlKind::Finished));

@@ -14,6 +14,8 @@ use super::{
 };
 
 /// The recorder of one role.
+// One per process, made once and never moved in a loop: its size does not matter.
+#[allow(clippy::large_enum_variant)]
 enum RoleRecorder {
     Sim(SimRecorder),
     Estimator(EstimatorRecorder),

@@ -49,8 +49,9 @@ pub fn run_with(
     controller: &mut dyn ControllerStep,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<MissionOutcome> {
-    let mut sim = SimNode::new(scenario)?;
-    observer.path(&planner.mission_path()?, 0, 0, 0.0)?;
+    let mission_path = planner.mission_path()?;
+    observer.path(&mission_path, 0, 0, 0.0)?;
+    let mut sim = SimNode::new(scenario, mission_path)?;
     let mut path_version = 0;
     let end = loop {
         let frame: SensorFrame = sim.sense();

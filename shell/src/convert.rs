@@ -273,7 +273,9 @@ mod tests {
     #[test]
     fn frames_estimates_commands_and_requests_cross_the_bus_bit_identical() {
         let scenario = Scenario::seed().expect("seed");
-        let mut sim = runtime::node::SimNode::new(&scenario).expect("sim");
+        let mut sim =
+            runtime::node::SimNode::new(&scenario, scenario.mission_path().expect("plan"))
+                .expect("sim");
         let mut estimator = runtime::node::EstimatorNode::new(&scenario).expect("estimator");
         let path = scenario.mission_path().expect("plan");
         let mut controller =

@@ -41,6 +41,30 @@ impl Ports {
         })
     }
 
+    /// The handshake, then the mission path (latched) to score against: the sim node, or
+    /// `None` when the launcher said Stop first.
+    fn join(&mut self, session: &Session, scenario: &Scenario) -> anyhow::Result<Option<SimNode>> {
+        if let Waited::Stopped = session.handshake(
+            &mut [
+                &mut self.command_in,
+                &mut self.estimate_in,
+                &mut self.path_in,
+            ],
+            &mut || Ok(()),
+        )? {
+            return Ok(None);
+        }
+        match session.wait_for(&mut self.path_in, "mission path", "planner", |p| {
+            p.version == 0
+        })? {
+            Waited::Got(path) => Ok(Some(SimNode::new(
+                scenario,
+                convert::path_from_message(&path),
+            )?)),
+            Waited::Stopped => Ok(None),
+        }
+    }
+
     /// Publishes the frame's scan (when due), then its odometry.
     fn publish(&mut self, frame: &SensorFrame) -> anyhow::Result<()> {
         let (scan, odometry) = convert::frame_to_messages(frame)?;
@@ -77,18 +101,10 @@ pub fn serve_sim(
     scenario: &Scenario,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<NodeReport> {
-    let mut node = SimNode::new(scenario)?;
     let mut ports = Ports::open(session)?;
-    if let Waited::Stopped = session.handshake(
-        &mut [
-            &mut ports.command_in,
-            &mut ports.estimate_in,
-            &mut ports.path_in,
-        ],
-        &mut || Ok(()),
-    )? {
+    let Some(mut node) = ports.join(session, scenario)? else {
         return Ok(ports.report());
-    }
+    };
     let started = Instant::now();
     let end = loop {
         let frame = node.sense();
@@ -131,18 +147,10 @@ pub fn serve_sim_realtime(
     speed: f64,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<NodeReport> {
-    let mut node = SimNode::new(scenario)?;
     let mut ports = Ports::open(session)?;
-    if let Waited::Stopped = session.handshake(
-        &mut [
-            &mut ports.command_in,
-            &mut ports.estimate_in,
-            &mut ports.path_in,
-        ],
-        &mut || Ok(()),
-    )? {
+    let Some(mut node) = ports.join(session, scenario)? else {
         return Ok(ports.report());
-    }
+    };
     let control_period_s = 1.0 / scenario.sim.control_rate_hz;
     let wall_start = Instant::now();
     let mut latest_estimate: Option<Estimate> = None;

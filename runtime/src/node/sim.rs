@@ -65,8 +65,9 @@ pub struct SimNode {
 
 impl SimNode {
     /// Builds the world of `scenario` with the robot at the mission start, scoring against
-    /// the mission path.
-    pub fn new(scenario: &Scenario) -> anyhow::Result<Self> {
+    /// `mission_path`, the planner's version 0 (in a multi-process run, as it came over the
+    /// bus: the planner may be an outside one).
+    pub fn new(scenario: &Scenario, mission_path: Path) -> anyhow::Result<Self> {
         let start = scenario.mission.start.to_pose();
         let mut world = SimWorld::new(&scenario.sim, start, scenario.seed)?;
         for o in crate::fault::friction_overrides(&scenario.faults) {
@@ -78,7 +79,7 @@ impl SimNode {
                 scenario.mission.waypoint_poses(),
                 scenario.mission.waypoint_radius,
             ),
-            scorer: Scorer::new(scenario, scenario.mission_path()?)?,
+            scorer: Scorer::new(scenario, mission_path)?,
             time_limit_s: scenario.sim.time_limit_s,
             hash: Fnv1a::new(),
             schedule: scenario.faults.clone(),
