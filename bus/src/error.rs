@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use crate::messages::InvalidMessage;
+use crate::validate::InvalidMessage;
 
 /// Everything that can go wrong in the bus.
 #[derive(Debug, thiserror::Error)]

@@ -179,20 +179,26 @@
 #![warn(missing_docs)]
 
 mod cleanup;
+mod control;
 mod error;
 mod messages;
 mod topic;
 mod transport;
+mod validate;
+pub mod wire;
 
 pub use cleanup::{CleanupReport, leftover_files, remove_run_resources};
+pub use control::{ControlKind, NodeId};
 pub use error::BusError;
 pub use messages::{
-    Command, ControlKind, InvalidMessage, LidarScan, MAX_OBSERVATIONS, MAX_SEGMENTS, MAX_WAYPOINTS,
-    Message, NodeId, Observation, Odometry, Path, PathSegment, PoseEstimate, ReplanRequest,
-    RunControl, SEGMENT_ARC, SEGMENT_LINE, Stamp, Validate,
+    Command, LidarScan, MAX_OBSERVATIONS, MAX_SEGMENTS, MAX_WAYPOINTS, Message, Observation,
+    Odometry, Path, PathSegment, PoseEstimate, ReplanRequest, RunControl, SEGMENT_ARC,
+    SEGMENT_LINE, Stamp,
 };
 pub use topic::{MAX_RUN_ID_LEN, Qos, Topic, run_config, run_prefix};
 pub use transport::{Bus, Publisher, Rejection, Subscriber, TopicCounters, Wakeable, wait_any};
+pub use validate::{InvalidMessage, Validate};
+pub use wire::{layout_hash, schema};
 
 /// Application name: the start of every run's iceoryx2 prefix (`bikeloop_<run_id>_`).
 pub const APPLICATION: &str = "bikeloop";

@@ -36,8 +36,9 @@ use iceoryx2::prelude::{
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use crate::error::BusError;
-use crate::messages::{InvalidMessage, Message};
+use crate::messages::Message;
 use crate::topic::{Topic, open_event, open_publish_subscribe, run_config};
+use crate::validate::InvalidMessage;
 
 /// How often the startup helpers ([`Subscriber::wait_for_publisher`],
 /// [`Publisher::wait_for_subscribers`]) re-check the service's participant counts.

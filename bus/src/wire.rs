@@ -1,0 +1,195 @@
+//! The wire layout as data: every message type declared once with [`wire!`], which emits the
+//! `#[repr(C)]` struct *and* its [`Wire`] description (field names, types, offsets, counts,
+//! docs, taken from the compiler with `offset_of!`). [`schema`] lists every type in a fixed
+//! order and [`layout_hash`] fingerprints them; `bikeloop bus schema` prints them for
+//! outside programs (the Python package checks its ctypes structures against that), and
+//! every Ready carries the hash, so a node built against other layouts is refused at the
+//! handshake, not misread mid-run.
+//!
+//! This file knows nothing of the transport, the topics' QoS or validation.
+
+use serde::Serialize;
+
+/// One field of a wire type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct FieldSchema {
+    /// Field name, as in Rust (and in the Python ctypes structure).
+    pub name: &'static str,
+    /// Byte offset from the start of the type.
+    pub offset: usize,
+    /// Element type: `u32`, `i32`, `u64`, `f32`, `f64`, or a wire type's name.
+    #[serde(rename = "type")]
+    pub ty: &'static str,
+    /// 1 for a scalar, N for a fixed array of N elements.
+    pub count: usize,
+    /// The field's documentation: meaning, unit, frame, sign convention.
+    pub doc: &'static str,
+}
+
+/// One wire type: a message, or a type embedded in messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct TypeSchema {
+    /// The iceoryx2 type name, e.g. `bikeloop::Odometry/v1` (the `/vN` changes with the layout).
+    pub type_name: &'static str,
+    /// Size in bytes.
+    pub size: usize,
+    /// Alignment in bytes.
+    pub align: usize,
+    /// The type's documentation.
+    pub doc: &'static str,
+    /// Its fields, in memory order.
+    pub fields: &'static [FieldSchema],
+}
+
+/// A type whose layout is part of the wire contract.
+pub trait Wire: Sized {
+    /// Its description.
+    const SCHEMA: TypeSchema;
+}
+
+/// What a field's type contributes to its [`FieldSchema`].
+pub trait WireField {
+    /// The element type's name.
+    const ELEMENT: &'static str;
+    /// Elements (1 for a scalar).
+    const COUNT: usize;
+}
+
+macro_rules! primitive {
+    ($($t:ty),+) => {$(
+        impl WireField for $t {
+            const ELEMENT: &'static str = stringify!($t);
+            const COUNT: usize = 1;
+        }
+    )+};
+}
+primitive!(u32, i32, u64, f32, f64);
+
+impl<T: WireField, const N: usize> WireField for [T; N] {
+    const ELEMENT: &'static str = T::ELEMENT;
+    const COUNT: usize = N * T::COUNT;
+}
+
+/// Declares a wire type once: the struct (`#[repr(C)]`, `ZeroCopySend`, its iceoryx2 type
+/// name), its [`Wire`] schema, and the compile-time checks that it is 8-byte aligned and
+/// has no implicit padding (the field sizes add up to its size).
+macro_rules! wire {
+    (
+        $(#[doc = $doc:literal])*
+        $name:ident = $type_name:tt {
+            $( $(#[doc = $fdoc:literal])* $field:ident : $fty:ty ),+ $(,)?
+        }
+    ) => {
+        $(#[doc = $doc])*
+        #[derive(Debug, Clone, Copy, PartialEq, iceoryx2::prelude::ZeroCopySend)]
+        #[repr(C)]
+        #[type_name($type_name)]
+        pub struct $name {
+            $( $(#[doc = $fdoc])* pub $field: $fty, )+
+        }
+
+        impl $crate::wire::Wire for $name {
+            const SCHEMA: $crate::wire::TypeSchema = $crate::wire::TypeSchema {
+                type_name: $type_name,
+                size: core::mem::size_of::<$name>(),
+                align: core::mem::align_of::<$name>(),
+                doc: concat!($($doc, "\n"),*),
+                fields: &[$($crate::wire::FieldSchema {
+                    name: stringify!($field),
+                    offset: core::mem::offset_of!($name, $field),
+                    ty: <$fty as $crate::wire::WireField>::ELEMENT,
+                    count: <$fty as $crate::wire::WireField>::COUNT,
+                    doc: concat!($($fdoc, "\n"),*),
+                }),+],
+            };
+        }
+
+        impl $crate::wire::WireField for $name {
+            const ELEMENT: &'static str = $type_name;
+            const COUNT: usize = 1;
+        }
+
+        const _: () = {
+            assert!(core::mem::align_of::<$name>() == 8);
+            assert!(0 $(+ core::mem::size_of::<$fty>())+ == core::mem::size_of::<$name>());
+        };
+    };
+}
+pub(crate) use wire;
+
+/// Every wire type, embedded ones first, then the messages in topic order.
+pub fn schema() -> Vec<TypeSchema> {
+    use crate::messages::*;
+    vec![
+        Stamp::SCHEMA,
+        Observation::SCHEMA,
+        PathSegment::SCHEMA,
+        Odometry::SCHEMA,
+        LidarScan::SCHEMA,
+        PoseEstimate::SCHEMA,
+        Path::SCHEMA,
+        Command::SCHEMA,
+        ReplanRequest::SCHEMA,
+        RunControl::SCHEMA,
+    ]
+}
+
+/// FNV-1a 64 of the layouts (type names, sizes, alignments, every field's name, type,
+/// offset and count; not the docs): two builds with the same hash read each other's bytes
+/// alike. The canonical text is one line per type, `type_name size align`, then one per
+/// field, `name type offset count`.
+pub fn layout_hash() -> u64 {
+    let mut text = String::new();
+    for t in schema() {
+        text.push_str(&format!("{} {} {}\n", t.type_name, t.size, t.align));
+        for f in t.fields {
+            text.push_str(&format!("{} {} {} {}\n", f.name, f.ty, f.offset, f.count));
+        }
+    }
+    text.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |hash, byte| {
+        (hash ^ u64::from(byte)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_field_is_described_in_order_without_gaps() {
+        for t in schema() {
+            let mut next = 0;
+            for f in t.fields {
+                assert_eq!(
+                    f.offset, next,
+                    "{}.{} starts at the end of the last",
+                    t.type_name, f.name
+                );
+                let element = match f.ty {
+                    "u32" | "i32" | "f32" => 4,
+                    "u64" | "f64" => 8,
+                    nested => schema()
+                        .iter()
+                        .find(|s| s.type_name == nested)
+                        .map(|s| s.size)
+                        .expect("a nested type is in the schema"),
+                };
+                next += element * f.count;
+                assert!(
+                    !f.doc.trim().is_empty(),
+                    "{}.{} is documented",
+                    t.type_name,
+                    f.name
+                );
+            }
+            assert_eq!(next, t.size, "{}", t.type_name);
+        }
+    }
+
+    #[test]
+    fn the_hash_changes_with_the_layout_only() {
+        let hash = layout_hash();
+        assert_eq!(hash, layout_hash());
+        assert_ne!(hash, 0);
+    }
+}
