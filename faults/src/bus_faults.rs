@@ -16,8 +16,9 @@
 //! dropping; this file decides and counts, nothing else.
 
 use crate::fault_effects::FaultEffects;
-use crate::fault_kind::{BusTopic, FaultKind};
+use crate::fault_kind::FaultKind;
 use crate::fault_schedule::FaultSchedule;
+use crate::param_words::BusTopic;
 use crate::unit_draw::unit_draw;
 
 /// What to do with one message.

@@ -243,8 +243,8 @@ mod tests {
     use serde::{Deserialize, Serialize};
 
     use super::*;
-    use crate::fault_kind::{Axle, BusTopic, Node, Sensor};
     use crate::fault_schedule::FaultSchedule;
+    use crate::param_words::{Axle, BusTopic, Node, Sensor};
     use crate::spec::parse_spec;
 
     /// How a scenario holds the section.

@@ -1,325 +1,222 @@
-//! [`FaultKind`]: what a fault does, with its typed parameters, and the enumerated
-//! parameter types ([`Axle`], [`Sensor`], [`BusTopic`], [`Node`]).
+//! [`FaultKind`]: what a fault does, with its typed parameters. This file is the kind
+//! table: one entry per kind declares its variant, kebab-case name, group, whether it is
+//! instantaneous, a summary, each parameter (Rust type, unit, default, help line, range
+//! check), the cross-parameter and scenario checks, and an example SPEC. The generator,
+//! `fault_kinds!` ([`crate::kind_table`]), turns the table into the enum, the catalogue
+//! ([`crate::catalogue`]) and the functions that print, read and check parameters, so a
+//! parameter's name is written once, as its field.
 //!
 //! Units are in the field names. Angles are in degrees here (`*_deg`) because this is the
 //! user's configuration; [`FaultKind::bearing_bias_rad`] and the appliers convert.
 //!
-//! This file maps kinds to and from their parameters and checks each parameter's range
-//! on its own; checks that need the scenario (landmark ids, time limit, process mode) are
-//! in [`crate::FaultSchedule::validate`]. The catalogue of names and defaults is
-//! [`crate::catalogue`].
+//! The rules the entries name are in [`crate::param_checks`]; the window's checks are in
+//! [`crate::FaultConfig::validate`] and [`crate::FaultSchedule::validate`]. What a kind
+//! does to the run is its applier's ([`crate::SensorFaults`], [`crate::BusFaults`], the sim
+//! world, the launcher), not this file's.
 
-use crate::catalogue::{self, KindInfo};
-use crate::fault_error::FaultError;
-use crate::params::{ParamValue, Params, Word};
+use crate::catalogue::FaultGroup;
+use crate::kind_table::fault_kinds;
+use crate::param_checks::{
+    bearing_bias, delay_ticks, finite, friction_scale, known_landmark, moves_the_robot,
+    multi_process, noise_factor, noisy_sensor, non_zero, positive, speed_scale, two_landmarks,
+    unit_probability,
+};
+use crate::param_words::{Axle, BusTopic, Node, Sensor};
 
 /// Largest accepted `ticks` of `latency` and `delay` (20 s at 50 Hz): bounds the queues.
 pub const MAX_DELAY_TICKS: u64 = 1000;
 
-/// What a fault does. Kebab-case names (`lidar-dropout`) in TOML and SPECs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum FaultKind {
-    /// `patch`: an axis-aligned rectangle of the floor gets friction `mu` in the window.
-    Patch {
-        /// Centre x, world frame \[m\].
-        x_m: f64,
-        /// Centre y, world frame \[m\].
-        y_m: f64,
-        /// Half length along world x \[m\].
-        half_x_m: f64,
-        /// Half length along world y \[m\].
-        half_y_m: f64,
-        /// Friction coefficient on the patch \[-\].
-        mu: f64,
-    },
-    /// `ice`: the floor's friction becomes `mu` everywhere in the window.
-    Ice {
-        /// Friction coefficient everywhere \[-\].
-        mu: f64,
-    },
-    /// `grip-loss`: one axle's friction × `scale` in the window.
-    GripLoss {
-        /// Which axle.
-        axle: Axle,
-        /// Friction multiplier in (0, 1) \[-\].
-        scale: f64,
-    },
-    /// `wheel-spin`: the driven rear wheel's friction × `scale`: it spins, the encoder over-reads.
-    WheelSpin {
-        /// Rear-axle friction multiplier in (0, 1) \[-\].
-        scale: f64,
-    },
-    /// `kidnap` (instantaneous): at `start_s` the robot is moved by this offset, world frame.
-    Kidnap {
-        /// Offset along world x \[m\].
-        dx_m: f64,
-        /// Offset along world y \[m\].
-        dy_m: f64,
-        /// Heading change, counter-clockwise \[deg\].
-        dheading_deg: f64,
-    },
-    /// `lidar-dropout`: no scan is delivered in the window.
-    LidarDropout,
-    /// `range-bias`: every observed range + `bias_m`.
-    RangeBias {
-        /// Added to every range \[m\].
-        bias_m: f64,
-    },
-    /// `bearing-bias`: every observed bearing + `bias_deg` (wrapped).
-    BearingBias {
-        /// Added to every bearing \[deg\].
-        bias_deg: f64,
-    },
-    /// `noise-scale`: extra zero-mean Gaussian noise, total std = `factor` × nominal std.
-    NoiseScale {
-        /// Which sensor.
-        sensor: Sensor,
-        /// Total std over nominal std, > 1 \[-\].
-        factor: f64,
-    },
-    /// `outliers`: each observation's range, with `probability`, becomes uniform in
-    /// \[0, `max_range_m`).
-    Outliers {
-        /// Per observation, in (0, 1] \[-\].
-        probability: f64,
-        /// Upper end of the spurious ranges \[m\].
-        max_range_m: f64,
-    },
-    /// `landmark-missing`: landmark `id` is never observed in the window.
-    LandmarkMissing {
-        /// The landmark's id.
-        id: usize,
-    },
-    /// `ghost`: per scan, with `probability`, one real observation is duplicated under
-    /// another existing landmark's id.
-    Ghost {
-        /// Per scan, in (0, 1] \[-\].
-        probability: f64,
-    },
-    /// `odometry-scale`: speed × `scale`.
-    OdometryScale {
-        /// Speed multiplier \[-\].
-        scale: f64,
-    },
-    /// `odometry-bias`: speed + `v_bias_mps`.
-    OdometryBias {
-        /// Added to the speed \[m/s\].
-        v_bias_mps: f64,
-    },
-    /// `gyro-bias`: turn rate + `bias_radps`.
-    GyroBias {
-        /// Added to the turn rate \[rad/s\].
-        bias_radps: f64,
-    },
-    /// `stuck`: the sensor repeats its last value from before the window.
-    Stuck {
-        /// Which sensor.
-        sensor: Sensor,
-    },
-    /// `latency`: the sensor's values arrive `ticks` control ticks late in the window.
-    Latency {
-        /// Which sensor.
-        sensor: Sensor,
-        /// Delay \[control ticks\].
-        ticks: u64,
-    },
-    /// `drop`: messages on `topic` are dropped with `probability`.
-    Drop {
-        /// Which topic.
-        topic: BusTopic,
-        /// Per message, in (0, 1] \[-\].
-        probability: f64,
-    },
-    /// `delay`: messages on `topic` are delivered `ticks` control ticks late.
-    Delay {
-        /// Which topic.
-        topic: BusTopic,
-        /// Delay \[control ticks\].
-        ticks: u64,
-    },
-    /// `kill` (instantaneous): at `start_s` the node's process is killed.
-    Kill {
-        /// Which node.
-        node: Node,
-    },
-    /// `hang`: the node stops answering in the window.
-    Hang {
-        /// Which node.
-        node: Node,
-    },
-}
+fault_kinds! {
+    /// What a fault does. Kebab-case names (`lidar-dropout`) in TOML and SPECs.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub enum FaultKind {
+        // Slip: the physical world (the sim world applies them).
+        Patch = "patch", Slip, windowed {
+            summary: "an axis-aligned rectangle of the floor gets friction mu during the window",
+            params: {
+                x_m: f64 ["m"] = required, "centre x in the world frame", check finite;
+                y_m: f64 ["m"] = required, "centre y in the world frame", check finite;
+                half_x_m: f64 ["m"] = "2", "half length along world x", check positive;
+                half_y_m: f64 ["m"] = "2", "half length along world y", check positive;
+                mu: f64 ["-"] = "0.3", "friction coefficient on the patch, > 0", check positive;
+            },
+            example: "patch@10..40:x_m=20,y_m=10,mu=0.3",
+        },
+        Ice = "ice", Slip, windowed {
+            summary: "the floor's friction becomes mu everywhere during the window",
+            params: {
+                mu: f64 ["-"] = "0.2", "friction coefficient everywhere, > 0", check positive;
+            },
+            example: "ice@30..40:mu=0.2",
+        },
+        GripLoss = "grip-loss", Slip, windowed {
+            summary: "one axle's friction is multiplied by scale during the window",
+            params: {
+                axle: Axle = required, "which axle: front|rear";
+                scale: f64 ["-"] = "0.5", "friction multiplier in (0, 1)", check friction_scale;
+            },
+            example: "grip-loss@20..30:axle=rear,scale=0.3",
+        },
+        WheelSpin = "wheel-spin", Slip, windowed {
+            summary: "the driven rear wheel's friction is multiplied by scale: it spins, the encoder over-reads",
+            params: {
+                scale: f64 ["-"] = "0.1", "rear-axle friction multiplier in (0, 1)",
+                    check friction_scale;
+            },
+            example: "wheel-spin@20..22",
+        },
+        Kidnap = "kidnap", Slip, instantaneous {
+            summary: "at start_s the robot is moved by this offset in the world frame",
+            params: {
+                dx_m: f64 ["m"] = "0", "offset along world x", check finite;
+                dy_m: f64 ["m"] = "0", "offset along world y", check finite;
+                dheading_deg: f64 ["deg"] = "0", "heading change, counter-clockwise",
+                    check finite;
+            },
+            check_all: moves_the_robot(dx_m, dy_m, dheading_deg),
+            example: "kidnap@30:dx_m=5",
+        },
 
-/// An axle of the bicycle robot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Axle {
-    /// The steered front axle.
-    Front,
-    /// The driven rear axle.
-    Rear,
-}
+        // Sensor: readings (SensorFaults in the sim node applies them).
+        LidarDropout = "lidar-dropout", Sensor, windowed {
+            summary: "no lidar scan is delivered during the window",
+            example: "lidar-dropout@20..25",
+        },
+        RangeBias = "range-bias", Sensor, windowed {
+            summary: "every observed range is offset by bias_m",
+            params: {
+                bias_m: f64 ["m"] = required, "added to every range, non-zero", check non_zero;
+            },
+            example: "range-bias@10..20:bias_m=0.5",
+        },
+        BearingBias = "bearing-bias", Sensor, windowed {
+            summary: "every observed bearing is offset by bias_deg",
+            params: {
+                bias_deg: f64 ["deg"] = required, "added to every bearing, non-zero, |bias| < 180",
+                    check bearing_bias;
+            },
+            example: "bearing-bias@10..20:bias_deg=5",
+        },
+        NoiseScale = "noise-scale", Sensor, windowed {
+            summary: "extra zero-mean Gaussian noise so that the sensor's total std is factor x nominal",
+            params: {
+                sensor: Sensor = required, "which sensor: lidar|odometry";
+                factor: f64 ["-"] = "3", "total std / nominal std, > 1", check noise_factor;
+            },
+            scenario: |facts| noisy_sensor(facts, sensor),
+            example: "noise-scale@10..20:sensor=lidar,factor=3",
+        },
+        Outliers = "outliers", Sensor, windowed {
+            summary: "each observation's range is replaced, with a probability, by a uniform spurious range",
+            params: {
+                probability: f64 ["-"] = "0.1", "probability in (0, 1]", check unit_probability;
+                max_range_m: f64 ["m"] = "50",
+                    "spurious ranges are uniform in [0, max_range_m) (default: the seed lidar's range)",
+                    check positive;
+            },
+            example: "outliers@10..40:probability=0.1",
+        },
+        LandmarkMissing = "landmark-missing", Sensor, windowed {
+            summary: "one landmark is never observed during the window",
+            params: {
+                id: usize ["id"] = required, "landmark id (0-based, as in the scenario)";
+            },
+            scenario: |facts| known_landmark(facts, id),
+            example: "landmark-missing@0..60:id=2",
+        },
+        Ghost = "ghost", Sensor, windowed {
+            summary: "per scan, with a probability, one real observation is duplicated with another landmark's id",
+            params: {
+                probability: f64 ["-"] = "0.2", "probability in (0, 1]", check unit_probability;
+            },
+            scenario: |facts| two_landmarks(facts),
+            example: "ghost@10..30:probability=0.2",
+        },
+        OdometryScale = "odometry-scale", Sensor, windowed {
+            summary: "the encoder speed is multiplied by scale",
+            params: {
+                scale: f64 ["-"] = "1.05", "speed multiplier, > 0 and != 1", check speed_scale;
+            },
+            example: "odometry-scale@0..60:scale=1.05",
+        },
+        OdometryBias = "odometry-bias", Sensor, windowed {
+            summary: "the encoder speed is offset by v_bias_mps",
+            params: {
+                v_bias_mps: f64 ["m/s"] = required, "added to the speed, non-zero",
+                    check non_zero;
+            },
+            example: "odometry-bias@10..20:v_bias_mps=0.1",
+        },
+        GyroBias = "gyro-bias", Sensor, windowed {
+            summary: "the gyro turn rate is offset by bias_radps",
+            params: {
+                bias_radps: f64 ["rad/s"] = required, "added to the turn rate, non-zero",
+                    check non_zero;
+            },
+            example: "gyro-bias@10..20:bias_radps=0.02",
+        },
+        Stuck = "stuck", Sensor, windowed {
+            summary: "the sensor repeats its last value from before the window",
+            params: {
+                sensor: Sensor = required, "which sensor: lidar|odometry";
+            },
+            example: "stuck@10..15:sensor=odometry",
+        },
+        Latency = "latency", Sensor, windowed {
+            summary: "the sensor's values are delivered `ticks` control ticks late during the window",
+            params: {
+                sensor: Sensor = required, "which sensor: lidar|odometry";
+                ticks: u64 ["ticks"] = "5", "delay in control ticks, 1 to 1000", check delay_ticks;
+            },
+            example: "latency@10..20:sensor=lidar,ticks=5",
+        },
 
-/// A sensor whose readings a fault alters.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Sensor {
-    /// The range-bearing landmark scan.
-    Lidar,
-    /// Wheel-encoder speed and gyro turn rate.
-    Odometry,
-}
+        // Bus: message delivery (BusFaults decides, each receiver applies).
+        Drop = "drop", Bus, windowed {
+            summary: "messages on one topic are dropped with a probability",
+            params: {
+                topic: BusTopic = required, "which topic: odometry|lidar|estimate|command";
+                probability: f64 ["-"] = "0.2", "probability in (0, 1]", check unit_probability;
+            },
+            example: "drop@10..30:topic=odometry,probability=0.2",
+        },
+        Delay = "delay", Bus, windowed {
+            summary: "messages on one topic are delivered `ticks` control ticks late",
+            params: {
+                topic: BusTopic = required, "which topic: odometry|lidar|estimate|command";
+                ticks: u64 ["ticks"] = "5", "delay in control ticks, 1 to 1000", check delay_ticks;
+            },
+            example: "delay@10..20:topic=estimate,ticks=3",
+        },
 
-/// A bus topic that `drop` and `delay` act on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum BusTopic {
-    /// Odometry from the sim.
-    Odometry,
-    /// Lidar scans from the sim.
-    Lidar,
-    /// Pose estimates from the estimator.
-    Estimate,
-    /// Commands from the controller.
-    Command,
-}
-
-/// A node process that `kill` and `hang` act on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Node {
-    /// The simulator.
-    Sim,
-    /// The EKF.
-    Estimator,
-    /// The planner.
-    Planner,
-    /// The path follower.
-    Controller,
-}
-
-impl Word for Axle {
-    const ALL: &'static [Self] = &[Axle::Front, Axle::Rear];
-    fn word(self) -> &'static str {
-        self.name()
+        // Process: node processes (the launcher and the nodes apply them).
+        Kill = "kill", Process, instantaneous {
+            summary: "at start_s the node's process is killed (multi-process runs only)",
+            params: {
+                node: Node = required, "which node: sim|estimator|planner|controller";
+            },
+            scenario: |facts| multi_process(facts),
+            example: "kill@12:node=estimator",
+        },
+        Hang = "hang", Process, windowed {
+            summary: "the node stops answering during the window (multi-process runs only)",
+            params: {
+                node: Node = required, "which node: sim|estimator|planner|controller";
+            },
+            scenario: |facts| multi_process(facts),
+            example: "hang@12..20:node=planner",
+        },
     }
-}
-
-impl Word for Sensor {
-    const ALL: &'static [Self] = &[Sensor::Lidar, Sensor::Odometry];
-    fn word(self) -> &'static str {
-        self.name()
-    }
-}
-
-impl Word for BusTopic {
-    const ALL: &'static [Self] = &[
-        BusTopic::Odometry,
-        BusTopic::Lidar,
-        BusTopic::Estimate,
-        BusTopic::Command,
-    ];
-    fn word(self) -> &'static str {
-        self.name()
-    }
-}
-
-impl Word for Node {
-    const ALL: &'static [Self] = &[Node::Sim, Node::Estimator, Node::Planner, Node::Controller];
-    fn word(self) -> &'static str {
-        self.name()
-    }
-}
-
-impl Axle {
-    /// `front` or `rear`.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Axle::Front => "front",
-            Axle::Rear => "rear",
-        }
-    }
-}
-
-impl Sensor {
-    /// `lidar` or `odometry`.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Sensor::Lidar => "lidar",
-            Sensor::Odometry => "odometry",
-        }
-    }
-}
-
-impl BusTopic {
-    /// Every topic a bus fault can name.
-    pub const ALL: [BusTopic; 4] = [
-        BusTopic::Odometry,
-        BusTopic::Lidar,
-        BusTopic::Estimate,
-        BusTopic::Command,
-    ];
-
-    /// `odometry`, `lidar`, `estimate` or `command`.
-    pub const fn name(self) -> &'static str {
-        match self {
-            BusTopic::Odometry => "odometry",
-            BusTopic::Lidar => "lidar",
-            BusTopic::Estimate => "estimate",
-            BusTopic::Command => "command",
-        }
-    }
-}
-
-impl Node {
-    /// `sim`, `estimator`, `planner` or `controller`.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Node::Sim => "sim",
-            Node::Estimator => "estimator",
-            Node::Planner => "planner",
-            Node::Controller => "controller",
-        }
-    }
-}
-
-/// A parameter that is out of range: which one and why (made a [`FaultError`] by the caller).
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Violation {
-    pub(crate) param: &'static str,
-    pub(crate) reason: String,
 }
 
 impl FaultKind {
-    /// The kind's catalogue entry (name, group, parameters, defaults, example).
-    pub fn info(&self) -> &'static KindInfo {
-        match self {
-            FaultKind::Patch { .. } => &catalogue::PATCH,
-            FaultKind::Ice { .. } => &catalogue::ICE,
-            FaultKind::GripLoss { .. } => &catalogue::GRIP_LOSS,
-            FaultKind::WheelSpin { .. } => &catalogue::WHEEL_SPIN,
-            FaultKind::Kidnap { .. } => &catalogue::KIDNAP,
-            FaultKind::LidarDropout => &catalogue::LIDAR_DROPOUT,
-            FaultKind::RangeBias { .. } => &catalogue::RANGE_BIAS,
-            FaultKind::BearingBias { .. } => &catalogue::BEARING_BIAS,
-            FaultKind::NoiseScale { .. } => &catalogue::NOISE_SCALE,
-            FaultKind::Outliers { .. } => &catalogue::OUTLIERS,
-            FaultKind::LandmarkMissing { .. } => &catalogue::LANDMARK_MISSING,
-            FaultKind::Ghost { .. } => &catalogue::GHOST,
-            FaultKind::OdometryScale { .. } => &catalogue::ODOMETRY_SCALE,
-            FaultKind::OdometryBias { .. } => &catalogue::ODOMETRY_BIAS,
-            FaultKind::GyroBias { .. } => &catalogue::GYRO_BIAS,
-            FaultKind::Stuck { .. } => &catalogue::STUCK,
-            FaultKind::Latency { .. } => &catalogue::LATENCY,
-            FaultKind::Drop { .. } => &catalogue::DROP,
-            FaultKind::Delay { .. } => &catalogue::DELAY,
-            FaultKind::Kill { .. } => &catalogue::KILL,
-            FaultKind::Hang { .. } => &catalogue::HANG,
-        }
-    }
-
     /// The kebab-case name (`lidar-dropout`).
     pub fn name(&self) -> &'static str {
         self.info().name
     }
 
     /// Who applies it.
-    pub fn group(&self) -> catalogue::FaultGroup {
+    pub fn group(&self) -> FaultGroup {
         self.info().group
     }
 
@@ -335,317 +232,129 @@ impl FaultKind {
             _ => None,
         }
     }
+}
 
-    /// The parameters with their values, in catalogue order.
-    pub fn params(&self) -> Vec<(&'static str, ParamValue)> {
-        use ParamValue::{Count, Number, Word};
-        match *self {
-            FaultKind::Patch {
-                x_m,
-                y_m,
-                half_x_m,
-                half_y_m,
-                mu,
-            } => vec![
-                ("x_m", Number(x_m)),
-                ("y_m", Number(y_m)),
-                ("half_x_m", Number(half_x_m)),
-                ("half_y_m", Number(half_y_m)),
-                ("mu", Number(mu)),
-            ],
-            FaultKind::Ice { mu } => vec![("mu", Number(mu))],
-            FaultKind::GripLoss { axle, scale } => {
-                vec![("axle", Word(axle.name())), ("scale", Number(scale))]
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::catalogue::catalogue;
+    use crate::fault_error::FaultError;
+    use crate::params::ParamValue;
+    use crate::spec::parse_spec;
+    use crate::test_support::seed_facts;
+
+    #[test]
+    fn every_entry_round_trips_spec_to_kind_to_spec() {
+        for info in catalogue() {
+            let fault = parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(fault.kind.info(), info, "{}", info.name);
+            let printed = fault.to_string();
+            assert!(printed.starts_with(&format!("{}@", info.name)), "{printed}");
+            // The example's own parameters print as the example wrote them.
+            if let Some((_, given)) = info.example_spec.split_once(':') {
+                for pair in given.split(',') {
+                    assert!(printed.contains(pair), "{printed} lacks {pair}");
+                }
             }
-            FaultKind::WheelSpin { scale } => vec![("scale", Number(scale))],
-            FaultKind::Kidnap {
-                dx_m,
-                dy_m,
-                dheading_deg,
-            } => vec![
-                ("dx_m", Number(dx_m)),
-                ("dy_m", Number(dy_m)),
-                ("dheading_deg", Number(dheading_deg)),
-            ],
-            FaultKind::LidarDropout => vec![],
-            FaultKind::RangeBias { bias_m } => vec![("bias_m", Number(bias_m))],
-            FaultKind::BearingBias { bias_deg } => vec![("bias_deg", Number(bias_deg))],
-            FaultKind::NoiseScale { sensor, factor } => {
-                vec![("sensor", Word(sensor.name())), ("factor", Number(factor))]
-            }
-            FaultKind::Outliers {
-                probability,
-                max_range_m,
-            } => vec![
-                ("probability", Number(probability)),
-                ("max_range_m", Number(max_range_m)),
-            ],
-            FaultKind::LandmarkMissing { id } => vec![("id", Count(id as u64))],
-            FaultKind::Ghost { probability } => vec![("probability", Number(probability))],
-            FaultKind::OdometryScale { scale } => vec![("scale", Number(scale))],
-            FaultKind::OdometryBias { v_bias_mps } => vec![("v_bias_mps", Number(v_bias_mps))],
-            FaultKind::GyroBias { bias_radps } => vec![("bias_radps", Number(bias_radps))],
-            FaultKind::Stuck { sensor } => vec![("sensor", Word(sensor.name()))],
-            FaultKind::Latency { sensor, ticks } => {
-                vec![("sensor", Word(sensor.name())), ("ticks", Count(ticks))]
-            }
-            FaultKind::Drop { topic, probability } => vec![
-                ("topic", Word(topic.name())),
-                ("probability", Number(probability)),
-            ],
-            FaultKind::Delay { topic, ticks } => {
-                vec![("topic", Word(topic.name())), ("ticks", Count(ticks))]
-            }
-            FaultKind::Kill { node } | FaultKind::Hang { node } => {
-                vec![("node", Word(node.name()))]
+            let again = parse_spec(&printed).unwrap_or_else(|e| panic!("{printed}: {e}"));
+            assert_eq!(again, fault, "{printed}");
+            assert_eq!(again.to_string(), printed);
+        }
+    }
+
+    #[test]
+    fn every_number_parameter_has_a_range_check_that_names_it() {
+        for info in catalogue() {
+            let example = parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{e}"));
+            for (param, value) in example.kind.params() {
+                let ParamValue::Number(_) = value else {
+                    continue;
+                };
+                let spec = spec_with(&example, param, "NaN");
+                let fault = parse_spec(&spec).unwrap_or_else(|e| panic!("{spec}: {e}"));
+                match fault.validate() {
+                    Err(FaultError::Invalid { param: named, .. }) => {
+                        assert_eq!(named, param, "{spec}");
+                    }
+                    other => panic!("{spec}: {other:?}"),
+                }
             }
         }
     }
 
-    /// The kind `info` with its parameters read from `params` (defaults filled in).
-    pub(crate) fn from_params(info: &'static KindInfo, p: &Params) -> Result<Self, FaultError> {
-        let kind = match info.name {
-            "patch" => FaultKind::Patch {
-                x_m: p.number("x_m")?,
-                y_m: p.number("y_m")?,
-                half_x_m: p.number("half_x_m")?,
-                half_y_m: p.number("half_y_m")?,
-                mu: p.number("mu")?,
-            },
-            "ice" => FaultKind::Ice {
-                mu: p.number("mu")?,
-            },
-            "grip-loss" => FaultKind::GripLoss {
-                axle: p.word("axle")?,
-                scale: p.number("scale")?,
-            },
-            "wheel-spin" => FaultKind::WheelSpin {
-                scale: p.number("scale")?,
-            },
-            "kidnap" => FaultKind::Kidnap {
-                dx_m: p.number("dx_m")?,
-                dy_m: p.number("dy_m")?,
-                dheading_deg: p.number("dheading_deg")?,
-            },
-            "lidar-dropout" => FaultKind::LidarDropout,
-            "range-bias" => FaultKind::RangeBias {
-                bias_m: p.number("bias_m")?,
-            },
-            "bearing-bias" => FaultKind::BearingBias {
-                bias_deg: p.number("bias_deg")?,
-            },
-            "noise-scale" => FaultKind::NoiseScale {
-                sensor: p.word("sensor")?,
-                factor: p.number("factor")?,
-            },
-            "outliers" => FaultKind::Outliers {
-                probability: p.number("probability")?,
-                max_range_m: p.number("max_range_m")?,
-            },
-            "landmark-missing" => {
-                let id = p.count("id")?;
-                FaultKind::LandmarkMissing {
-                    id: usize::try_from(id).map_err(|_| FaultError::BadValue {
-                        kind: info.name,
-                        param: "id".to_owned(),
-                        reason: format!("is too large (got {id})"),
-                    })?,
-                }
+    #[test]
+    fn word_parameters_list_exactly_their_words_in_the_help_line() {
+        for info in catalogue() {
+            let example = parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{e}"));
+            for (param, value) in example.kind.params() {
+                let ParamValue::Word(_) = value else {
+                    continue;
+                };
+                let spec = spec_with(&example, param, "nonsense");
+                let Err(FaultError::BadValue { reason, .. }) = parse_spec(&spec) else {
+                    panic!("{spec}: a word outside the list parsed");
+                };
+                let words = reason
+                    .strip_prefix("must be one of ")
+                    .and_then(|rest| rest.split(' ').next())
+                    .unwrap_or_else(|| panic!("{spec}: {reason}"));
+                let help = info.param(param).map(|p| p.help).unwrap_or_default();
+                assert!(
+                    help.ends_with(&format!(": {words}")),
+                    "{}.{param}: {help}",
+                    info.name
+                );
             }
-            "ghost" => FaultKind::Ghost {
-                probability: p.number("probability")?,
-            },
-            "odometry-scale" => FaultKind::OdometryScale {
-                scale: p.number("scale")?,
-            },
-            "odometry-bias" => FaultKind::OdometryBias {
-                v_bias_mps: p.number("v_bias_mps")?,
-            },
-            "gyro-bias" => FaultKind::GyroBias {
-                bias_radps: p.number("bias_radps")?,
-            },
-            "stuck" => FaultKind::Stuck {
-                sensor: p.word("sensor")?,
-            },
-            "latency" => FaultKind::Latency {
-                sensor: p.word("sensor")?,
-                ticks: p.count("ticks")?,
-            },
-            "drop" => FaultKind::Drop {
-                topic: p.word("topic")?,
-                probability: p.number("probability")?,
-            },
-            "delay" => FaultKind::Delay {
-                topic: p.word("topic")?,
-                ticks: p.count("ticks")?,
-            },
-            "kill" => FaultKind::Kill {
-                node: p.word("node")?,
-            },
-            "hang" => FaultKind::Hang {
-                node: p.word("node")?,
-            },
-            // Only reachable if the catalogue gains a kind this match lacks; the
-            // catalogue test parses every example and would fail.
-            other => {
-                return Err(FaultError::UnknownKind {
-                    kind: other.to_owned(),
-                    known: catalogue::known_kinds(),
-                });
-            }
+        }
+    }
+
+    #[test]
+    fn scenario_checks_come_from_the_entries() {
+        let facts = seed_facts();
+        for info in catalogue() {
+            let example = parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(example.kind.check_scenario(&facts), Ok(()), "{}", info.name);
+        }
+        let in_process = crate::ScenarioFacts {
+            multi_process: false,
+            ..facts
         };
-        Ok(kind)
+        let refused: Vec<&str> = catalogue()
+            .iter()
+            .filter(|info| {
+                let example = parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{e}"));
+                example.kind.check_scenario(&in_process).is_err()
+            })
+            .map(|info| info.name)
+            .collect();
+        assert_eq!(refused, ["kill", "hang"]);
     }
 
-    /// Checks each parameter's range on its own (finite, probabilities, no-op values).
-    pub(crate) fn check_params(&self) -> Result<(), Violation> {
-        match *self {
-            FaultKind::Patch {
-                x_m,
-                y_m,
-                half_x_m,
-                half_y_m,
-                mu,
-            } => {
-                finite("x_m", x_m)?;
-                finite("y_m", y_m)?;
-                positive("half_x_m", half_x_m)?;
-                positive("half_y_m", half_y_m)?;
-                positive("mu", mu)
-            }
-            FaultKind::Ice { mu } => positive("mu", mu),
-            FaultKind::GripLoss { scale, .. } | FaultKind::WheelSpin { scale } => {
-                if scale > 0.0 && scale < 1.0 {
-                    Ok(())
-                } else {
-                    Err(violation(
-                        "scale",
-                        format!("must be in (0, 1) (got {scale}); 1 would do nothing"),
-                    ))
-                }
-            }
-            FaultKind::Kidnap {
-                dx_m,
-                dy_m,
-                dheading_deg,
-            } => {
-                finite("dx_m", dx_m)?;
-                finite("dy_m", dy_m)?;
-                finite("dheading_deg", dheading_deg)?;
-                if dx_m == 0.0 && dy_m == 0.0 && dheading_deg == 0.0 {
-                    Err(violation(
-                        "dx_m, dy_m and dheading_deg",
-                        "are all 0: the kidnap would not move the robot".to_owned(),
-                    ))
-                } else {
-                    Ok(())
-                }
-            }
-            FaultKind::LidarDropout
-            | FaultKind::LandmarkMissing { .. }
-            | FaultKind::Stuck { .. }
-            | FaultKind::Kill { .. }
-            | FaultKind::Hang { .. } => Ok(()),
-            FaultKind::RangeBias { bias_m } => non_zero("bias_m", bias_m),
-            FaultKind::BearingBias { bias_deg } => {
-                non_zero("bias_deg", bias_deg)?;
-                if bias_deg.abs() < 180.0 {
-                    Ok(())
-                } else {
-                    Err(violation(
-                        "bias_deg",
-                        format!("must be in (-180, 180) (got {bias_deg})"),
-                    ))
-                }
-            }
-            FaultKind::NoiseScale { factor, .. } => {
-                if factor.is_finite() && factor > 1.0 {
-                    Ok(())
-                } else {
-                    Err(violation(
-                        "factor",
-                        format!("must be finite and > 1 (got {factor}); 1 would do nothing"),
-                    ))
-                }
-            }
-            FaultKind::Outliers {
-                probability,
-                max_range_m,
-            } => {
-                unit_probability("probability", probability)?;
-                positive("max_range_m", max_range_m)
-            }
-            FaultKind::Ghost { probability } | FaultKind::Drop { probability, .. } => {
-                unit_probability("probability", probability)
-            }
-            FaultKind::OdometryScale { scale } => {
-                positive("scale", scale)?;
-                if scale == 1.0 {
-                    Err(violation(
-                        "scale",
-                        "must not be 1 (a scale of 1 would do nothing)".to_owned(),
-                    ))
-                } else {
-                    Ok(())
-                }
-            }
-            FaultKind::OdometryBias { v_bias_mps } => non_zero("v_bias_mps", v_bias_mps),
-            FaultKind::GyroBias { bias_radps } => non_zero("bias_radps", bias_radps),
-            FaultKind::Latency { ticks, .. } | FaultKind::Delay { ticks, .. } => {
-                if (1..=MAX_DELAY_TICKS).contains(&ticks) {
-                    Ok(())
-                } else {
-                    Err(violation(
-                        "ticks",
-                        format!("must be in [1, {MAX_DELAY_TICKS}] (got {ticks})"),
-                    ))
-                }
+    #[test]
+    fn max_delay_ticks_is_what_the_help_lines_say() {
+        for info in catalogue() {
+            if let Some(ticks) = info.param("ticks") {
+                assert!(
+                    ticks.help.ends_with(&format!("1 to {MAX_DELAY_TICKS}")),
+                    "{}: {}",
+                    info.name,
+                    ticks.help
+                );
             }
         }
     }
-}
 
-fn violation(param: &'static str, reason: String) -> Violation {
-    Violation { param, reason }
-}
-
-fn finite(param: &'static str, value: f64) -> Result<(), Violation> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(violation(param, format!("must be finite (got {value})")))
-    }
-}
-
-fn positive(param: &'static str, value: f64) -> Result<(), Violation> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(violation(
-            param,
-            format!("must be finite and > 0 (got {value})"),
-        ))
-    }
-}
-
-fn non_zero(param: &'static str, value: f64) -> Result<(), Violation> {
-    if value.is_finite() && value != 0.0 {
-        Ok(())
-    } else {
-        Err(violation(
-            param,
-            format!("must be finite and non-zero (got {value}); 0 would do nothing"),
-        ))
-    }
-}
-
-fn unit_probability(param: &'static str, value: f64) -> Result<(), Violation> {
-    if value > 0.0 && value <= 1.0 {
-        Ok(())
-    } else {
-        Err(violation(
-            param,
-            format!("must be in (0, 1] (got {value}); 0 would do nothing"),
-        ))
+    /// The SPEC of `fault` with `param` set to `value` (the other parameters as printed).
+    fn spec_with(fault: &crate::FaultConfig, param: &str, value: &str) -> String {
+        let printed = fault.to_string();
+        let (head, params) = printed.split_once(':').unwrap_or((&printed, ""));
+        let params: Vec<String> = params
+            .split(',')
+            .map(|pair| match pair.split_once('=') {
+                Some((name, _)) if name == param => format!("{name}={value}"),
+                _ => pair.to_owned(),
+            })
+            .collect();
+        format!("{head}:{}", params.join(","))
     }
 }

@@ -7,7 +7,8 @@
 //!
 //! Validation is where "a fault the run cannot apply" becomes an error before the run:
 //! each fault's own checks ([`FaultConfig::validate`]) and then the scenario's: the window
-//! inside `[0, time_limit_s)`, landmark ids that exist, `ghost` with at least two
+//! inside `[0, time_limit_s)` (here), then the kind's own, declared in its entry of the
+//! kind table ([`crate::fault_kind`]): landmark ids that exist, `ghost` with at least two
 //! landmarks, `noise-scale` of a sensor that has noise, `kill`/`hang` only with one
 //! process per node. Bus faults (`drop`, `delay`) work in both modes.
 
@@ -16,8 +17,8 @@ use serde::{Deserialize, Serialize};
 use crate::catalogue::FaultGroup;
 use crate::fault_config::FaultConfig;
 use crate::fault_error::FaultError;
-use crate::fault_kind::{FaultKind, Sensor};
 use crate::nominal_noise::NominalNoise;
+use crate::param_checks::Violation;
 
 /// What validation needs to know about the scenario and the run.
 #[derive(Debug, Clone, PartialEq)]
@@ -56,11 +57,11 @@ impl FaultSchedule {
     pub fn validate(&self, facts: &ScenarioFacts) -> Result<(), FaultError> {
         for (index, fault) in self.faults.iter().enumerate() {
             fault.validate().map_err(|error| error.at(index))?;
-            check_against(fault, facts).map_err(|(param, reason)| FaultError::Invalid {
+            check_against(fault, facts).map_err(|violation| FaultError::Invalid {
                 index: Some(index),
                 kind: fault.kind.name(),
-                param,
-                reason,
+                param: violation.param,
+                reason: violation.reason,
             })?;
         }
         Ok(())
@@ -91,70 +92,27 @@ impl FaultSchedule {
 }
 
 /// The checks that need the scenario, for one fault that passed its own checks.
-fn check_against(fault: &FaultConfig, facts: &ScenarioFacts) -> Result<(), (&'static str, String)> {
+fn check_against(fault: &FaultConfig, facts: &ScenarioFacts) -> Result<(), Violation> {
     let limit = facts.time_limit_s;
     if !(fault.start_s >= 0.0 && fault.start_s < limit) {
-        return Err((
-            "start_s",
-            format!(
+        return Err(Violation {
+            param: "start_s",
+            reason: format!(
                 "must be in [0, {limit}) (the mission's time limit, s) (got {})",
                 fault.start_s
             ),
-        ));
+        });
     }
     if fault.end_s > limit {
-        return Err((
-            "end_s",
-            format!(
+        return Err(Violation {
+            param: "end_s",
+            reason: format!(
                 "must be <= {limit} (the mission's time limit, s) (got {})",
                 fault.end_s
             ),
-        ));
+        });
     }
-    match fault.kind {
-        FaultKind::LandmarkMissing { id } if !facts.landmark_ids.contains(&id) => Err((
-            "id",
-            format!(
-                "must be one of the scenario's landmark ids {:?} (got {id})",
-                facts.landmark_ids
-            ),
-        )),
-        FaultKind::Ghost { .. } if distinct_count(&facts.landmark_ids) < 2 => Err((
-            "kind",
-            format!(
-                "ghost needs at least 2 landmarks to swap ids between (the scenario has {})",
-                distinct_count(&facts.landmark_ids)
-            ),
-        )),
-        FaultKind::NoiseScale { sensor, .. } if !has_noise(&facts.nominal, sensor) => Err((
-            "sensor",
-            format!(
-                "{} has zero nominal noise in this scenario: scaling it would do nothing",
-                sensor.name()
-            ),
-        )),
-        FaultKind::Kill { .. } | FaultKind::Hang { .. } if !facts.multi_process => Err((
-            "node",
-            "needs a multi-process run (one process per node); this run is in one process, \
-             where no node can be killed or hang on its own"
-                .to_owned(),
-        )),
-        _ => Ok(()),
-    }
-}
-
-fn distinct_count(ids: &[usize]) -> usize {
-    let mut ids = ids.to_vec();
-    ids.sort_unstable();
-    ids.dedup();
-    ids.len()
-}
-
-fn has_noise(nominal: &NominalNoise, sensor: Sensor) -> bool {
-    match sensor {
-        Sensor::Lidar => nominal.range_std_m > 0.0 || nominal.bearing_std_rad > 0.0,
-        Sensor::Odometry => nominal.v_std_mps > 0.0 || nominal.omega_std_radps > 0.0,
-    }
+    fault.kind.check_scenario(facts)
 }
 
 #[cfg(test)]

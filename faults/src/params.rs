@@ -1,7 +1,8 @@
 //! Parameter values on their way in and out: [`ParamValue`] (a typed value as printed and
 //! serialised), and, privately, `RawValue` (a value as the user wrote it, in TOML or in a
 //! SPEC), `Params` (the reader that turns raw values into typed ones, filling defaults
-//! from the catalogue) and the `Word` trait of the enumerated parameters.
+//! from the catalogue), `ParamType` (how a field's Rust type is read and printed: the
+//! kind table names only the type) and the `Word` trait of the enumerated parameters.
 //!
 //! One reader serves both the scenario's `[[faults]]` tables and `--fault` SPECs, so the
 //! two accept exactly the same parameters with the same defaults and the same messages.
@@ -45,6 +46,58 @@ impl Serialize for ParamValue {
             ParamValue::Count(value) => serializer.serialize_u64(value),
             ParamValue::Word(word) => serializer.serialize_str(word),
         }
+    }
+}
+
+/// A parameter's Rust type, as the kind table declares it: how it is read from the raw
+/// values and how it prints. Numbers are `f64`, counts `u64` (ticks) or `usize` (ids),
+/// words any [`Word`].
+pub(crate) trait ParamType: Copy {
+    /// The parameter `name` of the kind `params` reads.
+    fn read(params: &Params, name: &'static str) -> Result<Self, FaultError>;
+    /// The value as printed and serialised.
+    fn value(self) -> ParamValue;
+}
+
+impl ParamType for f64 {
+    fn read(params: &Params, name: &'static str) -> Result<Self, FaultError> {
+        params.number(name)
+    }
+
+    fn value(self) -> ParamValue {
+        ParamValue::Number(self)
+    }
+}
+
+impl ParamType for u64 {
+    fn read(params: &Params, name: &'static str) -> Result<Self, FaultError> {
+        params.count(name)
+    }
+
+    fn value(self) -> ParamValue {
+        ParamValue::Count(self)
+    }
+}
+
+impl ParamType for usize {
+    fn read(params: &Params, name: &'static str) -> Result<Self, FaultError> {
+        let count = params.count(name)?;
+        usize::try_from(count)
+            .map_err(|_| params.bad_value(name, format!("is too large (got {count})")))
+    }
+
+    fn value(self) -> ParamValue {
+        ParamValue::Count(self as u64)
+    }
+}
+
+impl<W: Word> ParamType for W {
+    fn read(params: &Params, name: &'static str) -> Result<Self, FaultError> {
+        params.word(name)
+    }
+
+    fn value(self) -> ParamValue {
+        ParamValue::Word(self.word())
     }
 }
 
@@ -175,11 +228,7 @@ impl Params {
 
     /// The non-negative integer parameter `name`.
     pub(crate) fn count(&self, name: &'static str) -> Result<u64, FaultError> {
-        let bad = |reason: String| FaultError::BadValue {
-            kind: self.info.name,
-            param: name.to_owned(),
-            reason,
-        };
+        let bad = |reason: String| self.bad_value(name, reason);
         match self.raw(name)? {
             RawValue::Integer(value) => u64::try_from(value)
                 .map_err(|_| bad(format!("must be a non-negative integer (got {value})"))),
@@ -199,18 +248,22 @@ impl Params {
             _ => None,
         };
         text.and_then(|text| W::ALL.iter().copied().find(|w| w.word() == text))
-            .ok_or_else(|| FaultError::BadValue {
-                kind: self.info.name,
-                param: name.to_owned(),
-                reason: format!(
-                    "must be one of {} (got {raw})",
-                    W::ALL
-                        .iter()
-                        .map(|w| w.word())
-                        .collect::<Vec<_>>()
-                        .join("|")
-                ),
+            .ok_or_else(|| {
+                let words: Vec<&str> = W::ALL.iter().map(|w| w.word()).collect();
+                self.bad_value(
+                    name,
+                    format!("must be one of {} (got {raw})", words.join("|")),
+                )
             })
+    }
+
+    /// A value of the wrong type for the parameter `name`: what was expected and given.
+    pub(crate) fn bad_value(&self, name: &'static str, reason: String) -> FaultError {
+        FaultError::BadValue {
+            kind: self.info.name,
+            param: name.to_owned(),
+            reason,
+        }
     }
 
     /// The given value, else the catalogue's default, else a missing-parameter error.

@@ -49,9 +49,10 @@ use geometry::wrap_angle;
 
 use crate::fault_config::FaultConfig;
 use crate::fault_effects::FaultEffects;
-use crate::fault_kind::{FaultKind, Sensor};
+use crate::fault_kind::FaultKind;
 use crate::fault_schedule::FaultSchedule;
 use crate::nominal_noise::NominalNoise;
+use crate::param_words::Sensor;
 use crate::unit_draw::{gaussian_draw, unit_draw};
 
 type Scan = Vec<LandmarkObservation>;

@@ -98,7 +98,8 @@ pub(crate) mod tests {
     use proptest::prelude::*;
 
     use super::*;
-    use crate::fault_kind::{Axle, BusTopic, FaultKind, Node, Sensor};
+    use crate::fault_kind::FaultKind;
+    use crate::param_words::{Axle, BusTopic, Node, Sensor};
 
     fn kind_of(spec: &str) -> FaultKind {
         parse_spec(spec)

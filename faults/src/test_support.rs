@@ -1,9 +1,10 @@
 //! Shared fixtures of the unit tests: the seed scenario's facts and one value of every
 //! [`FaultKind`] variant.
 
-use crate::fault_kind::{Axle, BusTopic, FaultKind, Node, Sensor};
+use crate::fault_kind::FaultKind;
 use crate::fault_schedule::ScenarioFacts;
 use crate::nominal_noise::NominalNoise;
+use crate::param_words::{Axle, BusTopic, Node, Sensor};
 
 /// The seed scenario as validation sees it: six landmarks, 100 s, one process per node.
 pub(crate) fn seed_facts() -> ScenarioFacts {
