@@ -237,16 +237,42 @@ impl FaultKind {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::catalogue::catalogue;
+    use crate::catalogue::{KindInfo, catalogue};
+    use crate::fault_config::FaultConfig;
     use crate::fault_error::FaultError;
     use crate::params::ParamValue;
     use crate::spec::parse_spec;
     use crate::test_support::seed_facts;
 
+    /// Every entry with its parsed example.
+    fn examples() -> Vec<(&'static KindInfo, FaultConfig)> {
+        catalogue()
+            .iter()
+            .map(|info| {
+                let example =
+                    parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{}: {e}", info.name));
+                (info, example)
+            })
+            .collect()
+    }
+
+    /// The SPEC of `fault` with `param` set to `value` (the other parameters as printed).
+    fn spec_with(fault: &FaultConfig, param: &str, value: &str) -> String {
+        let printed = fault.to_string();
+        let (head, params) = printed.split_once(':').unwrap_or((&printed, ""));
+        let params: Vec<String> = params
+            .split(',')
+            .map(|pair| match pair.split_once('=') {
+                Some((name, _)) if name == param => format!("{name}={value}"),
+                _ => pair.to_owned(),
+            })
+            .collect();
+        format!("{head}:{}", params.join(","))
+    }
+
     #[test]
     fn every_entry_round_trips_spec_to_kind_to_spec() {
-        for info in catalogue() {
-            let fault = parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{e}"));
+        for (info, fault) in examples() {
             assert_eq!(fault.kind.info(), info, "{}", info.name);
             let printed = fault.to_string();
             assert!(printed.starts_with(&format!("{}@", info.name)), "{printed}");
@@ -264,12 +290,11 @@ mod tests {
 
     #[test]
     fn every_number_parameter_has_a_range_check_that_names_it() {
-        for info in catalogue() {
-            let example = parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{e}"));
+        for (_, example) in examples() {
             for (param, value) in example.kind.params() {
-                let ParamValue::Number(_) = value else {
+                if !matches!(value, ParamValue::Number(_)) {
                     continue;
-                };
+                }
                 let spec = spec_with(&example, param, "NaN");
                 let fault = parse_spec(&spec).unwrap_or_else(|e| panic!("{spec}: {e}"));
                 match fault.validate() {
@@ -284,12 +309,11 @@ mod tests {
 
     #[test]
     fn word_parameters_list_exactly_their_words_in_the_help_line() {
-        for info in catalogue() {
-            let example = parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{e}"));
+        for (info, example) in examples() {
             for (param, value) in example.kind.params() {
-                let ParamValue::Word(_) = value else {
+                if !matches!(value, ParamValue::Word(_)) {
                     continue;
-                };
+                }
                 let spec = spec_with(&example, param, "nonsense");
                 let Err(FaultError::BadValue { reason, .. }) = parse_spec(&spec) else {
                     panic!("{spec}: a word outside the list parsed");
@@ -311,22 +335,17 @@ mod tests {
     #[test]
     fn scenario_checks_come_from_the_entries() {
         let facts = seed_facts();
-        for info in catalogue() {
-            let example = parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{e}"));
-            assert_eq!(example.kind.check_scenario(&facts), Ok(()), "{}", info.name);
-        }
         let in_process = crate::ScenarioFacts {
             multi_process: false,
-            ..facts
+            ..facts.clone()
         };
-        let refused: Vec<&str> = catalogue()
-            .iter()
-            .filter(|info| {
-                let example = parse_spec(info.example_spec).unwrap_or_else(|e| panic!("{e}"));
-                example.kind.check_scenario(&in_process).is_err()
-            })
-            .map(|info| info.name)
-            .collect();
+        let mut refused = Vec::new();
+        for (info, example) in examples() {
+            assert_eq!(example.kind.check_scenario(&facts), Ok(()), "{}", info.name);
+            if example.kind.check_scenario(&in_process).is_err() {
+                refused.push(info.name);
+            }
+        }
         assert_eq!(refused, ["kill", "hang"]);
     }
 
@@ -334,27 +353,14 @@ mod tests {
     fn max_delay_ticks_is_what_the_help_lines_say() {
         for info in catalogue() {
             if let Some(ticks) = info.param("ticks") {
+                let range = format!("1 to {MAX_DELAY_TICKS}");
                 assert!(
-                    ticks.help.ends_with(&format!("1 to {MAX_DELAY_TICKS}")),
+                    ticks.help.ends_with(&range),
                     "{}: {}",
                     info.name,
                     ticks.help
                 );
             }
         }
-    }
-
-    /// The SPEC of `fault` with `param` set to `value` (the other parameters as printed).
-    fn spec_with(fault: &crate::FaultConfig, param: &str, value: &str) -> String {
-        let printed = fault.to_string();
-        let (head, params) = printed.split_once(':').unwrap_or((&printed, ""));
-        let params: Vec<String> = params
-            .split(',')
-            .map(|pair| match pair.split_once('=') {
-                Some((name, _)) if name == param => format!("{name}={value}"),
-                _ => pair.to_owned(),
-            })
-            .collect();
-        format!("{head}:{}", params.join(","))
     }
 }

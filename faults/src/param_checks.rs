@@ -19,157 +19,113 @@ pub(crate) struct Violation {
     pub(crate) reason: String,
 }
 
-fn violation(param: &'static str, reason: String) -> Violation {
-    Violation { param, reason }
+/// Ok when `holds`, else a violation of `param` saying `reason()`.
+fn require(
+    holds: bool,
+    param: &'static str,
+    reason: impl FnOnce() -> String,
+) -> Result<(), Violation> {
+    if holds {
+        Ok(())
+    } else {
+        Err(Violation {
+            param,
+            reason: reason(),
+        })
+    }
 }
 
 /// Any finite number.
 pub(crate) fn finite(param: &'static str, value: f64) -> Result<(), Violation> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(violation(param, format!("must be finite (got {value})")))
-    }
+    require(value.is_finite(), param, || {
+        format!("must be finite (got {value})")
+    })
 }
 
 /// A finite number > 0.
 pub(crate) fn positive(param: &'static str, value: f64) -> Result<(), Violation> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(violation(
-            param,
-            format!("must be finite and > 0 (got {value})"),
-        ))
-    }
+    require(value.is_finite() && value > 0.0, param, || {
+        format!("must be finite and > 0 (got {value})")
+    })
 }
 
 /// A finite number other than 0 (an offset of 0 would do nothing).
 pub(crate) fn non_zero(param: &'static str, value: f64) -> Result<(), Violation> {
-    if value.is_finite() && value != 0.0 {
-        Ok(())
-    } else {
-        Err(violation(
-            param,
-            format!("must be finite and non-zero (got {value}); 0 would do nothing"),
-        ))
-    }
+    require(value.is_finite() && value != 0.0, param, || {
+        format!("must be finite and non-zero (got {value}); 0 would do nothing")
+    })
 }
 
 /// A probability in (0, 1].
 pub(crate) fn unit_probability(param: &'static str, value: f64) -> Result<(), Violation> {
-    if value > 0.0 && value <= 1.0 {
-        Ok(())
-    } else {
-        Err(violation(
-            param,
-            format!("must be in (0, 1] (got {value}); 0 would do nothing"),
-        ))
-    }
+    require(value > 0.0 && value <= 1.0, param, || {
+        format!("must be in (0, 1] (got {value}); 0 would do nothing")
+    })
 }
 
 /// A friction multiplier in (0, 1): a fault only ever takes grip away.
 pub(crate) fn friction_scale(param: &'static str, scale: f64) -> Result<(), Violation> {
-    if scale > 0.0 && scale < 1.0 {
-        Ok(())
-    } else {
-        Err(violation(
-            param,
-            format!("must be in (0, 1) (got {scale}); 1 would do nothing"),
-        ))
-    }
+    require(scale > 0.0 && scale < 1.0, param, || {
+        format!("must be in (0, 1) (got {scale}); 1 would do nothing")
+    })
 }
 
 /// A bearing offset: non-zero and less than half a turn either way \[deg\].
 pub(crate) fn bearing_bias(param: &'static str, bias_deg: f64) -> Result<(), Violation> {
     non_zero(param, bias_deg)?;
-    if bias_deg.abs() < 180.0 {
-        Ok(())
-    } else {
-        Err(violation(
-            param,
-            format!("must be in (-180, 180) (got {bias_deg})"),
-        ))
-    }
+    require(bias_deg.abs() < 180.0, param, || {
+        format!("must be in (-180, 180) (got {bias_deg})")
+    })
 }
 
 /// A noise factor: total std over nominal std, finite and > 1.
 pub(crate) fn noise_factor(param: &'static str, factor: f64) -> Result<(), Violation> {
-    if factor.is_finite() && factor > 1.0 {
-        Ok(())
-    } else {
-        Err(violation(
-            param,
-            format!("must be finite and > 1 (got {factor}); 1 would do nothing"),
-        ))
-    }
+    require(factor.is_finite() && factor > 1.0, param, || {
+        format!("must be finite and > 1 (got {factor}); 1 would do nothing")
+    })
 }
 
 /// A speed multiplier: positive and not 1.
 pub(crate) fn speed_scale(param: &'static str, scale: f64) -> Result<(), Violation> {
     positive(param, scale)?;
-    if scale == 1.0 {
-        Err(violation(
-            param,
-            "must not be 1 (a scale of 1 would do nothing)".to_owned(),
-        ))
-    } else {
-        Ok(())
-    }
+    require(scale != 1.0, param, || {
+        "must not be 1 (a scale of 1 would do nothing)".to_owned()
+    })
 }
 
 /// A delay in [1, [`MAX_DELAY_TICKS`]] control ticks.
 pub(crate) fn delay_ticks(param: &'static str, ticks: u64) -> Result<(), Violation> {
-    if (1..=MAX_DELAY_TICKS).contains(&ticks) {
-        Ok(())
-    } else {
-        Err(violation(
-            param,
-            format!("must be in [1, {MAX_DELAY_TICKS}] (got {ticks})"),
-        ))
-    }
+    require((1..=MAX_DELAY_TICKS).contains(&ticks), param, || {
+        format!("must be in [1, {MAX_DELAY_TICKS}] (got {ticks})")
+    })
 }
 
 /// `kidnap`: at least one of the offsets is not 0.
 pub(crate) fn moves_the_robot(dx_m: f64, dy_m: f64, dheading_deg: f64) -> Result<(), Violation> {
-    if dx_m == 0.0 && dy_m == 0.0 && dheading_deg == 0.0 {
-        Err(violation(
-            "dx_m, dy_m and dheading_deg",
-            "are all 0: the kidnap would not move the robot".to_owned(),
-        ))
-    } else {
-        Ok(())
-    }
+    let moves = dx_m != 0.0 || dy_m != 0.0 || dheading_deg != 0.0;
+    require(moves, "dx_m, dy_m and dheading_deg", || {
+        "are all 0: the kidnap would not move the robot".to_owned()
+    })
 }
 
 /// `landmark-missing`: the landmark exists in the scenario.
 pub(crate) fn known_landmark(facts: &ScenarioFacts, id: usize) -> Result<(), Violation> {
-    if facts.landmark_ids.contains(&id) {
-        Ok(())
-    } else {
-        Err(violation(
-            "id",
-            format!(
-                "must be one of the scenario's landmark ids {:?} (got {id})",
-                facts.landmark_ids
-            ),
-        ))
-    }
+    require(facts.landmark_ids.contains(&id), "id", || {
+        format!(
+            "must be one of the scenario's landmark ids {:?} (got {id})",
+            facts.landmark_ids
+        )
+    })
 }
 
 /// `ghost`: at least two distinct landmarks to swap ids between.
 pub(crate) fn two_landmarks(facts: &ScenarioFacts) -> Result<(), Violation> {
     let distinct = distinct_count(&facts.landmark_ids);
-    if distinct < 2 {
-        Err(violation(
-            "kind",
-            format!(
-                "ghost needs at least 2 landmarks to swap ids between (the scenario has {distinct})"
-            ),
-        ))
-    } else {
-        Ok(())
-    }
+    require(distinct >= 2, "kind", || {
+        format!(
+            "ghost needs at least 2 landmarks to swap ids between (the scenario has {distinct})"
+        )
+    })
 }
 
 /// `noise-scale`: the sensor has nominal noise to scale.
@@ -179,31 +135,21 @@ pub(crate) fn noisy_sensor(facts: &ScenarioFacts, sensor: Sensor) -> Result<(), 
         Sensor::Lidar => nominal.range_std_m > 0.0 || nominal.bearing_std_rad > 0.0,
         Sensor::Odometry => nominal.v_std_mps > 0.0 || nominal.omega_std_radps > 0.0,
     };
-    if has_noise {
-        Ok(())
-    } else {
-        Err(violation(
-            "sensor",
-            format!(
-                "{} has zero nominal noise in this scenario: scaling it would do nothing",
-                sensor.name()
-            ),
-        ))
-    }
+    require(has_noise, "sensor", || {
+        format!(
+            "{} has zero nominal noise in this scenario: scaling it would do nothing",
+            sensor.name()
+        )
+    })
 }
 
 /// `kill`, `hang`: one process per node, so that one node can die or hang on its own.
 pub(crate) fn multi_process(facts: &ScenarioFacts) -> Result<(), Violation> {
-    if facts.multi_process {
-        Ok(())
-    } else {
-        Err(violation(
-            "node",
-            "needs a multi-process run (one process per node); this run is in one process, \
-             where no node can be killed or hang on its own"
-                .to_owned(),
-        ))
-    }
+    require(facts.multi_process, "node", || {
+        "needs a multi-process run (one process per node); this run is in one process, \
+         where no node can be killed or hang on its own"
+            .to_owned()
+    })
 }
 
 fn distinct_count(ids: &[usize]) -> usize {
