@@ -28,10 +28,15 @@ mod fault_error;
 mod fault_kind;
 mod fault_schedule;
 mod kind_table;
+mod lidar_action;
+mod memory_stage;
 mod nominal_noise;
+mod odometry_action;
 mod param_checks;
 mod param_words;
 mod params;
+mod sensor_draws;
+mod sensor_fault;
 mod sensor_faults;
 mod spec;
 #[cfg(test)]

@@ -35,36 +35,37 @@
 //!   observations, in [`FaultEffects`]. `None` rather than an empty scan so that the
 //!   estimator sees exactly what it sees between scans: nothing.
 //!
-//! Random decisions use [`unit_draw`]`(seed, fault_index, tick, sub_index)`, never a
+//! Random decisions use [`unit_draw`](fn@crate::unit_draw)`(seed, fault_index, tick, sub_index)`, never a
 //! stream, so they do not depend on call order or on the other faults. Per observation the
 //! sub-index is `4·landmark_id + j` (j = 0..3), so a landmark's draws do not depend on its
 //! place in the scan (two observations of one id in one scan share their draws).
 //!
+//! This file owns the pipelines: it makes the stages of the schedule's sensor faults,
+//! orders them and passes each value through them. The stages are
+//! [`LidarAction`] and [`OdometryAction`], with `stuck` and `latency` written once for
+//! both sensors ([`crate::memory_stage::MemoryStage`]); a stage's window and counters are
+//! [`SensorFault`]'s, the draws [`SensorDraws`]'.
+//!
 //! Slip, kidnap, bus and process faults are not applied here (see the crate doc).
 
-use std::collections::{BTreeMap, VecDeque};
-
 use estimator::{LandmarkObservation, Odometry};
-use geometry::wrap_angle;
 
-use crate::fault_config::FaultConfig;
 use crate::fault_effects::FaultEffects;
-use crate::fault_kind::FaultKind;
 use crate::fault_schedule::FaultSchedule;
+use crate::lidar_action::LidarAction;
 use crate::nominal_noise::NominalNoise;
-use crate::param_words::Sensor;
-use crate::unit_draw::{gaussian_draw, unit_draw};
-
-type Scan = Vec<LandmarkObservation>;
+use crate::odometry_action::OdometryAction;
+use crate::sensor_draws::SensorDraws;
+use crate::sensor_fault::{SensorAction, SensorFault};
 
 /// The schedule's sensor faults with their memory and counters.
 #[derive(Debug, Clone)]
 pub struct SensorFaults {
-    draws: Draws,
+    draws: SensorDraws,
     /// Lidar stages, sorted by (stage, fault index).
-    lidar: Vec<LidarFault>,
+    lidar: Vec<SensorFault<LidarAction>>,
     /// Odometry stages, sorted by (stage, fault index).
-    odometry: Vec<OdometryFault>,
+    odometry: Vec<SensorFault<OdometryAction>>,
 }
 
 impl SensorFaults {
@@ -78,27 +79,19 @@ impl SensorFaults {
         nominal: NominalNoise,
         landmark_ids: &[usize],
     ) -> Self {
-        let mut ids = landmark_ids.to_vec();
-        ids.sort_unstable();
-        ids.dedup();
         let mut lidar = Vec::new();
         let mut odometry = Vec::new();
         for (index, fault) in schedule.faults.iter().enumerate() {
             if let Some(action) = LidarAction::of(&fault.kind) {
-                lidar.push(LidarFault::new(index, fault, action));
+                lidar.push(SensorFault::new(index, fault, action));
             } else if let Some(action) = OdometryAction::of(&fault.kind) {
-                odometry.push(OdometryFault::new(index, fault, action));
+                odometry.push(SensorFault::new(index, fault, action));
             }
         }
         lidar.sort_by_key(|f| (f.action.stage(), f.index));
         odometry.sort_by_key(|f| (f.action.stage(), f.index));
         Self {
-            draws: Draws {
-                seed,
-                nominal,
-                landmark_noise: BTreeMap::new(),
-                landmark_ids: ids,
-            },
+            draws: SensorDraws::new(seed, nominal, landmark_ids),
             lidar,
             odometry,
         }
@@ -112,8 +105,7 @@ impl SensorFaults {
         bearing_std_rad: f64,
     ) -> Self {
         self.draws
-            .landmark_noise
-            .insert(landmark_id, (range_std_m, bearing_std_rad));
+            .set_landmark_noise(landmark_id, range_std_m, bearing_std_rad);
         self
     }
 
@@ -151,469 +143,14 @@ impl SensorFaults {
     }
 }
 
-/// What the stages need to draw and to look up.
-#[derive(Debug, Clone)]
-struct Draws {
-    seed: u64,
-    nominal: NominalNoise,
-    /// Per-landmark (range std, bearing std) overrides.
-    landmark_noise: BTreeMap<usize, (f64, f64)>,
-    /// Sorted, distinct.
-    landmark_ids: Vec<usize>,
-}
-
-impl Draws {
-    fn unit(&self, fault: usize, tick: u64, sub: u64) -> f64 {
-        unit_draw(self.seed, fault, tick, sub)
-    }
-
-    fn gaussian(&self, fault: usize, tick: u64, sub: u64) -> f64 {
-        gaussian_draw(self.seed, fault, tick, sub)
-    }
-
-    /// (range std, bearing std) of landmark `id`.
-    fn lidar_std(&self, id: usize) -> (f64, f64) {
-        self.landmark_noise
-            .get(&id)
-            .copied()
-            .unwrap_or((self.nominal.range_std_m, self.nominal.bearing_std_rad))
-    }
-}
-
-/// The first of an observation's four sub-indices.
-fn observation_sub(landmark_id: usize) -> u64 {
-    (landmark_id as u64).wrapping_mul(4)
-}
-
-/// The std of the noise to add so that the total std is `factor` × `nominal`.
-fn extra_std(nominal: f64, factor: f64) -> f64 {
-    nominal * (factor * factor - 1.0).max(0.0).sqrt()
-}
-
-#[derive(Debug, Clone)]
-struct LidarFault {
-    index: usize,
-    start_s: f64,
-    end_s: f64,
-    action: LidarAction,
-    effects: FaultEffects,
-}
-
-#[derive(Debug, Clone)]
-enum LidarAction {
-    Missing {
-        id: usize,
-    },
-    RangeBias {
-        bias_m: f64,
-    },
-    BearingBias {
-        bias_rad: f64,
-    },
-    Noise {
-        factor: f64,
-    },
-    Outliers {
-        probability: f64,
-        max_range_m: f64,
-    },
-    Ghost {
-        probability: f64,
-    },
-    Stuck {
-        last: Option<Scan>,
-    },
-    Latency {
-        ticks: usize,
-        history: VecDeque<Option<Scan>>,
-    },
-    Dropout,
-}
-
-impl LidarAction {
-    fn of(kind: &FaultKind) -> Option<Self> {
-        Some(match *kind {
-            FaultKind::LandmarkMissing { id } => LidarAction::Missing { id },
-            FaultKind::RangeBias { bias_m } => LidarAction::RangeBias { bias_m },
-            FaultKind::BearingBias { bias_deg } => LidarAction::BearingBias {
-                bias_rad: bias_deg.to_radians(),
-            },
-            FaultKind::NoiseScale {
-                sensor: Sensor::Lidar,
-                factor,
-            } => LidarAction::Noise { factor },
-            FaultKind::Outliers {
-                probability,
-                max_range_m,
-            } => LidarAction::Outliers {
-                probability,
-                max_range_m,
-            },
-            FaultKind::Ghost { probability } => LidarAction::Ghost { probability },
-            FaultKind::Stuck {
-                sensor: Sensor::Lidar,
-            } => LidarAction::Stuck { last: None },
-            FaultKind::Latency {
-                sensor: Sensor::Lidar,
-                ticks,
-            } => LidarAction::Latency {
-                ticks: usize::try_from(ticks).unwrap_or(usize::MAX),
-                history: VecDeque::new(),
-            },
-            FaultKind::LidarDropout => LidarAction::Dropout,
-            _ => return None,
-        })
-    }
-
-    fn stage(&self) -> u8 {
-        match self {
-            LidarAction::Missing { .. } => 0,
-            LidarAction::RangeBias { .. } | LidarAction::BearingBias { .. } => 1,
-            LidarAction::Noise { .. } => 2,
-            LidarAction::Outliers { .. } => 3,
-            LidarAction::Ghost { .. } => 4,
-            LidarAction::Stuck { .. } => 5,
-            LidarAction::Latency { .. } => 6,
-            LidarAction::Dropout => 7,
-        }
-    }
-}
-
-impl LidarFault {
-    fn new(index: usize, fault: &FaultConfig, action: LidarAction) -> Self {
-        Self {
-            index,
-            start_s: fault.start_s,
-            end_s: fault.end_s,
-            action,
-            effects: FaultEffects::default(),
-        }
-    }
-
-    fn apply(&mut self, draws: &Draws, tick: u64, time_s: f64, scan: Option<Scan>) -> Option<Scan> {
-        let active = self.start_s <= time_s && time_s < self.end_s;
-        if active {
-            self.effects.ticks_in_window += 1;
-        }
-        let effects = &mut self.effects;
-        let fault = self.index;
-        match &mut self.action {
-            // The stages with memory see every tick.
-            LidarAction::Stuck { last } => {
-                if !active {
-                    if let Some(scan) = &scan {
-                        *last = Some(scan.clone());
-                    }
-                    return scan;
-                }
-                scan.map(|_| {
-                    effects.samples_frozen += 1;
-                    last.clone().unwrap_or_default()
-                })
-            }
-            LidarAction::Latency { ticks, history } => {
-                history.push_back(scan.clone());
-                while history.len() > ticks.saturating_add(1) {
-                    history.pop_front();
-                }
-                if !active {
-                    return scan;
-                }
-                effects.samples_delayed += 1;
-                if history.len() == ticks.saturating_add(1) {
-                    history.front().cloned().flatten()
-                } else {
-                    None
-                }
-            }
-            _ if !active => scan,
-            LidarAction::Dropout => {
-                if let Some(scan) = &scan {
-                    effects.scans_dropped += 1;
-                    effects.observations_removed += scan.len() as u64;
-                }
-                None
-            }
-            LidarAction::Missing { id } => scan.map(|mut scan| {
-                let before = scan.len();
-                scan.retain(|obs| obs.landmark_id != *id);
-                effects.observations_removed += (before - scan.len()) as u64;
-                scan
-            }),
-            LidarAction::RangeBias { bias_m } => map_observations(scan, effects, |obs| {
-                obs.range_m += *bias_m;
-            }),
-            LidarAction::BearingBias { bias_rad } => map_observations(scan, effects, |obs| {
-                obs.bearing_rad = wrap_angle(obs.bearing_rad + *bias_rad);
-            }),
-            LidarAction::Noise { factor } => map_observations(scan, effects, |obs| {
-                let (range_std, bearing_std) = draws.lidar_std(obs.landmark_id);
-                let sub = observation_sub(obs.landmark_id);
-                obs.range_m += extra_std(range_std, *factor) * draws.gaussian(fault, tick, sub);
-                obs.bearing_rad = wrap_angle(
-                    obs.bearing_rad
-                        + extra_std(bearing_std, *factor) * draws.gaussian(fault, tick, sub + 2),
-                );
-            }),
-            LidarAction::Outliers {
-                probability,
-                max_range_m,
-            } => scan.map(|mut scan| {
-                for obs in &mut scan {
-                    let sub = observation_sub(obs.landmark_id);
-                    if draws.unit(fault, tick, sub) < *probability {
-                        obs.range_m = draws.unit(fault, tick, sub + 1) * *max_range_m;
-                        effects.observations_corrupted += 1;
-                    }
-                }
-                scan
-            }),
-            LidarAction::Ghost { probability } => scan.map(|mut scan| {
-                if let Some(ghost) = ghost_of(&scan, draws, fault, tick, *probability) {
-                    scan.push(ghost);
-                    effects.spurious_added += 1;
-                }
-                scan
-            }),
-        }
-    }
-}
-
-/// Applies `alter` to every observation of the scan, counting them as corrupted.
-fn map_observations(
-    scan: Option<Scan>,
-    effects: &mut FaultEffects,
-    mut alter: impl FnMut(&mut LandmarkObservation),
-) -> Option<Scan> {
-    scan.map(|mut scan| {
-        for obs in &mut scan {
-            alter(obs);
-        }
-        effects.observations_corrupted += scan.len() as u64;
-        scan
-    })
-}
-
-/// With probability `probability`, a copy of one of the scan's observations under
-/// another existing landmark's id. Sub-indices 0 (whether), 1 (which), 2 (which id).
-fn ghost_of(
-    scan: &[LandmarkObservation],
-    draws: &Draws,
-    fault: usize,
-    tick: u64,
-    probability: f64,
-) -> Option<LandmarkObservation> {
-    if scan.is_empty() || draws.unit(fault, tick, 0) >= probability {
-        return None;
-    }
-    let pick = |u: f64, n: usize| ((u * n as f64) as usize).min(n - 1);
-    let original = scan[pick(draws.unit(fault, tick, 1), scan.len())];
-    let others: Vec<usize> = draws
-        .landmark_ids
-        .iter()
-        .copied()
-        .filter(|&id| id != original.landmark_id)
-        .collect();
-    if others.is_empty() {
-        return None;
-    }
-    let wrong_id = others[pick(draws.unit(fault, tick, 2), others.len())];
-    Some(LandmarkObservation {
-        landmark_id: wrong_id,
-        ..original
-    })
-}
-
-#[derive(Debug, Clone)]
-struct OdometryFault {
-    index: usize,
-    start_s: f64,
-    end_s: f64,
-    action: OdometryAction,
-    effects: FaultEffects,
-}
-
-#[derive(Debug, Clone)]
-enum OdometryAction {
-    Scale {
-        scale: f64,
-    },
-    SpeedBias {
-        v_bias_mps: f64,
-    },
-    GyroBias {
-        bias_radps: f64,
-    },
-    Noise {
-        factor: f64,
-    },
-    Stuck {
-        last: Option<Odometry>,
-    },
-    Latency {
-        ticks: usize,
-        history: VecDeque<Odometry>,
-    },
-}
-
-impl OdometryAction {
-    fn of(kind: &FaultKind) -> Option<Self> {
-        Some(match *kind {
-            FaultKind::OdometryScale { scale } => OdometryAction::Scale { scale },
-            FaultKind::OdometryBias { v_bias_mps } => OdometryAction::SpeedBias { v_bias_mps },
-            FaultKind::GyroBias { bias_radps } => OdometryAction::GyroBias { bias_radps },
-            FaultKind::NoiseScale {
-                sensor: Sensor::Odometry,
-                factor,
-            } => OdometryAction::Noise { factor },
-            FaultKind::Stuck {
-                sensor: Sensor::Odometry,
-            } => OdometryAction::Stuck { last: None },
-            FaultKind::Latency {
-                sensor: Sensor::Odometry,
-                ticks,
-            } => OdometryAction::Latency {
-                ticks: usize::try_from(ticks).unwrap_or(usize::MAX),
-                history: VecDeque::new(),
-            },
-            _ => return None,
-        })
-    }
-
-    fn stage(&self) -> u8 {
-        match self {
-            OdometryAction::Scale { .. } => 0,
-            OdometryAction::SpeedBias { .. } | OdometryAction::GyroBias { .. } => 1,
-            OdometryAction::Noise { .. } => 2,
-            OdometryAction::Stuck { .. } => 5,
-            OdometryAction::Latency { .. } => 6,
-        }
-    }
-}
-
-impl OdometryFault {
-    fn new(index: usize, fault: &FaultConfig, action: OdometryAction) -> Self {
-        Self {
-            index,
-            start_s: fault.start_s,
-            end_s: fault.end_s,
-            action,
-            effects: FaultEffects::default(),
-        }
-    }
-
-    fn apply(&mut self, draws: &Draws, tick: u64, time_s: f64, odo: Odometry) -> Odometry {
-        let active = self.start_s <= time_s && time_s < self.end_s;
-        if active {
-            self.effects.ticks_in_window += 1;
-        }
-        let effects = &mut self.effects;
-        let fault = self.index;
-        match &mut self.action {
-            OdometryAction::Stuck { last } => {
-                if !active {
-                    *last = Some(odo);
-                    return odo;
-                }
-                effects.samples_frozen += 1;
-                last.unwrap_or_default()
-            }
-            OdometryAction::Latency { ticks, history } => {
-                history.push_back(odo);
-                while history.len() > ticks.saturating_add(1) {
-                    history.pop_front();
-                }
-                if !active {
-                    return odo;
-                }
-                effects.samples_delayed += 1;
-                if history.len() == ticks.saturating_add(1) {
-                    history.front().copied().unwrap_or_default()
-                } else {
-                    Odometry::default()
-                }
-            }
-            _ if !active => odo,
-            action => {
-                effects.odometry_samples_altered += 1;
-                let mut out = odo;
-                match action {
-                    OdometryAction::Scale { scale } => out.v_mps *= *scale,
-                    OdometryAction::SpeedBias { v_bias_mps } => out.v_mps += *v_bias_mps,
-                    OdometryAction::GyroBias { bias_radps } => out.omega_radps += *bias_radps,
-                    OdometryAction::Noise { factor } => {
-                        let nominal = draws.nominal;
-                        out.v_mps +=
-                            extra_std(nominal.v_std_mps, *factor) * draws.gaussian(fault, tick, 0);
-                        out.omega_radps += extra_std(nominal.omega_std_radps, *factor)
-                            * draws.gaussian(fault, tick, 2);
-                    }
-                    OdometryAction::Stuck { .. } | OdometryAction::Latency { .. } => {}
-                }
-                out
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
+    use geometry::wrap_angle;
+
     use super::*;
+    use crate::lidar_action::Scan;
     use crate::spec::parse_spec;
-
-    const IDS: [usize; 6] = [0, 1, 2, 3, 4, 5];
-
-    fn nominal() -> NominalNoise {
-        NominalNoise {
-            range_std_m: 0.1,
-            bearing_std_rad: 0.05,
-            v_std_mps: 0.2,
-            omega_std_radps: 0.3,
-        }
-    }
-
-    fn faults(specs: &[&str], seed: u64) -> SensorFaults {
-        let schedule = FaultSchedule::new(specs.iter().map(|s| parse_spec(s).unwrap()).collect());
-        SensorFaults::new(&schedule, seed, nominal(), &IDS)
-    }
-
-    /// 50 Hz control ticks; k / 50 is exact whenever it is a whole number of seconds.
-    fn time(tick: u64) -> f64 {
-        tick as f64 / 50.0
-    }
-
-    fn obs(id: usize, range_m: f64, bearing_rad: f64) -> LandmarkObservation {
-        LandmarkObservation {
-            landmark_id: id,
-            range_m,
-            bearing_rad,
-        }
-    }
-
-    /// A scan of every landmark, different at every tick.
-    fn full_scan(tick: u64) -> Scan {
-        IDS.iter()
-            .map(|&id| {
-                obs(
-                    id,
-                    10.0 + id as f64 + tick as f64 * 1e-3,
-                    0.1 * id as f64 - 0.2,
-                )
-            })
-            .collect()
-    }
-
-    /// The sim's pattern: a scan every 5th tick (10 Hz), nothing in between.
-    fn scan_at(tick: u64) -> Option<Scan> {
-        tick.is_multiple_of(5).then(|| full_scan(tick))
-    }
-
-    fn odometry_at(tick: u64) -> Odometry {
-        Odometry {
-            v_mps: 1.0 + tick as f64 * 1e-3,
-            omega_radps: -0.5 + tick as f64 * 1e-4,
-        }
-    }
+    use crate::test_support::{IDS, faults, full_scan, nominal, obs, odometry_at, scan_at, time};
 
     #[test]
     fn dropout_removes_every_scan_in_the_half_open_window_and_nothing_else() {
