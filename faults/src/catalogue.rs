@@ -99,9 +99,10 @@ mod tests {
 
     use super::*;
     use crate::fault_schedule::FaultSchedule;
+    use crate::kind_cases::{expected_name, one_of_each_kind};
     use crate::params::ParamValue;
     use crate::spec::parse_spec;
-    use crate::test_support::{expected_name, one_of_each_kind, seed_facts};
+    use crate::test_support::seed_facts;
 
     #[test]
     fn every_example_parses_to_its_own_kind_and_validates_on_the_seed_scenario() {

@@ -244,6 +244,7 @@ mod tests {
 
     use super::*;
     use crate::fault_schedule::FaultSchedule;
+    use crate::kind_cases::toml_cases;
     use crate::param_words::{Axle, BusTopic, Node, Sensor};
     use crate::spec::parse_spec;
 
@@ -291,97 +292,7 @@ mod tests {
     #[test]
     fn every_kind_parses_from_toml_as_from_its_spec() {
         // Hand-written tables, one per kind, against the SPEC of the same fault.
-        let cases = [
-            (
-                r#"kind = "patch"
-                start_s = 1
-                end_s = 2
-                x_m = 3
-                y_m = -4.0
-                half_x_m = 1.5
-                half_y_m = 2.5
-                mu = 0.4"#,
-                "patch@1..2:x_m=3,y_m=-4,half_x_m=1.5,half_y_m=2.5,mu=0.4",
-            ),
-            ("kind = \"ice\"\nstart_s = 1\nend_s = 2", "ice@1..2"),
-            (
-                "kind = \"grip-loss\"\nstart_s = 1\nend_s = 2\naxle = \"front\"",
-                "grip-loss@1..2:axle=front",
-            ),
-            (
-                "kind = \"wheel-spin\"\nstart_s = 1\nend_s = 2\nscale = 0.2",
-                "wheel-spin@1..2:scale=0.2",
-            ),
-            (
-                "kind = \"kidnap\"\nstart_s = 30\ndy_m = 5",
-                "kidnap@30:dy_m=5",
-            ),
-            (
-                "kind = \"kidnap\"\nstart_s = 30\nend_s = 30\ndx_m = 5",
-                "kidnap@30:dx_m=5",
-            ),
-            (
-                "kind = \"lidar-dropout\"\nstart_s = 20\nend_s = 25",
-                "lidar-dropout@20..25",
-            ),
-            (
-                "kind = \"range-bias\"\nstart_s = 1\nend_s = 2\nbias_m = 0.5",
-                "range-bias@1..2:bias_m=0.5",
-            ),
-            (
-                "kind = \"bearing-bias\"\nstart_s = 1\nend_s = 2\nbias_deg = -3",
-                "bearing-bias@1..2:bias_deg=-3",
-            ),
-            (
-                "kind = \"noise-scale\"\nstart_s = 1\nend_s = 2\nsensor = \"lidar\"\nfactor = 2",
-                "noise-scale@1..2:sensor=lidar,factor=2",
-            ),
-            (
-                "kind = \"outliers\"\nstart_s = 1\nend_s = 2\nprobability = 0.3\nmax_range_m = 20",
-                "outliers@1..2:probability=0.3,max_range_m=20",
-            ),
-            (
-                "kind = \"landmark-missing\"\nstart_s = 1\nend_s = 2\nid = 4",
-                "landmark-missing@1..2:id=4",
-            ),
-            ("kind = \"ghost\"\nstart_s = 1\nend_s = 2", "ghost@1..2"),
-            (
-                "kind = \"odometry-scale\"\nstart_s = 1\nend_s = 2\nscale = 0.9",
-                "odometry-scale@1..2:scale=0.9",
-            ),
-            (
-                "kind = \"odometry-bias\"\nstart_s = 1\nend_s = 2\nv_bias_mps = 0.1",
-                "odometry-bias@1..2:v_bias_mps=0.1",
-            ),
-            (
-                "kind = \"gyro-bias\"\nstart_s = 1\nend_s = 2\nbias_radps = 0.01",
-                "gyro-bias@1..2:bias_radps=0.01",
-            ),
-            (
-                "kind = \"stuck\"\nstart_s = 1\nend_s = 2\nsensor = \"odometry\"",
-                "stuck@1..2:sensor=odometry",
-            ),
-            (
-                "kind = \"latency\"\nstart_s = 1\nend_s = 2\nsensor = \"lidar\"\nticks = 3",
-                "latency@1..2:sensor=lidar,ticks=3",
-            ),
-            (
-                "kind = \"drop\"\nstart_s = 10\nend_s = 30\ntopic = \"odometry\"\nprobability = 0.2",
-                "drop@10..30:topic=odometry,probability=0.2",
-            ),
-            (
-                "kind = \"delay\"\nstart_s = 1\nend_s = 2\ntopic = \"command\"",
-                "delay@1..2:topic=command",
-            ),
-            (
-                "kind = \"kill\"\nstart_s = 12\nnode = \"estimator\"",
-                "kill@12:node=estimator",
-            ),
-            (
-                "kind = \"hang\"\nstart_s = 1\nend_s = 2\nnode = \"planner\"",
-                "hang@1..2:node=planner",
-            ),
-        ];
+        let cases = toml_cases();
         let kinds: std::collections::BTreeSet<_> = cases
             .iter()
             .map(|(_, spec)| parse_spec(spec).unwrap().kind.name())
@@ -566,7 +477,7 @@ mod tests {
 
         #[test]
         fn toml_round_trip(faults in proptest::collection::vec(
-            crate::spec::tests::any_fault(-1e12..1e12f64), 0..4)
+            crate::kind_cases::any_fault(-1e12..1e12f64), 0..4)
         ) {
             let doc = Scenario { faults: FaultSchedule::new(faults) };
             let text = toml::to_string(&doc).map_err(|e| TestCaseError::fail(e.to_string()))?;

@@ -118,8 +118,9 @@ fn check_against(fault: &FaultConfig, facts: &ScenarioFacts) -> Result<(), Viola
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kind_cases::one_of_each_kind;
     use crate::spec::parse_spec;
-    use crate::test_support::{one_of_each_kind, seed_facts};
+    use crate::test_support::seed_facts;
 
     fn validate_specs(specs: &[&str], facts: &ScenarioFacts) -> Result<(), FaultError> {
         let faults = specs

@@ -27,6 +27,8 @@ mod fault_effects;
 mod fault_error;
 mod fault_kind;
 mod fault_schedule;
+#[cfg(test)]
+mod kind_cases;
 mod kind_table;
 mod lidar_action;
 mod memory_stage;

@@ -94,12 +94,13 @@ pub fn parse_spec(spec: &str) -> Result<FaultConfig, FaultError> {
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use proptest::prelude::*;
 
     use super::*;
     use crate::fault_kind::FaultKind;
-    use crate::param_words::{Axle, BusTopic, Node, Sensor};
+    use crate::kind_cases::{any_fault, finite, spec_cases};
+    use crate::param_words::{BusTopic, Node};
 
     fn kind_of(spec: &str) -> FaultKind {
         parse_spec(spec)
@@ -153,115 +154,7 @@ pub(crate) mod tests {
 
     #[test]
     fn every_kind_parses_with_all_its_parameters() {
-        let cases = [
-            (
-                "patch@1..2:x_m=3,y_m=-4,half_x_m=1.5,half_y_m=2.5,mu=0.4",
-                FaultKind::Patch {
-                    x_m: 3.0,
-                    y_m: -4.0,
-                    half_x_m: 1.5,
-                    half_y_m: 2.5,
-                    mu: 0.4,
-                },
-            ),
-            ("ice@1..2:mu=0.05", FaultKind::Ice { mu: 0.05 }),
-            (
-                "grip-loss@1..2:axle=front,scale=0.25",
-                FaultKind::GripLoss {
-                    axle: Axle::Front,
-                    scale: 0.25,
-                },
-            ),
-            (
-                "wheel-spin@1..2:scale=0.2",
-                FaultKind::WheelSpin { scale: 0.2 },
-            ),
-            (
-                "kidnap@1:dx_m=1,dy_m=2,dheading_deg=90",
-                FaultKind::Kidnap {
-                    dx_m: 1.0,
-                    dy_m: 2.0,
-                    dheading_deg: 90.0,
-                },
-            ),
-            ("lidar-dropout@1..2", FaultKind::LidarDropout),
-            (
-                "range-bias@1..2:bias_m=-0.3",
-                FaultKind::RangeBias { bias_m: -0.3 },
-            ),
-            (
-                "bearing-bias@1..2:bias_deg=10",
-                FaultKind::BearingBias { bias_deg: 10.0 },
-            ),
-            (
-                "noise-scale@1..2:sensor=odometry,factor=4",
-                FaultKind::NoiseScale {
-                    sensor: Sensor::Odometry,
-                    factor: 4.0,
-                },
-            ),
-            (
-                "outliers@1..2:probability=0.3,max_range_m=20",
-                FaultKind::Outliers {
-                    probability: 0.3,
-                    max_range_m: 20.0,
-                },
-            ),
-            (
-                "landmark-missing@1..2:id=4",
-                FaultKind::LandmarkMissing { id: 4 },
-            ),
-            (
-                "ghost@1..2:probability=1",
-                FaultKind::Ghost { probability: 1.0 },
-            ),
-            (
-                "odometry-scale@1..2:scale=0.9",
-                FaultKind::OdometryScale { scale: 0.9 },
-            ),
-            (
-                "odometry-bias@1..2:v_bias_mps=0.25",
-                FaultKind::OdometryBias { v_bias_mps: 0.25 },
-            ),
-            (
-                "gyro-bias@1..2:bias_radps=-0.1",
-                FaultKind::GyroBias { bias_radps: -0.1 },
-            ),
-            (
-                "stuck@1..2:sensor=lidar",
-                FaultKind::Stuck {
-                    sensor: Sensor::Lidar,
-                },
-            ),
-            (
-                "latency@1..2:sensor=odometry,ticks=12",
-                FaultKind::Latency {
-                    sensor: Sensor::Odometry,
-                    ticks: 12,
-                },
-            ),
-            (
-                "drop@1..2:topic=command,probability=0.5",
-                FaultKind::Drop {
-                    topic: BusTopic::Command,
-                    probability: 0.5,
-                },
-            ),
-            (
-                "delay@1..2:topic=lidar,ticks=4",
-                FaultKind::Delay {
-                    topic: BusTopic::Lidar,
-                    ticks: 4,
-                },
-            ),
-            ("kill@1:node=sim", FaultKind::Kill { node: Node::Sim }),
-            (
-                "hang@1..2:node=controller",
-                FaultKind::Hang {
-                    node: Node::Controller,
-                },
-            ),
-        ];
+        let cases = spec_cases();
         assert_eq!(cases.len(), crate::catalogue().len());
         for (spec, expected) in cases {
             assert_eq!(kind_of(spec), expected, "{spec}");
@@ -437,102 +330,6 @@ pub(crate) mod tests {
             parse_spec("kill@12..15:node=sim").unwrap().to_string(),
             "kill@12..15:node=sim"
         );
-    }
-
-    /// Any finite f64, both signs, subnormals and zeros included.
-    pub(crate) fn finite() -> impl Strategy<Value = f64> + Clone {
-        prop::num::f64::POSITIVE
-            | prop::num::f64::NEGATIVE
-            | prop::num::f64::NORMAL
-            | prop::num::f64::SUBNORMAL
-            | prop::num::f64::ZERO
-    }
-
-    pub(crate) fn sensor() -> impl Strategy<Value = Sensor> {
-        prop_oneof![Just(Sensor::Lidar), Just(Sensor::Odometry)]
-    }
-
-    pub(crate) fn topic() -> impl Strategy<Value = BusTopic> {
-        proptest::sample::select(BusTopic::ALL.to_vec())
-    }
-
-    pub(crate) fn node() -> impl Strategy<Value = Node> {
-        prop_oneof![
-            Just(Node::Sim),
-            Just(Node::Estimator),
-            Just(Node::Planner),
-            Just(Node::Controller)
-        ]
-    }
-
-    /// Every variant with arbitrary (not necessarily valid) parameters.
-    pub(crate) fn any_kind(
-        x: impl Strategy<Value = f64> + Clone + 'static,
-    ) -> BoxedStrategy<FaultKind> {
-        let axle = prop_oneof![Just(Axle::Front), Just(Axle::Rear)];
-        let ticks = 0..=1_000_000u64;
-        prop_oneof![
-            (x.clone(), x.clone(), x.clone(), x.clone(), x.clone()).prop_map(
-                |(x_m, y_m, half_x_m, half_y_m, mu)| FaultKind::Patch {
-                    x_m,
-                    y_m,
-                    half_x_m,
-                    half_y_m,
-                    mu
-                }
-            ),
-            x.clone().prop_map(|mu| FaultKind::Ice { mu }),
-            (axle, x.clone()).prop_map(|(axle, scale)| FaultKind::GripLoss { axle, scale }),
-            x.clone().prop_map(|scale| FaultKind::WheelSpin { scale }),
-            (x.clone(), x.clone(), x.clone()).prop_map(|(dx_m, dy_m, dheading_deg)| {
-                FaultKind::Kidnap {
-                    dx_m,
-                    dy_m,
-                    dheading_deg,
-                }
-            }),
-            Just(FaultKind::LidarDropout),
-            x.clone().prop_map(|bias_m| FaultKind::RangeBias { bias_m }),
-            x.clone()
-                .prop_map(|bias_deg| FaultKind::BearingBias { bias_deg }),
-            (sensor(), x.clone())
-                .prop_map(|(sensor, factor)| FaultKind::NoiseScale { sensor, factor }),
-            (x.clone(), x.clone()).prop_map(|(probability, max_range_m)| FaultKind::Outliers {
-                probability,
-                max_range_m
-            }),
-            (0..1000usize).prop_map(|id| FaultKind::LandmarkMissing { id }),
-            x.clone()
-                .prop_map(|probability| FaultKind::Ghost { probability }),
-            x.clone()
-                .prop_map(|scale| FaultKind::OdometryScale { scale }),
-            x.clone()
-                .prop_map(|v_bias_mps| FaultKind::OdometryBias { v_bias_mps }),
-            x.clone()
-                .prop_map(|bias_radps| FaultKind::GyroBias { bias_radps }),
-            sensor().prop_map(|sensor| FaultKind::Stuck { sensor }),
-            (sensor(), ticks.clone())
-                .prop_map(|(sensor, ticks)| FaultKind::Latency { sensor, ticks }),
-            (topic(), x.clone())
-                .prop_map(|(topic, probability)| FaultKind::Drop { topic, probability }),
-            (topic(), ticks).prop_map(|(topic, ticks)| FaultKind::Delay { topic, ticks }),
-            node().prop_map(|node| FaultKind::Kill { node }),
-            node().prop_map(|node| FaultKind::Hang { node }),
-        ]
-        .boxed()
-    }
-
-    /// A fault with any kind and any finite window (instantaneous kinds: end = start).
-    pub(crate) fn any_fault(
-        x: impl Strategy<Value = f64> + Clone + 'static,
-    ) -> impl Strategy<Value = FaultConfig> {
-        (any_kind(x.clone()), x.clone(), x).prop_map(|(kind, start_s, end_s)| {
-            if kind.is_instantaneous() {
-                FaultConfig::at(kind, start_s)
-            } else {
-                FaultConfig::new(kind, start_s, end_s)
-            }
-        })
     }
 
     proptest! {

@@ -1,13 +1,11 @@
-//! Shared fixtures of the unit tests: the seed scenario's facts, one value of every
-//! [`FaultKind`] variant, and the sensor stages' inputs (a map of six landmarks, 50 Hz
-//! ticks, scans at 10 Hz, odometry that changes every tick).
+//! Shared fixtures of the unit tests: the seed scenario's facts and the sensor stages'
+//! inputs (a map of six landmarks, 50 Hz ticks, scans at 10 Hz, odometry that changes
+//! every tick). The fixtures with a row per kind are [`crate::kind_cases`]'s.
 
 use estimator::{LandmarkObservation, Odometry};
 
-use crate::fault_kind::FaultKind;
 use crate::fault_schedule::{FaultSchedule, ScenarioFacts};
 use crate::nominal_noise::NominalNoise;
-use crate::param_words::{Axle, BusTopic, Node, Sensor};
 use crate::sensor_faults::SensorFaults;
 use crate::spec::parse_spec;
 
@@ -24,93 +22,6 @@ pub(crate) fn seed_facts() -> ScenarioFacts {
             omega_std_radps: 0.5,
         },
     }
-}
-
-/// The catalogue name of a variant, by an exhaustive match written independently of
-/// [`FaultKind::info`]: adding a variant without a name here does not compile.
-pub(crate) fn expected_name(kind: &FaultKind) -> &'static str {
-    match kind {
-        FaultKind::Patch { .. } => "patch",
-        FaultKind::Ice { .. } => "ice",
-        FaultKind::GripLoss { .. } => "grip-loss",
-        FaultKind::WheelSpin { .. } => "wheel-spin",
-        FaultKind::Kidnap { .. } => "kidnap",
-        FaultKind::LidarDropout => "lidar-dropout",
-        FaultKind::RangeBias { .. } => "range-bias",
-        FaultKind::BearingBias { .. } => "bearing-bias",
-        FaultKind::NoiseScale { .. } => "noise-scale",
-        FaultKind::Outliers { .. } => "outliers",
-        FaultKind::LandmarkMissing { .. } => "landmark-missing",
-        FaultKind::Ghost { .. } => "ghost",
-        FaultKind::OdometryScale { .. } => "odometry-scale",
-        FaultKind::OdometryBias { .. } => "odometry-bias",
-        FaultKind::GyroBias { .. } => "gyro-bias",
-        FaultKind::Stuck { .. } => "stuck",
-        FaultKind::Latency { .. } => "latency",
-        FaultKind::Drop { .. } => "drop",
-        FaultKind::Delay { .. } => "delay",
-        FaultKind::Kill { .. } => "kill",
-        FaultKind::Hang { .. } => "hang",
-    }
-}
-
-/// One value of every variant (21), each valid on its own.
-pub(crate) fn one_of_each_kind() -> Vec<FaultKind> {
-    vec![
-        FaultKind::Patch {
-            x_m: 1.0,
-            y_m: 2.0,
-            half_x_m: 3.0,
-            half_y_m: 4.0,
-            mu: 0.3,
-        },
-        FaultKind::Ice { mu: 0.2 },
-        FaultKind::GripLoss {
-            axle: Axle::Front,
-            scale: 0.5,
-        },
-        FaultKind::WheelSpin { scale: 0.1 },
-        FaultKind::Kidnap {
-            dx_m: 5.0,
-            dy_m: -1.0,
-            dheading_deg: 30.0,
-        },
-        FaultKind::LidarDropout,
-        FaultKind::RangeBias { bias_m: 0.5 },
-        FaultKind::BearingBias { bias_deg: -5.0 },
-        FaultKind::NoiseScale {
-            sensor: Sensor::Odometry,
-            factor: 2.0,
-        },
-        FaultKind::Outliers {
-            probability: 0.1,
-            max_range_m: 30.0,
-        },
-        FaultKind::LandmarkMissing { id: 3 },
-        FaultKind::Ghost { probability: 0.5 },
-        FaultKind::OdometryScale { scale: 0.95 },
-        FaultKind::OdometryBias { v_bias_mps: -0.2 },
-        FaultKind::GyroBias { bias_radps: 0.01 },
-        FaultKind::Stuck {
-            sensor: Sensor::Lidar,
-        },
-        FaultKind::Latency {
-            sensor: Sensor::Odometry,
-            ticks: 7,
-        },
-        FaultKind::Drop {
-            topic: BusTopic::Command,
-            probability: 0.3,
-        },
-        FaultKind::Delay {
-            topic: BusTopic::Lidar,
-            ticks: 2,
-        },
-        FaultKind::Kill {
-            node: Node::Controller,
-        },
-        FaultKind::Hang { node: Node::Sim },
-    ]
 }
 
 /// The landmark ids of the sensor tests' map.
