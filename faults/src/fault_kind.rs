@@ -13,6 +13,16 @@
 //! [`crate::FaultConfig::validate`] and [`crate::FaultSchedule::validate`]. What a kind
 //! does to the run is its applier's ([`crate::SensorFaults`], [`crate::BusFaults`], the sim
 //! world, the launcher), not this file's.
+//!
+//! # Adding a kind
+//!
+//! 1. Its entry here (a rule no entry has yet goes in [`crate::param_checks`], a new word
+//!    type in [`crate::param_words`]).
+//! 2. Its applier: a sensor kind in `lidar_action.rs` or `odometry_action.rs` (its stage,
+//!    also in the order [`crate::SensorFaults`] documents), a bus kind in `bus_faults.rs`;
+//!    slip and process kinds are applied outside this crate (`src/fault/`, the nodes).
+//! 3. Its tests: its rows in `kind_cases.rs` (the compiler and the length checks point at
+//!    each) and a test of what its applier does, next to the applier.
 
 use crate::catalogue::FaultGroup;
 use crate::kind_table::fault_kinds;

@@ -7,7 +7,8 @@
 //! It pins behaviour across refactors of the kind table and the stages: a change that alters
 //! a message, a default, a random draw or a counter shows up as a diff of the transcript.
 //! The corpus names the 21 kinds explicitly and leaves out the list of known kinds in
-//! messages, so adding a kind does not change it. `BLESS=1 cargo test -p faults --test
+//! messages, so adding a windowed kind does not change it (an instantaneous one changes the
+//! "only kidnap and kill take a single time" messages, rightly). `BLESS=1 cargo test -p faults --test
 //! transcript` rewrites the file (only for a deliberate change of behaviour).
 
 use std::fmt::Write as _;
@@ -110,8 +111,13 @@ fn catalogue_section(out: &mut String) {
     for name in KINDS {
         let _ = writeln!(out, "{:?}", info(name));
     }
-    let names: Vec<&str> = faults::catalogue().iter().map(|k| k.name).collect();
-    let _ = writeln!(out, "first 21 in order: {}", names[..21] == KINDS);
+    // In catalogue order (new kinds may stand between them).
+    let positions: Vec<Option<usize>> = KINDS
+        .iter()
+        .map(|name| faults::catalogue().iter().position(|k| k.name == *name))
+        .collect();
+    let in_order = positions.windows(2).all(|pair| pair[0] < pair[1]);
+    let _ = writeln!(out, "the 21 in catalogue order: {in_order}");
 }
 
 /// An error's message and its variant, with the list of known kinds left out.
