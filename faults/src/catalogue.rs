@@ -2,12 +2,15 @@
 //! every kind's name, group, one-line summary, parameters (unit, default, help) and an
 //! example SPEC. `bikeloop faults` prints it.
 //!
-//! The catalogue is the single source of truth for the *names* of kinds and parameters,
-//! for which parameters are required (no default) and for the default values: the
-//! parsers ([`crate::parse_spec`], the TOML form of [`crate::FaultConfig`]) read defaults
-//! from here, and reject parameters that are not listed here.
+//! The catalogue is what the parsers ([`crate::parse_spec`], the TOML form of
+//! [`crate::FaultConfig`]) look kinds up in: they read defaults from it, and reject
+//! parameters that it does not list.
 //!
-//! It does not hold the typed values ([`crate::FaultKind`]) nor any validation rule.
+//! This file owns the types and the look-ups. The entries themselves are written by the
+//! kind table ([`crate::fault_kind`]), with the typed values ([`crate::FaultKind`]) and
+//! the validation rules, so that none of them is stated twice.
+
+use crate::fault_kind::CATALOGUE;
 
 /// The four families of faults, by who applies them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -78,7 +81,7 @@ impl KindInfo {
 
 /// Every fault kind, grouped slip, sensor, bus, process.
 pub fn catalogue() -> &'static [KindInfo] {
-    &CATALOGUE
+    CATALOGUE
 }
 
 /// The names of every kind, comma separated (for error messages).
@@ -90,325 +93,16 @@ pub(crate) fn known_kinds() -> String {
         .join(", ")
 }
 
-const fn required(name: &'static str, unit: &'static str, help: &'static str) -> ParamInfo {
-    ParamInfo {
-        name,
-        unit,
-        default: None,
-        help,
-    }
-}
-
-const fn optional(
-    name: &'static str,
-    unit: &'static str,
-    default: &'static str,
-    help: &'static str,
-) -> ParamInfo {
-    ParamInfo {
-        name,
-        unit,
-        default: Some(default),
-        help,
-    }
-}
-
-const SENSOR_HELP: &str = "which sensor: lidar|odometry";
-const TOPIC_HELP: &str = "which topic: odometry|lidar|estimate|command";
-const NODE_HELP: &str = "which node: sim|estimator|planner|controller";
-const PROBABILITY_HELP: &str = "probability in (0, 1]";
-
-pub(crate) const PATCH: KindInfo = KindInfo {
-    name: "patch",
-    group: FaultGroup::Slip,
-    instantaneous: false,
-    summary: "an axis-aligned rectangle of the floor gets friction mu during the window",
-    params: &[
-        required("x_m", "m", "centre x in the world frame"),
-        required("y_m", "m", "centre y in the world frame"),
-        optional("half_x_m", "m", "2", "half length along world x"),
-        optional("half_y_m", "m", "2", "half length along world y"),
-        optional("mu", "-", "0.3", "friction coefficient on the patch, > 0"),
-    ],
-    example_spec: "patch@10..40:x_m=20,y_m=10,mu=0.3",
-};
-
-pub(crate) const ICE: KindInfo = KindInfo {
-    name: "ice",
-    group: FaultGroup::Slip,
-    instantaneous: false,
-    summary: "the floor's friction becomes mu everywhere during the window",
-    params: &[optional(
-        "mu",
-        "-",
-        "0.2",
-        "friction coefficient everywhere, > 0",
-    )],
-    example_spec: "ice@30..40:mu=0.2",
-};
-
-pub(crate) const GRIP_LOSS: KindInfo = KindInfo {
-    name: "grip-loss",
-    group: FaultGroup::Slip,
-    instantaneous: false,
-    summary: "one axle's friction is multiplied by scale during the window",
-    params: &[
-        required("axle", "", "which axle: front|rear"),
-        optional("scale", "-", "0.5", "friction multiplier in (0, 1)"),
-    ],
-    example_spec: "grip-loss@20..30:axle=rear,scale=0.3",
-};
-
-pub(crate) const WHEEL_SPIN: KindInfo = KindInfo {
-    name: "wheel-spin",
-    group: FaultGroup::Slip,
-    instantaneous: false,
-    summary: "the driven rear wheel's friction is multiplied by scale: it spins, the encoder over-reads",
-    params: &[optional(
-        "scale",
-        "-",
-        "0.1",
-        "rear-axle friction multiplier in (0, 1)",
-    )],
-    example_spec: "wheel-spin@20..22",
-};
-
-pub(crate) const KIDNAP: KindInfo = KindInfo {
-    name: "kidnap",
-    group: FaultGroup::Slip,
-    instantaneous: true,
-    summary: "at start_s the robot is moved by this offset in the world frame",
-    params: &[
-        optional("dx_m", "m", "0", "offset along world x"),
-        optional("dy_m", "m", "0", "offset along world y"),
-        optional(
-            "dheading_deg",
-            "deg",
-            "0",
-            "heading change, counter-clockwise",
-        ),
-    ],
-    example_spec: "kidnap@30:dx_m=5",
-};
-
-pub(crate) const LIDAR_DROPOUT: KindInfo = KindInfo {
-    name: "lidar-dropout",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "no lidar scan is delivered during the window",
-    params: &[],
-    example_spec: "lidar-dropout@20..25",
-};
-
-pub(crate) const RANGE_BIAS: KindInfo = KindInfo {
-    name: "range-bias",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "every observed range is offset by bias_m",
-    params: &[required("bias_m", "m", "added to every range, non-zero")],
-    example_spec: "range-bias@10..20:bias_m=0.5",
-};
-
-pub(crate) const BEARING_BIAS: KindInfo = KindInfo {
-    name: "bearing-bias",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "every observed bearing is offset by bias_deg",
-    params: &[required(
-        "bias_deg",
-        "deg",
-        "added to every bearing, non-zero, |bias| < 180",
-    )],
-    example_spec: "bearing-bias@10..20:bias_deg=5",
-};
-
-pub(crate) const NOISE_SCALE: KindInfo = KindInfo {
-    name: "noise-scale",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "extra zero-mean Gaussian noise so that the sensor's total std is factor x nominal",
-    params: &[
-        required("sensor", "", SENSOR_HELP),
-        optional("factor", "-", "3", "total std / nominal std, > 1"),
-    ],
-    example_spec: "noise-scale@10..20:sensor=lidar,factor=3",
-};
-
-pub(crate) const OUTLIERS: KindInfo = KindInfo {
-    name: "outliers",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "each observation's range is replaced, with a probability, by a uniform spurious range",
-    params: &[
-        optional("probability", "-", "0.1", PROBABILITY_HELP),
-        optional(
-            "max_range_m",
-            "m",
-            "50",
-            "spurious ranges are uniform in [0, max_range_m) (default: the seed lidar's range)",
-        ),
-    ],
-    example_spec: "outliers@10..40:probability=0.1",
-};
-
-pub(crate) const LANDMARK_MISSING: KindInfo = KindInfo {
-    name: "landmark-missing",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "one landmark is never observed during the window",
-    params: &[required(
-        "id",
-        "id",
-        "landmark id (0-based, as in the scenario)",
-    )],
-    example_spec: "landmark-missing@0..60:id=2",
-};
-
-pub(crate) const GHOST: KindInfo = KindInfo {
-    name: "ghost",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "per scan, with a probability, one real observation is duplicated with another landmark's id",
-    params: &[optional("probability", "-", "0.2", PROBABILITY_HELP)],
-    example_spec: "ghost@10..30:probability=0.2",
-};
-
-pub(crate) const ODOMETRY_SCALE: KindInfo = KindInfo {
-    name: "odometry-scale",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "the encoder speed is multiplied by scale",
-    params: &[optional(
-        "scale",
-        "-",
-        "1.05",
-        "speed multiplier, > 0 and != 1",
-    )],
-    example_spec: "odometry-scale@0..60:scale=1.05",
-};
-
-pub(crate) const ODOMETRY_BIAS: KindInfo = KindInfo {
-    name: "odometry-bias",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "the encoder speed is offset by v_bias_mps",
-    params: &[required(
-        "v_bias_mps",
-        "m/s",
-        "added to the speed, non-zero",
-    )],
-    example_spec: "odometry-bias@10..20:v_bias_mps=0.1",
-};
-
-pub(crate) const GYRO_BIAS: KindInfo = KindInfo {
-    name: "gyro-bias",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "the gyro turn rate is offset by bias_radps",
-    params: &[required(
-        "bias_radps",
-        "rad/s",
-        "added to the turn rate, non-zero",
-    )],
-    example_spec: "gyro-bias@10..20:bias_radps=0.02",
-};
-
-pub(crate) const STUCK: KindInfo = KindInfo {
-    name: "stuck",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "the sensor repeats its last value from before the window",
-    params: &[required("sensor", "", SENSOR_HELP)],
-    example_spec: "stuck@10..15:sensor=odometry",
-};
-
-pub(crate) const LATENCY: KindInfo = KindInfo {
-    name: "latency",
-    group: FaultGroup::Sensor,
-    instantaneous: false,
-    summary: "the sensor's values are delivered `ticks` control ticks late during the window",
-    params: &[
-        required("sensor", "", SENSOR_HELP),
-        optional("ticks", "ticks", "5", "delay in control ticks, 1 to 1000"),
-    ],
-    example_spec: "latency@10..20:sensor=lidar,ticks=5",
-};
-
-pub(crate) const DROP: KindInfo = KindInfo {
-    name: "drop",
-    group: FaultGroup::Bus,
-    instantaneous: false,
-    summary: "messages on one topic are dropped with a probability",
-    params: &[
-        required("topic", "", TOPIC_HELP),
-        optional("probability", "-", "0.2", PROBABILITY_HELP),
-    ],
-    example_spec: "drop@10..30:topic=odometry,probability=0.2",
-};
-
-pub(crate) const DELAY: KindInfo = KindInfo {
-    name: "delay",
-    group: FaultGroup::Bus,
-    instantaneous: false,
-    summary: "messages on one topic are delivered `ticks` control ticks late",
-    params: &[
-        required("topic", "", TOPIC_HELP),
-        optional("ticks", "ticks", "5", "delay in control ticks, 1 to 1000"),
-    ],
-    example_spec: "delay@10..20:topic=estimate,ticks=3",
-};
-
-pub(crate) const KILL: KindInfo = KindInfo {
-    name: "kill",
-    group: FaultGroup::Process,
-    instantaneous: true,
-    summary: "at start_s the node's process is killed (multi-process runs only)",
-    params: &[required("node", "", NODE_HELP)],
-    example_spec: "kill@12:node=estimator",
-};
-
-pub(crate) const HANG: KindInfo = KindInfo {
-    name: "hang",
-    group: FaultGroup::Process,
-    instantaneous: false,
-    summary: "the node stops answering during the window (multi-process runs only)",
-    params: &[required("node", "", NODE_HELP)],
-    example_spec: "hang@12..20:node=planner",
-};
-
-static CATALOGUE: [KindInfo; 21] = [
-    PATCH,
-    ICE,
-    GRIP_LOSS,
-    WHEEL_SPIN,
-    KIDNAP,
-    LIDAR_DROPOUT,
-    RANGE_BIAS,
-    BEARING_BIAS,
-    NOISE_SCALE,
-    OUTLIERS,
-    LANDMARK_MISSING,
-    GHOST,
-    ODOMETRY_SCALE,
-    ODOMETRY_BIAS,
-    GYRO_BIAS,
-    STUCK,
-    LATENCY,
-    DROP,
-    DELAY,
-    KILL,
-    HANG,
-];
-
 #[cfg(test)]
 mod tests {
     use std::collections::BTreeSet;
 
     use super::*;
     use crate::fault_schedule::FaultSchedule;
+    use crate::kind_cases::{expected_name, one_of_each_kind};
     use crate::params::ParamValue;
     use crate::spec::parse_spec;
-    use crate::test_support::{expected_name, one_of_each_kind, seed_facts};
+    use crate::test_support::seed_facts;
 
     #[test]
     fn every_example_parses_to_its_own_kind_and_validates_on_the_seed_scenario() {
