@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Installs what the Python example (examples/python/), the recording checks (tests/python/)
-# and the headless screenshots (scripts/screenshot.sh) need: a virtual environment `.venv`
-# in the repo root with these PyPI packages at exact versions:
+# Installs what the Python examples and nodes (examples/python/, python/bikeloop), the
+# recording checks (tests/python/) and the headless screenshots (scripts/screenshot.sh)
+# need: a virtual environment `.venv` in the repo root with these PyPI packages at exact
+# versions, and the bikeloop package from python/ (editable):
 #   iceoryx2==0.10.0    the version the Rust side uses (a different one fails to open the services)
 #   rerun-sdk==0.36.3   the Rust side's rerun version; ships the `rerun` CLI and viewer
 #   datafusion==54.0.0  rerun-sdk 0.36.3's `datafusion` extra (reading recordings back)
@@ -57,6 +58,13 @@ for spec in "${PACKAGES[@]}"; do
 done
 if [ "${#missing[@]}" -gt 0 ]; then
     "$PYTHON" -m pip install --quiet --disable-pip-version-check "${missing[@]}"
+fi
+
+# The bikeloop package (python/bikeloop: write your own node in Python), editable, so the
+# venv always has this checkout's version of it.
+if ! "$PYTHON" -c "import bikeloop, sys; sys.exit(0 if bikeloop.__file__.startswith('$PWD/python/') else 1)" >/dev/null 2>&1; then
+    echo "install-python.sh: installing python/ (the bikeloop package) into $VENV, editable"
+    "$PYTHON" -m pip install --quiet --disable-pip-version-check --no-deps -e python/
 fi
 
 # The first `rerun` run would print an analytics banner; the setting lives in the user's

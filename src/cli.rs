@@ -44,9 +44,42 @@ pub enum Command {
     /// Run the mission over a grid of settings x seeds; write sweep.csv, sweep.json, a plot.
     #[command(after_help = SWEEP_AFTER_HELP)]
     Sweep(SweepArgs),
+    /// The node protocol for outside programs: message layouts, topics, codes, timeouts
+    /// (`bikeloop bus schema`; docs/protocol.md explains it).
+    Bus(BusArgs),
     /// List every fault kind you can inject (`[[faults]]` or `run --fault SPEC`), with its
     /// parameters and an example.
     Faults(FaultsArgs),
+}
+
+/// `bikeloop bus`.
+#[derive(Debug, Args)]
+pub struct BusArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub action: BusAction,
+}
+
+/// `bikeloop bus ...` actions.
+#[derive(Debug, Subcommand)]
+pub enum BusAction {
+    /// Print the protocol: version, layout hash, every message's fields with offsets,
+    /// types and docs, the topics, the control codes and every timeout.
+    Schema {
+        /// `json` (what the Python package checks itself against) or `markdown` (the
+        /// tables of docs/protocol.md).
+        #[arg(long, value_enum, default_value_t = SchemaFormat::Json)]
+        format: SchemaFormat,
+    },
+}
+
+/// Output format of `bikeloop bus schema`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SchemaFormat {
+    /// One JSON document.
+    Json,
+    /// Markdown tables.
+    Markdown,
 }
 
 /// `bikeloop faults`.

@@ -36,6 +36,7 @@ fn init_logging() {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .with_target(false)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .without_time()
         .try_init();
 }
@@ -52,5 +53,6 @@ fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Replay(args) => cmd::replay::run(&args),
         cli::Command::Sweep(args) => cmd::sweep::run(&args),
         cli::Command::Faults(args) => cmd::faults::run(&args),
+        cli::Command::Bus(args) => cmd::bus::run(&args),
     }
 }

@@ -1,4 +1,5 @@
-//! Removing what a run leaves behind: [`remove_run_resources`] and [`leftover_files`].
+//! Removing what a run leaves behind: [`remove_run_resources`] and [`leftover_files`];
+//! and [`alive_nodes`], the processes still in a run.
 //!
 //! A node that exits normally removes its own resources, but a `kill -9` leaves its node
 //! files, ports and shared memory in place, and every prefix leaves one small
@@ -16,6 +17,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::{CallbackProgression, Node, NodeState, ipc};
 
 use crate::error::BusError;
@@ -69,6 +71,27 @@ pub fn remove_run_resources(run_id: &str) -> Result<CleanupReport, BusError> {
         }
     }
     Ok(report)
+}
+
+/// The alive iceoryx2 nodes of run `run_id`: their names and process ids (the launcher
+/// ends outside nodes that outlive Stop with them).
+pub fn alive_nodes(run_id: &str) -> Result<Vec<(String, u32)>, BusError> {
+    let config = run_config(run_id)?;
+    let mut alive = Vec::new();
+    Node::<ipc::Service>::list(&config, |state| {
+        if let NodeState::Alive(view) = state
+            && let Ok(pid) = view.id().pid::<ipc::Service>()
+        {
+            let name = view
+                .details()
+                .as_ref()
+                .map_or_else(String::new, |d| d.name().to_string());
+            alive.push((name, u32::try_from(pid.value()).unwrap_or(0)));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| BusError::iceoryx(format!("listing the nodes of run {run_id:?}"), e))?;
+    Ok(alive)
 }
 
 /// Every file or directory in `/dev/shm` and under iceoryx2's root directory whose name

@@ -187,7 +187,7 @@ mod transport;
 mod validate;
 pub mod wire;
 
-pub use cleanup::{CleanupReport, leftover_files, remove_run_resources};
+pub use cleanup::{CleanupReport, alive_nodes, leftover_files, remove_run_resources};
 pub use control::{ControlKind, NodeId};
 pub use error::BusError;
 pub use messages::{

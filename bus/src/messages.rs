@@ -94,13 +94,15 @@ wire! {
 wire! {
     /// One landmark observation in the robot frame.
     Observation = "bikeloop::Observation/v1" {
-        /// Landmark identifier (index into the scenario's landmark list).
+        /// Landmark id: 1-based position in the scenario's `[[sim.landmarks]]` list.
         landmark_id: u32,
         /// Padding, write 0.
         _pad: u32,
-        /// Measured range [m].
+        /// Measured range from the lidar (`sim.lidar.offset_m` ahead of the robot's
+        /// reference point along its heading) to the landmark's centre [m].
         range_m: f64,
-        /// Measured bearing [rad], robot frame, counter-clockwise from the heading.
+        /// Measured bearing [rad] in (-π, π]: robot frame, counter-clockwise from the
+        /// heading (left positive).
         bearing_rad: f64,
     }
 }
@@ -125,13 +127,13 @@ wire! {
     PoseEstimate = "bikeloop::PoseEstimate/v2" {
         /// Header.
         stamp: Stamp,
-        /// Estimated x [m], world frame.
+        /// Estimated x of the robot's reference point [m], world frame.
         x_m: f64,
         /// Estimated y [m], world frame.
         y_m: f64,
-        /// Estimated heading [rad], world frame.
+        /// Estimated heading [rad], world frame, counter-clockwise from the x axis.
         heading_rad: f64,
-        /// Covariance of (x, y, heading), row-major 3x3.
+        /// Covariance of (x, y, heading), row-major 3x3 [m², m·rad, rad²].
         covariance: [f64; 9],
         /// Accepted landmark updates so far.
         updates: u64,
@@ -162,8 +164,11 @@ wire! {
         kind: u32,
         /// Padding, write 0.
         _pad: u32,
-        /// Line: start x, start y, end x, end y [m], 0, 0.
-        /// Arc: centre x, centre y, radius [m], start angle [rad], sweep [rad] (> 0 counter-clockwise), 0.
+        /// Line: start x, start y, end x, end y [m] (world frame), 0, 0.
+        /// Arc: centre x, centre y [m], radius [m] (> 0), start angle [rad] (the polar
+        /// angle of the arc's first point seen from the centre, counter-clockwise from the
+        /// world x axis), sweep [rad] (> 0 turns left, counter-clockwise; < 0 right; |sweep|
+        /// up to 2π), 0.
         a: [f64; 6],
     }
 }
@@ -173,7 +178,7 @@ wire! {
     Path = "bikeloop::Path/v1" {
         /// Header.
         stamp: Stamp,
-        /// Plan version, incremented by every re-plan.
+        /// Plan version: 0 for the mission path, then one more for each re-plan.
         version: u64,
         /// Number of valid entries in `segments` (<= [`MAX_SEGMENTS`]).
         n_segments: u32,
@@ -181,7 +186,8 @@ wire! {
         n_waypoints: u32,
         /// Segments in path order; entries past `n_segments` are ignored.
         segments: [PathSegment; MAX_SEGMENTS],
-        /// Arc length [m] from the path start at which each mission waypoint is reached.
+        /// Arc length [m] from the path's start at which each of its waypoints is
+        /// reached (a re-planned path lists the mission waypoints it still passes).
         waypoint_s_m: [f64; MAX_WAYPOINTS],
     }
 }
@@ -189,23 +195,28 @@ wire! {
 wire! {
     /// The controller's command and its tracking state.
     Command = "bikeloop::Command/v1" {
-        /// Header; `stamp.tick` is the tick of the estimate the command answers.
+        /// Header; `tick` and `sim_time_s` are those of the estimate the command answers
+        /// (in lockstep the sim waits for exactly that tick).
         stamp: Stamp,
-        /// Commanded forward speed [m/s].
+        /// Commanded forward speed [m/s] (the sim applies it, as the rear wheel's speed
+        /// target).
         v_mps: f64,
-        /// Commanded yaw rate [rad/s].
+        /// Commanded yaw rate [rad/s], counter-clockwise positive (the sim steers for it).
         omega_radps: f64,
-        /// Current target point x [m], world frame.
+        /// The point the law steers to (carrot, virtual target) x [m], world frame:
+        /// recording only.
         target_x_m: f64,
-        /// Current target point y [m], world frame.
+        /// Its y [m], world frame: recording only.
         target_y_m: f64,
-        /// Signed cross-track error [m].
+        /// Cross-track error of the estimate [m], left of the direction of travel
+        /// positive: recording only.
         cross_track_m: f64,
-        /// Progress along the path [m].
+        /// Progress along the path [m]: recording only.
         progress_m: f64,
-        /// Index of the segment being followed (< [`MAX_SEGMENTS`]).
+        /// Index of the segment being followed (< [`MAX_SEGMENTS`]): recording only.
         segment_idx: u32,
-        /// 1 = the end of the path is reached, 0 = not yet.
+        /// 1 = the follower reached the end of the path; the sim's referee then ends the
+        /// run (completed if every waypoint was passed, else path_ended). 0 = not yet.
         finished: u32,
     }
 }
@@ -237,13 +248,15 @@ wire! {
         stamp: Stamp,
         /// A [`crate::ControlKind`] code.
         kind: u32,
-        /// A [`crate::NodeId`] code: the sender (or, for a launcher's Stop, the node it is about).
+        /// A [`crate::NodeId`] code: the sender. An outside node sends the id of the role
+        /// it takes.
         node: u32,
-        /// Kind-specific code (exit status, reason).
+        /// Ready: the protocol version; Stop: its reason; Finished: the end reason; else 0.
         code: i32,
         /// Padding, write 0.
         _pad: u32,
-        /// Kind-specific value (heartbeat counter, path version).
+        /// Ready: the layout hash; Stop: the node it is about (0: none); Finished: the
+        /// trajectory hash; Heartbeat: the sender's progress counter.
         value: u64,
     }
 }

@@ -51,7 +51,7 @@ pub enum Topic {
 }
 
 /// The quality of service of one topic (see [`Topic::qos`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub struct Qos {
     /// Samples a late subscriber receives on connecting (0 = none).
     pub history_size: usize,
@@ -89,6 +89,45 @@ impl Topic {
             Topic::Command => "command",
             Topic::ReplanRequest => "replan_request",
             Topic::RunControl => "run_control",
+        }
+    }
+
+    /// The wire type published on this topic.
+    pub const fn message(self) -> &'static str {
+        use crate::wire::Wire;
+        match self {
+            Topic::Odometry => crate::Odometry::SCHEMA.type_name,
+            Topic::LidarScan => crate::LidarScan::SCHEMA.type_name,
+            Topic::PoseEstimate => crate::PoseEstimate::SCHEMA.type_name,
+            Topic::Path => crate::Path::SCHEMA.type_name,
+            Topic::Command => crate::Command::SCHEMA.type_name,
+            Topic::ReplanRequest => crate::ReplanRequest::SCHEMA.type_name,
+            Topic::RunControl => crate::RunControl::SCHEMA.type_name,
+        }
+    }
+
+    /// Who publishes on this topic (node names) in a run.
+    pub const fn publishers(self) -> &'static [&'static str] {
+        match self {
+            Topic::Odometry | Topic::LidarScan => &["sim"],
+            Topic::PoseEstimate => &["estimator"],
+            Topic::Path => &["planner"],
+            Topic::Command | Topic::ReplanRequest => &["controller"],
+            Topic::RunControl => &["launcher", "sim", "estimator", "planner", "controller"],
+        }
+    }
+
+    /// Who subscribes to this topic in a run (the planner reads the odometry only when a
+    /// process fault targets it, for the sim's clock).
+    pub const fn subscribers(self) -> &'static [&'static str] {
+        match self {
+            Topic::Odometry => &["estimator"],
+            Topic::LidarScan => &["estimator"],
+            Topic::PoseEstimate => &["controller", "sim"],
+            Topic::Path => &["controller", "sim"],
+            Topic::Command => &["sim"],
+            Topic::ReplanRequest => &["planner"],
+            Topic::RunControl => &["launcher", "sim", "estimator", "planner", "controller"],
         }
     }
 

@@ -23,6 +23,7 @@ pub struct FieldSchema {
     /// 1 for a scalar, N for a fixed array of N elements.
     pub count: usize,
     /// The field's documentation: meaning, unit, frame, sign convention.
+    #[serde(serialize_with = "trimmed")]
     pub doc: &'static str,
 }
 
@@ -36,9 +37,15 @@ pub struct TypeSchema {
     /// Alignment in bytes.
     pub align: usize,
     /// The type's documentation.
+    #[serde(serialize_with = "trimmed")]
     pub doc: &'static str,
     /// Its fields, in memory order.
     pub fields: &'static [FieldSchema],
+}
+
+/// A doc comment as one line of text.
+fn trimmed<S: serde::Serializer>(doc: &&'static str, serializer: S) -> Result<S::Ok, S::Error> {
+    serializer.serialize_str(&doc.split_whitespace().collect::<Vec<_>>().join(" "))
 }
 
 /// A type whose layout is part of the wire contract.

@@ -4,6 +4,7 @@
 //! | file | owns |
 //! |---|---|
 //! | `protocol.rs` | the protocol's version, timeouts and periods, [`StopReason`] |
+//! | `contract.rs` | the whole protocol as data for outside programs (`bikeloop bus schema`) |
 //! | `session.rs` | [`Session`]: handshake, Start, lockstep waits, heartbeats, Stop, process faults |
 //! | `sim.rs`, `estimator.rs`, `controller.rs`, `planner.rs` | one process loop per role |
 //! | `convert.rs` | node values <-> bus messages, bit for bit |
@@ -13,6 +14,7 @@
 //! does to a `runtime::observer::Observer`.
 #![warn(missing_docs)]
 
+pub mod contract;
 mod controller;
 pub mod convert;
 mod estimator;

@@ -386,9 +386,12 @@ fn control_thread(run_id: &str, id: NodeId, shared: &Shared) -> anyhow::Result<(
         if !shared.hung.load(Ordering::SeqCst) && shared.ready.load(Ordering::SeqCst) {
             if !shared.started.load(Ordering::SeqCst) {
                 if now >= next_ready {
-                    let layout = u64::from(PROTOCOL_VERSION);
-                    let ready =
-                        RunControl::new(ControlKind::Ready, id, PROTOCOL_VERSION as i32, layout);
+                    let ready = RunControl::new(
+                        ControlKind::Ready,
+                        id,
+                        PROTOCOL_VERSION as i32,
+                        bus::layout_hash(),
+                    );
                     control_out.send(ready)?;
                     next_ready = now + READY_PERIOD;
                 }

@@ -1,6 +1,7 @@
 //! One module per subcommand; each exposes `run(&Args) -> anyhow::Result<ExitCode>`.
 
 pub mod bench;
+pub mod bus;
 pub mod check;
 pub mod faults;
 pub mod node;

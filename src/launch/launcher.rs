@@ -125,6 +125,9 @@ pub fn new_run_id() -> String {
     format!("r{}-{:08x}", std::process::id(), nanos)
 }
 
+/// A node broke the protocol: which one (when it said), and how.
+struct Violation(Option<faults::Node>, String);
+
 /// The launcher's view of the bus: run control only.
 struct Watch {
     control_out: bus::Publisher<RunControl>,
@@ -134,6 +137,15 @@ struct Watch {
 }
 
 impl Watch {
+    /// The one external node, when there is exactly one: whom a message without a valid
+    /// sender is about (the built-in nodes send valid ones).
+    fn only_external(&self) -> Option<faults::Node> {
+        match self.external.as_slice() {
+            [only] => Some(*only),
+            _ => None,
+        }
+    }
+
     /// How messages name `role`: "external controller" for one the user started.
     fn label(&self, role: faults::Node) -> String {
         if self.external.contains(&role) {
@@ -176,27 +188,77 @@ impl Watch {
         LaunchError::NodeDied { node, how }.into()
     }
 
+    /// After the normal end's Stop: gives each external node until it has written its
+    /// report (the path the launcher printed) or fallen silent (it exited without one),
+    /// within [`FINISH_GRACE`].
+    fn await_external_reports(
+        &mut self,
+        reports: &BTreeMap<&'static str, PathBuf>,
+        last_heard: &[(faults::Node, Instant)],
+    ) {
+        let deadline = Instant::now() + FINISH_GRACE;
+        let mut heard: Vec<(faults::Node, Instant)> = last_heard.to_vec();
+        let external = self.external.clone();
+        let pending = |heard: &[(faults::Node, Instant)]| {
+            external.iter().any(|role| {
+                let written = reports.get(role.name()).is_some_and(|p| p.exists());
+                let alive = heard
+                    .iter()
+                    .any(|(r, t)| r == role && t.elapsed() < 3 * HEARTBEAT_PERIOD);
+                !written && alive
+            })
+        };
+        while pending(&heard) && Instant::now() < deadline {
+            while let Ok(Some(Ok(message))) = self.next() {
+                if let Some(role) = message.node_id().ok().and_then(role_of)
+                    && let Some((_, t)) = heard.iter_mut().find(|(r, _)| *r == role)
+                {
+                    *t = Instant::now();
+                }
+            }
+            let _ = bus::wait_any(&[&self.control_in], Duration::from_millis(20));
+        }
+    }
+
     /// The next control message, and the first protocol violation it shows (an invalid
     /// message or a node speaking another protocol version).
-    fn next(&mut self) -> anyhow::Result<Option<Result<RunControl, String>>> {
+    fn next(&mut self) -> anyhow::Result<Option<Result<RunControl, Violation>>> {
         if let Some(message) = self.control_in.try_recv()? {
-            if message.control_kind() == Ok(ControlKind::Ready)
-                && message.code != PROTOCOL_VERSION as i32
-            {
-                let who = message.node_id().map_or("unknown", NodeId::name);
-                return Ok(Some(Err(format!(
-                    "the {who} node speaks protocol version {} but this bikeloop speaks {PROTOCOL_VERSION} \
-                     (update the node or bikeloop; docs/protocol.md)",
-                    message.code
-                ))));
+            if message.control_kind() == Ok(ControlKind::Ready) {
+                let role = message.node_id().ok().and_then(role_of);
+                if message.code != PROTOCOL_VERSION as i32 {
+                    return Ok(Some(Err(Violation(
+                        role,
+                        format!(
+                            "speaks protocol version {} but this bikeloop speaks {PROTOCOL_VERSION} \
+                         (update the node or bikeloop; docs/protocol.md)",
+                            message.code
+                        ),
+                    ))));
+                }
+                if message.value != bus::layout_hash() {
+                    return Ok(Some(Err(Violation(
+                        role,
+                        format!(
+                            "was built for message layouts {:016x} but this bikeloop has {:016x} \
+                         (`bikeloop bus schema` prints them; regenerate the node's message \
+                         definitions)",
+                            message.value,
+                            bus::layout_hash()
+                        ),
+                    ))));
+                }
             }
             return Ok(Some(Ok(message)));
         }
         if let Some(rejection) = self.control_in.take_first_rejection() {
-            return Ok(Some(Err(format!(
-                "a node sent an invalid RunControl: {} (an outside node sends the id of the \
-                 role it takes, 1 sim to 4 controller; docs/protocol.md)",
-                rejection.error
+            return Ok(Some(Err(Violation(
+                None,
+                format!(
+                    "sent an invalid RunControl: {} (an outside node sends the id of the role \
+                     it takes, 1 sim to 4 controller; docs/protocol.md)",
+                    rejection.error
+                ),
             ))));
         }
         Ok(None)
@@ -214,6 +276,9 @@ pub fn run_multi_process(
     // Leftovers of an earlier crashed run with this id must not break this one.
     bus::remove_run_resources(run_id).context("removing leftovers of an earlier run")?;
     let result = launch(scenario, out_dir, options);
+    if !options.external.is_empty() {
+        end_outside_nodes(run_id, STOP_GRACE);
+    }
     let cleanup = bus::remove_run_resources(run_id);
     // Merge what the nodes recorded, also after a failure: the recording shows the run up
     // to the moment it broke.
@@ -226,6 +291,45 @@ pub fn run_multi_process(
     cleanup.context("removing the run's shared memory")?;
     merged?;
     Ok(outcome)
+}
+
+/// After Stop: gives the run's outside nodes (`--external`) `grace` to exit, then kills
+/// those still there (SIGKILL), so that every run ends and its shared memory can go. The
+/// launcher's own children were ended already.
+fn end_outside_nodes(run_id: &str, grace: Duration) {
+    let me = std::process::id();
+    let deadline = Instant::now() + grace;
+    loop {
+        let alive: Vec<(String, u32)> = bus::alive_nodes(run_id)
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|(_, pid)| *pid != me && *pid != 0)
+            .collect();
+        if alive.is_empty() {
+            return;
+        }
+        if Instant::now() > deadline {
+            let mut pids: Vec<u32> = alive.iter().map(|(_, pid)| *pid).collect();
+            pids.sort_unstable();
+            pids.dedup();
+            for pid in pids {
+                let names: Vec<&str> = alive
+                    .iter()
+                    .filter(|(_, p)| *p == pid)
+                    .map(|(n, _)| n.as_str())
+                    .collect();
+                tracing::warn!(
+                    "the outside node process {pid} ({}) did not exit within {grace:?} of Stop: killed",
+                    names.join(", ")
+                );
+                // SAFETY: kill has no memory-safety preconditions.
+                unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
+            }
+            std::thread::sleep(Duration::from_millis(50));
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
 
 /// Where node `name` writes its part of the recording.
@@ -295,6 +399,29 @@ fn node_args(
     args
 }
 
+/// What the launcher prints for an `--external` node: how to start the built-in one by
+/// hand, the Python example and the Rust example, each with this run's arguments.
+fn external_hint(role: faults::Node, args: &[String], timeout: Duration) -> String {
+    let name = role.name();
+    let rest = args[2..].join(" ");
+    let mut hint = format!(
+        "waiting up to {timeout:?} for the external {name} node (docs/protocol.md); start one:\n  \
+         bikeloop {}",
+        args.join(" ")
+    );
+    if matches!(role, faults::Node::Controller | faults::Node::Estimator) {
+        hint.push_str(&format!(
+            "\n  .venv/bin/python examples/python/{name}.py {rest}"
+        ));
+    }
+    if role == faults::Node::Controller {
+        hint.push_str(&format!(
+            "\n  cargo run --release -p pure-pursuit -- {rest}"
+        ));
+    }
+    hint
+}
+
 fn launch(
     scenario: &Scenario,
     out_dir: &Path,
@@ -333,11 +460,7 @@ fn launch(
         let args = node_args(role, &scenario_path, &report, out_dir, options);
         reports.insert(name, report);
         if options.external.contains(&role) {
-            eprintln!(
-                "waiting up to {:?} for the external {name} node: start it with\n  bikeloop {}",
-                options.startup_timeout,
-                args.join(" ")
-            );
+            eprintln!("{}", external_hint(role, &args, options.startup_timeout));
             continue;
         }
         let mut command = Command::new(&exe);
@@ -376,13 +499,15 @@ fn launch(
         }
         while let Some(message) = watch.next()? {
             match message {
-                Err(violation) => {
+                Err(Violation(role, what)) => {
+                    let role = role.or_else(|| watch.only_external());
+                    let name = role.map_or_else(|| "unknown".to_owned(), |r| watch.label(r));
                     return Err(watch.fail(
                         &mut supervisor,
                         StopReason::StartupFailed,
-                        None,
-                        "?".into(),
-                        violation,
+                        role,
+                        name,
+                        what,
                     ));
                 }
                 Ok(message) if message.control_kind() == Ok(ControlKind::Ready) => {
@@ -444,13 +569,15 @@ fn launch(
         while let Some(message) = watch.next()? {
             let message = match message {
                 Ok(message) => message,
-                Err(violation) => {
+                Err(Violation(role, what)) => {
+                    let role = role.or_else(|| watch.only_external());
+                    let name = role.map_or_else(|| "unknown".to_owned(), |r| watch.label(r));
                     return Err(watch.fail(
                         &mut supervisor,
                         StopReason::NodeFailed,
-                        None,
-                        "?".into(),
-                        violation,
+                        role,
+                        name,
+                        what,
                     ));
                 }
             };
@@ -487,6 +614,7 @@ fn launch(
             killed.join(", ")
         );
     }
+    watch.await_external_reports(&reports, &last_heard);
     let node_reports: BTreeMap<&str, NodeReport> = reports
         .iter()
         .filter_map(|(name, path)| NodeReport::read(path).map(|r| (*name, r)))

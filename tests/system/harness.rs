@@ -4,7 +4,7 @@
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// How long one invocation may take before it counts as hung.
@@ -112,4 +112,119 @@ pub fn repo_root() -> PathBuf {
 /// The repository's `../shared/data` folder (beside the clone, in CI too).
 pub fn shared_data(file: &str) -> PathBuf {
     repo_root().join("../shared/data").join(file)
+}
+
+// Multi-process runs: run ids, processes, deadlines, leftovers.
+
+/// A run id unique to this test process and `tag`.
+pub fn run_id(tag: &str) -> String {
+    format!("t{}-{tag}", std::process::id())
+}
+
+/// Pids of the processes whose command line contains `needle` (as one argument).
+pub fn processes_with(needle: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return pids;
+    };
+    for entry in entries.flatten() {
+        let Some(pid) = entry
+            .file_name()
+            .to_str()
+            .and_then(|s| s.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else {
+            continue;
+        };
+        if cmdline
+            .split(|b| *b == 0)
+            .any(|arg| arg == needle.as_bytes())
+        {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+/// Pid of the node `kind` of run `id`, waiting for it to appear.
+pub fn node_pid(id: &str, kind: &str) -> u32 {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let runs = processes_with(id);
+        let nodes = processes_with(kind);
+        if let Some(pid) = runs
+            .iter()
+            .find(|p| nodes.contains(p) && processes_with("node").contains(p))
+        {
+            return *pid;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "node {kind} of run {id} never appeared"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+pub fn spawn_run(dir: &std::path::Path, args: &[&str]) -> Child {
+    Command::new(bikeloop_bin())
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn bikeloop run")
+}
+
+/// `bikeloop run` in real time at 4x, so a 72 s mission lasts 18 s: long enough to
+/// kill or signal something mid-run.
+pub fn spawn_realtime_run(dir: &std::path::Path, id: &str, out: &str) -> Child {
+    spawn_run(
+        dir,
+        &[
+            "run",
+            "--run-id",
+            id,
+            "--out",
+            out,
+            "--realtime",
+            "--speed",
+            "4",
+        ],
+    )
+}
+
+pub fn wait_with_deadline(child: Child, limit: Duration) -> std::process::Output {
+    let pid = child.id();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(limit) {
+        Ok(output) => output.expect("wait for bikeloop"),
+        Err(_) => {
+            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+            panic!("bikeloop run {pid} did not finish within {limit:?}");
+        }
+    }
+}
+
+pub fn assert_no_leftovers(id: &str) {
+    let deadline = Instant::now() + Duration::from_secs(3);
+    while !processes_with(id).is_empty() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(
+        processes_with(id),
+        Vec::<u32>::new(),
+        "processes of run {id} left behind"
+    );
+    assert_eq!(
+        bus::leftover_files(id),
+        Vec::<std::path::PathBuf>::new(),
+        "shared memory of run {id} left behind"
+    );
 }

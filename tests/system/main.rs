@@ -6,6 +6,7 @@
 mod harness;
 
 mod check;
+mod external;
 mod faults;
 mod multiprocess;
 mod output;

@@ -2,123 +2,12 @@
 //! in-process run, isolation, supervision (a dead node ends the run with exit code 3 and no
 //! leftovers), and recovery after `kill -9`.
 
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::harness::{bikeloop_bin, bikeloop_in, bikeloop_logging};
-
-/// A run id unique to this test process and `tag`.
-fn run_id(tag: &str) -> String {
-    format!("t{}-{tag}", std::process::id())
-}
-
-/// Pids of the processes whose command line contains `needle` (as one argument).
-fn processes_with(needle: &str) -> Vec<u32> {
-    let mut pids = Vec::new();
-    let Ok(entries) = std::fs::read_dir("/proc") else {
-        return pids;
-    };
-    for entry in entries.flatten() {
-        let Some(pid) = entry
-            .file_name()
-            .to_str()
-            .and_then(|s| s.parse::<u32>().ok())
-        else {
-            continue;
-        };
-        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else {
-            continue;
-        };
-        if cmdline
-            .split(|b| *b == 0)
-            .any(|arg| arg == needle.as_bytes())
-        {
-            pids.push(pid);
-        }
-    }
-    pids
-}
-
-/// Pid of the node `kind` of run `id`, waiting for it to appear.
-fn node_pid(id: &str, kind: &str) -> u32 {
-    let deadline = Instant::now() + Duration::from_secs(20);
-    loop {
-        let runs = processes_with(id);
-        let nodes = processes_with(kind);
-        if let Some(pid) = runs
-            .iter()
-            .find(|p| nodes.contains(p) && processes_with("node").contains(p))
-        {
-            return *pid;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "node {kind} of run {id} never appeared"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-fn spawn_run(dir: &std::path::Path, args: &[&str]) -> Child {
-    Command::new(bikeloop_bin())
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn bikeloop run")
-}
-
-/// `bikeloop run` in real time at 4x, so a 72 s mission lasts 18 s: long enough to
-/// kill or signal something mid-run.
-fn spawn_realtime_run(dir: &std::path::Path, id: &str, out: &str) -> Child {
-    spawn_run(
-        dir,
-        &[
-            "run",
-            "--run-id",
-            id,
-            "--out",
-            out,
-            "--realtime",
-            "--speed",
-            "4",
-        ],
-    )
-}
-
-fn wait_with_deadline(child: Child, limit: Duration) -> std::process::Output {
-    let pid = child.id();
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let _ = tx.send(child.wait_with_output());
-    });
-    match rx.recv_timeout(limit) {
-        Ok(output) => output.expect("wait for bikeloop"),
-        Err(_) => {
-            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
-            panic!("bikeloop run {pid} did not finish within {limit:?}");
-        }
-    }
-}
-
-fn assert_no_leftovers(id: &str) {
-    let deadline = Instant::now() + Duration::from_secs(3);
-    while !processes_with(id).is_empty() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert_eq!(
-        processes_with(id),
-        Vec::<u32>::new(),
-        "processes of run {id} left behind"
-    );
-    assert_eq!(
-        bus::leftover_files(id),
-        Vec::<std::path::PathBuf>::new(),
-        "shared memory of run {id} left behind"
-    );
-}
+use crate::harness::{
+    assert_no_leftovers, bikeloop_in, bikeloop_logging, node_pid, run_id, spawn_realtime_run,
+    spawn_run, wait_with_deadline,
+};
 
 #[test]
 fn multi_process_seed_mission_completes_with_the_in_process_trajectory_hash() {

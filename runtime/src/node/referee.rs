@@ -27,6 +27,24 @@ pub enum EndReason {
 }
 
 impl EndReason {
+    /// Every end reason, in code order.
+    pub const ALL: [EndReason; 4] = [
+        EndReason::Completed,
+        EndReason::PathEnded,
+        EndReason::TimeLimit,
+        EndReason::Stuck,
+    ];
+
+    /// The snake-case name (as in `summary.json`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            EndReason::Completed => "completed",
+            EndReason::PathEnded => "path_ended",
+            EndReason::TimeLimit => "time_limit",
+            EndReason::Stuck => "stuck",
+        }
+    }
+
     /// A stable code for the bus (`RunControl::code`).
     pub fn code(self) -> i32 {
         match self {
@@ -39,13 +57,7 @@ impl EndReason {
 
     /// The inverse of [`EndReason::code`].
     pub fn from_code(code: i32) -> Option<EndReason> {
-        match code {
-            0 => Some(EndReason::Completed),
-            1 => Some(EndReason::PathEnded),
-            2 => Some(EndReason::TimeLimit),
-            3 => Some(EndReason::Stuck),
-            _ => None,
-        }
+        Self::ALL.into_iter().find(|r| r.code() == code)
     }
 }
 

@@ -1,0 +1,19 @@
+"""bikeloop for Python: take a built-in node's place in a bikeloop run.
+
+    import bikeloop
+    node = bikeloop.Node(run_id, "controller")
+    node.run(lambda estimate, path: (5.0, 0.0))
+
+`Node` speaks the node protocol (docs/protocol.md) over iceoryx2 shared memory; the
+message structures (`bikeloop.messages`) are checked at import against `schema.json`, the
+layout the `bikeloop` binary prints (`bikeloop bus schema`); `Path` gives arc-length
+helpers for the planner's paths. Exceptions name the protocol step that failed.
+"""
+
+from . import messages, schema
+from .errors import BikeloopError, LayoutError, ProtocolError
+from .node import Node, command, estimate, wrap_angle
+from .path import Path
+
+__all__ = ["BikeloopError", "LayoutError", "Node", "Path", "ProtocolError", "command",
+           "estimate", "messages", "schema", "wrap_angle"]
