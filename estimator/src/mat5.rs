@@ -47,6 +47,32 @@ impl MatVariable {
         }
     }
 
+    /// A `rows x cols` matrix from its values in row-major order (stored column-major); the
+    /// length must be `rows * cols`, else [`Mat5Error::Shape`] names the variable.
+    pub fn from_row_major(
+        name: &str,
+        rows: usize,
+        cols: usize,
+        values: Vec<f64>,
+    ) -> Result<Self, Mat5Error> {
+        if values.len() != rows * cols {
+            return Err(Mat5Error::Shape {
+                name: name.to_owned(),
+                message: format!("{} values for {rows} x {cols}", values.len()),
+            });
+        }
+        let mut data = Vec::with_capacity(values.len());
+        for col in 0..cols {
+            data.extend((0..rows).map(|row| values[row * cols + col]));
+        }
+        Ok(Self {
+            name: name.to_owned(),
+            rows,
+            cols,
+            data,
+        })
+    }
+
     /// A matrix from its rows (row-major input, stored column-major); every row
     /// must have `cols` entries, else [`Mat5Error::Shape`] names the variable.
     pub fn from_rows(name: &str, cols: usize, rows: &[Vec<f64>]) -> Result<Self, Mat5Error> {

@@ -139,6 +139,8 @@ pub struct Scorer {
 impl Scorer {
     /// A scorer for `scenario` following `path`, with the estimator's landmark map.
     pub fn new(scenario: &Scenario, path: Path) -> anyhow::Result<Self> {
+        // One row a control tick, tick 0 and the last included.
+        let rows = (scenario.sim.time_limit_s * scenario.sim.control_rate_hz).ceil() as usize + 2;
         Ok(Self {
             truth_follower: controller::PathFollower::new(path, &scenario.controller)?,
             controller: scenario.controller.clone(),
@@ -150,7 +152,10 @@ impl Scorer {
                 om_var: scenario.estimator.om_var,
             },
             default_mu: scenario.sim.friction.default_mu,
-            sums: Sums::default(),
+            sums: Sums {
+                nees_series: Vec::with_capacity(rows),
+                ..Sums::default()
+            },
             slip: SlipSummary {
                 min_mu: [f64::INFINITY; 2],
                 ..SlipSummary::default()
@@ -159,7 +164,7 @@ impl Scorer {
             dead_reckoning_max_error_m: 0.0,
             last_time_s: None,
             last_estimate: None,
-            log: RunLog::default(),
+            log: RunLog::with_capacity(rows, scenario.sim.landmarks.len()),
             replans: 0,
             fault_watch: crate::fault::FaultWatch::new(&scenario.faults),
         })
@@ -185,8 +190,7 @@ impl Scorer {
 
         // The log: row k gets time, truth and observations; the odometry of the period that
         // ended now belongs to row k - 1 (a replay predicts row k with it).
-        self.log
-            .start_row(frame.time_s, truth, self.landmarks.len());
+        self.log.start_row(frame.time_s, truth);
         if dt_s > 0.0 {
             self.log.set_previous_odometry(&frame.odometry);
         }
@@ -305,24 +309,43 @@ impl Scorer {
 /// replaying the log repeats the run's EKF step for step.
 #[derive(Default)]
 struct RunLog {
+    n_landmarks: usize,
     t: Vec<f64>,
     v: Vec<f64>,
     om: Vec<f64>,
-    r: Vec<Vec<f64>>,
-    b: Vec<Vec<f64>>,
+    /// Row-major, `n_landmarks` a row.
+    r: Vec<f64>,
+    b: Vec<f64>,
     x_true: Vec<f64>,
     y_true: Vec<f64>,
     th_true: Vec<f64>,
 }
 
 impl RunLog {
+    /// A log of up to `rows` rows (room is made at once: the run does not allocate as it
+    /// goes) of `n_landmarks` landmarks.
+    fn with_capacity(rows: usize, n_landmarks: usize) -> Self {
+        let column = || Vec::with_capacity(rows);
+        Self {
+            n_landmarks,
+            t: column(),
+            v: column(),
+            om: column(),
+            r: Vec::with_capacity(rows * n_landmarks),
+            b: Vec::with_capacity(rows * n_landmarks),
+            x_true: column(),
+            y_true: column(),
+            th_true: column(),
+        }
+    }
+
     /// Starts row k (tick k): time, truth, and no observation yet (range 0 = not seen).
-    fn start_row(&mut self, time_s: f64, truth: Pose, n_landmarks: usize) {
+    fn start_row(&mut self, time_s: f64, truth: Pose) {
         self.t.push(time_s);
         self.v.push(0.0);
         self.om.push(0.0);
-        self.r.push(vec![0.0; n_landmarks]);
-        self.b.push(vec![0.0; n_landmarks]);
+        self.r.resize(self.r.len() + self.n_landmarks, 0.0);
+        self.b.resize(self.b.len() + self.n_landmarks, 0.0);
         self.x_true.push(truth.x);
         self.y_true.push(truth.y);
         self.th_true.push(truth.heading);
@@ -338,11 +361,10 @@ impl RunLog {
     }
 
     fn observe(&mut self, landmark_idx: usize, range_m: f64, bearing_rad: f64) {
-        if let (Some(r), Some(b)) = (self.r.last_mut(), self.b.last_mut())
-            && landmark_idx < r.len()
-        {
-            r[landmark_idx] = range_m;
-            b[landmark_idx] = bearing_rad;
+        if landmark_idx < self.n_landmarks && !self.t.is_empty() {
+            let at = self.r.len() - self.n_landmarks + landmark_idx;
+            self.r[at] = range_m;
+            self.b[at] = bearing_rad;
         }
     }
 
@@ -351,7 +373,7 @@ impl RunLog {
         noise: &LogNoise,
         landmarks: &[Landmark],
     ) -> anyhow::Result<Vec<MatVariable>> {
-        let n_landmarks = landmarks.len();
+        let (rows, n_landmarks) = (self.t.len(), self.n_landmarks);
         let l_rows: Vec<Vec<f64>> = landmarks
             .iter()
             .map(|l| vec![l.position.x, l.position.y])
@@ -360,8 +382,8 @@ impl RunLog {
             MatVariable::column("t", self.t),
             MatVariable::column("v", self.v),
             MatVariable::column("om", self.om),
-            MatVariable::from_rows("r", n_landmarks, &self.r)?,
-            MatVariable::from_rows("b", n_landmarks, &self.b)?,
+            MatVariable::from_row_major("r", rows, n_landmarks, self.r)?,
+            MatVariable::from_row_major("b", rows, n_landmarks, self.b)?,
             MatVariable::from_rows("l", 2, &l_rows)?,
             MatVariable::column("x_true", self.x_true),
             MatVariable::column("y_true", self.y_true),

@@ -106,11 +106,11 @@ pub fn serve_sim(
         return Ok(ports.report());
     };
     let started = Instant::now();
+    let mut frame = node.sense();
+    session.advance(frame.time_s, observer);
+    ports.publish(&frame)?;
     let end = loop {
-        let frame = node.sense();
         let tick = frame.tick;
-        session.advance(frame.time_s, observer);
-        ports.publish(&frame)?;
         let command =
             match session.wait_for(&mut ports.command_in, "command", "controller", |c| {
                 c.stamp.tick == tick
@@ -127,12 +127,24 @@ pub fn serve_sim(
                 Waited::Stopped => return Ok(ports.report()),
             };
         ports.take_paths(&mut node)?;
-        let done = node.step(&frame, command, &estimate);
-        if let Some(score) = &done.score {
-            observer.sim_tick(&frame, &estimate, &done.steering, score)?;
-        }
-        if let Some(end) = done.end {
-            break end;
+        let steering = node.receive_command(&frame, command);
+        let end = node.judge_and_advance(&frame, &steering);
+        // Hand out the next tick's sensors first; score and record this one while the
+        // other nodes work on them.
+        let next = match end {
+            None => {
+                let next = node.sense();
+                session.advance(next.time_s, observer);
+                ports.publish(&next)?;
+                Ok(next)
+            }
+            Some(end) => Err(end),
+        };
+        let score = node.score(&frame, &estimate, &steering);
+        observer.sim_tick(&frame, &estimate, &steering, &score)?;
+        match next {
+            Ok(next) => frame = next,
+            Err(end) => break end,
         }
     };
     let loop_wall_time_s = started.elapsed().as_secs_f64();

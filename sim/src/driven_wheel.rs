@@ -148,21 +148,26 @@ impl DrivenWheel {
     ) -> f64 {
         let omega = self.omega_radps;
         let (inertia, radius) = (wheel.inertia_kgm2, wheel.radius_m);
+        // The residual and the force it used: the force at the solution is the last one
+        // evaluated there, not evaluated again.
         let residual = |omega_next: f64| {
-            inertia * (omega_next - omega) / dt_s
+            let force_n = longitudinal_force_n(omega_next * radius);
+            let h = inertia * (omega_next - omega) / dt_s
                 - self.motor_torque(motor, target_omega_radps, omega_next)
-                + radius * longitudinal_force_n(omega_next * radius)
+                + radius * force_n;
+            (h, force_n)
         };
         let reach = dt_s * (motor.max_torque_nm + radius * max_force_n.abs()) / inertia;
         let (mut low, mut high) = (omega - reach, omega + reach);
-        let (mut h_low, mut h_high) = (residual(low), residual(high));
-        let mut omega_next = omega;
-        if h_low < 0.0 && h_high > 0.0 {
+        let ((mut h_low, force_low), (mut h_high, force_high)) = (residual(low), residual(high));
+        let (omega_next, force_n) = if h_low < 0.0 && h_high > 0.0 {
             // Illinois: regula falsi that halves the stale end's residual when an end repeats.
             let mut last_moved = 0i8;
+            let mut solution = (omega, f64::NAN);
             for _ in 0..MAX_SOLVE_ITERATIONS {
-                omega_next = (low * h_high - high * h_low) / (h_high - h_low);
-                let h = residual(omega_next);
+                let omega_next = (low * h_high - high * h_low) / (h_high - h_low);
+                let (h, force_n) = residual(omega_next);
+                solution = (omega_next, force_n);
                 if h == 0.0 {
                     break;
                 }
@@ -185,15 +190,19 @@ impl DrivenWheel {
                     break;
                 }
             }
+            solution
         } else if h_low >= 0.0 {
-            omega_next = low;
+            (low, force_low)
         } else if h_high <= 0.0 {
-            omega_next = high;
-        }
+            (high, force_high)
+        } else {
+            // A residual is NaN: stay, as a step that could not be solved.
+            (omega, longitudinal_force_n(omega * radius))
+        };
         self.omega_radps = omega_next;
         self.angle_rad += omega_next * dt_s;
         self.motor_torque_nm = self.motor_torque(motor, target_omega_radps, omega_next);
-        longitudinal_force_n(omega_next * radius)
+        force_n
     }
 }
 

@@ -27,13 +27,24 @@
 //! The ray casting itself is behind [`RayCaster`]; [`crate::SimWorld`] implements it with
 //! rapier's query pipeline, so occlusion is whatever the physics world contains.
 //!
+//! # Culling (exact)
+//!
+//! Every obstacle lies inside a circle the lidar knows (a post's own, a wall's bounding
+//! circle). A ray whose direction is farther from such a circle's centre than the circle's
+//! angular half-width `asin(r / d)` cannot hit it, so per scan the lidar marks the beams
+//! that fall inside some circle's interval (with a margin for rapier's f32 rays, and one
+//! beam either side) and casts only those: the others return nothing, exactly as the cast
+//! would. Every beam still draws its noise, so the noise streams are unchanged. Likewise a
+//! post's line-of-sight ray is skipped when no other circle that could be nearer lies in
+//! its direction: it would hit the post itself.
+//!
 //! Deliberately absent: beam divergence, intensity, motion distortion within a scan (a scan
 //! is instantaneous), and false or missed detections (faults add those later).
 
 use geometry::{Point, Pose, wrap_angle};
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::{LandmarkConfig, LidarConfig};
+use crate::config::{LandmarkConfig, LidarConfig, WallConfig};
 use crate::noise::{NoiseSource, gaussian};
 
 /// What a ray hit.
@@ -88,14 +99,32 @@ pub struct LidarScan {
 /// always positive (a dataset's range 0 means "not seen").
 pub const MIN_RANGE_M: f64 = 0.01;
 
-/// The lidar: its configuration, the posts it can identify, and its noise streams.
+/// The lidar: its configuration, the posts it can identify, the circles that hold every
+/// obstacle (for culling), and its noise streams.
 #[derive(Debug, Clone)]
 pub struct Lidar {
     config: LidarConfig,
     landmarks: Vec<LandmarkConfig>,
+    occluders: Vec<Occluder>,
     beam_rng: ChaCha8Rng,
     landmark_rngs: Vec<ChaCha8Rng>,
+    /// Per beam of the current scan: may it hit something (scratch, reused).
+    may_hit: Vec<bool>,
 }
+
+/// A circle that holds one obstacle (a post, or a wall's bounding circle).
+#[derive(Debug, Clone, Copy)]
+struct Occluder {
+    centre: Point,
+    radius_m: f64,
+    /// The post's id, `None` for a wall.
+    landmark_id: Option<usize>,
+}
+
+/// Added to every culling circle's radius [m] and angular half-width [rad]: rapier casts in
+/// f32 (relative error ~1e-7), so a beam this close to a circle is cast anyway.
+const CULL_MARGIN_M: f64 = 1e-3;
+const CULL_MARGIN_RAD: f64 = 1e-6;
 
 /// Field-of-view tolerance for "a full circle" [deg].
 const FULL_CIRCLE_TOLERANCE_DEG: f64 = 1e-9;
@@ -106,11 +135,32 @@ impl Lidar {
         Self {
             config,
             landmarks: landmarks.to_vec(),
+            occluders: landmarks
+                .iter()
+                .enumerate()
+                .map(|(i, l)| Occluder {
+                    centre: l.centre(),
+                    radius_m: l.radius_m,
+                    landmark_id: Some(i + 1),
+                })
+                .collect(),
             beam_rng: NoiseSource::LidarBeams.rng(seed),
             landmark_rngs: (1..=landmarks.len())
                 .map(|id| NoiseSource::Landmark(id).rng(seed))
                 .collect(),
+            may_hit: Vec::new(),
         }
+    }
+
+    /// The same lidar in a world that also has `walls` (their bounding circles join the
+    /// culling; without them a beam towards a wall would not be cast).
+    pub fn with_walls(mut self, walls: &[WallConfig]) -> Self {
+        self.occluders.extend(walls.iter().map(|w| Occluder {
+            centre: Point::new(w.centre_m[0], w.centre_m[1]),
+            radius_m: w.half_extents_m[0].hypot(w.half_extents_m[1]),
+            landmark_id: None,
+        }));
+        self
     }
 
     /// The configuration.
@@ -178,19 +228,61 @@ impl Lidar {
         }
     }
 
-    /// The raw beams: first-hit distance per beam, noisy, `+∞` for no return.
+    /// The raw beams: first-hit distance per beam, noisy, `+∞` for no return. Only the
+    /// beams that can hit something are cast (module doc); every beam draws its noise.
     fn cast_beams(&mut self, world_from_lidar: Pose, caster: &impl RayCaster) -> Vec<f64> {
         let origin = world_from_lidar.position();
-        (0..self.config.beams)
-            .map(|beam| {
+        self.mark_beams(world_from_lidar);
+        let mut beams_m = Vec::with_capacity(self.config.beams);
+        for beam in 0..self.config.beams {
+            let noise_m = gaussian(&mut self.beam_rng, self.config.beam_range_var);
+            let hit = if self.may_hit[beam] {
                 let direction_rad = world_from_lidar.heading + self.beam_angle_rad(beam);
-                let noise_m = gaussian(&mut self.beam_rng, self.config.beam_range_var);
-                match caster.cast_ray(origin, direction_rad, self.config.max_range_m) {
-                    Some(hit) => (hit.distance_m + noise_m).max(0.0),
-                    None => f64::INFINITY,
+                caster.cast_ray(origin, direction_rad, self.config.max_range_m)
+            } else {
+                None
+            };
+            beams_m.push(match hit {
+                Some(hit) => (hit.distance_m + noise_m).max(0.0),
+                None => f64::INFINITY,
+            });
+        }
+        beams_m
+    }
+
+    /// Sets `may_hit[k]` for every beam k whose direction lies within an occluder's
+    /// angular interval (widened by the margins and one beam either side).
+    fn mark_beams(&mut self, world_from_lidar: Pose) {
+        let n = self.config.beams;
+        self.may_hit.clear();
+        self.may_hit.resize(n, false);
+        let (angle_min, increment) = (self.angle_min_rad(), self.angle_increment_rad());
+        let origin = world_from_lidar.position();
+        for occluder in &self.occluders {
+            let Some((centre_rad, half_width_rad)) =
+                angular_interval(origin, occluder, self.config.max_range_m)
+            else {
+                continue;
+            };
+            if half_width_rad >= std::f64::consts::PI || increment <= 0.0 {
+                self.may_hit.fill(true);
+                return;
+            }
+            // Relative to beam 0, in beams; the interval may lie a turn either way.
+            let centre_beams =
+                wrap_angle(centre_rad - world_from_lidar.heading - angle_min) / increment;
+            let half_beams = half_width_rad / increment;
+            let turn_beams = std::f64::consts::TAU / increment;
+            for shift in [-turn_beams, 0.0, turn_beams] {
+                let low = (centre_beams + shift - half_beams).floor() - 1.0;
+                let high = (centre_beams + shift + half_beams).ceil() + 1.0;
+                if high < 0.0 || low >= n as f64 {
+                    continue;
                 }
-            })
-            .collect()
+                let (low, high) = (low.max(0.0) as usize, (high as usize).min(n - 1));
+                self.may_hit[low..=high].fill(true);
+            }
+        }
     }
 
     /// The landmark readings: range and bearing to each post centre in line of sight.
@@ -219,9 +311,17 @@ impl Lidar {
                 continue;
             }
             let direction_rad = origin.bearing_to(landmark.centre());
-            let line_of_sight = caster
-                .cast_ray(origin, direction_rad, range_m)
-                .is_some_and(|hit| hit.landmark_id == Some(landmark_id));
+            // Nothing else can be in the way: the ray would hit this post (module doc).
+            let nothing_in_the_way = self.occluders.iter().all(|other| {
+                other.landmark_id == Some(landmark_id)
+                    || angular_interval(origin, other, range_m).is_none_or(|(centre, half)| {
+                        wrap_angle(direction_rad - centre).abs() > half
+                    })
+            });
+            let line_of_sight = nothing_in_the_way
+                || caster
+                    .cast_ray(origin, direction_rad, range_m)
+                    .is_some_and(|hit| hit.landmark_id == Some(landmark_id));
             if line_of_sight {
                 observations.push(LandmarkReading {
                     landmark_id,
@@ -238,6 +338,25 @@ impl Lidar {
     fn is_full_circle(&self) -> bool {
         is_full_circle(&self.config)
     }
+}
+
+/// The directions from `origin` in which a ray of length `reach_m` may hit `occluder`: its
+/// centre's bearing and the half-width (world frame, margins included); `None` when it is
+/// out of reach; a half-width of π when `origin` is inside it.
+fn angular_interval(origin: Point, occluder: &Occluder, reach_m: f64) -> Option<(f64, f64)> {
+    let distance_m = origin.distance_to(occluder.centre);
+    let radius_m = occluder.radius_m + CULL_MARGIN_M;
+    if distance_m - radius_m > reach_m {
+        return None;
+    }
+    let bearing_rad = origin.bearing_to(occluder.centre);
+    if distance_m <= radius_m {
+        return Some((bearing_rad, std::f64::consts::PI));
+    }
+    Some((
+        bearing_rad,
+        (radius_m / distance_m).asin() + CULL_MARGIN_RAD,
+    ))
 }
 
 /// True when `bearing_rad` (relative to the heading) lies inside `config`'s field of view.

@@ -195,23 +195,60 @@ impl TyreModel {
     /// The force of `contact` on the body, bounded for an explicit step of `bound.dt_s`.
     pub fn force(&self, contact: &TyreContact, bound: &StabilityBound) -> TyreForce {
         let slip = self.slip(contact);
-        let combined = slip.longitudinal.hypot(slip.lateral);
+        let (magnitude_n, combined) = self.magnitude(contact, &slip);
         let (mut longitudinal_n, mut lateral_n) = (0.0, 0.0);
         if combined > 0.0 {
-            let magnitude_n = contact.mu * contact.normal_load_n * self.magic_formula(combined);
             longitudinal_n = -magnitude_n * slip.longitudinal / combined;
             lateral_n = -magnitude_n * slip.lateral / combined;
         }
-        let v_ref = self.reference_speed_mps(contact.velocity_longitudinal_mps);
         let removal = self.max_slip_removal / bound.dt_s;
-        let max_longitudinal_n =
-            removal * (slip.longitudinal * v_ref).abs() / bound.inv_mass_longitudinal_per_kg;
+        let v_ref = self.reference_speed_mps(contact.velocity_longitudinal_mps);
+        let max_longitudinal_n = self.max_longitudinal_n(&slip, v_ref, removal, bound);
         let max_lateral_n = removal * (slip.lateral * v_ref).abs() / bound.inv_mass_lateral_per_kg;
         TyreForce {
             longitudinal_n: longitudinal_n.clamp(-max_longitudinal_n, max_longitudinal_n),
             lateral_n: lateral_n.clamp(-max_lateral_n, max_lateral_n),
             rolling_resistance_n: self.rolling_resistance(contact),
         }
+    }
+
+    /// [`Self::force`]'s longitudinal component alone (the driven wheel's implicit solve
+    /// evaluates it several times a step), computed by the same operations, so equal to
+    /// the bit.
+    pub fn longitudinal_force_n(&self, contact: &TyreContact, bound: &StabilityBound) -> f64 {
+        let slip = self.slip(contact);
+        let (magnitude_n, combined) = self.magnitude(contact, &slip);
+        let longitudinal_n = if combined > 0.0 {
+            -magnitude_n * slip.longitudinal / combined
+        } else {
+            0.0
+        };
+        let removal = self.max_slip_removal / bound.dt_s;
+        let v_ref = self.reference_speed_mps(contact.velocity_longitudinal_mps);
+        let max_longitudinal_n = self.max_longitudinal_n(&slip, v_ref, removal, bound);
+        longitudinal_n.clamp(-max_longitudinal_n, max_longitudinal_n)
+    }
+
+    /// `μ N sin(C atan(B κ))` and the combined slip κ (both 0 without slip).
+    fn magnitude(&self, contact: &TyreContact, slip: &Slip) -> (f64, f64) {
+        let combined = slip.longitudinal.hypot(slip.lateral);
+        if combined > 0.0 {
+            let magnitude_n = contact.mu * contact.normal_load_n * self.magic_formula(combined);
+            (magnitude_n, combined)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// The stability bound on the longitudinal force (module doc).
+    fn max_longitudinal_n(
+        &self,
+        slip: &Slip,
+        v_ref: f64,
+        removal: f64,
+        bound: &StabilityBound,
+    ) -> f64 {
+        removal * (slip.longitudinal * v_ref).abs() / bound.inv_mass_longitudinal_per_kg
     }
 
     /// Rolling resistance along the wheel's heading [N], smoothed through zero speed.

@@ -139,7 +139,7 @@ impl SimWorld {
             robot,
             robot_collider,
             friction: FrictionField::from_config(&config.friction),
-            lidar: Lidar::new(config.lidar, &config.landmarks, seed),
+            lidar: Lidar::new(config.lidar, &config.landmarks, seed).with_walls(&config.walls),
             odometry: OdometrySensor::new(config.odometry, seed),
             command: DriveCommand::default(),
             wheel: DrivenWheel::default(),
@@ -426,7 +426,7 @@ impl SimWorld {
                     wheel_surface_speed_mps: Some(surface_mps),
                     ..rear_contact
                 };
-                tyre.force(&contact, &rear_bound).longitudinal_n
+                tyre.longitudinal_force_n(&contact, &rear_bound)
             },
         );
         let rear_surface = Some(self.wheel.surface_speed_mps(vehicle.wheel_radius_m));
@@ -468,8 +468,9 @@ impl SimWorld {
         self.last_heading_rad = heading;
     }
 
-    /// The robot's true pose, heading wrapped.
-    fn pose(&self) -> Pose {
+    /// The robot's true pose, heading wrapped (what [`Self::ground_truth`] reports, without
+    /// the rest of the truth).
+    pub fn pose(&self) -> Pose {
         let body = &self.physics.bodies[self.robot];
         let translation = body.translation();
         Pose::new(

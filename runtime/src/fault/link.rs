@@ -16,8 +16,10 @@ pub struct BusLink<T> {
     topic: BusTopic,
     /// Physics ticks per control tick (delays are in control ticks).
     ticks_per_control: u64,
-    /// Messages that got through the drops, by sim tick, newest last.
+    /// Messages that got through the drops, by sim tick, newest last; kept only when a
+    /// `delay` fault acts on this topic (without one no message is ever handed out late).
     history: VecDeque<(u64, T)>,
+    keeps_history: bool,
     lost: u64,
 }
 
@@ -30,11 +32,15 @@ impl<T: Clone> BusLink<T> {
         topic: BusTopic,
         ticks_per_control: u64,
     ) -> Self {
+        let keeps_history = schedule.faults.iter().any(
+            |fault| matches!(fault.kind, faults::FaultKind::Delay { topic: t, .. } if t == topic),
+        );
         Self {
             faults: BusFaults::new(schedule, seed),
             topic,
             ticks_per_control: ticks_per_control.max(1),
             history: VecDeque::new(),
+            keeps_history,
             lost: 0,
         }
     }
@@ -46,7 +52,9 @@ impl<T: Clone> BusLink<T> {
         let delivered = match self.faults.apply(self.topic, tick, time_s) {
             Delivery::Dropped => None,
             Delivery::Deliver { delay_ticks: 0 } => {
-                self.history.push_back((tick, message.clone()));
+                if self.keeps_history {
+                    self.history.push_back((tick, message.clone()));
+                }
                 Some(message)
             }
             Delivery::Deliver { delay_ticks } => {

@@ -173,18 +173,39 @@ impl SimNode {
         estimate: Option<&Estimate>,
         steering: &Steering,
     ) -> SimTick {
-        let score = estimate.map(|estimate| self.scorer.record(frame, estimate, steering));
-        self.final_truth = frame.truth.pose;
-        let speed = frame.truth.velocity_mps[0].hypot(frame.truth.velocity_mps[1]);
-        let end = self
-            .referee
-            .judge(frame.time_s, frame.truth.pose, speed, steering.finished)
-            .or_else(|| self.advance(steering));
+        let score = estimate.map(|estimate| self.score(frame, estimate, steering));
+        let end = self.judge_and_advance(frame, steering);
         SimTick {
             steering: *steering,
             score,
             end,
         }
+    }
+
+    /// Judges the tick on the truth and, unless the run ends here (`Some`), applies
+    /// `steering` and steps the physics to the next control tick.
+    pub fn judge_and_advance(
+        &mut self,
+        frame: &SensorFrame,
+        steering: &Steering,
+    ) -> Option<EndReason> {
+        let speed = frame.truth.velocity_mps[0].hypot(frame.truth.velocity_mps[1]);
+        self.referee
+            .judge(frame.time_s, frame.truth.pose, speed, steering.finished)
+            .or_else(|| self.advance(steering))
+    }
+
+    /// Scores the tick: what the run's figures make of `frame`, the `estimate` of its tick
+    /// and the `steering` applied. Independent of the world's state, so the node process
+    /// may score a tick after it has stepped to the next (off the lockstep's critical path).
+    pub fn score(
+        &mut self,
+        frame: &SensorFrame,
+        estimate: &Estimate,
+        steering: &Steering,
+    ) -> TickScore {
+        self.final_truth = frame.truth.pose;
+        self.scorer.record(frame, estimate, steering)
     }
 
     /// Scores the true cross-track error against `path` from now on (after a re-plan).
@@ -227,7 +248,7 @@ impl SimNode {
             let before_s = self.world.time_s();
             self.world.step();
             self.kidnap_if_due(before_s, self.world.time_s());
-            let pose = self.world.ground_truth().pose;
+            let pose = self.world.pose();
             self.hash.write_f64(pose.x);
             self.hash.write_f64(pose.y);
             self.hash.write_f64(pose.heading);
@@ -252,7 +273,7 @@ impl SimNode {
             })
             .collect();
         for (dx, dy, dheading) in offsets {
-            let pose = self.world.ground_truth().pose;
+            let pose = self.world.pose();
             // Validated offsets on a finite pose: the world refuses only non-finite poses.
             let _ = self.world.kidnap(geometry::Pose::new(
                 pose.x + dx,
