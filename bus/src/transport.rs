@@ -461,14 +461,17 @@ mod sealed {
     }
 }
 
+/// Most subscribers [`wait_any`] waits on at once.
+pub const MAX_WAITED: usize = 8;
+
 /// Sleeps until at least one of `subs` has a queued sample, or `timeout` passes.
 /// `Ok(true)` = something is queued (then `try_recv` each), `Ok(false)` = timeout.
 ///
 /// For node loops that wait on two topics at once, e.g. the sim waiting for the Command
 /// of tick k or a RunControl Stop. Sleeps in one `ppoll(2)` on the subscribers' listener
 /// sockets (what an iceoryx2 `WaitSet` does with epoll, without building an epoll set
-/// per call), then drains the woken listeners. No busy spin, and no signal handler is
-/// installed.
+/// per call), then drains the woken listeners. No busy spin, no allocation, and no
+/// signal handler is installed. At most [`MAX_WAITED`] subscribers.
 pub fn wait_any(subs: &[&dyn Wakeable], timeout: Duration) -> Result<bool, BusError> {
     let deadline = Instant::now() + timeout;
     let any_pending = || -> Result<bool, BusError> {
@@ -479,16 +482,28 @@ pub fn wait_any(subs: &[&dyn Wakeable], timeout: Duration) -> Result<bool, BusEr
         }
         Ok(false)
     };
-    let mut fds: Vec<libc::pollfd> = subs
-        .iter()
-        .map(|s| libc::pollfd {
-            // SAFETY: the descriptor is only polled, never closed, and the listener
-            // (borrowed through `subs`) outlives this call.
+    // On the stack: a node waits on a few topics at most (no allocation per wait).
+    let mut fds = [libc::pollfd {
+        fd: -1,
+        events: 0,
+        revents: 0,
+    }; MAX_WAITED];
+    if subs.len() > MAX_WAITED {
+        return Err(BusError::iceoryx(
+            "wait_any",
+            format!("{} subscribers, at most {MAX_WAITED}", subs.len()),
+        ));
+    }
+    for (fd, s) in fds.iter_mut().zip(subs) {
+        // SAFETY: the descriptor is only polled, never closed, and the listener
+        // (borrowed through `subs`) outlives this call.
+        *fd = libc::pollfd {
             fd: unsafe { s.listener().file_descriptor().native_handle() },
             events: libc::POLLIN,
             revents: 0,
-        })
-        .collect();
+        };
+    }
+    let fds = &mut fds[..subs.len()];
     loop {
         if any_pending()? {
             return Ok(true);

@@ -34,6 +34,15 @@ pub enum Waited<T> {
     Stopped,
 }
 
+/// How long a lockstep wait looks for its input (yielding the core between looks) before
+/// it sleeps on the listener. In lockstep the next input is usually a few microseconds
+/// away, and a wake-up through iceoryx2's event socket costs about 10 us on this project's
+/// 2-vCPU VM: spinning took the seed mission's multi-process loop from about 220 ms to
+/// about 100 ms there. Real-time runs pay at most this much CPU per tick and node.
+const SPIN_BEFORE_SLEEP: Duration = Duration::from_micros(50);
+/// How many times a spinning wait looks for its input between two clock reads.
+const SPIN_CHECKS_PER_CLOCK_READ: usize = 8;
+
 /// No Stop seen yet (the flag's value).
 const NO_STOP: i32 = i32::MIN;
 
@@ -166,6 +175,18 @@ impl Session {
         if let Some(message) = take(input, &mut accept)? {
             self.shared.progress.fetch_add(1, Ordering::Relaxed);
             return Ok(Waited::Got(message));
+        }
+        // In lockstep the next input is usually microseconds away: look again for a while
+        // (SPIN_BEFORE_SLEEP), yielding the core each time, before sleeping.
+        let spinning = Instant::now();
+        while spinning.elapsed() < SPIN_BEFORE_SLEEP {
+            for _ in 0..SPIN_CHECKS_PER_CLOCK_READ {
+                std::thread::yield_now();
+                if let Some(message) = take(input, &mut accept)? {
+                    self.shared.progress.fetch_add(1, Ordering::Relaxed);
+                    return Ok(Waited::Got(message));
+                }
+            }
         }
         self.shared.waiting.store(true, Ordering::SeqCst);
         let waited = self.wait_slowly(input, what, from, &mut accept);

@@ -75,7 +75,7 @@ pub struct LandmarkReading {
 }
 
 /// One scan.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct LidarScan {
     /// Physics tick at which the scan was taken.
     pub tick: u64,
@@ -213,27 +213,42 @@ impl Lidar {
         tick: u64,
         time_s: f64,
     ) -> LidarScan {
+        let mut scan = LidarScan::default();
+        self.scan_into(world_from_robot, caster, tick, time_s, &mut scan);
+        scan
+    }
+
+    /// [`Self::scan`] into `scan`, reusing its vectors (no allocation once they have grown).
+    pub fn scan_into(
+        &mut self,
+        world_from_robot: Pose,
+        caster: &impl RayCaster,
+        tick: u64,
+        time_s: f64,
+        scan: &mut LidarScan,
+    ) {
         let world_from_lidar = self.world_from_lidar(world_from_robot);
-        let beams_m = self.cast_beams(world_from_lidar, caster);
-        let observations = self.observe_landmarks(world_from_lidar, caster);
-        LidarScan {
-            tick,
-            time_s,
-            world_from_lidar,
-            angle_min_rad: self.angle_min_rad(),
-            angle_increment_rad: self.angle_increment_rad(),
-            max_range_m: self.config.max_range_m,
-            beams_m,
-            observations,
-        }
+        self.cast_beams(world_from_lidar, caster, &mut scan.beams_m);
+        self.observe_landmarks(world_from_lidar, caster, &mut scan.observations);
+        scan.tick = tick;
+        scan.time_s = time_s;
+        scan.world_from_lidar = world_from_lidar;
+        scan.angle_min_rad = self.angle_min_rad();
+        scan.angle_increment_rad = self.angle_increment_rad();
+        scan.max_range_m = self.config.max_range_m;
     }
 
     /// The raw beams: first-hit distance per beam, noisy, `+∞` for no return. Only the
     /// beams that can hit something are cast (module doc); every beam draws its noise.
-    fn cast_beams(&mut self, world_from_lidar: Pose, caster: &impl RayCaster) -> Vec<f64> {
+    fn cast_beams(
+        &mut self,
+        world_from_lidar: Pose,
+        caster: &impl RayCaster,
+        beams_m: &mut Vec<f64>,
+    ) {
         let origin = world_from_lidar.position();
         self.mark_beams(world_from_lidar);
-        let mut beams_m = Vec::with_capacity(self.config.beams);
+        beams_m.clear();
         for beam in 0..self.config.beams {
             let noise_m = gaussian(&mut self.beam_rng, self.config.beam_range_var);
             let hit = if self.may_hit[beam] {
@@ -247,7 +262,6 @@ impl Lidar {
                 None => f64::INFINITY,
             });
         }
-        beams_m
     }
 
     /// Sets `may_hit[k]` for every beam k whose direction lies within an occluder's
@@ -290,9 +304,10 @@ impl Lidar {
         &mut self,
         world_from_lidar: Pose,
         caster: &impl RayCaster,
-    ) -> Vec<LandmarkReading> {
+        observations: &mut Vec<LandmarkReading>,
+    ) {
         let origin = world_from_lidar.position();
-        let mut observations = Vec::new();
+        observations.clear();
         for (index, (landmark, rng)) in self
             .landmarks
             .iter()
@@ -332,7 +347,6 @@ impl Lidar {
                 });
             }
         }
-        observations
     }
 
     fn is_full_circle(&self) -> bool {

@@ -274,13 +274,20 @@ impl SimWorld {
 
     /// One lidar scan from the current true pose (noisy; see [`crate::lidar`]).
     pub fn scan_lidar(&mut self) -> LidarScan {
+        let mut scan = LidarScan::default();
+        self.scan_lidar_into(&mut scan);
+        scan
+    }
+
+    /// [`Self::scan_lidar`] into `scan`, reusing its vectors.
+    pub fn scan_lidar_into(&mut self, scan: &mut LidarScan) {
         let (tick, time_s, pose) = (self.tick, self.time_s(), self.pose());
         let caster = RapierRayCaster {
             query: self
                 .physics
                 .query_pipeline_with_filter(QueryFilter::default().exclude_rigid_body(self.robot)),
         };
-        self.lidar.scan(pose, &caster, tick, time_s)
+        self.lidar.scan_into(pose, &caster, tick, time_s, scan);
     }
 
     /// Teleports the robot to `pose` (the "kidnapped robot" fault). Its velocity keeps its

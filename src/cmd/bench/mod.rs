@@ -3,19 +3,27 @@
 //! (sim -> estimator -> controller -> sim) with the same message types, measured here, in
 //! the same invocation, on the same machine. It prints absolute figures and ratios.
 //!
-//! `bikeloop bench relay` is the hidden helper process of that round trip.
+//! It also measures the floors the loop is judged against, in the same run: the physics
+//! floor (the sim's steps alone, fixed command, no sensors) and each stage of the
+//! in-process tick over the same run's inputs (`stages.rs`), the raw round trip
+//! (`relay.rs`), and how many runs a second one and two threads get through (a sweep's
+//! scaling).
 
-use std::process::{Command, ExitCode, Stdio};
-use std::time::{Duration, Instant};
+mod relay;
+mod stages;
+
+use std::process::ExitCode;
+use std::time::Instant;
 
 use anyhow::{Context, bail};
-use bus::{Bus, Topic};
 use runtime::mission::{run_in_process, run_in_process_observed};
 use runtime::scenario::Scenario;
 
-use crate::cli::{BenchArgs, BenchRelayArgs};
+use crate::cli::BenchArgs;
 use crate::launch::launcher::{LaunchOptions, new_run_id, run_multi_process};
 use crate::output::print_stdout;
+
+pub use relay::relay;
 
 /// Runs `bikeloop bench`.
 pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
@@ -86,6 +94,51 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         sim_time_s / in_process_s,
         in_process_per_tick_us
     );
+    // The floors and stages, over the same inputs (stages.rs), median of the runs.
+    let mut measured = Vec::with_capacity(args.runs);
+    for _ in 0..args.runs {
+        measured.push(stages::measure(&scenario)?);
+    }
+    let stage = |pick: fn(&stages::Stages) -> f64| {
+        let mut values: Vec<f64> = measured.iter().map(pick).collect();
+        median(&mut values)
+    };
+    let floor_s = stage(|s| s.physics_floor_s);
+    let floor_per_tick_us = floor_s / control_ticks * 1e6;
+    let _ = writeln!(
+        report,
+        "  physics floor       {:>9.1} ms  {:>8.0}x real time   {:>7.1} us per control tick (the sim's steps alone: fixed command, no sensors)",
+        floor_s * 1e3,
+        sim_time_s / floor_s,
+        floor_per_tick_us
+    );
+    let _ = writeln!(
+        report,
+        "  in-process tick / physics floor: {:.2}",
+        in_process_per_tick_us / floor_per_tick_us
+    );
+    let reference = measured.first().copied().unwrap_or_default();
+    let mut split = Vec::new();
+    let mut accounted_us = 0.0;
+    for (k, (name, _)) in reference.of_the_tick().iter().enumerate() {
+        let mut values: Vec<f64> = measured.iter().map(|s| s.of_the_tick()[k].1).collect();
+        let us = median(&mut values) / control_ticks * 1e6;
+        accounted_us += us;
+        split.push(format!("{name} {us:.1}"));
+    }
+    let _ = writeln!(
+        report,
+        "  in-process tick by stage [us]: {}; the rest (links, hand-over) {:.1}",
+        split.join(", "),
+        in_process_per_tick_us - accounted_us
+    );
+    let (one, two) = sweep_scaling(&scenario, args.runs.max(4))?;
+    let _ = writeln!(
+        report,
+        "  sweep throughput: {one:.1} runs/s on 1 thread, {two:.1} runs/s on 2 threads ({:.2}x)",
+        two / one
+    );
+
     if args.in_process_only {
         let _ = std::fs::remove_dir_all(&record_dir);
         let _ = writeln!(
@@ -110,7 +163,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     ] = multi;
 
     // The raw bus: three hops, same messages.
-    let mut round_trips_us = raw_round_trips(args.round_trips)?;
+    let mut round_trips_us = relay::raw_round_trips(args.round_trips)?;
     round_trips_us.sort_by(f64::total_cmp);
     let rt_p50 = percentile(&round_trips_us, 0.5);
     let rt_p99 = percentile(&round_trips_us, 0.99);
@@ -136,9 +189,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     );
     let _ = writeln!(
         report,
-        "  per-tick cost / raw round trip: {:.2} (the rest is the node work: {:.1} us in-process)",
-        per_tick_us / rt_p50,
-        in_process_per_tick_us
+        "  multi-process tick / (in-process tick + raw round trip): {:.2}",
+        per_tick_us / (in_process_per_tick_us + rt_p50)
     );
     let _ = writeln!(
         report,
@@ -191,6 +243,41 @@ fn multi_process_medians(
     Ok(times.map(|mut t| median(&mut t)))
 }
 
+/// Runs a second of the seed mission on 1 thread and on 2 (`runs` missions each, seeds
+/// 0, 1, ...), as a sweep does: (runs/s on 1 thread, runs/s on 2).
+fn sweep_scaling(scenario: &Scenario, runs: usize) -> anyhow::Result<(f64, f64)> {
+    let with_seed = |seed: usize| Scenario {
+        seed: seed as u64,
+        ..scenario.clone()
+    };
+    let started = Instant::now();
+    for seed in 0..runs {
+        run_in_process(&with_seed(seed))?;
+    }
+    let one = runs as f64 / started.elapsed().as_secs_f64();
+    let started = Instant::now();
+    std::thread::scope(|scope| -> anyhow::Result<()> {
+        let halves: Vec<_> = (0..2)
+            .map(|half| {
+                let with_seed = &with_seed;
+                scope.spawn(move || -> anyhow::Result<()> {
+                    for seed in (half..runs).step_by(2) {
+                        run_in_process(&with_seed(seed))?;
+                    }
+                    Ok(())
+                })
+            })
+            .collect();
+        for half in halves {
+            half.join()
+                .map_err(|_| anyhow::anyhow!("a bench thread panicked"))??;
+        }
+        Ok(())
+    })?;
+    let two = runs as f64 / started.elapsed().as_secs_f64();
+    Ok((one, two))
+}
+
 fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     percentile(values, 0.5)
@@ -207,99 +294,4 @@ fn tempfile_dir(what: &str) -> anyhow::Result<std::path::PathBuf> {
     let dir = std::env::temp_dir().join(format!("bikeloop-bench-{}-{what}", std::process::id()));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     Ok(dir)
-}
-
-/// Round trips sim -> relay 1 -> relay 2 -> sim, in microseconds.
-fn raw_round_trips(n: usize) -> anyhow::Result<Vec<f64>> {
-    let run_id = new_run_id();
-    bus::remove_run_resources(&run_id)?;
-    let result = (|| -> anyhow::Result<Vec<f64>> {
-        let bus = Bus::open(&run_id, "bench")?;
-        let mut odometry_out = bus.publisher::<bus::Odometry>(Topic::Odometry)?;
-        let mut command_in = bus.subscriber::<bus::Command>(Topic::Command)?;
-        let exe = std::env::current_exe()?;
-        let mut relays = crate::launch::supervisor::Supervisor::default();
-        for hop in ["estimator", "controller"] {
-            let mut command = Command::new(&exe);
-            command
-                .args(["bench-relay", "--run-id", &run_id, "--hop", hop, "--count"])
-                .arg(n.to_string());
-            command.stdin(Stdio::null()).stdout(Stdio::null());
-            relays.spawn(hop, command)?;
-        }
-        if !command_in.wait_for_publisher(Duration::from_secs(10))?
-            || !odometry_out.wait_for_subscribers(1, Duration::from_secs(10))?
-        {
-            bail!("the bench relays did not start");
-        }
-        // Let the relays attach before the first message (the ready handshake, simplified).
-        std::thread::sleep(Duration::from_millis(200));
-        let mut trips = Vec::with_capacity(n);
-        for tick in 0..n as u64 {
-            let mut message = bus::Odometry::zeroed();
-            message.stamp = bus::Stamp::new(tick, tick as f64 * 0.02);
-            let started = Instant::now();
-            odometry_out.send(message)?;
-            loop {
-                match command_in.recv_timeout(Duration::from_secs(5))? {
-                    Some(command) if command.stamp.tick == tick => break,
-                    Some(_) => {}
-                    None => bail!("round trip {tick} timed out"),
-                }
-            }
-            trips.push(started.elapsed().as_secs_f64() * 1e6);
-        }
-        relays.stop_all(Duration::from_secs(2));
-        Ok(trips)
-    })();
-    let _ = bus::remove_run_resources(&run_id);
-    result
-}
-
-/// `bikeloop bench-relay`: forwards Odometry -> PoseEstimate (hop `estimator`) or
-/// PoseEstimate -> Command (hop `controller`), `count` times, keeping the tick.
-pub fn relay(args: &BenchRelayArgs) -> anyhow::Result<ExitCode> {
-    let bus = Bus::open(&args.run_id, &format!("bench-{}", args.hop))?;
-    match args.hop.as_str() {
-        "estimator" => {
-            let mut input = bus.subscriber::<bus::Odometry>(Topic::Odometry)?;
-            let mut output = bus.publisher::<bus::PoseEstimate>(Topic::PoseEstimate)?;
-            forward(&mut input, args.count, |m| {
-                let mut out = bus::PoseEstimate::zeroed();
-                out.stamp = bus::Stamp::new(m.stamp.tick, m.stamp.sim_time_s);
-                output.send(out)
-            })
-        }
-        "controller" => {
-            let mut input = bus.subscriber::<bus::PoseEstimate>(Topic::PoseEstimate)?;
-            let mut output = bus.publisher::<bus::Command>(Topic::Command)?;
-            forward(&mut input, args.count, |m| {
-                let mut out = bus::Command::zeroed();
-                out.stamp = bus::Stamp::new(m.stamp.tick, m.stamp.sim_time_s);
-                output.send(out)
-            })
-        }
-        other => bail!("unknown hop {other:?}"),
-    }
-}
-
-fn forward<T: bus::Message>(
-    input: &mut bus::Subscriber<T>,
-    count: usize,
-    mut send: impl FnMut(&T) -> Result<(), bus::BusError>,
-) -> anyhow::Result<ExitCode> {
-    if !input.wait_for_publisher(Duration::from_secs(10))? {
-        bail!("no publisher");
-    }
-    let mut done = 0;
-    while done < count {
-        match input.recv_timeout(Duration::from_secs(10))? {
-            Some(message) => {
-                send(&message)?;
-                done += 1;
-            }
-            None => bail!("relay timed out after {done} messages"),
-        }
-    }
-    Ok(ExitCode::SUCCESS)
 }
