@@ -8,9 +8,9 @@
 
 use serde::Serialize;
 
-use super::consistency::{NeesTest, NisTest, nees_test, nis_test};
+use super::consistency::{NeesSums, NeesTest, NisTest, nis_test};
 use super::plan::SweepPlan;
-use super::record::{RunMetrics, RunRecord};
+use super::record::RunRecord;
 
 /// Mean, standard deviation and 95th percentile of one figure over a setting's runs.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -81,45 +81,118 @@ pub struct SettingAggregate {
 
 /// One aggregate per setting of `plan` that has at least one record, in setting order.
 pub fn aggregate(plan: &SweepPlan, records: &[RunRecord]) -> Vec<SettingAggregate> {
-    (0..plan.settings.len())
-        .filter_map(|setting| {
-            let rows: Vec<&RunRecord> = records.iter().filter(|r| r.setting == setting).collect();
-            (!rows.is_empty()).then(|| aggregate_setting(plan, setting, &rows))
-        })
-        .collect()
+    let mut ordered: Vec<&RunRecord> = records.iter().collect();
+    ordered.sort_by_key(|r| r.run);
+    let mut aggregator = Aggregator::new(plan);
+    for record in ordered {
+        aggregator.push(record);
+    }
+    aggregator.finish()
 }
 
-fn aggregate_setting(plan: &SweepPlan, setting: usize, rows: &[&RunRecord]) -> SettingAggregate {
-    let metrics: Vec<&RunMetrics> = rows.iter().filter_map(|r| r.metrics.as_ref()).collect();
-    let stats = |figure: fn(&RunMetrics) -> f64| {
-        let values: Vec<f64> = metrics
-            .iter()
-            .map(|m| figure(m))
-            .filter(|v| v.is_finite())
-            .collect();
-        Stats::of(&values)
-    };
-    let series: Vec<&[f64]> = rows
-        .iter()
-        .filter(|r| r.metrics.is_some())
-        .map(|r| r.nees_series.as_slice())
-        .collect();
-    let nis_runs: Vec<(f64, u64)> = metrics.iter().map(|m| (m.nis_mean, m.updates)).collect();
-    SettingAggregate {
-        setting,
-        label: plan.label(setting),
-        runs: rows.len(),
-        errors: rows.iter().filter(|r| r.error.is_some()).count(),
-        completion_rate: rows.iter().filter(|r| r.completed).count() as f64 / rows.len() as f64,
-        cte_rms_m: stats(|m| m.cte_rms_m),
-        cte_max_m: stats(|m| m.cte_max_m),
-        control_effort: stats(|m| m.control_effort),
-        rmse_x_m: stats(|m| m.rmse_x_m),
-        rmse_y_m: stats(|m| m.rmse_y_m),
-        rmse_heading_rad: stats(|m| m.rmse_heading_rad),
-        nees_mean: stats(|m| m.nees_mean),
-        nees_test: nees_test(&series, 3),
-        nis_test: nis_test(&nis_runs, 2),
+/// Sums the rows up one at a time, as [`aggregate`] does over all of them. It keeps the
+/// figures of the one setting being fed (a few numbers per run and the per-tick NEES sums),
+/// never the rows, so a sweep of 10,000 runs sums up in the memory of one setting.
+///
+/// Feed the rows in run order (setting-major, as `sweep.csv`): a setting is summed up
+/// when the first row of a later setting arrives.
+pub struct Aggregator<'a> {
+    plan: &'a SweepPlan,
+    open: Option<SettingRows>,
+    done: Vec<SettingAggregate>,
+}
+
+/// What the aggregate of one setting needs from its rows, in run order.
+#[derive(Default)]
+struct SettingRows {
+    setting: usize,
+    runs: usize,
+    errors: usize,
+    completed: usize,
+    cte_rms_m: Vec<f64>,
+    cte_max_m: Vec<f64>,
+    control_effort: Vec<f64>,
+    rmse_x_m: Vec<f64>,
+    rmse_y_m: Vec<f64>,
+    rmse_heading_rad: Vec<f64>,
+    nees_mean: Vec<f64>,
+    nees: NeesSums,
+    nis_runs: Vec<(f64, u64)>,
+}
+
+impl<'a> Aggregator<'a> {
+    /// An aggregator over the settings of `plan`.
+    pub fn new(plan: &'a SweepPlan) -> Aggregator<'a> {
+        Aggregator {
+            plan,
+            open: None,
+            done: Vec::new(),
+        }
+    }
+
+    /// Adds one row (rows in run order).
+    pub fn push(&mut self, record: &RunRecord) {
+        if self
+            .open
+            .as_ref()
+            .is_some_and(|o| o.setting != record.setting)
+        {
+            self.close();
+        }
+        let rows = self.open.get_or_insert_with(|| SettingRows {
+            setting: record.setting,
+            ..SettingRows::default()
+        });
+        rows.runs += 1;
+        rows.errors += usize::from(record.error.is_some());
+        rows.completed += usize::from(record.completed);
+        if let Some(m) = &record.metrics {
+            let figures = [
+                (&mut rows.cte_rms_m, m.cte_rms_m),
+                (&mut rows.cte_max_m, m.cte_max_m),
+                (&mut rows.control_effort, m.control_effort),
+                (&mut rows.rmse_x_m, m.rmse_x_m),
+                (&mut rows.rmse_y_m, m.rmse_y_m),
+                (&mut rows.rmse_heading_rad, m.rmse_heading_rad),
+                (&mut rows.nees_mean, m.nees_mean),
+            ];
+            for (values, value) in figures {
+                if value.is_finite() {
+                    values.push(value);
+                }
+            }
+            rows.nees.add_run(&record.nees_series);
+            rows.nis_runs.push((m.nis_mean, m.updates));
+        }
+    }
+
+    /// The aggregates of every setting fed, in setting order.
+    pub fn finish(mut self) -> Vec<SettingAggregate> {
+        self.close();
+        self.done.sort_by_key(|a| a.setting);
+        self.done
+    }
+
+    fn close(&mut self) {
+        let Some(rows) = self.open.take() else {
+            return;
+        };
+        self.done.push(SettingAggregate {
+            setting: rows.setting,
+            label: self.plan.label(rows.setting),
+            runs: rows.runs,
+            errors: rows.errors,
+            completion_rate: rows.completed as f64 / rows.runs as f64,
+            cte_rms_m: Stats::of(&rows.cte_rms_m),
+            cte_max_m: Stats::of(&rows.cte_max_m),
+            control_effort: Stats::of(&rows.control_effort),
+            rmse_x_m: Stats::of(&rows.rmse_x_m),
+            rmse_y_m: Stats::of(&rows.rmse_y_m),
+            rmse_heading_rad: Stats::of(&rows.rmse_heading_rad),
+            nees_mean: Stats::of(&rows.nees_mean),
+            nees_test: rows.nees.test(3),
+            nis_test: nis_test(&rows.nis_runs, 2),
+        });
     }
 }
 

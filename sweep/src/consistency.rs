@@ -82,53 +82,85 @@ pub struct NisTest {
 /// The NEES test over `series` (one NEES per control tick per run, NaN where undefined)
 /// with `state_dim` states. `None` when no tick has a defined NEES.
 pub fn nees_test(series: &[&[f64]], state_dim: usize) -> Option<NeesTest> {
-    let longest = series.iter().map(|s| s.len()).max()?;
-    let mut bands: std::collections::BTreeMap<usize, (f64, f64)> = Default::default();
-    let (mut ticks, mut inside, mut above, mut below) = (0usize, 0usize, 0usize, 0usize);
-    let mut sum_of_means = 0.0;
-    for k in 0..longest {
-        let (sum, m_k) = series
-            .iter()
-            .filter_map(|s| s.get(k).copied())
-            .filter(|nees| nees.is_finite())
-            .fold((0.0, 0usize), |(sum, n), nees| (sum + nees, n + 1));
-        if m_k == 0 {
-            continue;
+    let mut sums = NeesSums::default();
+    for run in series {
+        sums.add_run(run);
+    }
+    sums.test(state_dim)
+}
+
+/// The per-tick sums Σ_i ε_k^i and counts M_k of the NEES test, fed one run at a time, so
+/// that a setting's runs need not all be in memory (a run's series is one number per control
+/// tick). Fed in run order it adds the same numbers in the same order as [`nees_test`] over
+/// all the series at once: the same bits.
+#[derive(Debug, Clone, Default)]
+pub struct NeesSums {
+    sums: Vec<f64>,
+    counts: Vec<usize>,
+    runs: usize,
+}
+
+impl NeesSums {
+    /// Adds one run's NEES series (NaN where undefined).
+    pub fn add_run(&mut self, series: &[f64]) {
+        self.runs += 1;
+        if series.len() > self.sums.len() {
+            self.sums.resize(series.len(), 0.0);
+            self.counts.resize(series.len(), 0);
         }
-        let band = match bands.get(&m_k) {
-            Some(band) => *band,
-            None => {
-                let band = chi2_band((state_dim * m_k) as f64)?;
-                bands.insert(m_k, band);
-                band
+        for (k, nees) in series.iter().enumerate() {
+            if nees.is_finite() {
+                self.sums[k] += nees;
+                self.counts[k] += 1;
             }
-        };
-        ticks += 1;
-        sum_of_means += sum / m_k as f64;
-        if sum < band.0 {
-            below += 1;
-        } else if sum > band.1 {
-            above += 1;
-        } else {
-            inside += 1;
         }
     }
-    if ticks == 0 {
-        return None;
+
+    /// The test over the runs added, with `state_dim` states. `None` when no tick has a
+    /// defined NEES.
+    pub fn test(&self, state_dim: usize) -> Option<NeesTest> {
+        let mut bands: std::collections::BTreeMap<usize, (f64, f64)> = Default::default();
+        let (mut ticks, mut inside, mut above, mut below) = (0usize, 0usize, 0usize, 0usize);
+        let mut sum_of_means = 0.0;
+        for (&sum, &m_k) in self.sums.iter().zip(&self.counts) {
+            if m_k == 0 {
+                continue;
+            }
+            let band = match bands.get(&m_k) {
+                Some(band) => *band,
+                None => {
+                    let band = chi2_band((state_dim * m_k) as f64)?;
+                    bands.insert(m_k, band);
+                    band
+                }
+            };
+            ticks += 1;
+            sum_of_means += sum / m_k as f64;
+            if sum < band.0 {
+                below += 1;
+            } else if sum > band.1 {
+                above += 1;
+            } else {
+                inside += 1;
+            }
+        }
+        if ticks == 0 {
+            return None;
+        }
+        let fraction = |n: usize| n as f64 / ticks as f64;
+        let runs = self.runs;
+        let full = chi2_band((state_dim * runs) as f64)?;
+        Some(NeesTest {
+            runs,
+            ticks,
+            fraction_inside: fraction(inside),
+            fraction_above: fraction(above),
+            fraction_below: fraction(below),
+            mean_nees: sum_of_means / ticks as f64,
+            band_full: (full.0 / runs as f64, full.1 / runs as f64),
+            verdict: nees_verdict(fraction(inside), above, below),
+        })
     }
-    let fraction = |n: usize| n as f64 / ticks as f64;
-    let runs = series.len();
-    let full = chi2_band((state_dim * runs) as f64)?;
-    Some(NeesTest {
-        runs,
-        ticks,
-        fraction_inside: fraction(inside),
-        fraction_above: fraction(above),
-        fraction_below: fraction(below),
-        mean_nees: sum_of_means / ticks as f64,
-        band_full: (full.0 / runs as f64, full.1 / runs as f64),
-        verdict: nees_verdict(fraction(inside), above, below),
-    })
 }
 
 /// The NIS test over runs given as (mean NIS, accepted updates), with `measurement_dim`

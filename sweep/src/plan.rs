@@ -127,17 +127,24 @@ impl SweepPlan {
 
     /// Every run, setting-major, seed-minor.
     pub fn runs(&self) -> Vec<RunSpec> {
-        let mut runs = Vec::with_capacity(self.settings.len() * self.seeds.len());
-        for setting in 0..self.settings.len() {
-            for &seed in &self.seeds {
-                runs.push(RunSpec {
-                    index: runs.len(),
-                    setting,
-                    seed,
-                });
-            }
-        }
-        runs
+        (0..self.run_count())
+            .filter_map(|index| self.run(index))
+            .collect()
+    }
+
+    /// How many runs the plan has: settings times seeds.
+    pub fn run_count(&self) -> usize {
+        self.settings.len() * self.seeds.len()
+    }
+
+    /// Run `index` of the plan (setting-major, seed-minor); `None` past the end.
+    pub fn run(&self, index: usize) -> Option<RunSpec> {
+        let setting = index.checked_div(self.seeds.len())?;
+        (setting < self.settings.len()).then(|| RunSpec {
+            index,
+            setting,
+            seed: self.seeds[index % self.seeds.len()],
+        })
     }
 
     /// The scenario of one run: its setting's, with the run's seed.

@@ -4,6 +4,10 @@
 //! summary metrics ([`RunMetrics`], from `MissionOutcome`), its wall time, and the error
 //! when the run could not finish (an error or a panic inside it): a failed run is a row,
 //! never a crashed sweep. It does not measure time; the shell passes the wall time in.
+//!
+//! `sweep.csv` holds what the run computed and nothing about how long it took: the same
+//! grid gives the same bytes whatever the machine, the `--jobs`, the shard split or the
+//! order in which runs finished. The wall time is in `sweep.json` and in the rows file.
 
 use serde::Serialize;
 
@@ -70,6 +74,68 @@ pub struct RunRecord {
     pub nees_series: Vec<f64>,
 }
 
+/// One figure of [`RunMetrics`]: a count or a real number.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MetricValue {
+    /// A count (waypoints, updates, re-plans).
+    Count(u64),
+    /// A real number (may be NaN or infinite).
+    Real(f64),
+}
+
+impl RunMetrics {
+    /// The figures in [`METRIC_COLUMNS`] order.
+    pub fn values(&self) -> [MetricValue; 14] {
+        use MetricValue::{Count, Real};
+        [
+            Count(self.waypoints_reached as u64),
+            Real(self.sim_time_s),
+            Real(self.cte_rms_m),
+            Real(self.cte_max_m),
+            Real(self.control_effort),
+            Real(self.rmse_x_m),
+            Real(self.rmse_y_m),
+            Real(self.rmse_heading_rad),
+            Real(self.max_position_error_m),
+            Real(self.nees_mean),
+            Real(self.nis_mean),
+            Count(self.updates),
+            Count(self.gated),
+            Count(self.replans),
+        ]
+    }
+
+    /// The inverse of [`RunMetrics::values`]; `None` when there are not 14 values or one
+    /// has the wrong kind.
+    pub fn from_values(values: &[MetricValue]) -> Option<RunMetrics> {
+        let count = |i: usize| match values.get(i) {
+            Some(MetricValue::Count(n)) => Some(*n),
+            _ => None,
+        };
+        let real = |i: usize| match values.get(i) {
+            Some(MetricValue::Real(x)) => Some(*x),
+            _ => None,
+        };
+        (values.len() == METRIC_COLUMNS.len()).then_some(())?;
+        Some(RunMetrics {
+            waypoints_reached: usize::try_from(count(0)?).ok()?,
+            sim_time_s: real(1)?,
+            cte_rms_m: real(2)?,
+            cte_max_m: real(3)?,
+            control_effort: real(4)?,
+            rmse_x_m: real(5)?,
+            rmse_y_m: real(6)?,
+            rmse_heading_rad: real(7)?,
+            max_position_error_m: real(8)?,
+            nees_mean: real(9)?,
+            nis_mean: real(10)?,
+            updates: count(11)?,
+            gated: count(12)?,
+            replans: count(13)?,
+        })
+    }
+}
+
 impl RunRecord {
     /// The row of `run`, from its result.
     pub fn new(
@@ -78,18 +144,10 @@ impl RunRecord {
         result: Result<MissionOutcome, String>,
         wall_time_s: f64,
     ) -> RunRecord {
-        let mut settings = serde_json::Map::new();
-        if let Some(setting) = plan.settings.get(run.setting) {
-            for (key, value) in plan.keys.iter().zip(&setting.values) {
-                let json = serde_json::to_value(&value.value)
-                    .unwrap_or_else(|_| serde_json::Value::String(value.text.clone()));
-                settings.insert(key.clone(), json);
-            }
-        }
         let mut record = RunRecord {
             run: run.index,
             setting: run.setting,
-            settings,
+            settings: settings_of(plan, run.setting),
             seed: run.seed,
             completed: false,
             end_reason: None,
@@ -145,57 +203,68 @@ pub const METRIC_COLUMNS: [&str; 14] = [
     "replans",
 ];
 
-/// `sweep.csv`: a header, then one line per record: the `--set` keys, `seed`, `completed`,
-/// `end_reason`, [`METRIC_COLUMNS`], `wall_time_s`, `error` (empty cells where a failed run
-/// has no value). Cells with a comma, quote or newline are quoted.
+/// The `--set` values of setting `setting`, key -> value (numbers stay numbers).
+pub fn settings_of(plan: &SweepPlan, setting: usize) -> serde_json::Map<String, serde_json::Value> {
+    let mut settings = serde_json::Map::new();
+    if let Some(setting) = plan.settings.get(setting) {
+        for (key, value) in plan.keys.iter().zip(&setting.values) {
+            let json = serde_json::to_value(&value.value)
+                .unwrap_or_else(|_| serde_json::Value::String(value.text.clone()));
+            settings.insert(key.clone(), json);
+        }
+    }
+    settings
+}
+
+/// `sweep.csv`: [`csv_header`], then [`csv_line`] per record, in the order given (the shell
+/// gives them in run order).
 pub fn csv(plan: &SweepPlan, records: &[RunRecord]) -> String {
+    let mut out = csv_header(plan);
+    for record in records {
+        out.push_str(&csv_line(plan, record));
+    }
+    out
+}
+
+/// The header of `sweep.csv`: the `--set` keys, `seed`, `completed`, `end_reason`,
+/// [`METRIC_COLUMNS`], `error`.
+pub fn csv_header(plan: &SweepPlan) -> String {
     let mut header: Vec<String> = plan.keys.clone();
     header.extend(
         ["seed", "completed", "end_reason"]
             .iter()
             .chain(METRIC_COLUMNS.iter())
-            .chain(["wall_time_s", "error"].iter())
+            .chain(["error"].iter())
             .map(|s| (*s).to_owned()),
     );
-    let mut out = line(&header);
-    for record in records {
-        let mut cells: Vec<String> = match plan.settings.get(record.setting) {
-            Some(setting) => setting.values.iter().map(|v| v.text.clone()).collect(),
-            None => vec![String::new(); plan.keys.len()],
-        };
-        cells.push(record.seed.to_string());
-        cells.push(record.completed.to_string());
-        cells.push(
-            record
-                .end_reason
-                .and_then(|r| serde_json::to_value(r).ok())
-                .and_then(|v| v.as_str().map(str::to_owned))
-                .unwrap_or_default(),
-        );
-        match &record.metrics {
-            Some(m) => cells.extend([
-                m.waypoints_reached.to_string(),
-                m.sim_time_s.to_string(),
-                m.cte_rms_m.to_string(),
-                m.cte_max_m.to_string(),
-                m.control_effort.to_string(),
-                m.rmse_x_m.to_string(),
-                m.rmse_y_m.to_string(),
-                m.rmse_heading_rad.to_string(),
-                m.max_position_error_m.to_string(),
-                m.nees_mean.to_string(),
-                m.nis_mean.to_string(),
-                m.updates.to_string(),
-                m.gated.to_string(),
-                m.replans.to_string(),
-            ]),
-            None => cells.extend(METRIC_COLUMNS.iter().map(|_| String::new())),
-        }
-        cells.push(record.wall_time_s.to_string());
-        cells.push(record.error.clone().unwrap_or_default());
-        out.push_str(&line(&cells));
+    line(&header)
+}
+
+/// One line of `sweep.csv` (empty cells where a failed run has no value; cells with a
+/// comma, quote or newline quoted).
+pub fn csv_line(plan: &SweepPlan, record: &RunRecord) -> String {
+    let mut cells: Vec<String> = match plan.settings.get(record.setting) {
+        Some(setting) => setting.values.iter().map(|v| v.text.clone()).collect(),
+        None => vec![String::new(); plan.keys.len()],
+    };
+    cells.push(record.seed.to_string());
+    cells.push(record.completed.to_string());
+    cells.push(
+        record
+            .end_reason
+            .and_then(|r| serde_json::to_value(r).ok())
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default(),
+    );
+    match &record.metrics {
+        Some(m) => cells.extend(m.values().iter().map(|value| match value {
+            MetricValue::Count(n) => n.to_string(),
+            MetricValue::Real(x) => x.to_string(),
+        })),
+        None => cells.extend(METRIC_COLUMNS.iter().map(|_| String::new())),
     }
-    out
+    cells.push(record.error.clone().unwrap_or_default());
+    line(&cells)
 }
 
 fn line(cells: &[String]) -> String {
@@ -245,11 +314,11 @@ mod tests {
             lines[0],
             "controller.gain,seed,completed,end_reason,waypoints_reached,sim_time_s,cte_rms_m,\
              cte_max_m,control_effort,rmse_x_m,rmse_y_m,rmse_heading_rad,max_position_error_m,\
-             nees_mean,nis_mean,updates,gated,replans,wall_time_s,error"
+             nees_mean,nis_mean,updates,gated,replans,error"
         );
         assert_eq!(
             lines[1],
-            "4,1,false,,,,,,,,,,,,,,,,0.5,\"panicked: boom, \"\"quoted\"\"\""
+            "4,1,false,,,,,,,,,,,,,,,,\"panicked: boom, \"\"quoted\"\"\""
         );
         let json = serde_json::to_value(&record).expect("json");
         assert_eq!(json["error"], "panicked: boom, \"quoted\"");

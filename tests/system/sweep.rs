@@ -38,7 +38,7 @@ fn two_by_two_grid_times_three_seeds_writes_csv_json_and_svg() {
     let rows = csv_rows(&out.join("sweep.csv"));
     assert_eq!(rows.len(), 1 + 12, "header + 2 x 2 settings x 3 seeds");
     let header = &rows[0];
-    assert_eq!(header.len(), 2 + 3 + 14 + 2, "{header:?}");
+    assert_eq!(header.len(), 2 + 3 + 14 + 1, "{header:?}");
     assert_eq!(header[0], "controller.carrot_distance");
     assert_eq!(header[1], "controller.gain");
     assert_eq!(header[2], "seed");
