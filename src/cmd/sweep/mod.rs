@@ -4,10 +4,23 @@
 //! (in-process, or each through the multi-process launcher), shows a progress bar with an
 //! ETA on stderr, and writes `sweep.csv`, `sweep.json` and `sweep.svg`.
 //!
+//! Each finished run's row is appended to the folder's `rows.jsonl` and flushed at once
+//! (`folder.rs`), and the results are written from that file at the end (`finalise.rs`), so
+//! rows stream to disk and a killed sweep keeps what it finished: run again, it does only
+//! the runs not done. `--shard K/N|auto` runs one slice of the grid into
+//! `<out>/shard-K-of-N/`; `bikeloop sweep merge` (`merge.rs`) joins the slices; `--emit`
+//! (`emit.rs`) prints the job files for Slurm or Kubernetes. This file reads the
+//! scheduler's variables; the slicing, the fingerprints and the checks are the library's.
+//!
 //! A run that returns an error or panics (caught with `catch_unwind`) becomes a row with its
 //! error. SIGINT/SIGTERM stop dispatching new runs; the running ones finish, what is done is
 //! written with `interrupted: true`, and the exit code is 130. The statistics, the rows and
 //! the plot are the library's; nothing here computes a figure.
+
+mod emit;
+mod finalise;
+mod folder;
+mod merge;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
@@ -19,15 +32,20 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use runtime::mission::run_in_process;
 use runtime::scenario::{SEED_SCENARIO_TOML, Source};
-use serde::Serialize;
+use sweep::row_file::remaining;
 use sweep::{
-    RunRecord, RunSpec, SeedRange, SetArg, SettingAggregate, SweepPlan, aggregate, csv, plot_key,
-    plot_svg, table,
+    RunRecord, RunSpec, SeedRange, Shard, ShardMeta, SweepInputs, SweepPlan, SweepSummary,
+    plot_key, table,
 };
 
-use crate::cli::{Format, SweepArgs};
-use crate::exit::{self, Internal};
+use crate::cli::{Format, SweepAction, SweepArgs};
+use crate::exit;
 use crate::output::print_stdout;
+use finalise::{Results, RowsSource, write_results};
+use folder::SweepFolder;
+
+/// The version every shard's fingerprint includes.
+const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// Set by SIGINT/SIGTERM: stop dispatching new runs.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -49,43 +67,34 @@ fn interrupted() -> bool {
     INTERRUPTED.load(Ordering::SeqCst)
 }
 
-/// Runs `bikeloop sweep`.
+/// Runs `bikeloop sweep` (or `bikeloop sweep merge`).
 pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
-    let (text, source) = match &args.scenario {
-        Some(path) => (
-            std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read scenario {}", path.display()))?,
-            Source::File(path.clone()),
-        ),
-        None => (SEED_SCENARIO_TOML.to_owned(), Source::BuiltIn),
-    };
-    let sets = args
-        .set
-        .iter()
-        .map(|arg| SetArg::parse(arg))
-        .collect::<Result<Vec<_>, _>>()?;
-    let seeds = SeedRange::parse(&args.seeds)?;
-    let plan = SweepPlan::new(&text, &source, &sets, &seeds)?;
+    if let Some(SweepAction::Merge(merge_args)) = &args.action {
+        return merge::run(merge_args);
+    }
+    let inputs = read_inputs(args)?;
+    let plan = inputs.plan()?;
     let plot_index = plot_key(&plan, args.plot_x.as_deref())?;
     let jobs = match args.jobs {
         Some(0) => anyhow::bail!("--jobs must be >= 1 (got 0)"),
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
     };
-    let name = plan
-        .settings
-        .first()
-        .map_or_else(|| "scenario".to_owned(), |s| s.scenario.name.clone());
-    let out_dir = args
+    let name = scenario_name(&plan);
+    let sweep_dir = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("sweep-{name}")));
-    std::fs::create_dir_all(&out_dir).map_err(|err| {
-        Internal(format!(
-            "cannot create the output folder {}: {err}",
-            out_dir.display()
-        ))
-    })?;
+    if let Some(scheduler) = args.emit {
+        return emit::run(args, scheduler, &inputs, &plan, &sweep_dir);
+    }
+    let shard = shard_of(args)?;
+    let folder_dir = match args.shard {
+        Some(_) => sweep_dir.join(shard.folder_name()),
+        None => sweep_dir,
+    };
+    let meta = ShardMeta::new(&inputs, &plan, shard, VERSION);
+    let mut folder = SweepFolder::open(&folder_dir, &meta, &plan)?;
     if let Some(setting) = plan.settings.first() {
         for warning in setting.scenario.warnings() {
             eprintln!("warning: {warning}");
@@ -93,12 +102,22 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     }
 
     install_interrupt_handler();
-    let runs = plan.runs();
+    let shard_runs = shard.runs(&plan);
+    let to_do = remaining(&shard_runs, &folder.index);
+    let resumed = shard_runs.len() - to_do.len();
+    if resumed > 0 {
+        eprintln!(
+            "resuming {}: {resumed} of its {} runs are done, {} to go",
+            folder_dir.display(),
+            shard_runs.len(),
+            to_do.len()
+        );
+    }
     let progress = if args.format == Format::Json {
         ProgressBar::hidden()
     } else {
         // indicatif hides the bar itself when stderr is not a terminal.
-        ProgressBar::new(runs.len() as u64)
+        ProgressBar::new(shard_runs.len() as u64)
     };
     progress.set_style(
         ProgressStyle::with_template(
@@ -106,140 +125,218 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
+    progress.set_position(resumed as u64);
+    progress.reset_eta();
     let started = Instant::now();
-    let records = if args.multi_process {
-        let runs_dir = out_dir.join("runs");
-        execute(&runs, jobs, &progress, |spec| {
-            run_multi_process(&plan, spec, &runs_dir)
-        })
+    let executed = if args.multi_process {
+        let runs_dir = folder_dir.join("runs");
+        execute(
+            &to_do,
+            jobs,
+            &progress,
+            |spec| run_multi_process(&plan, spec, &runs_dir),
+            |record| folder.append(&record),
+        )
     } else {
-        execute(&runs, jobs, &progress, |spec| {
-            Some(run_one_in_process(&plan, spec))
-        })
+        execute(
+            &to_do,
+            jobs,
+            &progress,
+            |spec| Some(run_one_in_process(&plan, spec)),
+            |record| folder.append(&record),
+        )
     };
     progress.finish_and_clear();
+    executed?;
     let wall_time_s = started.elapsed().as_secs_f64();
-    let was_interrupted = interrupted() || records.len() < runs.len();
+    let order: Vec<(usize, sweep::row_file::RowEntry)> = folder
+        .entries_in_run_order()
+        .into_iter()
+        .map(|e| (0, e))
+        .collect();
+    let runs_done = order.len();
+    let was_interrupted = interrupted() || runs_done < shard_runs.len();
 
-    let aggregates = aggregate(&plan, &records);
-    let csv_path = out_dir.join("sweep.csv");
-    write(&csv_path, &csv(&plan, &records))?;
-    let plot_path = match plot_index {
-        Some(index) if !aggregates.is_empty() => {
-            let title = format!(
-                "{name}: cross-track RMS vs {} ({} seeds)",
-                plan.keys[index],
-                plan.seeds.len()
-            );
-            match plot_svg(&plan, &aggregates, index, &title) {
-                Ok(svg) => {
-                    let path = out_dir.join("sweep.svg");
-                    write(&path, &svg)?;
-                    Some(path)
-                }
-                Err(err) => {
-                    eprintln!("warning: no plot: {err}");
-                    None
-                }
-            }
-        }
-        _ => None,
+    let mode = if args.multi_process {
+        "multi-process"
+    } else {
+        "in-process"
     };
-    let document = SweepDocument {
+    let source = inputs.source.to_string();
+    let summary = SweepSummary {
         scenario: &name,
-        source: source.to_string(),
-        mode: if args.multi_process {
-            "multi-process"
-        } else {
-            "in-process"
-        },
+        source: &source,
+        mode,
         keys: &plan.keys,
-        seeds: [seeds.0.start, seeds.0.end],
-        jobs,
-        runs_planned: runs.len(),
-        runs_done: records.len(),
-        runs_failed: records.iter().filter(|r| r.error.is_some()).count(),
+        seeds: meta.seeds,
+        jobs: Some(jobs),
+        shard: args.shard.as_ref().map(|_| shard),
+        shards_merged: None,
+        fingerprint: &meta.fingerprint,
+        runs_planned: shard_runs.len(),
+        runs_done,
+        runs_resumed: resumed,
+        runs_failed: 0,
         interrupted: was_interrupted,
         wall_time_s,
-        plot: plot_path.as_ref().map(|p| p.display().to_string()),
-        aggregates: &aggregates,
-        runs: &records,
+        run_time_s: 0.0,
+        plot: None,
+        aggregates: &[],
     };
-    let json = serde_json::to_string_pretty(&document)?;
-    let json_path = out_dir.join("sweep.json");
-    write(&json_path, &format!("{json}\n"))?;
+    let rows_file = folder.reader()?;
+    let sources = [RowsSource {
+        path: folder.rows_path(),
+        file: &rows_file,
+    }];
+    let results = write_results(&folder_dir, &plan, plot_index, &order, &sources, summary)?;
 
-    match args.format {
-        Format::Json => print_stdout(&format!("{json}\n"))?,
-        Format::Table => {
-            let mut text = format!(
-                "sweep `{name}` ({} mode): {} of {} runs in {:.1} s on {jobs} jobs{}\n",
-                document.mode,
-                records.len(),
-                runs.len(),
-                wall_time_s,
-                if was_interrupted {
-                    " - INTERRUPTED"
-                } else {
-                    ""
-                }
-            );
-            text.push_str(&table(&aggregates));
-            text.push_str(&format!("wrote {}", csv_path.display()));
-            text.push_str(&format!(", {}", json_path.display()));
-            if let Some(path) = &plot_path {
-                text.push_str(&format!(", {}", path.display()));
-            }
-            text.push('\n');
-            print_stdout(&text)?;
-        }
+    let mut title = format!(
+        "sweep `{name}` ({mode} mode): {runs_done} of {} runs",
+        shard_runs.len()
+    );
+    if args.shard.is_some() {
+        title.push_str(&format!(" of shard {shard}"));
     }
+    title.push_str(&format!(
+        " in {wall_time_s:.1} s on {jobs} jobs{}{}",
+        if resumed > 0 {
+            format!(" ({resumed} done before)")
+        } else {
+            String::new()
+        },
+        if was_interrupted {
+            " - INTERRUPTED"
+        } else {
+            ""
+        }
+    ));
+    report(args.format, &title, &results)?;
     if was_interrupted {
         eprintln!(
-            "interrupted: wrote the {} runs that were done",
-            records.len()
+            "interrupted: wrote the {runs_done} runs that were done; run the same command \
+             again to do the rest"
         );
         return Ok(ExitCode::from(exit::INTERRUPTED));
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// `sweep.json`.
-#[derive(Serialize)]
-struct SweepDocument<'a> {
-    scenario: &'a str,
-    source: String,
-    mode: &'static str,
-    keys: &'a [String],
-    /// `[A, B)`.
-    seeds: [u64; 2],
-    jobs: usize,
-    runs_planned: usize,
-    runs_done: usize,
-    runs_failed: usize,
-    interrupted: bool,
-    wall_time_s: f64,
-    plot: Option<String>,
-    aggregates: &'a [SettingAggregate],
-    runs: &'a [RunRecord],
+/// The scenario's text and source, the flags as given, the seeds.
+fn read_inputs(args: &SweepArgs) -> anyhow::Result<SweepInputs> {
+    let (scenario_toml, source) = match &args.scenario {
+        Some(path) => (
+            std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read scenario {}", path.display()))?,
+            Source::File(path.clone()),
+        ),
+        None => (SEED_SCENARIO_TOML.to_owned(), Source::BuiltIn),
+    };
+    let seeds = args
+        .seeds
+        .as_deref()
+        .context("--seeds A..B is required (seeds A to B-1)")?;
+    Ok(SweepInputs {
+        scenario_toml,
+        source,
+        sets: args.set.clone(),
+        seeds: SeedRange::parse(seeds)?,
+        plot_x: args.plot_x.clone(),
+    })
+}
+
+fn scenario_name(plan: &SweepPlan) -> String {
+    plan.settings
+        .first()
+        .map_or_else(|| "scenario".to_owned(), |s| s.scenario.name.clone())
+}
+
+/// The slice this invocation runs: `--shard K/N`, `--shard auto` (the scheduler's
+/// variables), or the whole grid.
+fn shard_of(args: &SweepArgs) -> anyhow::Result<Shard> {
+    match args.shard.as_deref() {
+        None => {
+            if let Some(n) = args.shards {
+                anyhow::bail!(
+                    "--shards {n} goes with --emit (the job files' shard count) or with \
+                     --shard auto (a Kubernetes Indexed Job's N); to run one slice give \
+                     --shard K/{n}"
+                );
+            }
+            Ok(Shard::WHOLE)
+        }
+        Some("auto") => Ok(Shard::from_env(
+            |name| std::env::var(name).ok(),
+            args.shards,
+        )?),
+        Some(text) => {
+            let shard = Shard::parse(text)?;
+            if let Some(n) = args.shards.filter(|&n| n != shard.count) {
+                anyhow::bail!("--shards {n} disagrees with --shard {text}: drop --shards");
+            }
+            Ok(shard)
+        }
+    }
+}
+
+/// Prints the table or the whole `sweep.json`.
+fn report(format: Format, title: &str, results: &Results) -> anyhow::Result<()> {
+    match format {
+        Format::Json => {
+            let json = std::fs::read_to_string(&results.json_path).map_err(|err| {
+                exit::Internal(format!(
+                    "cannot read back {}: {err}",
+                    results.json_path.display()
+                ))
+            })?;
+            print_stdout(&json)
+        }
+        Format::Table => {
+            let mut text = format!("{title}\n");
+            text.push_str(&table(&results.aggregates));
+            if results.runs_failed > 0 {
+                text.push_str(&format!(
+                    "{} runs failed with an error (their rows say why)\n",
+                    results.runs_failed
+                ));
+            }
+            text.push_str(&format!("wrote {}", results.csv_path.display()));
+            text.push_str(&format!(", {}", results.json_path.display()));
+            if let Some(path) = &results.plot_path {
+                text.push_str(&format!(", {}", path.display()));
+            }
+            text.push('\n');
+            print_stdout(&text)
+        }
+    }
 }
 
 /// Runs `run_one` over `runs` on `jobs` threads (an atomic index hands out the next run),
-/// until all are done or an interrupt stops dispatching. `None` from `run_one` is a run
-/// that was interrupted itself (not a row). The rows come back in plan order.
-fn execute<F>(runs: &[RunSpec], jobs: usize, progress: &ProgressBar, run_one: F) -> Vec<RunRecord>
+/// until all are done, an interrupt stops dispatching, or `sink` fails. Each row goes to
+/// `sink` (on this thread) as soon as its run ends: in completion order. `None` from
+/// `run_one` is a run that was interrupted itself (not a row). Returns the rows sunk, or
+/// the sink's first error once the running runs have ended.
+fn execute<F, S>(
+    runs: &[RunSpec],
+    jobs: usize,
+    progress: &ProgressBar,
+    run_one: F,
+    mut sink: S,
+) -> anyhow::Result<usize>
 where
     F: Fn(&RunSpec) -> Option<RunRecord> + Sync,
+    S: FnMut(RunRecord) -> anyhow::Result<()>,
 {
     let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
     let (sender, receiver) = std::sync::mpsc::channel::<Option<RunRecord>>();
-    let mut records = Vec::with_capacity(runs.len());
+    let mut sunk = 0usize;
+    let mut failure: Option<anyhow::Error> = None;
     std::thread::scope(|scope| {
         for _ in 0..jobs.clamp(1, runs.len().max(1)) {
             let sender = sender.clone();
-            let (next, run_one) = (&next, &run_one);
+            let (next, stop, run_one) = (&next, &stop, &run_one);
             scope.spawn(move || {
-                while !interrupted() {
+                while !interrupted() && !stop.load(Ordering::SeqCst) {
                     let Some(spec) = runs.get(next.fetch_add(1, Ordering::SeqCst)) else {
                         break;
                     };
@@ -254,11 +351,20 @@ where
         for record in receiver {
             progress.inc(1);
             if let Some(record) = record {
+                if failure.is_some() {
+                    continue;
+                }
                 if record.error.is_some() {
                     failed += 1;
                     progress.set_message(format!("({failed} failed)"));
                 }
-                records.push(record);
+                match sink(record) {
+                    Ok(()) => sunk += 1,
+                    Err(err) => {
+                        stop.store(true, Ordering::SeqCst);
+                        failure = Some(err);
+                    }
+                }
             }
             if interrupted() && !told {
                 told = true;
@@ -268,8 +374,10 @@ where
             }
         }
     });
-    records.sort_by_key(|r| r.run);
-    records
+    match failure {
+        Some(err) => Err(err),
+        None => Ok(sunk),
+    }
 }
 
 /// One run in this process; an error or a panic is the row's error.
@@ -344,14 +452,10 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
-fn write(path: &Path, text: &str) -> anyhow::Result<()> {
-    std::fs::write(path, text)
-        .map_err(|err| Internal(format!("cannot write {}: {err}", path.display())).into())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sweep::SetArg;
 
     fn plan() -> SweepPlan {
         let sets = [SetArg::parse("controller.gain=1,2").expect("flag")];
@@ -365,17 +469,29 @@ mod tests {
     }
 
     #[test]
-    fn errors_and_panics_become_rows_and_the_pool_keeps_order() {
+    fn errors_and_panics_become_rows_and_each_row_is_sunk_once() {
         let plan = plan();
         let runs = plan.runs();
-        let records = execute(&runs, 3, &ProgressBar::hidden(), |spec| {
-            Some(guarded(&plan, spec, |scenario| match spec.index {
-                1 => panic!("boom in run 1"),
-                4 => Err(format!("planner refused seed {}", scenario.seed)),
-                _ => Err("ok".to_owned()),
-            }))
-        });
-        assert_eq!(records.len(), 6);
+        let mut records = Vec::new();
+        let sunk = execute(
+            &runs,
+            3,
+            &ProgressBar::hidden(),
+            |spec| {
+                Some(guarded(&plan, spec, |scenario| match spec.index {
+                    1 => panic!("boom in run 1"),
+                    4 => Err(format!("planner refused seed {}", scenario.seed)),
+                    _ => Err("ok".to_owned()),
+                }))
+            },
+            |record| {
+                records.push(record);
+                Ok(())
+            },
+        )
+        .expect("execute");
+        assert_eq!(sunk, 6);
+        records.sort_by_key(|r| r.run);
         assert_eq!(
             records.iter().map(|r| r.run).collect::<Vec<_>>(),
             vec![0, 1, 2, 3, 4, 5]
@@ -384,5 +500,25 @@ mod tests {
         assert_eq!(records[4].error.as_deref(), Some("planner refused seed 1"));
         assert_eq!(records[4].setting, 1);
         assert!(records.iter().all(|r| !r.completed && r.metrics.is_none()));
+    }
+
+    #[test]
+    fn a_sink_that_fails_stops_the_sweep_with_its_error() {
+        let plan = plan();
+        let runs = plan.runs();
+        let result = execute(
+            &runs,
+            1,
+            &ProgressBar::hidden(),
+            |spec| Some(guarded(&plan, spec, |_| Err("ok".to_owned()))),
+            |record| {
+                if record.run == 2 {
+                    anyhow::bail!("disk full at run {}", record.run)
+                }
+                Ok(())
+            },
+        );
+        let message = format!("{:#}", result.expect_err("the sink failed"));
+        assert_eq!(message, "disk full at run 2");
     }
 }
