@@ -30,8 +30,8 @@ pub enum MergeError {
     NoFolders,
     /// Two folders are slices of different sweeps.
     #[error(
-        "{other} is not a slice of the same sweep as {first}: {mismatch} differ. Merge only \
-         the shards of one sweep (the same --set, --seeds, scenario and bikeloop)"
+        "{other} is not a slice of the same sweep as {first}: {mismatch}. Merge only the \
+         shards of one sweep (the same --set, --seeds, scenario and bikeloop)"
     )]
     DifferentSweeps {
         /// The first folder.

@@ -95,13 +95,14 @@ pub struct ShardMeta {
 /// The parts of two sweeps' fingerprints that differ.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Mismatch {
-    /// `the grid (--set, --seeds)`, `the scenario`, `the bikeloop version`, in that order.
+    /// `the grid differs (...)`, `the scenario differs (...)`, `the bikeloop version differs
+    /// (...)`, in that order, each with the two values.
     pub parts: Vec<String>,
 }
 
 impl std::fmt::Display for Mismatch {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.parts.join(", "))
+        f.write_str(&self.parts.join("; "))
     }
 }
 
@@ -156,26 +157,26 @@ impl ShardMeta {
         let mut parts = Vec::new();
         if self.grid_fingerprint != other.grid_fingerprint {
             parts.push(format!(
-                "the grid (--set, --seeds: {} vs {})",
+                "the grid differs ({} vs {})",
                 grid_text(self),
                 grid_text(other)
             ));
         }
         if self.scenario_fingerprint != other.scenario_fingerprint {
             parts.push(format!(
-                "the scenario ({} vs {}, fingerprints {} vs {})",
-                self.source, other.source, self.scenario_fingerprint, other.scenario_fingerprint
+                "the scenario differs ({}, fingerprint {} vs {}, fingerprint {})",
+                self.source, self.scenario_fingerprint, other.source, other.scenario_fingerprint
             ));
         }
         if self.bikeloop_version != other.bikeloop_version {
             parts.push(format!(
-                "the bikeloop version ({} vs {})",
+                "the bikeloop version differs ({} vs {})",
                 self.bikeloop_version, other.bikeloop_version
             ));
         }
         if parts.is_empty() && self.fingerprint != other.fingerprint {
             parts.push(format!(
-                "the fingerprint ({} vs {})",
+                "the fingerprint differs ({} vs {})",
                 self.fingerprint, other.fingerprint
             ));
         }

@@ -49,11 +49,19 @@ pub fn bikeloop_in(dir: &Path, args: &[&str]) -> Run {
 
 /// [`bikeloop_in`] with `RUST_LOG` set to `filter` (`None`: unset, the default warnings).
 pub fn bikeloop_logging(dir: &Path, args: &[&str], filter: Option<&str>) -> Run {
+    bikeloop_env(dir, args, &[("RUST_LOG", filter)])
+}
+
+/// [`bikeloop_in`] with environment variables set (`Some`) or removed (`None`).
+pub fn bikeloop_env(dir: &Path, args: &[&str], env: &[(&str, Option<&str>)]) -> Run {
     let mut command = Command::new(bikeloop_bin());
-    match filter {
-        Some(filter) => command.env("RUST_LOG", filter),
-        None => command.env_remove("RUST_LOG"),
-    };
+    command.env_remove("RUST_LOG");
+    for (name, value) in env {
+        match value {
+            Some(value) => command.env(name, value),
+            None => command.env_remove(name),
+        };
+    }
     let mut child = command
         .args(args)
         .current_dir(dir)

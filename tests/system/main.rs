@@ -15,3 +15,4 @@ mod recording;
 mod replay;
 mod run;
 mod sweep;
+mod sweep_shards;

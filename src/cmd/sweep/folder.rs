@@ -48,10 +48,10 @@ impl SweepFolder {
         if let Some(existing) = &existing {
             if let Err(mismatch) = existing.same_sweep(meta) {
                 anyhow::bail!(
-                    "{} holds the rows of another sweep ({mismatch} differ{}): give this \
-                     sweep another --out, or delete the folder to start over",
-                    dir.display(),
-                    if mismatch.parts.len() == 1 { "s" } else { "" }
+                    "{} holds the rows of another sweep: {mismatch} (the folder's first, then \
+                     this sweep's). Give this sweep another --out, or delete the folder to \
+                     start over",
+                    dir.display()
                 );
             }
             if existing.shard != meta.shard {
@@ -209,8 +209,8 @@ pub fn check_target(dir: &Path, meta: &ShardMeta) -> anyhow::Result<()> {
         Some(theirs) => {
             if let Err(mismatch) = theirs.same_sweep(meta) {
                 anyhow::bail!(
-                    "--out {} is the folder of another sweep ({mismatch} differ): merge \
-                     into another folder",
+                    "--out {} is the folder of another sweep: {mismatch} (the folder's first): \
+                     merge into another folder",
                     dir.display()
                 );
             }
