@@ -21,6 +21,21 @@ pub fn print_stdout(text: &str) -> anyhow::Result<()> {
     }
 }
 
+/// Copies the file at `path` to stdout, a buffer at a time (a large `sweep.json` need not
+/// fit in memory). A broken pipe is not an error; other failures are [`Internal`].
+pub fn copy_to_stdout(path: &std::path::Path) -> anyhow::Result<()> {
+    let mut file = std::fs::File::open(path)
+        .map_err(|err| Internal(format!("cannot read back {}: {err}", path.display())))?;
+    let mut stdout = std::io::stdout().lock();
+    match std::io::copy(&mut file, &mut stdout).and_then(|_| stdout.flush()) {
+        Ok(()) => Ok(()),
+        Err(err) if err.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(err) => {
+            Err(Internal(format!("cannot copy {} to stdout: {err}", path.display())).into())
+        }
+    }
+}
+
 /// Writes the run's sensor log as `log.mat` and `log.csv` into `out_dir`.
 pub fn write_logs(
     out_dir: &std::path::Path,

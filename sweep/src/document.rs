@@ -77,8 +77,8 @@ pub fn json_tail(rows: usize) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{SeedRange, SetArg, SweepPlan, aggregate};
-    use runtime::scenario::{SEED_SCENARIO_TOML, Source};
+    use crate::aggregate;
+    use crate::test_plans::seed_plan;
 
     /// The document serialised whole: the summary's fields, then the rows.
     #[derive(Serialize)]
@@ -90,14 +90,7 @@ mod tests {
 
     #[test]
     fn the_pieces_are_the_whole_document_pretty_printed() {
-        let sets = [SetArg::parse("controller.gain=1,4").expect("flag")];
-        let plan = SweepPlan::new(
-            SEED_SCENARIO_TOML,
-            &Source::BuiltIn,
-            &sets,
-            &SeedRange::parse("0..2").expect("seeds"),
-        )
-        .expect("plan");
+        let plan = seed_plan(&["controller.gain=1,4"], "0..2").expect("plan");
         let records: Vec<RunRecord> = plan
             .runs()
             .iter()

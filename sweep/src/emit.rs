@@ -166,84 +166,43 @@ pub fn kubernetes_script(spec: &JobSpec) -> Result<String, SweepError> {
             out = shell_quote(&spec.out_dir)
         ),
     ];
-    let sweep_volume = "        - name: sweep\n\
-                        \x20         persistentVolumeClaim:\n\
-                        \x20           claimName: @CLAIM@\n";
-    let mut scenario_mount = String::new();
-    let mut scenario_volume = String::new();
     let mut config_map = String::new();
+    let config_map_name = format!("{name}-scenario");
     if let Some(toml) = &spec.scenario_toml {
-        scenario_mount = "            - name: scenario\n\
-                          \x20             mountPath: /etc/bikeloop\n\
-                          \x20             readOnly: true\n"
-            .to_owned();
-        scenario_volume = format!(
-            "        - name: scenario\n\
-             \x20         configMap:\n\
-             \x20           name: {name}-scenario\n"
-        );
         let indented: String = toml.lines().map(|line| format!("    {line}\n")).collect();
         config_map = format!(
             "apiVersion: v1\n\
              kind: ConfigMap\n\
              metadata:\n\
-             \x20 name: {name}-scenario\n\
+             \x20 name: {config_map_name}\n\
              data:\n\
-             \x20 scenario.toml: |\n{indented}---\n"
+             \x20 scenario.toml: |2\n{indented}---\n"
         );
     }
-    let out_json = json_string(&spec.out_dir);
-    let shards_manifest = format!(
-        "{config_map}apiVersion: batch/v1\n\
-         kind: Job\n\
-         metadata:\n\
-         \x20 name: {name}\n\
-         spec:\n\
-         \x20 completionMode: Indexed\n\
-         \x20 completions: {n}\n\
-         \x20 parallelism: {n}\n\
-         \x20 backoffLimit: {backoff}\n\
-         \x20 template:\n\
-         \x20   spec:\n\
-         \x20     restartPolicy: Never\n\
-         \x20     containers:\n\
-         \x20       - name: shard\n\
-         \x20         image: @IMAGE@\n\
-         \x20         command: {command}\n\
-         \x20         resources:\n\
-         \x20           requests:\n\
-         \x20             cpu: \"{jobs}\"\n\
-         \x20         volumeMounts:\n\
-         \x20           - name: sweep\n\
-         \x20             mountPath: {out_json}\n\
-         {scenario_mount}\
-         \x20     volumes:\n\
-         {sweep_volume}{scenario_volume}",
-        backoff = 2 * n,
-        command = json_list(&shard_command),
-        jobs = spec.jobs,
-    );
-    let merge_manifest = format!(
-        "apiVersion: batch/v1\n\
-         kind: Job\n\
-         metadata:\n\
-         \x20 name: {name}-merge\n\
-         spec:\n\
-         \x20 backoffLimit: 2\n\
-         \x20 template:\n\
-         \x20   spec:\n\
-         \x20     restartPolicy: Never\n\
-         \x20     containers:\n\
-         \x20       - name: merge\n\
-         \x20         image: @IMAGE@\n\
-         \x20         command: {command}\n\
-         \x20         volumeMounts:\n\
-         \x20           - name: sweep\n\
-         \x20             mountPath: {out_json}\n\
-         \x20     volumes:\n\
-         {sweep_volume}",
-        command = json_list(&merge_command),
-    );
+    let shards_manifest = config_map
+        + &job_manifest(&JobManifest {
+            name: &name,
+            indexed: Some(n),
+            backoff: 2 * n,
+            container: "shard",
+            command: &shard_command,
+            cpus: Some(spec.jobs),
+            out_dir: &spec.out_dir,
+            config_map: spec
+                .scenario_toml
+                .as_ref()
+                .map(|_| config_map_name.as_str()),
+        });
+    let merge_manifest = job_manifest(&JobManifest {
+        name: &format!("{name}-merge"),
+        indexed: None,
+        backoff: 2,
+        container: "merge",
+        command: &merge_command,
+        cpus: None,
+        out_dir: &spec.out_dir,
+        config_map: None,
+    });
     let fill = |manifest: &str| {
         heredoc_escape(manifest)
             .replace("@IMAGE@", "${IMAGE}")
@@ -281,6 +240,74 @@ pub fn kubernetes_script(spec: &JobSpec) -> Result<String, SweepError> {
         shards = fill(&shards_manifest),
         merge = fill(&merge_manifest),
     ))
+}
+
+/// One Kubernetes Job: a container running `command`, the sweep's claim mounted at the
+/// sweep's folder (and a scenario ConfigMap at `/etc/bikeloop`).
+struct JobManifest<'a> {
+    name: &'a str,
+    /// `Some(N)`: an Indexed Job of N completions, all at once.
+    indexed: Option<usize>,
+    backoff: usize,
+    container: &'a str,
+    command: &'a [String],
+    /// CPUs the container requests.
+    cpus: Option<usize>,
+    out_dir: &'a str,
+    /// The scenario's ConfigMap.
+    config_map: Option<&'a str>,
+}
+
+fn job_manifest(job: &JobManifest) -> String {
+    let mut text = format!(
+        "apiVersion: batch/v1\n\
+         kind: Job\n\
+         metadata:\n\
+         \x20 name: {}\n\
+         spec:\n",
+        job.name
+    );
+    if let Some(n) = job.indexed {
+        text.push_str(&format!(
+            "  completionMode: Indexed\n  completions: {n}\n  parallelism: {n}\n"
+        ));
+    }
+    text.push_str(&format!(
+        "  backoffLimit: {}\n\
+         \x20 template:\n\
+         \x20   spec:\n\
+         \x20     restartPolicy: Never\n\
+         \x20     containers:\n\
+         \x20       - name: {}\n\
+         \x20         image: @IMAGE@\n\
+         \x20         command: {}\n",
+        job.backoff,
+        job.container,
+        json_list(job.command)
+    ));
+    if let Some(cpus) = job.cpus {
+        text.push_str(&format!(
+            "          resources:\n            requests:\n              cpu: \"{cpus}\"\n"
+        ));
+    }
+    text.push_str(&format!(
+        "          volumeMounts:\n            - name: sweep\n              mountPath: {}\n",
+        json_string(job.out_dir)
+    ));
+    if job.config_map.is_some() {
+        text.push_str(
+            "            - name: scenario\n              mountPath: /etc/bikeloop\n              readOnly: true\n",
+        );
+    }
+    text.push_str(
+        "      volumes:\n        - name: sweep\n          persistentVolumeClaim:\n            claimName: @CLAIM@\n",
+    );
+    if let Some(config_map) = job.config_map {
+        text.push_str(&format!(
+            "        - name: scenario\n          configMap:\n            name: {config_map}\n"
+        ));
+    }
+    text
 }
 
 fn check_spec(spec: &JobSpec) -> Result<(), SweepError> {
@@ -436,7 +463,7 @@ mod tests {
             "command: [\"bikeloop\", \"sweep\", \"/etc/bikeloop/scenario.toml\", \"--set\", \
              \"controller.law=carrot,nlgl\", \"--seeds\", \"0..20\", \"--plot-x\", \"it's \\$HOME\", \
              \"--jobs\", \"2\", \"--shard\", \"auto\", \"--shards\", \"4\", \"--out\", \"/shared/study\"]",
-            "    b = '\\$c'\n",
+            "  scenario.toml: |2\n    name = \"x\"\n    b = '\\$c'\n---\n",
             "mountPath: \"/shared/study\"",
             "name: bikeloop-seed-study-3f0c9a1e-merge",
             "exec bikeloop sweep merge /shared/study/shard-*-of-4 --out /shared/study",

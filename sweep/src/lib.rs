@@ -109,3 +109,24 @@ pub enum SweepError {
         message: String,
     },
 }
+
+/// Plans over the built-in seed scenario, for the tests of every module.
+#[cfg(test)]
+mod test_plans {
+    use super::{SeedRange, SetArg, SweepPlan};
+    use runtime::scenario::{SEED_SCENARIO_TOML, Source};
+
+    /// The plan of `--set` flags `sets` and `--seeds seeds` over the seed scenario.
+    pub(crate) fn seed_plan(sets: &[&str], seeds: &str) -> Result<SweepPlan, super::SweepError> {
+        let sets: Vec<SetArg> = sets
+            .iter()
+            .map(|s| SetArg::parse(s).expect("flag"))
+            .collect();
+        SweepPlan::new(
+            SEED_SCENARIO_TOML,
+            &Source::BuiltIn,
+            &sets,
+            &SeedRange::parse(seeds).expect("seeds"),
+        )
+    }
+}

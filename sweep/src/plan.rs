@@ -234,20 +234,7 @@ fn label_of(pairs: &[(&str, &SetValue)]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use runtime::scenario::SEED_SCENARIO_TOML;
-
-    fn plan(sets: &[&str], seeds: &str) -> Result<SweepPlan, SweepError> {
-        let sets: Vec<SetArg> = sets
-            .iter()
-            .map(|s| SetArg::parse(s).expect("flag"))
-            .collect();
-        SweepPlan::new(
-            SEED_SCENARIO_TOML,
-            &Source::BuiltIn,
-            &sets,
-            &SeedRange::parse(seeds).expect("seeds"),
-        )
-    }
+    use crate::test_plans::seed_plan as plan;
 
     #[test]
     fn seed_ranges() {

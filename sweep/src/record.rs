@@ -284,19 +284,11 @@ fn line(cells: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{SeedRange, SetArg};
-    use runtime::scenario::{SEED_SCENARIO_TOML, Source};
+    use crate::test_plans::seed_plan;
 
     #[test]
     fn a_failed_run_is_a_row_with_its_error_and_empty_metrics() {
-        let sets = [SetArg::parse("controller.gain=1,4").expect("flag")];
-        let plan = SweepPlan::new(
-            SEED_SCENARIO_TOML,
-            &Source::BuiltIn,
-            &sets,
-            &SeedRange::parse("0..2").expect("seeds"),
-        )
-        .expect("plan");
+        let plan = seed_plan(&["controller.gain=1,4"], "0..2").expect("plan");
         let runs = plan.runs();
         let record = RunRecord::new(
             &plan,

@@ -355,18 +355,10 @@ pub fn remaining(shard_runs: &[RunSpec], index: &RowIndex) -> Vec<RunSpec> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{SeedRange, SetArg};
-    use runtime::scenario::{SEED_SCENARIO_TOML, Source};
+    use crate::test_plans::seed_plan;
 
     fn plan() -> SweepPlan {
-        let sets = [SetArg::parse("controller.gain=1,4").expect("flag")];
-        SweepPlan::new(
-            SEED_SCENARIO_TOML,
-            &Source::BuiltIn,
-            &sets,
-            &SeedRange::parse("0..3").expect("seeds"),
-        )
-        .expect("plan")
+        seed_plan(&["controller.gain=1,4"], "0..3").expect("plan")
     }
 
     fn finished(plan: &SweepPlan, run: usize) -> RunRecord {

@@ -194,8 +194,7 @@ impl std::fmt::Display for Shard {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{SeedRange, SetArg};
-    use runtime::scenario::{SEED_SCENARIO_TOML, Source};
+    use crate::test_plans::seed_plan;
     use std::collections::HashMap;
 
     fn env(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
@@ -226,14 +225,7 @@ mod tests {
 
     #[test]
     fn every_run_is_in_exactly_one_shard_of_an_uneven_grid() {
-        let sets = [SetArg::parse("controller.gain=1,2,4").expect("flag")];
-        let plan = SweepPlan::new(
-            SEED_SCENARIO_TOML,
-            &Source::BuiltIn,
-            &sets,
-            &SeedRange::parse("0..5").expect("seeds"),
-        )
-        .expect("plan");
+        let plan = seed_plan(&["controller.gain=1,2,4"], "0..5").expect("plan");
         for count in 1..=17 {
             let mut seen = vec![0usize; plan.run_count()];
             for index in 0..count {

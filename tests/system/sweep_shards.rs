@@ -73,6 +73,26 @@ fn sweep_args<'a>(grid: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
     args
 }
 
+/// Runs each (`K/N`, `--jobs`) shard of `grid` into `out`, expecting exit 0.
+fn run_shards(dir: &Path, grid: &[&str], shards: &[(&str, &str)], out: &str) {
+    for (shard, jobs) in shards {
+        bikeloop_in(
+            dir,
+            &sweep_args(grid, &["--jobs", jobs, "--shard", shard, "--out", out]),
+        )
+        .expect_code(0);
+    }
+}
+
+/// `bikeloop sweep merge` of the three shard folders in `out` into `out`.
+fn merge_three(dir: &Path, out: &str) -> Run {
+    let folders: Vec<String> = (0..3).map(|k| format!("{out}/shard-{k}-of-3")).collect();
+    let mut args = vec!["sweep", "merge"];
+    args.extend(folders.iter().map(String::as_str));
+    args.extend(["--out", out]);
+    bikeloop_in(dir, &args)
+}
+
 #[test]
 fn three_shards_of_an_uneven_grid_merge_into_the_unsharded_sweep_byte_for_byte() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -82,13 +102,12 @@ fn three_shards_of_an_uneven_grid_merge_into_the_unsharded_sweep_byte_for_byte()
     )
     .expect_code(0);
     // Different --jobs per shard: a different completion order in each rows file.
-    for (shard, jobs) in [("0/3", "2"), ("1/3", "1"), ("2/3", "2")] {
-        bikeloop_in(
-            dir.path(),
-            &sweep_args(&GRID, &["--jobs", jobs, "--shard", shard, "--out", "study"]),
-        )
-        .expect_code(0);
-    }
+    run_shards(
+        dir.path(),
+        &GRID,
+        &[("0/3", "2"), ("1/3", "1"), ("2/3", "2")],
+        "study",
+    );
     let study = dir.path().join("study");
     let sizes: Vec<usize> = ["shard-0-of-3", "shard-1-of-3", "shard-2-of-3"]
         .iter()
@@ -136,19 +155,7 @@ fn three_shards_of_an_uneven_grid_merge_into_the_unsharded_sweep_byte_for_byte()
     assert_eq!(merged["shards_merged"], 3);
     assert_eq!(merged["fingerprint"], unsharded["fingerprint"]);
     // Merging again into the same folder is allowed (the same sweep) and gives the same bytes.
-    bikeloop_in(
-        dir.path(),
-        &[
-            "sweep",
-            "merge",
-            "study/shard-0-of-3",
-            "study/shard-1-of-3",
-            "study/shard-2-of-3",
-            "--out",
-            "study",
-        ],
-    )
-    .expect_code(0);
+    merge_three(dir.path(), "study").expect_code(0);
     assert_eq!(read(&study.join("sweep.csv")), csv);
 }
 
@@ -220,26 +227,8 @@ fn a_shard_killed_mid_run_resumes_and_does_no_run_twice() {
     bikeloop_in(dir.path(), &shard_args).expect_code(0);
     assert_eq!(std::fs::read(&rows).expect("rows"), after);
 
-    for shard in ["0/3", "2/3"] {
-        bikeloop_in(
-            dir.path(),
-            &sweep_args(&grid, &["--jobs", "2", "--shard", shard, "--out", "study"]),
-        )
-        .expect_code(0);
-    }
-    bikeloop_in(
-        dir.path(),
-        &[
-            "sweep",
-            "merge",
-            "study/shard-0-of-3",
-            "study/shard-1-of-3",
-            "study/shard-2-of-3",
-            "--out",
-            "study",
-        ],
-    )
-    .expect_code(0);
+    run_shards(dir.path(), &grid, &[("0/3", "2"), ("2/3", "2")], "study");
+    merge_three(dir.path(), "study").expect_code(0);
     bikeloop_in(
         dir.path(),
         &sweep_args(&grid, &["--jobs", "2", "--out", "whole"]),
@@ -257,13 +246,12 @@ fn sweep_merge_refuses_other_sweeps_missing_and_duplicated_runs_with_exit_2() {
     // 3 seeds in 3 shards: one run each.
     let grid = ["--seeds", "0..3"];
     let dir = tempfile::tempdir().expect("tempdir");
-    for shard in ["0/3", "1/3", "2/3"] {
-        bikeloop_in(
-            dir.path(),
-            &sweep_args(&grid, &["--shard", shard, "--out", "study"]),
-        )
-        .expect_code(0);
-    }
+    run_shards(
+        dir.path(),
+        &grid,
+        &[("0/3", "1"), ("1/3", "1"), ("2/3", "1")],
+        "study",
+    );
     // The same slice of other sweeps: more seeds; a scenario with another speed.
     bikeloop_in(
         dir.path(),

@@ -17,7 +17,7 @@ use sweep::{MergeInput, ROWS_FILE, SweepSummary, merge_order, plot_key};
 
 use super::finalise::{RowsSource, write_results};
 use super::folder::{ShardFolder, check_target};
-use super::report;
+use super::{VERSION, report};
 use crate::cli::SweepMergeArgs;
 use crate::exit::Internal;
 
@@ -42,6 +42,13 @@ pub fn run(args: &SweepMergeArgs) -> anyhow::Result<ExitCode> {
                 other: label(folder),
                 mismatch,
             })?;
+    }
+    if first.meta.bikeloop_version != VERSION {
+        anyhow::bail!(
+            "the shards were written by bikeloop {}, this is {VERSION}: merge them with the \
+             bikeloop that ran them, so that the files are those of the unsharded sweep",
+            first.meta.bikeloop_version
+        );
     }
     let mut inputs = first.meta.inputs();
     if args.plot_x.is_some() {

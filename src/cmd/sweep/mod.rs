@@ -40,7 +40,7 @@ use sweep::{
 
 use crate::cli::{Format, SweepAction, SweepArgs};
 use crate::exit;
-use crate::output::print_stdout;
+use crate::output::{copy_to_stdout, print_stdout};
 use finalise::{Results, RowsSource, write_results};
 use folder::SweepFolder;
 
@@ -281,15 +281,7 @@ fn shard_of(args: &SweepArgs) -> anyhow::Result<Shard> {
 /// Prints the table or the whole `sweep.json`.
 fn report(format: Format, title: &str, results: &Results) -> anyhow::Result<()> {
     match format {
-        Format::Json => {
-            let json = std::fs::read_to_string(&results.json_path).map_err(|err| {
-                exit::Internal(format!(
-                    "cannot read back {}: {err}",
-                    results.json_path.display()
-                ))
-            })?;
-            print_stdout(&json)
-        }
+        Format::Json => copy_to_stdout(&results.json_path),
         Format::Table => {
             let mut text = format!("{title}\n");
             text.push_str(&table(&results.aggregates));
