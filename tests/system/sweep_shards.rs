@@ -563,3 +563,53 @@ fn sweep_emit_prints_job_files_bash_accepts() {
     run.expect_code(2);
     assert!(run.stderr.contains("--shards"), "{}", run.stderr);
 }
+
+#[test]
+fn a_second_sweep_into_a_running_folder_and_a_merge_of_a_running_shard_are_refused() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let args = [
+        "sweep", "--seeds", "0..400", "--jobs", "1", "--shard", "0/2", "--out", "study",
+    ];
+    let mut child = Command::new(bikeloop_bin())
+        .args(args)
+        .current_dir(dir.path())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let rows = dir.path().join("study/shard-0-of-2/rows.jsonl");
+    let started = Instant::now();
+    while std::fs::read_to_string(&rows).map_or(0, |text| text.lines().count()) < 1 {
+        assert!(
+            child.try_wait().expect("wait").is_none(),
+            "the sweep ended early"
+        );
+        assert!(started.elapsed() < Duration::from_secs(60), "no rows");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let second = bikeloop_in(dir.path(), &args);
+    let merge = bikeloop_in(
+        dir.path(),
+        &["sweep", "merge", "study/shard-0-of-2", "--out", "merged"],
+    );
+    child.kill().expect("SIGKILL");
+    child.wait().expect("reap");
+    second.expect_code(2);
+    assert!(
+        second
+            .stderr
+            .contains("another `bikeloop sweep` is writing study/shard-0-of-2"),
+        "{}",
+        second.stderr
+    );
+    merge.expect_code(2);
+    assert!(
+        merge
+            .stderr
+            .contains("is still being written by a running shard"),
+        "{}",
+        merge.stderr
+    );
+    assert!(!dir.path().join("merged/sweep.csv").exists());
+}

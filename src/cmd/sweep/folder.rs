@@ -83,13 +83,13 @@ impl SweepFolder {
             .create(true)
             .open(&rows_path)
             .map_err(|err| Internal(format!("cannot open {}: {err}", rows_path.display())))?;
-        lock(&rows, libc::LOCK_EX).with_context(|| {
-            format!(
+        if !lock(&rows, &rows_path, libc::LOCK_EX)? {
+            anyhow::bail!(
                 "another `bikeloop sweep` is writing {} right now: wait for it to end, or \
                  give this one another --out",
                 dir.display()
-            )
-        })?;
+            );
+        }
         let index = scan(&rows_path, &rows, plan, meta)?;
         if let Some(torn) = &index.torn {
             rows.set_len(index.valid_len).map_err(|err| {
@@ -183,12 +183,12 @@ impl ShardFolder {
                 rows_path.display()
             )
         })?;
-        lock(&rows, libc::LOCK_SH).with_context(|| {
-            format!(
+        if !lock(&rows, &rows_path, libc::LOCK_SH)? {
+            anyhow::bail!(
                 "{} is still being written by a running shard: merge when it has ended",
                 dir.display()
-            )
-        })?;
+            );
+        }
         Ok(ShardFolder {
             dir: dir.to_path_buf(),
             meta,
@@ -283,15 +283,25 @@ fn scan(path: &Path, file: &File, plan: &SweepPlan, meta: &ShardMeta) -> anyhow:
     Ok(scanner.finish())
 }
 
-/// `flock(kind | LOCK_NB)`: an error when another process holds a conflicting lock.
-fn lock(file: &File, kind: libc::c_int) -> std::io::Result<()> {
+/// `flock(kind | LOCK_NB)`: `false` when another process holds a conflicting lock. A
+/// filesystem that has no locks (an NFS mount with `nolock`) is a warning, not an error:
+/// the sweep goes on, only two sweeps into one folder would no longer be caught.
+fn lock(file: &File, path: &Path, kind: libc::c_int) -> anyhow::Result<bool> {
     // SAFETY: flock on a descriptor this `File` owns; it only sets a lock on it.
     let result = unsafe { libc::flock(file.as_raw_fd(), kind | libc::LOCK_NB) };
     if result == 0 {
-        Ok(())
-    } else {
-        Err(std::io::Error::last_os_error())
+        return Ok(true);
     }
+    let err = std::io::Error::last_os_error();
+    if err.raw_os_error() == Some(libc::EWOULDBLOCK) {
+        return Ok(false);
+    }
+    eprintln!(
+        "warning: cannot lock {} ({err}): this filesystem has no file locks, so a second \
+         sweep into the same folder would not be refused",
+        path.display()
+    );
+    Ok(true)
 }
 
 /// Writes `path` through a temporary file and a rename, so that no reader sees half of it.
