@@ -370,12 +370,9 @@ pub fn shell_quote(word: &str) -> String {
     }
 }
 
+/// `words` as a shell command line.
 fn shell_words(words: &[String]) -> String {
-    words
-        .iter()
-        .map(|w| shell_quote(w))
-        .collect::<Vec<_>>()
-        .join(" ")
+    join_each(words, shell_quote, " ")
 }
 
 fn json_string(text: &str) -> String {
@@ -384,14 +381,15 @@ fn json_string(text: &str) -> String {
 
 /// A YAML flow sequence of JSON strings (valid YAML).
 fn json_list(words: &[String]) -> String {
-    format!(
-        "[{}]",
-        words
-            .iter()
-            .map(|w| json_string(w))
-            .collect::<Vec<_>>()
-            .join(", ")
-    )
+    format!("[{}]", join_each(words, json_string, ", "))
+}
+
+fn join_each(words: &[String], each: fn(&str) -> String, separator: &str) -> String {
+    words
+        .iter()
+        .map(|word| each(word))
+        .collect::<Vec<_>>()
+        .join(separator)
 }
 
 /// Text for an unquoted heredoc: `\`, `$` and backquotes kept literal.
@@ -426,10 +424,18 @@ mod tests {
         }
     }
 
+    fn assert_contains(text: &str, expected: &[&str]) {
+        for part in expected {
+            assert!(text.contains(part), "{part}\n---\n{text}");
+        }
+    }
+
     #[test]
     fn slurm_array_and_merge_after_it() {
         let text = slurm_script(&spec(Some("name = \"x\"\n[a]\nb = '$c'"))).expect("script");
-        for expected in [
+        assert_contains(
+            &text,
+            &[
             "--array=0-3",
             "--cpus-per-task=2",
             "--dependency=afterok:\"$array_job\" --kill-on-invalid-dep=yes",
@@ -439,9 +445,8 @@ mod tests {
              --shard auto --out /shared/study\n",
             "exec '/opt/bike loop/bikeloop' sweep merge /shared/study/shard-*-of-4 --out /shared/study\n",
             "<<'BIKELOOP_SCENARIO'\nname = \"x\"\n[a]\nb = '$c'\nBIKELOOP_SCENARIO\n",
-        ] {
-            assert!(text.contains(expected), "{expected}\n---\n{text}");
-        }
+            ],
+        );
         let built_in = slurm_script(&spec(None)).expect("script");
         assert!(!built_in.contains("scenario.toml"), "{built_in}");
         let mut bad = spec(Some("a = 1\nBIKELOOP_JOB\n"));
@@ -454,7 +459,9 @@ mod tests {
     #[test]
     fn kubernetes_indexed_job_then_merge() {
         let text = kubernetes_script(&spec(Some("name = \"x\"\nb = '$c'\n"))).expect("script");
-        for expected in [
+        assert_contains(
+            &text,
+            &[
             "completionMode: Indexed",
             "completions: 4",
             "name: bikeloop-seed-study-3f0c9a1e\n",
@@ -468,9 +475,8 @@ mod tests {
             "name: bikeloop-seed-study-3f0c9a1e-merge",
             "exec bikeloop sweep merge /shared/study/shard-*-of-4 --out /shared/study",
             "*\" Complete \"*) break",
-        ] {
-            assert!(text.contains(expected), "{expected}\n---\n{text}");
-        }
+            ],
+        );
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! `--shard auto` needs the scheduler's variables; `--emit` prints job files bash accepts.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::harness::{Run, bikeloop_bin, bikeloop_env, bikeloop_in};
@@ -71,6 +71,29 @@ fn sweep_args<'a>(grid: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
     args.extend_from_slice(grid);
     args.extend_from_slice(extra);
     args
+}
+
+/// Starts `bikeloop args...` in `dir` and returns once `rows` holds `lines` whole rows (the
+/// sweep still running).
+fn spawn_until_rows(dir: &Path, args: &[&str], rows: &Path, lines: usize) -> Child {
+    let mut child = Command::new(bikeloop_bin())
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let started = Instant::now();
+    while std::fs::read_to_string(rows).map_or(0, |text| text.lines().count()) < lines {
+        assert!(
+            child.try_wait().expect("wait").is_none(),
+            "the sweep ended before {lines} rows were seen"
+        );
+        assert!(started.elapsed() < Duration::from_secs(60), "no rows");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child
 }
 
 /// Runs each (`K/N`, `--jobs`) shard of `grid` into `out`, expecting exit 0.
@@ -166,23 +189,7 @@ fn a_shard_killed_mid_run_resumes_and_does_no_run_twice() {
     let dir = tempfile::tempdir().expect("tempdir");
     let shard_args = sweep_args(&grid, &["--jobs", "1", "--shard", "1/3", "--out", "study"]);
     let rows = dir.path().join("study/shard-1-of-3/rows.jsonl");
-    let mut child = Command::new(bikeloop_bin())
-        .args(&shard_args)
-        .current_dir(dir.path())
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn");
-    let started = Instant::now();
-    while std::fs::read_to_string(&rows).map_or(0, |text| text.lines().count()) < 2 {
-        assert!(
-            child.try_wait().expect("wait").is_none(),
-            "the shard ended before it could be killed"
-        );
-        assert!(started.elapsed() < Duration::from_secs(60), "no rows");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let mut child = spawn_until_rows(dir.path(), &shard_args, &rows, 2);
     child.kill().expect("SIGKILL");
     child.wait().expect("reap");
     // What the kill left: whole lines, perhaps a cut-off one. Then a row torn in the middle
@@ -570,24 +577,8 @@ fn a_second_sweep_into_a_running_folder_and_a_merge_of_a_running_shard_are_refus
     let args = [
         "sweep", "--seeds", "0..400", "--jobs", "1", "--shard", "0/2", "--out", "study",
     ];
-    let mut child = Command::new(bikeloop_bin())
-        .args(args)
-        .current_dir(dir.path())
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn");
     let rows = dir.path().join("study/shard-0-of-2/rows.jsonl");
-    let started = Instant::now();
-    while std::fs::read_to_string(&rows).map_or(0, |text| text.lines().count()) < 1 {
-        assert!(
-            child.try_wait().expect("wait").is_none(),
-            "the sweep ended early"
-        );
-        assert!(started.elapsed() < Duration::from_secs(60), "no rows");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let mut child = spawn_until_rows(dir.path(), &args, &rows, 1);
     let second = bikeloop_in(dir.path(), &args);
     let merge = bikeloop_in(
         dir.path(),
