@@ -16,3 +16,4 @@ mod recording;
 mod replay;
 mod run;
 mod sweep;
+mod sweep_shards;
