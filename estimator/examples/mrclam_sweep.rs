@@ -155,10 +155,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         .is_some_and(|t| wrap_angle(e.heading - t.heading).abs() > 1.0)
                 })
                 .count();
-            let gate = match c.gate {
-                Gate::Off => "off".to_string(),
-                Gate::Probability(p) => p.to_string(),
-            };
+            let gate = c.gate.to_string();
             let w = report.within_3sigma;
             let nan = f64::NAN;
             println!(

@@ -13,7 +13,9 @@
 //! om_var = 0.25         # odometry turn-rate variance (rad/s)^2
 //! r_var = [0.01, 0.01, 0.01, 0.09, 0.09, 0.09]   # m^2: a number (all landmarks) or one per landmark
 //! b_var = 0.25          # bearing variance rad^2 (number or list, like r_var)
-//! gate = 0.99           # chi-square gate probability in (0, 1), or "off" (the seed: no gating)
+//! gate = "inflate"      # the soft adaptive 99 % gate (default); 0.99 = the hard 99 % gate,
+//!                       # "off" = no gating (the seed); { inflate = 0.99, reject = 0.999999,
+//!                       # adaptive = true } = the soft gate spelt out (reject optional)
 //! lidar_offset_m = 0.0  # d
 //! ```
 
@@ -41,7 +43,8 @@ pub struct EstimatorConfig {
     pub r_var: PerLandmark,
     /// Bearing noise variance \[rad²\], one number for all landmarks or one per landmark.
     pub b_var: PerLandmark,
-    /// Chi-square gate probability, or off.
+    /// What to do with observations of large NIS: the soft adaptive gate (default), a
+    /// hard chi-square gate, or nothing.
     pub gate: Gate,
     /// Distance of the lidar ahead of the robot centre \[m\] (`d`).
     pub lidar_offset_m: f64,
@@ -88,7 +91,7 @@ impl OdometryScaleConfig {
 impl Default for EstimatorConfig {
     /// The seed's filter: P0 = diag(1, 1, 0.1), Q = diag(0.01, 0.25),
     /// R = diag(0.01, 0.25) for landmarks 1-3 and diag(0.09, 0.25) for 4-6,
-    /// plus the default 99 % gate the seed lacked.
+    /// plus the default soft 99 % gate the seed lacked ([`Gate::default`]).
     fn default() -> Self {
         Self {
             initial_covariance: [1.0, 1.0, 0.1],
@@ -268,16 +271,29 @@ pub(crate) fn check_variance(key: &str, value: f64) -> Result<(), ConfigError> {
     }
 }
 
-/// A gate probability must be in the open interval (0, 1).
+/// A gate probability must be in the open interval (0, 1); a soft gate's reject
+/// probability, when given, above its inflation probability and below 1.
 pub(crate) fn check_gate(key: &str, gate: &Gate) -> Result<(), ConfigError> {
+    let in_unit = |p: f64| p > 0.0 && p < 1.0;
     match *gate {
         Gate::Off => Ok(()),
-        Gate::Probability(p) if p > 0.0 && p < 1.0 => Ok(()),
-        Gate::Probability(p) => Err(ConfigError::Invalid {
-            key: key.to_owned(),
-            requirement: "a probability in (0, 1) such as 0.99, or \"off\"",
-            got: p.to_string(),
+        Gate::Probability(p) | Gate::Inflate { probability: p, .. } if !in_unit(p) => {
+            Err(ConfigError::Invalid {
+                key: key.to_owned(),
+                requirement: "a probability in (0, 1) such as 0.99, \"inflate\" or \"off\"",
+                got: p.to_string(),
+            })
+        }
+        Gate::Inflate {
+            probability,
+            reject_probability: Some(reject),
+            ..
+        } if !(in_unit(reject) && reject > probability) => Err(ConfigError::Invalid {
+            key: format!("{key}.reject"),
+            requirement: "a probability above the inflation probability and below 1",
+            got: reject.to_string(),
         }),
+        Gate::Probability(_) | Gate::Inflate { .. } => Ok(()),
     }
 }
 
@@ -358,18 +374,34 @@ impl<'de> Deserialize<'de> for Number {
 }
 
 impl Serialize for Gate {
-    /// A probability as a number, [`Gate::Off`] as the string `"off"`.
+    /// A hard gate's probability as a number, [`Gate::Off`] as the string `"off"`, a
+    /// soft gate as the table `{ inflate = p }` or `{ inflate = p, reject = q }`.
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        match self {
+        match *self {
             Gate::Off => serializer.serialize_str("off"),
-            Gate::Probability(p) => serializer.serialize_f64(*p),
+            Gate::Probability(p) => serializer.serialize_f64(p),
+            Gate::Inflate {
+                probability,
+                reject_probability,
+                adaptive,
+            } => {
+                use serde::ser::SerializeMap;
+                let mut map = serializer.serialize_map(None)?;
+                map.serialize_entry("inflate", &probability)?;
+                if let Some(reject) = reject_probability {
+                    map.serialize_entry("reject", &reject)?;
+                }
+                map.serialize_entry("adaptive", &adaptive)?;
+                map.end()
+            }
         }
     }
 }
 
 impl<'de> Deserialize<'de> for Gate {
-    /// From a probability (number) or the string `"off"`; any other string is an
-    /// error that says what is allowed.
+    /// From a probability (number: the hard gate), the string `"off"`, the string
+    /// `"inflate"` (the default soft gate) or a table `{ inflate = p, reject = q }` (`reject`
+    /// optional); anything else is an error that says what is allowed.
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
         deserializer.deserialize_any(GateVisitor)
     }
@@ -377,11 +409,14 @@ impl<'de> Deserialize<'de> for Gate {
 
 struct GateVisitor;
 
-impl Visitor<'_> for GateVisitor {
+impl<'de> Visitor<'de> for GateVisitor {
     type Value = Gate;
 
     fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str("a chi-square gate probability in (0, 1) such as 0.99, or the string \"off\"")
+        f.write_str(
+            "a chi-square gate probability in (0, 1) such as 0.99 (hard gate), the string \"off\", \
+             the string \"inflate\" or a table { inflate = 0.99, reject = 0.999999 } (soft gate)",
+        )
     }
 
     fn visit_f64<E: de::Error>(self, value: f64) -> Result<Gate, E> {
@@ -397,13 +432,38 @@ impl Visitor<'_> for GateVisitor {
     }
 
     fn visit_str<E: de::Error>(self, value: &str) -> Result<Gate, E> {
-        if value == "off" {
-            Ok(Gate::Off)
-        } else {
-            Err(E::custom(format!(
-                "gate must be a probability in (0, 1) such as 0.99, or \"off\" (got \"{value}\")"
-            )))
+        match value {
+            "off" => Ok(Gate::Off),
+            "inflate" => Ok(Gate::default()),
+            _ => Err(E::custom(format!(
+                "gate must be a probability in (0, 1) such as 0.99 (hard gate), \"off\", \"inflate\" \
+                 or {{ inflate = 0.99, reject = 0.999999 }} (got \"{value}\")"
+            ))),
         }
+    }
+
+    fn visit_map<A: de::MapAccess<'de>>(self, mut map: A) -> Result<Gate, A::Error> {
+        let mut probability = None;
+        let mut reject_probability = None;
+        let mut adaptive = true;
+        while let Some(key) = map.next_key::<String>()? {
+            match key.as_str() {
+                "inflate" => probability = Some(map.next_value::<Number>()?.0),
+                "reject" => reject_probability = Some(map.next_value::<Number>()?.0),
+                "adaptive" => adaptive = map.next_value::<bool>()?,
+                other => {
+                    return Err(de::Error::unknown_field(
+                        other,
+                        &["inflate", "reject", "adaptive"],
+                    ));
+                }
+            }
+        }
+        Ok(Gate::Inflate {
+            probability: probability.ok_or_else(|| de::Error::missing_field("inflate"))?,
+            reject_probability,
+            adaptive,
+        })
     }
 }
 
@@ -427,7 +487,7 @@ mod tests {
     #[test]
     fn documented_section_parses_to_the_default() {
         let text = "[estimator]\ninitial_covariance = [1.0, 1.0, 0.1]\nv_var = 0.01\nom_var = 0.25\n\
-                    r_var = [0.01, 0.01, 0.01, 0.09, 0.09, 0.09]\nb_var = 0.25\ngate = 0.99\nlidar_offset_m = 0.0\n";
+                    r_var = [0.01, 0.01, 0.01, 0.09, 0.09, 0.09]\nb_var = 0.25\ngate = \"inflate\"\nlidar_offset_m = 0.0\n";
         let config = parse(text).unwrap();
         assert_eq!(config, EstimatorConfig::default());
         config.validate().unwrap();
@@ -444,6 +504,28 @@ mod tests {
             parse("[estimator]\ngate = 0.95").unwrap().gate,
             Gate::Probability(0.95)
         );
+        assert_eq!(
+            parse("[estimator]\ngate = \"inflate\"").unwrap().gate,
+            Gate::default()
+        );
+        assert_eq!(
+            parse("[estimator]\ngate = { inflate = 0.95, reject = 0.9999, adaptive = false }")
+                .unwrap()
+                .gate,
+            Gate::Inflate {
+                probability: 0.95,
+                reject_probability: Some(0.9999),
+                adaptive: false
+            }
+        );
+        let err = parse("[estimator]\ngate = { inflate = 0.99, reject = 0.9 }")
+            .unwrap()
+            .validate()
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("estimator.gate.reject"), "{err}");
+        let err = parse("[estimator]\ngate = { reject = 0.9 }").unwrap_err();
+        assert!(err.contains("inflate"), "{err}");
         let err = parse("[estimator]\ngate = \"none\"").unwrap_err();
         assert!(err.contains("\"off\"") && err.contains("none"), "{err}");
         let err = parse("[estimator]\ngate = 1")
@@ -459,16 +541,27 @@ mod tests {
 
     #[test]
     fn round_trips_through_toml() {
-        let config = EstimatorConfig {
-            gate: Gate::Off,
-            r_var: PerLandmark::All(0.0225),
-            ..EstimatorConfig::default()
-        };
-        let text = toml::to_string(&Doc {
-            estimator: config.clone(),
-        })
-        .unwrap();
-        assert_eq!(parse(&text).unwrap(), config);
+        for gate in [
+            Gate::Off,
+            Gate::Probability(0.95),
+            Gate::default(),
+            Gate::Inflate {
+                probability: 0.9,
+                reject_probability: Some(0.999),
+                adaptive: false,
+            },
+        ] {
+            let config = EstimatorConfig {
+                gate,
+                r_var: PerLandmark::All(0.0225),
+                ..EstimatorConfig::default()
+            };
+            let text = toml::to_string(&Doc {
+                estimator: config.clone(),
+            })
+            .unwrap();
+            assert_eq!(parse(&text).unwrap(), config, "{text}");
+        }
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The extended Kalman filter that localises the robot against known landmarks:
 //! [`Ekf`], its inputs ([`Odometry`], [`LandmarkObservation`], [`Landmark`]), the
-//! chi-square [`Gate`], its counters ([`EkfStats`]) and the model functions it is
+//! outlier [`Gate`] (hard, soft or off), its counters ([`EkfStats`]) and the model functions it is
 //! built from ([`motion_model`], [`jacobian_g`], [`jacobian_v`], [`measurement_model`],
 //! [`jacobian_h`]), plus the consistency statistic [`nees`].
 //!
@@ -62,7 +62,8 @@
 //! ν = [ r_meas - r̂,  wrap(b_meas - b̂) ]ᵀ     the bearing innovation is ALWAYS wrapped
 //! S = H P Hᵀ + R,  R = diag(range_var, bearing_var) of that landmark
 //! NIS = νᵀ S⁻¹ ν                              ~ χ²(2) for a consistent filter
-//! gate: reject when NIS > χ²₂⁻¹(p) = -2 ln(1 - p)   (exact for 2 degrees of freedom)
+//! gate (see "Gating"): g = χ²₂⁻¹(p) = -2 ln(1 - p); above g reject (hard gate),
+//!       or inflate S ← f S, R ← (f - 1) H P Hᵀ + f R with f = NIS/g (soft gate)
 //! K = P Hᵀ S⁻¹
 //! x ← x + K ν   (θ wrapped)
 //! P ← (I - K H) P (I - K H)ᵀ + K R Kᵀ         Joseph form, then P ← (P + Pᵀ)/2
@@ -71,6 +72,44 @@
 //! A measurement whose `S` is not positive definite, or that would make anything
 //! non-finite, is rejected and counted ([`CorrectionOutcome::Invalid`]); the state is
 //! left untouched. Gated measurements do not change the state either.
+//!
+//! # Gating
+//!
+//! A hard χ² gate ([`Gate::Probability`]) is right only for a filter whose `S` is
+//! right. When the filter is overconfident (`S` too small: understated noise, model
+//! error, a lost estimate) the good observations have large NIS too, the gate rejects
+//! exactly the data that would correct the estimate, `P` keeps shrinking relative to the
+//! error, and the filter locks itself out (Bar-Shalom et al. call it track loss). On the
+//! MRCLAM data with the variances 25 times too small the hard 99 % gate rejects 6,745 of
+//! 6,852 observations and ends metres off, where no gate at all stays within 0.14 m.
+//!
+//! The default is therefore a **soft, adaptive gate** ([`Gate::Inflate`]):
+//!
+//! - Chang's inflation (G. Chang, "Robust Kalman filtering based on Mahalanobis
+//!   distance as outlier judging criterion", J. Geodesy 88, 2014): an observation with
+//!   NIS above `g` is still fused, with `R' = (f - 1) H P Hᵀ + f R`, `f = NIS / g`, so
+//!   that `S' = f S` and its NIS against `S'` is `g`. Its pull on the state, in units of
+//!   `S`, is `g / √NIS`: bounded by that of an observation on the gate, and falling for
+//!   larger outliers, so a gross outlier moves the state little, yet nothing is thrown
+//!   away and an overconfident filter is still pulled back.
+//! - Adaptive threshold: `g` (and the reject threshold, if any) is multiplied by the
+//!   robust NIS scale `c = max(1, median(NIS of the last 50 observations) / (2 ln 2))`
+//!   (2 ln 2 is the median of χ²(2); the median ignores up to half of the window being
+//!   outliers). A consistent filter has `c ≈ 1` and gets Chang's gate at `g`; a filter
+//!   whose `S` is `c` times too small for all of its data no longer treats the bulk of
+//!   it as outliers, and only observations far out of line with the recent ones are
+//!   softened. The window holds every usable observation's NIS, rejected ones too, so a
+//!   gate with a reject threshold cannot lock itself out either. It is cleared by
+//!   [`Ekf::reinitialise`].
+//! - No outright rejection by default: on MRCLAM with the variances 25 times too small
+//!   even a reject threshold at the 1 - 10⁻⁶ quantile (27.6) lets the filter diverge.
+//!
+//! Measured (tests `mrclam` and `synthetic`, figures in the report of issue 15): on
+//! MRCLAM with the README's variances the default beats no gate on every axis (heading
+//! RMSE 0.107 against 0.126 rad) and is close to the hard gate (0.105), and with the
+//! variances 25 times too small it stays at no gate's level or better where the hard gate
+//! diverges. Inflated observations count as accepted, and apart in
+//! [`EkfStats::inflated`].
 //!
 //! # Odometry scale (optional, [`Ekf::with_odometry_scale`])
 //!
@@ -128,33 +167,138 @@ pub struct Landmark {
     pub bearing_var: f64,
 }
 
-/// Chi-square outlier gate on the NIS of each observation.
+/// What the filter does with an observation whose NIS is large.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Gate {
-    /// Accept every observation (the seed's behaviour).
+    /// Accept every observation as it is (the seed's behaviour).
     Off,
-    /// Accept an observation when its NIS is within the `p` quantile of χ²(2);
+    /// Hard gate: reject an observation whose NIS exceeds the `p` quantile of χ²(2);
     /// meaningful for `p` in (0, 1) (configuration validation enforces that).
     Probability(f64),
+    /// Soft gate (Chang 2014, module doc): above the `probability` quantile `g` of χ²(2),
+    /// inflate the innovation covariance to `(NIS/g) S` and still update; reject only
+    /// above the `reject_probability` quantile, when one is given.
+    Inflate {
+        /// Probability whose χ²(2) quantile starts the inflation, in (0, 1).
+        probability: f64,
+        /// Probability whose χ²(2) quantile rejects outright (greater than
+        /// `probability`, below 1), or `None` to never reject.
+        reject_probability: Option<f64>,
+        /// Scale both thresholds by the robust NIS scale of the recent observations
+        /// (module doc, "Gating"), so that a filter whose `S` is too small for all of
+        /// its data does not treat all of its data as outliers.
+        adaptive: bool,
+    },
+}
+
+/// What a [`Gate`] decides for one NIS value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GateDecision {
+    /// Update with the innovation covariance as it is.
+    Accept,
+    /// Update with the innovation covariance multiplied by this factor (> 1).
+    Inflate(f64),
+    /// Do not update.
+    Reject,
 }
 
 impl Gate {
     /// The gate probability used when none is configured.
     pub const DEFAULT_PROBABILITY: f64 = 0.99;
 
-    /// The NIS threshold: `None` for [`Gate::Off`], else the χ²(2) quantile
-    /// `-2 ln(1 - p)` (9.2103 for p = 0.99).
+    /// The NIS above which the gate acts (rejects or inflates): `None` for [`Gate::Off`],
+    /// else the χ²(2) quantile of its probability (9.2103 for p = 0.99), from
+    /// [`crate::chi_square::quantile`]. `NaN` for a probability outside (0, 1), which
+    /// [`crate::config::check_gate`] refuses and the filter treats as "reject all".
     pub fn threshold(&self) -> Option<f64> {
         match *self {
             Gate::Off => None,
-            Gate::Probability(p) => Some(chi2_2dof_quantile(p)),
+            Gate::Probability(p) | Gate::Inflate { probability: p, .. } => Some(nis_quantile(p)),
+        }
+    }
+
+    /// The NIS above which observations are dropped, i.e. where the accepted NIS values
+    /// are truncated (what [`crate::consistency::nis_verdict`] needs): the threshold of a
+    /// hard gate, the reject threshold of a soft one, `None` when nothing is dropped.
+    pub fn rejection_threshold(&self) -> Option<f64> {
+        match *self {
+            Gate::Off => None,
+            Gate::Probability(p) => Some(nis_quantile(p)),
+            Gate::Inflate {
+                reject_probability, ..
+            } => reject_probability.map(nis_quantile),
+        }
+    }
+
+    /// The gate's decision for an observation with this NIS (a NaN NIS is rejected by
+    /// any gate but [`Gate::Off`]), with the thresholds as configured.
+    pub fn decide(&self, nis: f64) -> GateDecision {
+        self.decide_scaled(nis, 1.0)
+    }
+
+    /// [`Gate::decide`] with an adaptive soft gate's thresholds multiplied by
+    /// `nis_scale` (the filter's robust NIS scale, >= 1); the other gates ignore it.
+    pub fn decide_scaled(&self, nis: f64, nis_scale: f64) -> GateDecision {
+        let Some(threshold) = self.threshold() else {
+            return GateDecision::Accept;
+        };
+        if threshold.is_nan() || nis.is_nan() {
+            return GateDecision::Reject;
+        }
+        let scale = match self {
+            Gate::Inflate { adaptive: true, .. } if nis_scale.is_finite() && nis_scale > 1.0 => {
+                nis_scale
+            }
+            _ => 1.0,
+        };
+        let threshold = threshold * scale;
+        if let Some(reject) = self.rejection_threshold()
+            && (reject.is_nan() || nis > reject * scale)
+        {
+            return GateDecision::Reject;
+        }
+        if nis <= threshold {
+            GateDecision::Accept
+        } else {
+            GateDecision::Inflate(nis / threshold)
         }
     }
 }
 
 impl Default for Gate {
+    /// The soft 99 % gate without outright rejection (why: [`crate::ekf`] module doc,
+    /// "Gating").
     fn default() -> Self {
-        Gate::Probability(Self::DEFAULT_PROBABILITY)
+        Gate::Inflate {
+            probability: Self::DEFAULT_PROBABILITY,
+            reject_probability: None,
+            adaptive: true,
+        }
+    }
+}
+
+impl std::fmt::Display for Gate {
+    /// `off`, `0.99` (hard), `inflate 0.99`, `inflate 0.99 reject 0.999999`, with
+    /// ` adaptive` appended to an adaptive soft gate.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Gate::Off => f.write_str("off"),
+            Gate::Probability(p) => write!(f, "{p}"),
+            Gate::Inflate {
+                probability,
+                reject_probability,
+                adaptive,
+            } => {
+                write!(f, "inflate {probability}")?;
+                if let Some(reject) = reject_probability {
+                    write!(f, " reject {reject}")?;
+                }
+                if adaptive {
+                    f.write_str(" adaptive")?;
+                }
+                Ok(())
+            }
+        }
     }
 }
 
@@ -186,12 +330,14 @@ impl Default for EkfParams {
 /// What [`Ekf::correct`] did with one observation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CorrectionOutcome {
-    /// The state and covariance were updated.
+    /// The state and covariance were updated; under a soft gate ([`Gate::Inflate`])
+    /// possibly with an inflated innovation covariance (then also counted in
+    /// [`EkfStats::inflated`]; [`Gate::decide`] of `nis` tells by how much).
     Accepted {
-        /// Normalised innovation squared of the observation.
+        /// Normalised innovation squared of the observation, before any inflation.
         nis: f64,
     },
-    /// The NIS exceeded the gate; nothing changed.
+    /// The NIS exceeded the gate's rejection threshold; nothing changed.
     Gated {
         /// Normalised innovation squared of the observation.
         nis: f64,
@@ -206,6 +352,8 @@ pub enum CorrectionOutcome {
 pub struct LandmarkCounts {
     /// Observations accepted.
     pub updates: u64,
+    /// Of the accepted observations, those a soft gate inflated.
+    pub inflated: u64,
     /// Observations rejected by the gate.
     pub gated: u64,
     /// Observations rejected as invalid.
@@ -219,8 +367,11 @@ pub struct EkfStats {
     pub predictions: u64,
     /// Prediction steps refused (negative or non-finite `dt`, non-finite odometry or result).
     pub invalid_predictions: u64,
-    /// Observations accepted.
+    /// Observations accepted (including the inflated ones).
     pub updates: u64,
+    /// Of the accepted observations, those a soft gate ([`Gate::Inflate`]) fused with an
+    /// inflated innovation covariance: counted apart so that nothing is softened silently.
+    pub inflated: u64,
     /// Observations rejected by the gate.
     pub gated: u64,
     /// Observations rejected as invalid.
@@ -244,12 +395,16 @@ impl EkfStats {
         self.per_landmark.iter().map(|(id, counts)| (*id, *counts))
     }
 
-    fn record(&mut self, id: usize, outcome: &CorrectionOutcome) {
+    fn record(&mut self, id: usize, outcome: &CorrectionOutcome, inflated: bool) {
         let counts = self.per_landmark.entry(id).or_default();
         match outcome {
             CorrectionOutcome::Accepted { .. } => {
                 self.updates += 1;
                 counts.updates += 1;
+                if inflated {
+                    self.inflated += 1;
+                    counts.inflated += 1;
+                }
             }
             CorrectionOutcome::Gated { .. } => {
                 self.gated += 1;
@@ -271,6 +426,7 @@ pub struct Ekf {
     params: EkfParams,
     stats: EkfStats,
     scale: Option<ScaleState>,
+    recent_nis: RecentNis,
 }
 
 /// How the optional odometry scale state starts and wanders.
@@ -302,6 +458,7 @@ impl Ekf {
             params,
             stats: EkfStats::default(),
             scale: None,
+            recent_nis: RecentNis::default(),
         }
     }
 
@@ -413,11 +570,21 @@ impl Ekf {
         observation: &LandmarkObservation,
         landmark: &Landmark,
     ) -> CorrectionOutcome {
-        let outcome = match self.innovate(observation, landmark) {
-            None => CorrectionOutcome::Invalid,
-            Some(innovation) => self.apply(&innovation),
+        let (outcome, inflated) = match self.innovate(observation, landmark) {
+            None => (CorrectionOutcome::Invalid, false),
+            Some(innovation) => {
+                let decision = self
+                    .params
+                    .gate
+                    .decide_scaled(innovation.nis, self.recent_nis.scale());
+                self.recent_nis.push(innovation.nis);
+                (
+                    self.apply(&innovation, decision),
+                    matches!(decision, GateDecision::Inflate(_)),
+                )
+            }
         };
-        self.stats.record(landmark.id, &outcome);
+        self.stats.record(landmark.id, &outcome, inflated);
         outcome
     }
 
@@ -441,6 +608,8 @@ impl Ekf {
         if let Some(scale) = &mut self.scale {
             scale.cross = Vector3::zeros();
         }
+        // The recent innovations judged the old estimate.
+        self.recent_nis = RecentNis::default();
         self.stats.reinitialisations += 1;
     }
 
@@ -505,17 +674,28 @@ impl Ekf {
         })
     }
 
-    /// Gate, then Kalman update in Joseph form.
-    fn apply(&mut self, innovation: &Innovation) -> CorrectionOutcome {
+    /// Gate, then Kalman update in Joseph form (with Chang's inflated `R'` when the soft
+    /// gate inflates: `R' = (f - 1) H P Hᵀ + f R`, so `S' = f S`).
+    fn apply(&mut self, innovation: &Innovation, decision: GateDecision) -> CorrectionOutcome {
         let nis = innovation.nis;
-        if let Some(threshold) = self.params.gate.threshold()
-            && (threshold.is_nan() || nis > threshold)
-        {
-            return CorrectionOutcome::Gated { nis };
-        }
+        let factor = match decision {
+            GateDecision::Reject => return CorrectionOutcome::Gated { nis },
+            GateDecision::Accept => 1.0,
+            GateDecision::Inflate(factor) => factor,
+        };
         let Innovation {
             nu, h, r, s_inv, ..
         } = innovation;
+        let (r, s_inv) = if factor > 1.0 {
+            let hph = h * self.covariance * h.transpose();
+            (
+                symmetrise2(&(hph * (factor - 1.0) + r * factor)),
+                s_inv / factor,
+            )
+        } else {
+            (*r, *s_inv)
+        };
+        let (r, s_inv) = (&r, &s_inv);
         let k = self.covariance * h.transpose() * s_inv;
         let mut state = self.state + k * nu;
         state[2] = wrap_angle(state[2]);
@@ -630,6 +810,49 @@ pub fn nees(estimate: Pose, covariance: &Matrix3<f64>, truth: Pose) -> Option<f6
     value.is_finite().then_some(value)
 }
 
+/// The NIS of the last [`RecentNis::CAPACITY`] usable observations, for the adaptive
+/// gate's robust scale.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct RecentNis {
+    values: std::collections::VecDeque<f64>,
+}
+
+impl RecentNis {
+    /// How many observations the scale looks back over.
+    const CAPACITY: usize = 50;
+    /// Fewer than this, and the scale is 1.
+    const MIN_VALUES: usize = 10;
+    /// The median of χ²(2), 2 ln 2.
+    const CHI2_2_MEDIAN: f64 = 2.0 * std::f64::consts::LN_2;
+
+    fn push(&mut self, nis: f64) {
+        if !nis.is_finite() {
+            return;
+        }
+        if self.values.len() == Self::CAPACITY {
+            self.values.pop_front();
+        }
+        self.values.push_back(nis);
+    }
+
+    /// `max(1, median / median of χ²(2))`: how much larger the NIS runs than a
+    /// consistent filter's, robust to the outliers the gate is for.
+    fn scale(&self) -> f64 {
+        if self.values.len() < Self::MIN_VALUES {
+            return 1.0;
+        }
+        let mut sorted: Vec<f64> = self.values.iter().copied().collect();
+        sorted.sort_by(f64::total_cmp);
+        let n = sorted.len();
+        let median = if n % 2 == 1 {
+            sorted[n / 2]
+        } else {
+            0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+        };
+        (median / Self::CHI2_2_MEDIAN).max(1.0)
+    }
+}
+
 /// What [`Ekf::innovate`] hands to [`Ekf::apply`].
 struct Innovation {
     nu: Vector2<f64>,
@@ -639,9 +862,9 @@ struct Innovation {
     nis: f64,
 }
 
-/// The χ²(2) quantile at probability `p`: `-2 ln(1 - p)`.
-fn chi2_2dof_quantile(p: f64) -> f64 {
-    -2.0 * (-p).ln_1p()
+/// The χ²(2) quantile of a gate probability; NaN outside (0, 1).
+fn nis_quantile(p: f64) -> f64 {
+    crate::chi_square::quantile(2.0, p).unwrap_or(f64::NAN)
 }
 
 /// Vector from the lidar to the landmark in the world frame, `(Δx, Δy)`.

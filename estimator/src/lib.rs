@@ -4,6 +4,9 @@
 //! The crate owns:
 //! - [`ekf`]: the extended Kalman filter (Euler unicycle prediction, range-bearing
 //!   correction with a lidar offset, Joseph form, chi-square gating, NIS/NEES);
+//! - [`chi_square`]: the chi-square arithmetic of the project (quantiles, truncated
+//!   moments under a gate, consistency bands);
+//! - [`consistency`]: the consistency verdicts (NIS of a run, Monte-Carlo NEES/NIS);
 //! - [`divergence`]: the NIS monitor that declares the filter diverged (kidnapping,
 //!   spin-out);
 //! - [`relocalise`](mod@relocalise): the pose from one scan of known landmarks, to
@@ -20,7 +23,9 @@
 //! it reads no clock and starts no threads.
 #![warn(missing_docs)]
 
+pub mod chi_square;
 pub mod config;
+pub mod consistency;
 pub mod dataset;
 pub mod dataset_csv;
 pub mod divergence;
@@ -31,11 +36,14 @@ pub mod relocalise;
 pub mod replay;
 
 pub use config::{ConfigError, EstimatorConfig, OdometryScaleConfig, PerLandmark};
+pub use consistency::{
+    MonteCarloVerdict, NisVerdict, Verdict, monte_carlo_verdict, nees_verdict, nis_verdict,
+};
 pub use dataset::{Dataset, DatasetError, DatasetNoise};
 pub use dataset_csv::{read_dataset_csv, variables_from_csv, write_dataset_csv};
 pub use divergence::{DivergenceConfig, DivergenceMonitor, DivergenceStatus};
 pub use ekf::{
-    CorrectionOutcome, Ekf, EkfParams, EkfStats, Gate, Landmark, LandmarkCounts,
+    CorrectionOutcome, Ekf, EkfParams, EkfStats, Gate, GateDecision, Landmark, LandmarkCounts,
     LandmarkObservation, Odometry, ScaleModel, jacobian_g, jacobian_h, jacobian_v,
     measurement_model, motion_model, nees,
 };

@@ -35,14 +35,18 @@
 //! RMSE and maximum absolute error of x, y and the wrapped heading, the fraction
 //! of samples whose error is within 3σ of the filter's own variance, and the mean
 //! NEES (3 dof). `nis_mean` is over accepted observations only (gated ones are,
-//! by construction, the large ones). Without truth the metric fields are `None`
-//! (JSON `null`).
+//! by construction, the large ones), so under a hard gate it is judged against the
+//! truncated χ²(2) ([`crate::consistency::nis_verdict`], in `nis_verdict`: 1.907, not 2,
+//! for a consistent filter under the 99 % gate); `nis_mean_all` is over every usable
+//! observation, gated or not, and is χ²(2) for a consistent filter whatever the gate.
+//! Without truth the metric fields are `None` (JSON `null`).
 
 use geometry::{Pose, wrap_angle};
 use nalgebra::Matrix3;
 use serde::Serialize;
 
 use crate::config::{ConfigError, EstimatorConfig, PerLandmark, check_gate, check_variance};
+use crate::consistency::{NisVerdict, nis_verdict};
 use crate::dataset::{Dataset, DatasetNoise};
 use crate::ekf::{
     CorrectionOutcome, Ekf, EkfParams, Gate, Landmark, LandmarkObservation, Odometry, nees,
@@ -177,6 +181,9 @@ pub struct ReplayReport {
     pub updates: u64,
     /// Observations rejected by the gate.
     pub gated: u64,
+    /// Of the accepted observations, those fused with an inflated innovation
+    /// covariance by a soft gate ([`Gate::Inflate`]).
+    pub inflated: u64,
     /// RMSE of x over valid-truth samples \[m\].
     pub rmse_x_m: Option<f64>,
     /// RMSE of y \[m\].
@@ -191,14 +198,21 @@ pub struct ReplayReport {
     pub max_error_heading_rad: Option<f64>,
     /// Fraction of valid-truth samples with |error| <= 3σ, per state component.
     pub within_3sigma: Within3Sigma,
-    /// Mean NIS of accepted observations (2 dof: 2 for a consistent filter).
+    /// Mean NIS of accepted observations (2 dof: 2 for a consistent filter without a
+    /// hard gate, the truncated mean under one; see `nis_verdict`).
     pub nis_mean: Option<f64>,
+    /// Mean NIS of every usable observation, gated ones included (2 if consistent).
+    pub nis_mean_all: Option<f64>,
+    /// The one-run NIS test of the accepted observations under this gate.
+    pub nis_verdict: Option<NisVerdict>,
     /// Mean NEES over valid-truth samples (3 dof: 3 for a consistent filter).
     pub nees_mean: Option<f64>,
     /// Gated observations per landmark, index `j` = landmark `j + 1`.
     pub gated_per_landmark: Vec<u64>,
     /// Accepted observations per landmark, index `j` = landmark `j + 1`.
     pub updates_per_landmark: Vec<u64>,
+    /// Inflated observations per landmark, index `j` = landmark `j + 1`.
+    pub inflated_per_landmark: Vec<u64>,
     /// Prediction steps the filter refused (non-finite odometry, time step or
     /// result, e.g. an overflowing covariance); the estimate is held over them.
     pub invalid_predictions: u64,
@@ -244,6 +258,12 @@ pub struct EstimateRecord {
     pub var_y: f64,
     /// Variance of the heading \[rad²\].
     pub var_heading: f64,
+    /// Covariance of x and y \[m²\].
+    pub cov_xy: f64,
+    /// Covariance of x and the heading \[m rad\].
+    pub cov_x_heading: f64,
+    /// Covariance of y and the heading \[m rad\].
+    pub cov_y_heading: f64,
 }
 
 /// Why a replay could not run.
@@ -345,6 +365,7 @@ pub fn replay_with_scale(
         steps,
         updates: stats.updates,
         gated: stats.gated,
+        inflated: stats.inflated,
         rmse_x_m: metrics.rmse(|s| s.sq_x),
         rmse_y_m: metrics.rmse(|s| s.sq_y),
         rmse_heading_rad: metrics.rmse(|s| s.sq_heading),
@@ -357,9 +378,22 @@ pub fn replay_with_scale(
             heading: metrics.fraction(metrics.within_heading),
         },
         nis_mean: (metrics.nis_count > 0).then(|| metrics.nis_sum / metrics.nis_count as f64),
+        nis_mean_all: (metrics.nis_all_count > 0)
+            .then(|| metrics.nis_all_sum / metrics.nis_all_count as f64),
+        nis_verdict: (metrics.nis_count > 0)
+            .then(|| {
+                nis_verdict(
+                    metrics.nis_sum / metrics.nis_count as f64,
+                    metrics.nis_count,
+                    2.0,
+                    config.gate.rejection_threshold(),
+                )
+            })
+            .flatten(),
         nees_mean: (metrics.nees_count > 0).then(|| metrics.nees_sum / metrics.nees_count as f64),
         gated_per_landmark: per_landmark(|c| c.gated),
         updates_per_landmark: per_landmark(|c| c.updates),
+        inflated_per_landmark: per_landmark(|c| c.inflated),
         invalid_predictions: stats.invalid_predictions,
         rejected_invalid: stats.rejected_invalid,
         rejected_invalid_per_landmark: per_landmark(|c| c.rejected_invalid),
@@ -478,9 +512,18 @@ fn correct_row(
             range_m,
             bearing_rad,
         };
-        if let CorrectionOutcome::Accepted { nis } = ekf.correct(&observation, &landmarks[j]) {
-            metrics.nis_sum += nis;
-            metrics.nis_count += 1;
+        match ekf.correct(&observation, &landmarks[j]) {
+            CorrectionOutcome::Accepted { nis } => {
+                metrics.nis_sum += nis;
+                metrics.nis_count += 1;
+                metrics.nis_all_sum += nis;
+                metrics.nis_all_count += 1;
+            }
+            CorrectionOutcome::Gated { nis } => {
+                metrics.nis_all_sum += nis;
+                metrics.nis_all_count += 1;
+            }
+            CorrectionOutcome::Invalid => {}
         }
     }
 }
@@ -500,6 +543,8 @@ struct Metrics {
     nees_count: u64,
     nis_sum: f64,
     nis_count: u64,
+    nis_all_sum: f64,
+    nis_all_count: u64,
 }
 
 #[derive(Debug, Default, Clone, Copy)]
@@ -541,6 +586,9 @@ impl Metrics {
             var_x: p[(0, 0)],
             var_y: p[(1, 1)],
             var_heading: p[(2, 2)],
+            cov_xy: p[(0, 1)],
+            cov_x_heading: p[(0, 2)],
+            cov_y_heading: p[(1, 2)],
         }
     }
 

@@ -240,7 +240,7 @@ fn regression_joseph_spd_test_fails_for_the_short_form() {
 }
 
 #[test]
-fn ten_sigma_outlier_is_gated_by_default_and_accepted_without_gate() {
+fn ten_sigma_outlier_is_gated_by_the_hard_gate_softened_by_default_and_accepted_without_gate() {
     let pose = Pose::new(1.0, 2.0, 0.3);
     let p0 = diag(0.04, 0.04, 0.01);
     let landmark = Landmark {
@@ -264,7 +264,11 @@ fn ten_sigma_outlier_is_gated_by_default_and_accepted_without_gate() {
         bearing_rad: z[1] - 0.02,
     };
 
-    let mut gated = Ekf::new(pose, p0, EkfParams::default());
+    let hard = EkfParams {
+        gate: Gate::Probability(0.99),
+        ..EkfParams::default()
+    };
+    let mut gated = Ekf::new(pose, p0, hard);
     let outcome = gated.correct(&outlier, &landmark);
     let CorrectionOutcome::Gated { nis } = outcome else {
         panic!("expected gated, got {outcome:?}");
@@ -304,6 +308,30 @@ fn ten_sigma_outlier_is_gated_by_default_and_accepted_without_gate() {
         "accepting the outlier must move the estimate"
     );
     assert_eq!((open.stats().gated, open.stats().updates), (0, 1));
+
+    // The default soft gate fuses it with S inflated by NIS / 9.21: the estimate moves
+    // by 9.21 / NIS of the open filter's step, and the count says it was softened.
+    let mut soft = Ekf::new(pose, p0, EkfParams::default());
+    let outcome = soft.correct(&outlier, &landmark);
+    assert_eq!(outcome, CorrectionOutcome::Accepted { nis });
+    let step = |ekf: &Ekf| Vector3::new(ekf.pose().x - pose.x, ekf.pose().y - pose.y, 0.0);
+    let ratio = step(&soft).norm() / step(&open).norm();
+    let expected = Gate::default().threshold().unwrap() / nis;
+    assert!((ratio - expected).abs() < 1e-6, "{ratio} vs {expected}");
+    // Inflating S by f is the update with R' = (f - 1) H P H' + f R: P shrinks less.
+    assert!(soft.covariance()[(0, 0)] > open.covariance()[(0, 0)]);
+    let stats = soft.stats();
+    assert_eq!(
+        (stats.updates, stats.inflated, stats.gated),
+        (1, 1, 0),
+        "{stats:?}"
+    );
+    assert_eq!(stats.landmark(3).inflated, 1);
+    assert!(matches!(
+        soft.correct(&good, &landmark),
+        CorrectionOutcome::Accepted { .. }
+    ));
+    assert_eq!((soft.stats().updates, soft.stats().inflated), (2, 1));
 }
 
 #[test]

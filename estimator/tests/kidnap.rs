@@ -20,6 +20,14 @@ use rand_distr::{Distribution, Normal};
 
 /// The synthetic map with the seed's noise (range sigma 0.1 m for 1-3, 0.3 m for
 /// 4-6; bearing sigma 0.5 rad).
+/// The hard 99 % gate. These tests exercise the monitor and the relocalisation on a
+/// filter that has lost itself and rejects everything it sees: the hard gate's failure
+/// mode. The default soft gate keeps fusing (inflated) and pulls such a filter back
+/// by itself (`the_default_soft_gate_recovers_from_a_kidnapping_without_relocalising`).
+fn gate() -> Gate {
+    Gate::Probability(0.99)
+}
+
 fn map(spec: &SimSpec) -> Vec<Landmark> {
     landmark_points()
         .into_iter()
@@ -183,13 +191,11 @@ fn monitor_synthetic_run(steps: usize, seed: u64) -> (u64, u64, Option<f64>) {
         v_var: spec.v_var,
         om_var: spec.om_var,
         lidar_offset_m: 0.0,
-        gate: Gate::default(),
+        gate: gate(),
     };
     let mut ekf = Ekf::new(run.initial_estimate, p0(&spec), params);
-    let mut monitor = DivergenceMonitor::new(
-        DivergenceConfig::default(),
-        Gate::default().threshold().unwrap(),
-    );
+    let mut monitor =
+        DivergenceMonitor::new(DivergenceConfig::default(), gate().threshold().unwrap());
     let (mut observations, mut error_at_declaration) = (0, None);
     for k in 0..=spec.steps {
         if k > 0 {
@@ -271,6 +277,16 @@ struct KidnapFigures {
 /// notice. Runs `steps` steps with the seed's noise and the default gate and monitor; when the
 /// monitor fires, the next scan is relocalised and the filter re-initialised.
 fn kidnap_run(seed: u64, jump: (f64, f64, f64), recover: bool, steps: usize) -> KidnapFigures {
+    kidnap_run_with(seed, jump, recover, steps, gate())
+}
+
+fn kidnap_run_with(
+    seed: u64,
+    jump: (f64, f64, f64),
+    recover: bool,
+    steps: usize,
+    gate: Gate,
+) -> KidnapFigures {
     let spec = SimSpec::default();
     let landmarks = map(&spec);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -288,12 +304,13 @@ fn kidnap_run(seed: u64, jump: (f64, f64, f64), recover: bool, steps: usize) -> 
     let mut ekf = Ekf::new(
         Pose::new(truth[0], truth[1], truth[2]),
         p0(&spec),
-        EkfParams::default(),
+        EkfParams {
+            gate,
+            ..EkfParams::default()
+        },
     );
-    let mut monitor = DivergenceMonitor::new(
-        DivergenceConfig::default(),
-        Gate::default().threshold().unwrap(),
-    );
+    let mut monitor =
+        DivergenceMonitor::new(DivergenceConfig::default(), gate.threshold().unwrap());
     let mut declared: Option<(usize, f64)> = None;
     let mut reinitialised_at_s = None;
     let mut observations_since_kidnap = 0;
@@ -369,6 +386,19 @@ fn monitor_fires_after_a_kidnapping() {
     );
     assert!(figures.tail_max_error.0 > 3.0, "{figures:?}");
     assert_eq!(figures.reinitialisations, 0);
+}
+
+#[test]
+fn the_default_soft_gate_recovers_from_a_kidnapping_without_relocalising() {
+    // The run of `monitor_fires_after_a_kidnapping` with the default gate: the monitor
+    // still says the filter lost itself, but the inflated updates bring it back.
+    let figures = kidnap_run_with(81, (-10.0, 0.0, 0.0), false, 600, Gate::default());
+    println!("kidnap 10 m, default soft gate, no relocalisation: {figures:?}");
+    assert_eq!(figures.declarations, 1, "{figures:?}");
+    assert!(
+        figures.tail_max_error.0 < 0.3 && figures.tail_max_error.1 < 0.4,
+        "{figures:?}"
+    );
 }
 
 #[test]

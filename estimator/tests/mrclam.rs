@@ -98,7 +98,8 @@ fn mrclam_loads_with_the_documented_shape() {
 fn mrclam_replay_meets_the_readme_target_and_gating_helps() {
     let dataset = load();
     let l = dataset.n_landmarks();
-    let gated = timed_replay(&dataset, &readme_config(l, Gate::default()), "gate 0.99");
+    let hard = Gate::Probability(0.99);
+    let gated = timed_replay(&dataset, &readme_config(l, hard), "gate 0.99");
     assert_eq!(gated.steps, 94_998);
     // Target from the data README: RMSE x, y <= 0.15 m and heading <= 0.15 rad.
     assert!(gated.rmse_x_m.unwrap() <= 0.15, "{:?}", gated.rmse_x_m);
@@ -121,9 +122,9 @@ fn mrclam_replay_meets_the_readme_target_and_gating_helps() {
     let tight = ReplayConfig {
         noise: ResolvedNoise {
             om_var: 0.05,
-            ..readme_config(l, Gate::default()).noise
+            ..readme_config(l, hard).noise
         },
-        ..readme_config(l, Gate::default())
+        ..readme_config(l, hard)
     };
     let diverged = timed_replay(&dataset, &tight, "om_var 0.05");
     assert!(diverged.rmse_x_m.unwrap() > 1.0, "{:?}", diverged.rmse_x_m);
@@ -137,7 +138,7 @@ fn mrclam_replay_meets_the_readme_target_and_gating_helps() {
             b_var: vec![0.001; l],
         },
         gate: Gate::Probability(0.95),
-        ..readme_config(l, Gate::default())
+        ..readme_config(l, hard)
     };
     timed_replay(&dataset, &tuned, "tuned    ");
 }

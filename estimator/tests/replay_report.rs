@@ -121,6 +121,7 @@ fn report_has_exactly_the_documented_keys() {
         "steps",
         "updates",
         "gated",
+        "inflated",
         "rmse_x_m",
         "rmse_y_m",
         "rmse_heading_rad",
@@ -129,9 +130,12 @@ fn report_has_exactly_the_documented_keys() {
         "max_error_heading_rad",
         "within_3sigma",
         "nis_mean",
+        "nis_mean_all",
+        "nis_verdict",
         "nees_mean",
         "gated_per_landmark",
         "updates_per_landmark",
+        "inflated_per_landmark",
         "invalid_predictions",
         "rejected_invalid",
         "rejected_invalid_per_landmark",
@@ -147,7 +151,25 @@ fn report_has_exactly_the_documented_keys() {
         noise.keys().collect::<Vec<_>>(),
         vec!["b_var", "om_var", "r_var", "v_var"]
     );
-    assert_eq!(table["gate"].as_float(), Some(0.99));
+    // The default soft gate serialises as a table.
+    let gate = table["gate"].as_table().unwrap();
+    assert_eq!(gate["inflate"].as_float(), Some(0.99));
+    assert_eq!(gate["adaptive"].as_bool(), Some(true));
+    let verdict = table["nis_verdict"].as_table().unwrap();
+    assert_eq!(
+        verdict.keys().collect::<Vec<_>>(),
+        vec![
+            "band",
+            "expected_mean",
+            "mean_nis",
+            "n_observations",
+            "verdict"
+        ]
+    );
+    assert_eq!(
+        report.inflated,
+        report.inflated_per_landmark.iter().sum::<u64>()
+    );
     assert_eq!(table["gated_per_landmark"].as_array().unwrap().len(), 6);
     assert_eq!(
         report.updates,
@@ -166,6 +188,17 @@ fn report_has_exactly_the_documented_keys() {
     let value = toml::Value::try_from(&off).unwrap();
     assert_eq!(value["gate"].as_str(), Some("off"));
     assert_eq!(off.gated, 0);
+    let hard = replay(
+        &dataset,
+        &ReplayConfig {
+            gate: Gate::Probability(0.99),
+            ..config_for(&spec, Some(initial))
+        },
+    )
+    .unwrap();
+    let value = toml::Value::try_from(&hard).unwrap();
+    assert_eq!(value["gate"].as_float(), Some(0.99));
+    assert_eq!(hard.inflated, 0);
 }
 
 #[test]

@@ -1,0 +1,236 @@
+//! Consistency verdicts of the filter: the [`Verdict`] type and the tests that produce
+//! it, for one run ([`nis_verdict`], the time-averaged NIS of the accepted observations,
+//! correct under a hard gate) and over Monte-Carlo runs ([`monte_carlo_verdict`] per
+//! tick, [`nees_verdict`] for NEES series). The replay, the tuner and the sweep all call
+//! these, so that "consistent" means one thing in the project.
+//!
+//! The numbers come from [`crate::chi_square`]; nothing here runs a filter or reads data.
+//!
+//! # Tests (Bar-Shalom, Li & Kirubarajan 2001, sec. 5.4)
+//!
+//! - **NIS of one run.** The mean of the K accepted NIS values of `m` dof each. Without
+//!   a gate (or with a soft gate that rejects nothing) it is χ²(Km)/K for a consistent
+//!   filter. Under a hard gate at `t` only NIS < t are accepted, so the mean is that of K
+//!   draws of χ²(m) truncated at t (mean 1.907 for m = 2, t = 9.21, not 2): the band is
+//!   [`crate::chi_square::truncated_mean_band`]. Comparing with 2 instead calls a consistent
+//!   gated filter underconfident once K is in the thousands (the band at K = 1000 is
+//!   about [1.80, 2.02]), and lets an overconfident one pass.
+//! - **Monte Carlo per tick.** At each tick the values of the M_k runs that have one are
+//!   summed; their mean is compared with the band of the mean of M_k draws (truncated when
+//!   gated). The verdict rule is ours (the book leaves it to the reader): **consistent**
+//!   when at least [`CONSISTENT_FRACTION`] of the ticks lie inside (95 % are expected,
+//!   ticks are correlated, so some slack), otherwise **overconfident** when more ticks lie
+//!   above the band than below it (the covariance is too small), else **underconfident**.
+//!
+//! A single real run usually fails the tight one-run band (notes, section e): use it as
+//! a trend, and the Monte-Carlo test on simulated data as the pass mark.
+
+use serde::Serialize;
+
+use crate::chi_square::{self, DEFAULT_CONFIDENCE};
+
+/// Fraction of ticks inside the band for the Monte-Carlo verdict `consistent`.
+pub const CONSISTENT_FRACTION: f64 = 0.9;
+
+/// The verdict of a consistency test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// The statistic is inside its band.
+    Consistent,
+    /// The statistic is too large: the filter's covariance is too small.
+    Overconfident,
+    /// The statistic is too small: the filter's covariance is too large.
+    Underconfident,
+}
+
+impl std::fmt::Display for Verdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Verdict::Consistent => "consistent",
+            Verdict::Overconfident => "overconfident",
+            Verdict::Underconfident => "underconfident",
+        })
+    }
+}
+
+/// The one-run NIS test: what was measured, what a consistent filter gives, the verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NisVerdict {
+    /// The verdict.
+    pub verdict: Verdict,
+    /// The mean NIS of the accepted observations.
+    pub mean_nis: f64,
+    /// How many observations it averages.
+    pub n_observations: u64,
+    /// The mean a consistent filter has under this gate (2 dof: 2 ungated, 1.907 at 9.21).
+    pub expected_mean: f64,
+    /// The two-sided 95 % band of the mean for `n_observations` observations.
+    pub band: (f64, f64),
+}
+
+/// Judges the mean NIS of `k_accepted` observations of `dof` components each, of which
+/// only those with NIS below `truncation` could be accepted (the hard gate's threshold,
+/// [`crate::ekf::Gate::rejection_threshold`]; `None` when nothing was rejected). `None`
+/// without observations or with a bad argument.
+pub fn nis_verdict(
+    mean_accepted_nis: f64,
+    k_accepted: u64,
+    dof: f64,
+    truncation: Option<f64>,
+) -> Option<NisVerdict> {
+    if !mean_accepted_nis.is_finite() {
+        return None;
+    }
+    let moments = chi_square::truncated_moments(dof, truncation)?;
+    let band = chi_square::truncated_mean_band(dof, truncation, k_accepted, DEFAULT_CONFIDENCE)?;
+    Some(NisVerdict {
+        verdict: classify(mean_accepted_nis, band),
+        mean_nis: mean_accepted_nis,
+        n_observations: k_accepted,
+        expected_mean: moments.mean,
+        band,
+    })
+}
+
+/// The Monte-Carlo test over ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MonteCarloVerdict {
+    /// The verdict (module doc).
+    pub verdict: Verdict,
+    /// Ticks with at least one value.
+    pub ticks: usize,
+    /// Fraction of those ticks whose mean lies inside the band.
+    pub fraction_inside: f64,
+    /// Fraction above the band.
+    pub fraction_above: f64,
+    /// Fraction below the band.
+    pub fraction_below: f64,
+    /// Mean over ticks of the per-tick mean (`dof`, or the truncated mean, if consistent).
+    pub mean: f64,
+    /// The mean a consistent filter has.
+    pub expected_mean: f64,
+}
+
+/// The per-tick Monte-Carlo test: `values_by_tick[k]` holds the statistic of every run
+/// that has one at tick `k` (NEES of `dof` = n states; or the accepted NIS of `dof` = m
+/// under a gate truncating at `truncation`). Non-finite values are left out. `None` when
+/// no tick has a value or an argument is bad.
+pub fn monte_carlo_verdict<'a>(
+    values_by_tick: impl IntoIterator<Item = &'a [f64]>,
+    dof: f64,
+    truncation: Option<f64>,
+) -> Option<MonteCarloVerdict> {
+    let expected_mean = chi_square::truncated_moments(dof, truncation)?.mean;
+    let mut bands: std::collections::BTreeMap<u64, (f64, f64)> = Default::default();
+    let (mut ticks, mut inside, mut above, mut below) = (0usize, 0usize, 0usize, 0usize);
+    let mut sum_of_means = 0.0;
+    for values in values_by_tick {
+        let (sum, count) = values
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((0.0, 0u64), |(sum, n), v| (sum + v, n + 1));
+        if count == 0 {
+            continue;
+        }
+        let band = match bands.get(&count) {
+            Some(band) => *band,
+            None => {
+                let band =
+                    chi_square::truncated_mean_band(dof, truncation, count, DEFAULT_CONFIDENCE)?;
+                bands.insert(count, band);
+                band
+            }
+        };
+        let mean = sum / count as f64;
+        ticks += 1;
+        sum_of_means += mean;
+        match classify(mean, band) {
+            Verdict::Consistent => inside += 1,
+            Verdict::Overconfident => above += 1,
+            Verdict::Underconfident => below += 1,
+        }
+    }
+    if ticks == 0 {
+        return None;
+    }
+    let fraction = |n: usize| n as f64 / ticks as f64;
+    let verdict = if fraction(inside) >= CONSISTENT_FRACTION {
+        Verdict::Consistent
+    } else if above > below {
+        Verdict::Overconfident
+    } else {
+        Verdict::Underconfident
+    };
+    Some(MonteCarloVerdict {
+        verdict,
+        ticks,
+        fraction_inside: fraction(inside),
+        fraction_above: fraction(above),
+        fraction_below: fraction(below),
+        mean: sum_of_means / ticks as f64,
+        expected_mean,
+    })
+}
+
+/// [`monte_carlo_verdict`] of NEES series given per run (`series[run][tick]`, NaN where
+/// undefined; runs may end at different ticks) for a filter with `state_dim` states.
+pub fn nees_verdict(series: &[&[f64]], state_dim: usize) -> Option<MonteCarloVerdict> {
+    let longest = series.iter().map(|s| s.len()).max()?;
+    let by_tick: Vec<Vec<f64>> = (0..longest)
+        .map(|k| series.iter().filter_map(|s| s.get(k).copied()).collect())
+        .collect();
+    monte_carlo_verdict(by_tick.iter().map(Vec::as_slice), state_dim as f64, None)
+}
+
+/// Inside, above or below `band`.
+fn classify(value: f64, band: (f64, f64)) -> Verdict {
+    if value > band.1 {
+        Verdict::Overconfident
+    } else if value < band.0 {
+        Verdict::Underconfident
+    } else {
+        Verdict::Consistent
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_gated_consistent_mean_is_consistent_and_2_is_not() {
+        // 5000 accepted observations under the 99 % gate: a consistent filter averages
+        // 1.907; the naive target 2 is outside the band (above it).
+        let t = chi_square::quantile(2.0, 0.99).unwrap();
+        let v = nis_verdict(1.91, 5000, 2.0, Some(t)).unwrap();
+        assert_eq!(v.verdict, Verdict::Consistent, "{v:?}");
+        assert!((v.expected_mean - 1.907).abs() < 1e-3);
+        let naive = nis_verdict(2.0, 5000, 2.0, Some(t)).unwrap();
+        assert_eq!(naive.verdict, Verdict::Overconfident, "{naive:?}");
+        // Ungated, 2.0 is consistent and 1.91 is underconfident.
+        assert_eq!(
+            nis_verdict(2.0, 5000, 2.0, None).unwrap().verdict,
+            Verdict::Consistent
+        );
+        assert_eq!(
+            nis_verdict(1.91, 5000, 2.0, None).unwrap().verdict,
+            Verdict::Underconfident
+        );
+        assert!(nis_verdict(2.0, 0, 2.0, None).is_none());
+        assert!(nis_verdict(f64::NAN, 10, 2.0, None).is_none());
+    }
+
+    #[test]
+    fn nees_series_with_gaps() {
+        // Tick 0: one value 3 (inside chi2(3)/1); tick 1: two values 3, 3; tick 2: 50 alone.
+        let a = [f64::NAN, 3.0, 50.0];
+        let b = [3.0, 3.0];
+        let v = nees_verdict(&[&a, &b], 3).unwrap();
+        assert_eq!(v.ticks, 3);
+        assert!((v.fraction_above - 1.0 / 3.0).abs() < 1e-12, "{v:?}");
+        assert_eq!(v.verdict, Verdict::Overconfident);
+        assert!(nees_verdict(&[], 3).is_none());
+        assert!(nees_verdict(&[&[f64::NAN][..]], 3).is_none());
+    }
+}
