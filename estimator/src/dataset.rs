@@ -326,6 +326,36 @@ impl Dataset {
         variables
     }
 
+    /// The samples `range` of the dataset (inputs, observations and truth of those rows;
+    /// map, lidar offset and noise as they are), e.g. the tuning and the held-out part of
+    /// [`crate::tune::tune`]. `None` for an empty range or one past the end.
+    pub fn samples(&self, range: std::ops::Range<usize>) -> Option<Dataset> {
+        if range.is_empty() || range.end > self.n_samples() {
+            return None;
+        }
+        let l = self.n_landmarks();
+        let rows = range.start * l..range.end * l;
+        Some(Dataset {
+            t_s: self.t_s[range.clone()].to_vec(),
+            v_mps: self.v_mps[range.clone()].to_vec(),
+            omega_radps: self.omega_radps[range.clone()].to_vec(),
+            range_m: self.range_m[rows.clone()].to_vec(),
+            bearing_rad: self.bearing_rad[rows].to_vec(),
+            landmarks: self.landmarks.clone(),
+            truth: self.truth.as_ref().map(|truth| Truth {
+                poses: truth.poses[range.clone()].to_vec(),
+                valid: truth.valid[range.clone()].to_vec(),
+            }),
+            lidar_offset_m: self.lidar_offset_m,
+            noise: self.noise.clone(),
+            origin: self
+                .origin
+                .iter()
+                .map(|o| format!("{o} [samples {}..{}]", range.start + 1, range.end))
+                .collect(),
+        })
+    }
+
     /// Number of samples N.
     pub fn n_samples(&self) -> usize {
         self.t_s.len()

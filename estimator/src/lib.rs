@@ -7,6 +7,8 @@
 //! - [`chi_square`]: the chi-square arithmetic of the project (quantiles, truncated
 //!   moments under a gate, consistency bands);
 //! - [`consistency`]: the consistency verdicts (NIS of a run, Monte-Carlo NEES/NIS);
+//! - [`tune`]: noise identification from a dataset with truth (and from innovations
+//!   without it), scored on a held-out part;
 //! - [`divergence`]: the NIS monitor that declares the filter diverged (kidnapping,
 //!   spin-out);
 //! - [`relocalise`](mod@relocalise): the pose from one scan of known landmarks, to
@@ -34,6 +36,7 @@ pub mod mat5;
 mod mat_scan;
 pub mod relocalise;
 pub mod replay;
+pub mod tune;
 
 pub use config::{ConfigError, EstimatorConfig, OdometryScaleConfig, PerLandmark};
 pub use consistency::{
@@ -52,4 +55,8 @@ pub use relocalise::{Relocalisation, relocalise};
 pub use replay::{
     EstimateRecord, NoiseOverrides, NoiseSource, NoiseSources, ReplayConfig, ReplayError,
     ReplayReport, ResolvedNoise, Within3Sigma, replay, replay_with_scale,
+};
+pub use tune::{
+    Inflation, InnovationEstimate, InnovationNoise, LandmarkNoise, OdometryNoise, Score, TuneError,
+    TuneOptions, TuneReport, estimate_from_innovations, heading_glitches, tune,
 };

@@ -228,6 +228,10 @@ pub struct ReplayReport {
     /// The estimate at every recorded sample (not serialised).
     #[serde(skip)]
     pub trajectory: Vec<EstimateRecord>,
+    /// The NIS of every usable observation, gated ones included, in the order fused
+    /// (not serialised; what `nis_mean_all` averages).
+    #[serde(skip)]
+    pub nis_all: Vec<f64>,
 }
 
 /// Fractions of samples within 3σ (`None` without truth).
@@ -400,6 +404,7 @@ pub fn replay_with_scale(
         noise: config.noise.clone(),
         gate: config.gate,
         trajectory,
+        nis_all: metrics.nis_all,
     })
 }
 
@@ -518,10 +523,12 @@ fn correct_row(
                 metrics.nis_count += 1;
                 metrics.nis_all_sum += nis;
                 metrics.nis_all_count += 1;
+                metrics.nis_all.push(nis);
             }
             CorrectionOutcome::Gated { nis } => {
                 metrics.nis_all_sum += nis;
                 metrics.nis_all_count += 1;
+                metrics.nis_all.push(nis);
             }
             CorrectionOutcome::Invalid => {}
         }
@@ -545,6 +552,7 @@ struct Metrics {
     nis_count: u64,
     nis_all_sum: f64,
     nis_all_count: u64,
+    nis_all: Vec<f64>,
 }
 
 #[derive(Debug, Default, Clone, Copy)]
