@@ -13,20 +13,22 @@
 //!
 //! 1. **Split.** The first `1 - holdout_fraction` of the samples tune, the rest score.
 //! 2. **Truth heading glitches.** The MRCLAM Vicon heading has isolated samples that are
-//!    off by up to π (47 in robot 1, all near ±π). A sample is a glitch when the median,
-//!    over its valid neighbours within ±[`GLITCH_NEIGHBOURS`] samples, of the heading
-//!    difference (neighbour minus sample, less the commanded turn in between, wrapped)
-//!    exceeds `glitch_threshold_rad` (0.2 rad: the robot cannot turn that far in a few
-//!    50 Hz samples beyond what it was commanded to; the median ignores a neighbouring
-//!    glitch). Glitch samples are left out of the odometry windows' end points, of the
+//!    off by up to π (27 in robot 1, most next to the ±π wrap). A sample is a glitch when
+//!    the median over `i = 1..=`[`GLITCH_NEIGHBOURS`] of its offset from the midpoint of
+//!    the headings `i` samples before and after it (wrapped) exceeds
+//!    `glitch_threshold_rad` (0.2 rad). A turn at a steady rate has its midpoint on the
+//!    sample, so only a heading out of line with both sides counts, whatever the turn
+//!    rate and the sample rate; the median ignores a neighbouring glitch. Glitch samples are left out of the odometry windows' end points, of the
 //!    measurement residuals and of the scoring of heading and NEES (x and y are still
 //!    scored there); the report counts them. The filter never sees the truth, so nothing
 //!    else changes.
 //! 3. **Odometry noise** (model error: MRCLAM's odometry is the velocity *command*).
 //!    Over non-overlapping windows of `odometry_window_s`, the odometry is dead-reckoned
 //!    from the true pose at the window's start and compared with the true pose at its
-//!    end, in the start frame (Thrun, Burgard & Fox 2005, sec. 5.4: the motion error in
-//!    the robot frame): along-track error `e_s` \[m\] and heading error `e_θ` \[rad\].
+//!    end (Thrun, Burgard & Fox 2005, sec. 5.4: the motion error relative to the start
+//!    pose): along-track error `e_s` \[m\], the difference of the distances covered
+//!    (chords, so that a heading error does not leak into it at first order), and heading
+//!    error `e_θ` \[rad\].
 //!    The EKF adds `Δt² v_var` of along-track variance per step, `T Δt v_var` over a window
 //!    of length `T`, so `v_var = σ_s² / (T Δt)` and `om_var = σ_θ² / (T Δt)`, with σ the
 //!    robust scale `1.4826 MAD` (Rousseeuw & Croux 1993; 50 % breakdown) about the median
@@ -500,36 +502,28 @@ impl TuneReport {
 }
 
 /// Marks the truth heading glitches of `dataset` (module doc, step 2): `true` at a
-/// valid truth sample whose heading disagrees by more than `threshold_rad` with the
-/// median of its neighbours (the commanded turn in between accounted for).
+/// valid truth sample whose heading is more than `threshold_rad` from the median of its
+/// symmetric neighbours' midpoints.
 pub fn heading_glitches(dataset: &Dataset, threshold_rad: f64) -> Vec<bool> {
     let n = dataset.n_samples();
-    let (t, om) = (dataset.t_s(), dataset.omega_radps());
-    // Commanded heading change from sample 0 to sample k.
-    let mut turned = vec![0.0; n];
-    for k in 1..n {
-        turned[k] = turned[k - 1] + (t[k] - t[k - 1]) * om[k - 1];
-    }
     (0..n)
         .map(|k| {
             let Some(here) = dataset.truth(k) else {
                 return false;
             };
-            let low = k.saturating_sub(GLITCH_NEIGHBOURS);
-            let high = (k + GLITCH_NEIGHBOURS).min(n - 1);
-            let mut differences: Vec<f64> = (low..=high)
-                .filter(|&i| i != k)
+            let mut offsets: Vec<f64> = (1..=GLITCH_NEIGHBOURS)
+                .filter(|&i| i <= k && k + i < n)
                 .filter_map(|i| {
-                    let there = dataset.truth(i)?;
-                    Some(wrap_angle(
-                        there.heading - here.heading - (turned[i] - turned[k]),
-                    ))
+                    let (before, after) = (dataset.truth(k - i)?, dataset.truth(k + i)?);
+                    let midpoint =
+                        before.heading + 0.5 * wrap_angle(after.heading - before.heading);
+                    Some(wrap_angle(here.heading - midpoint))
                 })
                 .collect();
-            if differences.len() < 2 {
+            if offsets.len() < 2 {
                 return false;
             }
-            median(&mut differences).abs() > threshold_rad
+            median(&mut offsets).abs() > threshold_rad
         })
         .collect()
 }
@@ -738,10 +732,11 @@ fn window_errors(
                     };
                     state = motion_model(&state, &odometry, t[k + 1] - t[k]);
                 }
-                let (sin, cos) = from.heading.sin_cos();
-                let along = |x: f64, y: f64| cos * (x - from.x) + sin * (y - from.y);
+                // Distance covered (chord), so that a heading error does not leak into
+                // the along-track error at first order.
+                let chord = |x: f64, y: f64| (x - from.x).hypot(y - from.y);
                 errors.push((
-                    along(state[0], state[1]) - along(to.x, to.y),
+                    chord(state[0], state[1]) - chord(to.x, to.y),
                     wrap_angle(state[2] - to.heading),
                 ));
             }
