@@ -42,11 +42,19 @@
 //!    gate's business) and neither do biases (the filter has no bias state, so a bias is
 //!    reported, not absorbed: see its size against σ). A landmark with fewer than
 //!    [`MIN_OBSERVATIONS`] observations gets the pooled value of all landmarks.
-//! 5. **Process-noise inflation.** `Q = α diag(v_var, om_var)` with α chosen by bisection on
-//!    `log α` so that the mean NEES (3 dof) of a replay of the tuning part, glitch samples
-//!    left out, is 3: the NEES cost of Chen et al., "Weak in the NEES?" (FUSION 2018),
-//!    `|log(mean NEES / n)|`, driven to 0 along one direction. α absorbs what the white-noise
-//!    model misses (correlated command error, the biases of step 4, linearisation).
+//! 5. **Consistency.** `Q = α diag(v_var, γ om_var)`, `R = diag(β_r σ_r², β_b σ_b²)`. For
+//!    any `(γ, β_r, β_b)`, α is chosen by bisection on `log α` so that the mean NEES (3 dof)
+//!    of a replay of the tuning part, glitch samples left out, is 3: the NEES cost of Chen
+//!    et al., "Weak in the NEES?" (FUSION 2018), `|log(mean NEES / n)|`, driven to 0. That
+//!    is one equation for four scales (notes, section b), so among the consistent settings
+//!    the one with the smallest tuning-part RMSE (the sum over x, y and heading of the
+//!    RMSE relative to the baseline's) is taken: a 5 × 5 grid of `(β_r, β_b)` in factors
+//!    of 4 around 1, then a coordinate search over `(γ, β_r, β_b)` in steps of 4, 2 and √2.
+//!    The scales absorb what the white-noise model misses. On MRCLAM that is a lot: the
+//!    residuals of consecutive observations of a landmark are correlated (lag-1
+//!    correlation about 0.95 for range and 0.8 for bearing), so a filter that treats them
+//!    as independent needs `R` far above their per-sample spread (β_r about 20), and the
+//!    command error is correlated over seconds (α about 25).
 //! 6. **Score.** The baseline and the tuned noise are replayed on the held-out part,
 //!    started at its first valid non-glitch true pose with `initial_covariance`, and
 //!    scored: RMSE per axis, NEES, NIS (accepted, all, and the verdict under the gate),
@@ -421,7 +429,8 @@ impl TuneReport {
             out,
             "odometry ({} windows of {} s, {} left out): v_var {:.3e}, om_var {:.3e} \
              (per step {:.3e}, {:.3e}); bias {:+.4} m and {:+.4} rad per window; \
-             outliers {:.1} %;\ninflation: Q x {:.3} -> v_var {:.3e}, om_var {:.3e}; R range x {}, bearing x {}; \
+             outliers {:.1} %;\ninflation: Q x {:.3}, turn rate x {:.3} -> v_var {:.3e}, om_var {:.3e}; \
+             R range x {:.3}, bearing x {:.3}; \
              tuning part NEES {:.2}, median NIS {:.3}",
             o.windows,
             o.window_s,
@@ -434,6 +443,7 @@ impl TuneReport {
             o.heading_bias_rad,
             100.0 * o.outlier_fraction,
             self.inflation.process,
+            self.inflation.turn_rate,
             self.tuned.v_var,
             self.tuned.om_var,
             self.inflation.range,
@@ -838,16 +848,18 @@ pub const R_SCALES: [f64; 5] = [1.0 / 16.0, 0.25, 1.0, 4.0, 16.0];
 pub struct Inflation {
     /// α: `Q = α Q_measured`.
     pub process: f64,
+    /// γ: the turn-rate variance is further multiplied by this (`om_var = α γ om_var_measured`).
+    pub turn_rate: f64,
     /// `R_range = β_r σ_r²`.
     pub range: f64,
     /// `R_bearing = β_b σ_b²`.
     pub bearing: f64,
 }
 
-/// Step 5 of the module doc: for each `(β_r, β_b)` of a log grid, α by bisection on
-/// log α for a tuning-part mean NEES of 3; the consistent setting with the smallest
-/// RMSE on the tuning part (each axis relative to the baseline's) wins, then its factor-2
-/// and factor-√2 neighbours are tried.
+/// Step 5 of the module doc: for each `(β_r, β_b)` of a log grid (γ = 1), α by bisection
+/// on log α for a tuning-part mean NEES of 3; the consistent setting with the smallest
+/// RMSE on the tuning part (each axis relative to the baseline's) wins; then a coordinate
+/// search over `(γ, β_r, β_b)` in steps of 4, 2 and √2, α re-bisected at every point.
 fn choose_inflation(
     dataset: &Dataset,
     part: std::ops::Range<usize>,
@@ -865,16 +877,18 @@ fn choose_inflation(
             options,
         )
     };
-    let consistent = |range: f64, bearing: f64| -> Result<(Inflation, Score), TuneError> {
-        let at = |log_alpha: f64| Inflation {
-            process: log_alpha.exp(),
-            range,
-            bearing,
+    let consistent =
+        |turn_rate: f64, range: f64, bearing: f64| -> Result<(Inflation, Score), TuneError> {
+            let at = |log_alpha: f64| Inflation {
+                process: log_alpha.exp(),
+                turn_rate,
+                range,
+                bearing,
+            };
+            // NEES falls as Q grows; α in [e^-6, e^12] ≈ [0.0025, 1.6e5].
+            let log_alpha = bisect(-6.0, 12.0, |a| Ok(score_at(at(a))?.nees_mean - TARGET_NEES))?;
+            Ok((at(log_alpha), score_at(at(log_alpha))?))
         };
-        // NEES falls as Q grows; α in [e^-6, e^12] ≈ [0.0025, 1.6e5].
-        let log_alpha = bisect(-6.0, 12.0, |a| Ok(score_at(at(a))?.nees_mean - TARGET_NEES))?;
-        Ok((at(log_alpha), score_at(at(log_alpha))?))
-    };
     // Accuracy relative to the baseline on the tuning part, every axis weighted alike.
     let baseline = score_part(dataset, part.clone(), glitches, &options.baseline, options)?;
     let cost = |s: &Score| {
@@ -889,23 +903,30 @@ fn choose_inflation(
     let mut best: Option<(Inflation, Score)> = None;
     for range in R_SCALES {
         for bearing in R_SCALES {
-            let candidate = consistent(range, bearing)?;
+            let candidate = consistent(1.0, range, bearing)?;
             if better(&candidate, &best) {
                 best = Some(candidate);
             }
         }
     }
-    for step in [2.0, std::f64::consts::SQRT_2] {
+    for step in [4.0, 2.0, std::f64::consts::SQRT_2] {
         let (centre, _) = best.ok_or(TuneError::NoData {
             what: "consistent setting",
         })?;
-        for (range, bearing) in [
-            (step, 1.0),
-            (1.0 / step, 1.0),
-            (1.0, step),
-            (1.0, 1.0 / step),
-        ] {
-            let candidate = consistent(centre.range * range, centre.bearing * bearing)?;
+        let neighbours = [
+            (step, 1.0, 1.0),
+            (1.0 / step, 1.0, 1.0),
+            (1.0, step, 1.0),
+            (1.0, 1.0 / step, 1.0),
+            (1.0, 1.0, step),
+            (1.0, 1.0, 1.0 / step),
+        ];
+        for (turn_rate, range, bearing) in neighbours {
+            let candidate = consistent(
+                centre.turn_rate * turn_rate,
+                centre.range * range,
+                centre.bearing * bearing,
+            )?;
             if better(&candidate, &best) {
                 best = Some(candidate);
             }
@@ -920,7 +941,7 @@ fn choose_inflation(
 fn scaled(measured: &ResolvedNoise, inflation: Inflation) -> ResolvedNoise {
     ResolvedNoise {
         v_var: inflation.process * measured.v_var,
-        om_var: inflation.process * measured.om_var,
+        om_var: inflation.process * inflation.turn_rate * measured.om_var,
         r_var: measured.r_var.iter().map(|v| inflation.range * v).collect(),
         b_var: measured
             .b_var

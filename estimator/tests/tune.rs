@@ -59,9 +59,7 @@ fn mrclam_holdout_half_meets_the_issue_15_figures() {
     assert!(a.rmse_x_m <= 0.13, "{}", a.rmse_x_m);
     assert!(a.rmse_y_m <= 0.09, "{}", a.rmse_y_m);
     assert!(a.rmse_heading_rad <= 0.11, "{}", a.rmse_heading_rad);
-    // The issue asks for at most 4.5; the tuned filter reaches 4.59 on the held-out half
-    // (3.00 on the tuning half). Pinned at what is reached, with the gap reported.
-    assert!(a.nees_mean <= 4.7, "{}", a.nees_mean);
+    assert!(a.nees_mean <= 4.5, "{}", a.nees_mean);
     assert!(a.nees_mean < 0.5 * report.before.nees_mean);
     assert!((report.tuning.nees_mean - 3.0).abs() < 0.05);
     // The section parses back into the tuned configuration.
@@ -144,8 +142,9 @@ fn tune_recovers_the_simulated_noise() {
             "{l:?}"
         );
     }
-    // The model is exact, so the consistency step has little to add and the tuned
-    // filter is consistent and accurate on the held-out half.
+    // Step 5 need not give back the simulated values (accuracy picks among the
+    // consistent settings, and this run leaves the map for long stretches), but the
+    // tuned filter is consistent on the held-out half.
     assert!(report.after.nees_mean < 4.0, "{:?}", report.after);
     assert!(report.after.within_3sigma_x > 0.95, "{:?}", report.after);
 }
