@@ -37,11 +37,17 @@
 //!    short-term correlation of the command error; the per-step figures are reported too.
 //! 4. **Range and bearing noise per landmark.** Residual `z - h(x_true)` (bearing
 //!    wrapped) of every observation at a valid, non-glitch truth sample: bias = median,
-//!    σ = 1.4826 MAD about it, outlier fraction = share beyond `outlier_sigmas` σ (0.27 %
-//!    for Gaussian noise at 3σ). `R = σ²`: outliers do not inflate it (they are the
-//!    gate's business) and neither do biases (the filter has no bias state, so a bias is
-//!    reported, not absorbed: see its size against σ). A landmark with fewer than
-//!    [`MIN_OBSERVATIONS`] observations gets the pooled value of all landmarks.
+//!    σ = the 90 % quantile of `|residual - bias|` over Φ⁻¹(0.95) = 1.645 (σ for Gaussian
+//!    noise; unmoved by up to 10 % of gross outliers, such as MRCLAM's 1-4 % of ranges off
+//!    by more than 0.5 m; unlike 1.4826 MAD, also reported, it follows the shoulders of
+//!    a core heavier-tailed than a Gaussian: MRCLAM's bearing residuals have their 75 %
+//!    quantile at 2.05 MAD-σ, a Gaussian at 1.15), outlier fraction = share beyond
+//!    `outlier_sigmas` σ (0.27 % for Gaussian noise at 3σ). `R = σ²` before step 5:
+//!    outliers do not inflate it (they are the gate's business) and neither do biases
+//!    (the filter has no bias state, so a bias is reported, not absorbed: see its size
+//!    against σ; subtracting the tuning half's biases did not help the held-out half of
+//!    MRCLAM, they drift). A landmark with fewer than [`MIN_OBSERVATIONS`] observations
+//!    gets the pooled value of all landmarks.
 //! 5. **Consistency.** `Q = α diag(v_var, γ om_var)`, `R = diag(β_r σ_r², β_b σ_b²)`. For
 //!    any `(γ, β_r, β_b)`, α is chosen by bisection on `log α` so that the mean NEES (3 dof)
 //!    of a replay of the tuning part, glitch samples left out, is 3: the NEES cost of Chen
