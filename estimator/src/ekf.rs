@@ -209,7 +209,7 @@ impl Gate {
     /// The NIS above which the gate acts (rejects or inflates): `None` for [`Gate::Off`],
     /// else the χ²(2) quantile of its probability (9.2103 for p = 0.99), from
     /// [`crate::chi_square::quantile`]. `NaN` for a probability outside (0, 1), which
-    /// [`crate::config::check_gate`] refuses and the filter treats as "reject all".
+    /// configuration validation refuses and the filter treats as "reject all".
     pub fn threshold(&self) -> Option<f64> {
         match *self {
             Gate::Off => None,

@@ -7,7 +7,7 @@
 //! - [`chi_square`]: the chi-square arithmetic of the project (quantiles, truncated
 //!   moments under a gate, consistency bands);
 //! - [`consistency`]: the consistency verdicts (NIS of a run, Monte-Carlo NEES/NIS);
-//! - [`tune`]: noise identification from a dataset with truth (and from innovations
+//! - [`tune`](mod@tune): noise identification from a dataset with truth (and from innovations
 //!   without it), scored on a held-out part;
 //! - [`divergence`]: the NIS monitor that declares the filter diverged (kidnapping,
 //!   spin-out);
