@@ -4,6 +4,11 @@
 //! The crate owns:
 //! - [`ekf`]: the extended Kalman filter (Euler unicycle prediction, range-bearing
 //!   correction with a lidar offset, Joseph form, chi-square gating, NIS/NEES);
+//! - [`chi_square`]: the chi-square arithmetic of the project (quantiles, truncated
+//!   moments under a gate, consistency bands);
+//! - [`consistency`]: the consistency verdicts (NIS of a run, Monte-Carlo NEES/NIS);
+//! - [`tune`](mod@tune): noise identification from a dataset with truth (and from innovations
+//!   without it), scored on a held-out part;
 //! - [`divergence`]: the NIS monitor that declares the filter diverged (kidnapping,
 //!   spin-out);
 //! - [`relocalise`](mod@relocalise): the pose from one scan of known landmarks, to
@@ -20,7 +25,9 @@
 //! it reads no clock and starts no threads.
 #![warn(missing_docs)]
 
+pub mod chi_square;
 pub mod config;
+pub mod consistency;
 pub mod dataset;
 pub mod dataset_csv;
 pub mod divergence;
@@ -29,13 +36,17 @@ pub mod mat5;
 mod mat_scan;
 pub mod relocalise;
 pub mod replay;
+pub mod tune;
 
 pub use config::{ConfigError, EstimatorConfig, OdometryScaleConfig, PerLandmark};
+pub use consistency::{
+    MonteCarloVerdict, NisVerdict, Verdict, monte_carlo_verdict, nees_verdict, nis_verdict,
+};
 pub use dataset::{Dataset, DatasetError, DatasetNoise};
 pub use dataset_csv::{read_dataset_csv, variables_from_csv, write_dataset_csv};
 pub use divergence::{DivergenceConfig, DivergenceMonitor, DivergenceStatus};
 pub use ekf::{
-    CorrectionOutcome, Ekf, EkfParams, EkfStats, Gate, Landmark, LandmarkCounts,
+    CorrectionOutcome, Ekf, EkfParams, EkfStats, Gate, GateDecision, Landmark, LandmarkCounts,
     LandmarkObservation, Odometry, ScaleModel, jacobian_g, jacobian_h, jacobian_v,
     measurement_model, motion_model, nees,
 };
@@ -44,4 +55,8 @@ pub use relocalise::{Relocalisation, relocalise};
 pub use replay::{
     EstimateRecord, NoiseOverrides, NoiseSource, NoiseSources, ReplayConfig, ReplayError,
     ReplayReport, ResolvedNoise, Within3Sigma, replay, replay_with_scale,
+};
+pub use tune::{
+    Inflation, InnovationEstimate, InnovationNoise, LandmarkNoise, OdometryNoise, Score, TuneError,
+    TuneOptions, TuneReport, estimate_from_innovations, heading_glitches, tune,
 };
