@@ -121,15 +121,28 @@ pub fn monte_carlo_verdict<'a>(
     dof: f64,
     truncation: Option<f64>,
 ) -> Option<MonteCarloVerdict> {
+    let sums = values_by_tick.into_iter().map(|values| {
+        values
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((0.0, 0u64), |(sum, n), v| (sum + v, n + 1))
+    });
+    monte_carlo_verdict_of_sums(sums, dof, truncation)
+}
+
+/// [`monte_carlo_verdict`] from each tick's (sum of the finite values, how many), for a
+/// caller that sums the runs as they come instead of keeping them (the sweep). Ticks with
+/// no value (count 0) are left out.
+pub fn monte_carlo_verdict_of_sums(
+    sums_by_tick: impl IntoIterator<Item = (f64, u64)>,
+    dof: f64,
+    truncation: Option<f64>,
+) -> Option<MonteCarloVerdict> {
     let expected_mean = chi_square::truncated_moments(dof, truncation)?.mean;
     let mut bands: std::collections::BTreeMap<u64, (f64, f64)> = Default::default();
     let (mut ticks, mut inside, mut above, mut below) = (0usize, 0usize, 0usize, 0usize);
     let mut sum_of_means = 0.0;
-    for values in values_by_tick {
-        let (sum, count) = values
-            .iter()
-            .filter(|v| v.is_finite())
-            .fold((0.0, 0u64), |(sum, n), v| (sum + v, n + 1));
+    for (sum, count) in sums_by_tick {
         if count == 0 {
             continue;
         }

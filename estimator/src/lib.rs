@@ -40,7 +40,8 @@ pub mod tune;
 
 pub use config::{ConfigError, EstimatorConfig, OdometryScaleConfig, PerLandmark};
 pub use consistency::{
-    MonteCarloVerdict, NisVerdict, Verdict, monte_carlo_verdict, nees_verdict, nis_verdict,
+    MonteCarloVerdict, NisVerdict, Verdict, monte_carlo_verdict, monte_carlo_verdict_of_sums,
+    nees_verdict, nis_verdict,
 };
 pub use dataset::{Dataset, DatasetError, DatasetNoise};
 pub use dataset_csv::{read_dataset_csv, variables_from_csv, write_dataset_csv};

@@ -60,6 +60,16 @@ pub struct Relocalisation {
     pub n_observations: usize,
 }
 
+impl Relocalisation {
+    /// Whether the residual cost is plausible for correct data: at most the `probability`
+    /// quantile of χ²(2n - 3). A fix from a misassociated or corrupted scan has a large
+    /// cost and fails; with fewer than 2 observations (no dof left) it is never plausible.
+    pub fn is_plausible(&self, probability: f64) -> bool {
+        let dof = 2.0 * self.n_observations as f64 - 3.0;
+        crate::chi_square::quantile(dof, probability).is_some_and(|limit| self.cost <= limit)
+    }
+}
+
 /// Solves for the pose from `observations` of `landmarks` (matched by id) seen by a
 /// lidar `lidar_offset_m` ahead of the robot centre; see the module doc.
 ///
@@ -259,6 +269,21 @@ fn covariance_from_information(information: &Matrix3<f64>) -> Option<Matrix3<f64
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_fix_is_plausible_up_to_the_chi_square_quantile_of_2n_minus_3_dof() {
+        let fix = |cost: f64, n_observations: usize| Relocalisation {
+            pose: Pose::new(0.0, 0.0, 0.0),
+            covariance: Matrix3::identity(),
+            cost,
+            n_observations,
+        };
+        // χ²(3) at 0.99 is 11.345 (tables): 3 observations leave 3 dof.
+        assert!(fix(11.3, 3).is_plausible(0.99));
+        assert!(!fix(11.4, 3).is_plausible(0.99));
+        // One observation leaves no dof: never plausible, whatever the cost.
+        assert!(!fix(0.0, 1).is_plausible(0.99));
+    }
 
     #[test]
     fn two_circles_meet_in_two_mirror_points() {

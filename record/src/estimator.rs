@@ -6,7 +6,6 @@
 use estimator::{CorrectionOutcome, LandmarkObservation};
 use geometry::Pose;
 use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
-use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 use super::Recorder as _;
 use super::columns::{Arrow, Column, Point, Strips, point, series};
@@ -208,15 +207,9 @@ impl super::Recorder for EstimatorRecorder {
     }
 }
 
-/// The two-sided [`NIS_BAND`] interval of χ²(dof).
+/// The two-sided [`NIS_BAND`] interval of χ²(dof) (NaN where it is undefined).
 fn chi2_band(dof: f64) -> (f64, f64) {
-    match ChiSquared::new(dof) {
-        Ok(chi2) => {
-            let tail = (1.0 - NIS_BAND) / 2.0;
-            (chi2.inverse_cdf(tail), chi2.inverse_cdf(1.0 - tail))
-        }
-        Err(_) => (f64::NAN, f64::NAN),
-    }
+    estimator::chi_square::sum_band(dof, 1, NIS_BAND).unwrap_or((f64::NAN, f64::NAN))
 }
 
 /// The 3σ ellipse of the position block of a row-major (x, y, heading) covariance, as a

@@ -210,10 +210,13 @@ fn parse_gate(text: &str) -> anyhow::Result<Gate> {
     if text.eq_ignore_ascii_case("off") {
         return Ok(Gate::Off);
     }
+    if text.eq_ignore_ascii_case("inflate") {
+        return Ok(Gate::default());
+    }
     match text.parse::<f64>() {
         Ok(p) if p > 0.0 && p < 1.0 => Ok(Gate::Probability(p)),
         _ => bail!(
-            "--gate must be `off` or a probability strictly between 0 and 1, e.g. 0.99 (got {text:?})"
+            "--gate must be `off`, `inflate` (the default soft gate) or a hard gate's probability strictly between 0 and 1, e.g. 0.99 (got {text:?})"
         ),
     }
 }
@@ -307,10 +310,7 @@ impl ReplayOutput<'_> {
             nis,
             opt(r.nees_mean)
         );
-        let gate = match r.gate {
-            Gate::Off => "off".to_owned(),
-            Gate::Probability(p) => format!("{p}"),
-        };
+        let gate = r.gate;
         let _ = writeln!(
             out,
             "  noise: v_var {:e} (from {})  om_var {:e} (from {})  gate {gate}",

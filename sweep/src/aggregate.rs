@@ -191,7 +191,14 @@ impl<'a> Aggregator<'a> {
             rmse_heading_rad: Stats::of(&rows.rmse_heading_rad),
             nees_mean: Stats::of(&rows.nees_mean),
             nees_test: rows.nees.test(3),
-            nis_test: nis_test(&rows.nis_runs, 2),
+            nis_test: nis_test(
+                &rows.nis_runs,
+                2,
+                self.plan
+                    .settings
+                    .get(rows.setting)
+                    .and_then(|s| s.scenario.estimator.gate.rejection_threshold()),
+            ),
         });
     }
 }

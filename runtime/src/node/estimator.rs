@@ -17,7 +17,6 @@
 use estimator::{
     CorrectionOutcome, DivergenceMonitor, Ekf, Landmark, LandmarkObservation, Odometry,
 };
-use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 use super::frame::Estimate;
 use crate::fault::BusLink;
@@ -63,7 +62,8 @@ impl EstimatorNode {
         let nis_threshold = params
             .gate
             .threshold()
-            .unwrap_or(-2.0 * (1.0_f64 - 0.99).ln());
+            .or_else(|| estimator::chi_square::quantile(2.0, 0.99))
+            .unwrap_or(f64::INFINITY);
         let divergence = scenario.estimator.divergence.clone();
         Ok(Self {
             ekf,
@@ -177,11 +177,7 @@ impl EstimatorNode {
             self.fixes_refused += 1;
             return;
         };
-        let dof = 2.0 * fix.n_observations as f64 - 3.0;
-        let plausible = ChiSquared::new(dof)
-            .map(|chi2| fix.cost <= chi2.inverse_cdf(FIX_COST_PROBABILITY))
-            .unwrap_or(false);
-        if !plausible {
+        if !fix.is_plausible(FIX_COST_PROBABILITY) {
             self.fixes_refused += 1;
             return;
         }
