@@ -127,9 +127,14 @@ pub struct RunArgs {
     /// How long every node (an external one included) has to join and say Ready [s].
     #[arg(long = "startup-timeout", value_name = "SECONDS", default_value_t = shell::protocol::STARTUP_TIMEOUT.as_secs_f64())]
     pub startup_timeout_s: f64,
-    /// Output folder for summary.json. Default: runs/<scenario name>/.
+    /// Output folder (summary.json, recording.rrd, log.mat, log.csv). Default: a fresh
+    /// runs/<scenario name>/<n>/ per run, with runs/<scenario name>/latest pointing at it.
+    /// A DIR that already holds files is refused unless --force.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Write into an --out folder that already holds files, over those of the same names.
+    #[arg(long, requires = "out")]
+    pub force: bool,
     /// Do not write the Rerun recording (`recording.rrd` in the output folder).
     #[arg(long)]
     pub no_record: bool,
@@ -293,9 +298,10 @@ pub struct ReplayArgs {
     /// if the dataset has one, else the scenario's start.
     #[arg(long, value_name = "X,Y,HEADING_DEG", allow_hyphen_values = true)]
     pub init: Option<String>,
-    /// Chi-square gate: `off` (accept every measurement, as the seed) or a probability in (0, 1).
+    /// Chi-square gate: `off` (accept every measurement, as the seed), `inflate` (the soft
+    /// adaptive gate, the default) or a hard gate's probability in (0, 1) such as 0.99.
     /// Default: the scenario's estimator.gate.
-    #[arg(long, value_name = "off|PROB")]
+    #[arg(long, value_name = "off|inflate|PROB")]
     pub gate: Option<String>,
     /// Odometry speed variance [(m/s)^2].
     #[arg(long, value_name = "VAR", allow_negative_numbers = true)]

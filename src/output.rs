@@ -55,3 +55,75 @@ pub fn write_logs(
         .map_err(|err| Internal(format!("cannot write {}: {err}", csv_path.display())))?;
     Ok(())
 }
+
+/// The folder a run writes into, made before the run starts; no run overwrites another.
+///
+/// Without `--out`: a new numbered folder `runs/<name>/<n>` (1, 2, ...: one more than the
+/// highest there, made with `create_dir`, so two runs started at once get two folders),
+/// and `runs/<name>/latest` pointed at it (a relative symlink, replaced atomically). With
+/// `--out DIR`: DIR is used if it is missing or empty; a DIR with files in it is refused
+/// (bad input) unless `force`, which writes over the files of the same names.
+pub fn run_folder(
+    out: Option<&std::path::Path>,
+    scenario_name: &str,
+    force: bool,
+) -> anyhow::Result<std::path::PathBuf> {
+    use anyhow::Context;
+    if let Some(dir) = out {
+        let has_files = match std::fs::read_dir(dir) {
+            Ok(mut entries) => entries.next().is_some(),
+            Err(err) if err.kind() == std::io::ErrorKind::NotFound => false,
+            Err(err) if dir.is_file() => {
+                anyhow::bail!("--out {}: is a file, not a folder ({err})", dir.display())
+            }
+            Err(err) => anyhow::bail!("--out {}: cannot read the folder: {err}", dir.display()),
+        };
+        if has_files && !force {
+            anyhow::bail!(
+                "--out {}: the folder already holds files (an earlier run's?); choose another folder, \
+                 add --force to write over them, or leave out --out for a fresh runs/{scenario_name}/<n>/",
+                dir.display()
+            );
+        }
+        std::fs::create_dir_all(dir)
+            .map_err(|err| Internal(format!("cannot create {}: {err}", dir.display())))?;
+        return Ok(dir.to_path_buf());
+    }
+    let parent = std::path::Path::new("runs").join(scenario_name);
+    std::fs::create_dir_all(&parent)
+        .map_err(|err| Internal(format!("cannot create {}: {err}", parent.display())))?;
+    let highest = std::fs::read_dir(&parent)
+        .with_context(|| format!("reading {}", parent.display()))
+        .map_err(|err| Internal(format!("{err:#}")))?
+        .filter_map(|entry| entry.ok()?.file_name().to_str()?.parse::<u64>().ok())
+        .max()
+        .unwrap_or(0);
+    let mut number = highest + 1;
+    let dir = loop {
+        let dir = parent.join(number.to_string());
+        match std::fs::create_dir(&dir) {
+            Ok(()) => break dir,
+            Err(err) if err.kind() == std::io::ErrorKind::AlreadyExists => number += 1,
+            Err(err) => {
+                return Err(Internal(format!("cannot create {}: {err}", dir.display())).into());
+            }
+        }
+    };
+    point_latest(&parent, &number.to_string());
+    Ok(dir)
+}
+
+/// Points `parent/latest` at `target` (relative), replacing the link in one rename. A
+/// filesystem without symlinks just has no `latest`; the run goes on.
+fn point_latest(parent: &std::path::Path, target: &str) {
+    #[cfg(unix)]
+    {
+        let temporary = parent.join(format!(".latest-{}", std::process::id()));
+        let _ = std::fs::remove_file(&temporary);
+        if std::os::unix::fs::symlink(target, &temporary).is_ok()
+            && std::fs::rename(&temporary, parent.join("latest")).is_err()
+        {
+            let _ = std::fs::remove_file(&temporary);
+        }
+    }
+}

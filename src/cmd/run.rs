@@ -1,11 +1,10 @@
 //! `bikeloop run [FILE]`: the mission closed loop, then `summary.json` in the output folder.
 //!
-//! By default one process per node over the bus (`launch::run`); `--in-process` composes
-//! the same node logic in this process (`mission::run_in_process`). Both give the same
-//! figures and the same trajectory hash. Exit 0 when every waypoint was reached, 1 when the
-//! mission failed, 2 for bad input, 3 when a node died.
+//! By default one process per node over the bus (`launch::launcher::run_multi_process`);
+//! `--in-process` composes the same node logic in this process (`mission::run_in_process`).
+//! Both give the same figures and the same trajectory hash. Exit 0 when every waypoint was
+//! reached, 1 when the mission failed, 2 for bad input, 3 when a node died.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -17,31 +16,26 @@ use crate::exit::{self, Internal};
 use crate::output::print_stdout;
 use runtime::mission::{run_in_process, run_in_process_observed};
 use runtime::node::EndReason;
+use runtime::preflight::{RunMode, preflight};
 use runtime::scenario::Scenario;
 use runtime::scoring::MissionOutcome;
 
 /// Runs `bikeloop run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     let (mut scenario, source) = Scenario::load_or_seed(args.scenario.as_deref())?;
-    add_faults(&mut scenario, &args.faults, args.in_process)?;
-    for warning in scenario.warnings() {
-        eprintln!("warning: {warning}");
-    }
-    let out_dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
-    std::fs::create_dir_all(&out_dir)
-        .with_context(|| format!("cannot create the output folder {}", out_dir.display()))?;
+    // Everything that can be refused is refused here, before any folder or process exists.
+    add_faults(&mut scenario, &args.faults)?;
+    let mode = if args.in_process {
+        RunMode::InProcess
+    } else {
+        RunMode::MultiProcess
+    };
+    check_flags(args)?;
+    preflight(&scenario, mode).with_context(|| source.to_string())?;
+    let out_dir = crate::output::run_folder(args.out.as_deref(), &scenario.name, args.force)?;
 
     let started = Instant::now();
     let (outcome, processes) = if args.in_process {
-        if !args.external.is_empty() {
-            anyhow::bail!("--external needs a multi-process run: drop --in-process");
-        }
-        if args.realtime {
-            anyhow::bail!("--realtime needs a multi-process run: drop --in-process");
-        }
         let outcome = if args.no_record && args.connect.is_none() {
             run_in_process(&scenario)
         } else {
@@ -63,10 +57,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
             Some(id) => id.clone(),
             None => crate::launch::launcher::new_run_id(),
         };
-        bus::run_prefix(&run_id).map_err(|err| anyhow::anyhow!("--run-id: {err}"))?;
-        if args.realtime && !(args.speed.is_finite() && args.speed > 0.0) {
-            anyhow::bail!("--speed must be a finite number > 0 (got {})", args.speed);
-        }
         let options = crate::launch::launcher::LaunchOptions {
             run_id: run_id.clone(),
             external: args.external.iter().map(|role| role.0).collect(),
@@ -112,6 +102,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
                 .map_or_else(|| in_process_id(&scenario), |p| p.run_id.clone())
         }),
         processes,
+        notes: scenario.warnings(),
         completed: outcome.end_reason == EndReason::Completed,
         wall_time_s,
         real_time_factor: outcome.sim_time_s / wall_time_s.max(f64::MIN_POSITIVE),
@@ -136,23 +127,43 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Appends the `--fault` SPECs to the scenario's schedule and checks the whole schedule
-/// for this run's mode, before anything runs.
-fn add_faults(scenario: &mut Scenario, specs: &[String], in_process: bool) -> anyhow::Result<()> {
+/// Appends the `--fault` SPECs to the scenario's schedule ([`preflight`] then checks the
+/// whole schedule for the run's mode).
+fn add_faults(scenario: &mut Scenario, specs: &[String]) -> anyhow::Result<()> {
     for spec in specs {
         let fault = faults::parse_spec(spec).map_err(|err| {
             anyhow::anyhow!("--fault {spec}: {err} (`bikeloop faults` lists every kind)")
         })?;
         scenario.faults.faults.push(fault);
     }
-    runtime::fault::validate(scenario, !in_process).map_err(|message| {
-        let hint = if in_process && message.contains("multi-process") {
-            " (drop --in-process)"
-        } else {
-            ""
-        };
-        anyhow::anyhow!("faults: {message}{hint}")
-    })?;
+    Ok(())
+}
+
+/// The flag combinations and values a run refuses.
+fn check_flags(args: &RunArgs) -> anyhow::Result<()> {
+    if args.in_process {
+        if !args.external.is_empty() {
+            anyhow::bail!("--external needs a multi-process run: drop --in-process");
+        }
+        if args.realtime {
+            anyhow::bail!("--realtime needs a multi-process run: drop --in-process");
+        }
+        if args.run_id.is_some() {
+            anyhow::bail!("--run-id names a multi-process run's bus: drop --in-process");
+        }
+    }
+    if let Some(run_id) = &args.run_id {
+        bus::run_prefix(run_id).map_err(|err| anyhow::anyhow!("--run-id: {err}"))?;
+    }
+    if args.realtime && !(args.speed.is_finite() && args.speed > 0.0) {
+        anyhow::bail!("--speed must be a finite number > 0 (got {})", args.speed);
+    }
+    if !(args.startup_timeout_s.is_finite() && args.startup_timeout_s > 0.0) {
+        anyhow::bail!(
+            "--startup-timeout must be a finite number of seconds > 0 (got {})",
+            args.startup_timeout_s
+        );
+    }
     Ok(())
 }
 
@@ -199,6 +210,9 @@ struct Summary<'a> {
     recording_id: Option<String>,
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     processes: Option<Processes>,
+    /// What the scenario's check found worth knowing but not wrong (e.g. no lateral
+    /// acceleration margin on the arcs); `bikeloop check` and `plan` print them as warnings.
+    notes: Vec<String>,
     completed: bool,
     wall_time_s: f64,
     real_time_factor: f64,
@@ -350,6 +364,9 @@ impl Summary<'_> {
                     rt.late_ticks
                 );
             }
+        }
+        for note in &self.notes {
+            let _ = writeln!(out, "  note: {note}");
         }
         let _ = writeln!(out, "  wrote {}", path.display());
         if let Some(recording) = &self.recording {

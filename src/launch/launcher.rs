@@ -272,6 +272,8 @@ pub fn run_multi_process(
     options: &LaunchOptions,
 ) -> anyhow::Result<LaunchOutcome> {
     let run_id = options.run_id.as_str();
+    // Bad input never reaches a node process: the checks of every run, before any spawn.
+    runtime::preflight::preflight(scenario, runtime::preflight::RunMode::MultiProcess)?;
     install_interrupt_handler();
     // Leftovers of an earlier crashed run with this id must not break this one.
     bus::remove_run_resources(run_id).context("removing leftovers of an earlier run")?;

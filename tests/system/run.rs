@@ -15,7 +15,7 @@ fn run_seed_mission_in_process_completes_and_writes_summary_json() {
     let dir = tempfile::tempdir().expect("tempdir");
     let stdout = run_json(dir.path(), &[]);
     let written: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("runs/seed/summary.json")).expect("summary.json"),
+        &std::fs::read_to_string(dir.path().join("runs/seed/1/summary.json")).expect("summary.json"),
     )
     .expect("json");
     assert_eq!(stdout, written);
@@ -218,4 +218,46 @@ fn a_low_friction_patch_makes_the_robot_slide_and_odometry_drift_while_the_ekf_h
         "{}",
         ice["estimator"]
     );
+}
+
+/// The first command a newcomer types prints no warning about itself, and a second run
+/// keeps the first one's output: each run gets `runs/<name>/<n>/`, `latest` the newest.
+#[test]
+fn the_seed_mission_warns_about_nothing_and_a_second_run_keeps_the_first() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let first = bikeloop_in(dir.path(), &["run", "--in-process", "--no-record"]);
+    first.expect_code(0);
+    assert!(
+        !first.stderr.contains("warning"),
+        "the seed mission warns: {}",
+        first.stderr
+    );
+    // The lateral-margin note the check found is in the summary instead.
+    assert!(first.stdout.contains("note: planner.turn_radius"), "{}", first.stdout);
+    let summary = |n: &str| std::fs::read(dir.path().join(format!("runs/seed/{n}/summary.json")));
+    let kept = summary("1").expect("first summary");
+    bikeloop_in(dir.path(), &["run", "--in-process", "--no-record"]).expect_code(0);
+    assert_eq!(summary("1").expect("first summary again"), kept, "run 1 was touched");
+    let second = summary("2").expect("second summary");
+    assert_eq!(summary("latest").expect("latest"), second);
+    let notes: serde_json::Value = serde_json::from_slice(&second).expect("json");
+    assert_eq!(notes["notes"].as_array().map(Vec::len), Some(1), "{notes}");
+}
+
+/// An `--out` folder with files in it is refused (exit 2) and left as it was, unless
+/// `--force`.
+#[test]
+fn an_out_folder_with_files_is_refused_without_force() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("mine");
+    std::fs::create_dir(&out).expect("mkdir");
+    std::fs::write(out.join("summary.json"), "keep").expect("write");
+    let args = ["run", "--in-process", "--no-record", "--out", "mine"];
+    let refused = bikeloop_in(dir.path(), &args);
+    refused.expect_code(2);
+    assert!(refused.stderr.contains("--out") && refused.stderr.contains("--force"), "{}", refused.stderr);
+    assert_eq!(std::fs::read_to_string(out.join("summary.json")).expect("read"), "keep");
+    let forced = bikeloop_in(dir.path(), &["run", "--in-process", "--no-record", "--out", "mine", "--force"]);
+    forced.expect_code(0);
+    assert_ne!(std::fs::read_to_string(out.join("summary.json")).expect("read"), "keep");
 }

@@ -31,6 +31,7 @@ use std::time::Instant;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use runtime::mission::run_in_process;
+use runtime::preflight::{RunMode, preflight};
 use runtime::scenario::{SEED_SCENARIO_TOML, Source};
 use sweep::row_file::remaining;
 use sweep::{
@@ -74,6 +75,15 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     }
     let inputs = read_inputs(args)?;
     let plan = inputs.plan()?;
+    let mode = if args.multi_process {
+        RunMode::MultiProcess
+    } else {
+        RunMode::InProcess
+    };
+    for (index, setting) in plan.settings.iter().enumerate() {
+        preflight(&setting.scenario, mode)
+            .with_context(|| format!("setting {}", plan.label(index)))?;
+    }
     let plot_index = plot_key(&plan, args.plot_x.as_deref())?;
     let jobs = match args.jobs {
         Some(0) => anyhow::bail!("--jobs must be >= 1 (got 0)"),
@@ -375,8 +385,6 @@ where
 /// One run in this process; an error or a panic is the row's error.
 fn run_one_in_process(plan: &SweepPlan, spec: &RunSpec) -> RunRecord {
     guarded(plan, spec, |scenario| {
-        // Process faults cannot happen in one process: refuse them rather than ignore them.
-        runtime::fault::validate(scenario, false)?;
         run_in_process(scenario).map_err(|err| format!("{err:#}"))
     })
 }
