@@ -280,7 +280,11 @@ fn bench_prints_absolute_figures_and_ratios() {
         "multi-process loop",
         "x real time",
         "raw bus round trip (3 hops",
-        "per-tick cost / raw round trip",
+        "physics floor",
+        "in-process tick / physics floor: ",
+        "in-process tick by stage [us]: physics ",
+        "sweep throughput: ",
+        "multi-process tick / (in-process tick + raw round trip): ",
     ] {
         assert!(
             run.stdout.contains(needle),
