@@ -21,7 +21,8 @@ pub enum FaultGroup {
     Sensor,
     /// Message delivery on the bus (decided by [`crate::BusFaults`]).
     Bus,
-    /// Node processes (applied by the launcher).
+    /// Node processes (carried out by the targeted node process itself; multi-process
+    /// runs only).
     Process,
 }
 
@@ -194,9 +195,15 @@ mod tests {
         }
         // Spot checks against the brief.
         assert_eq!(
-            parse_spec("wheel-spin@1..2").unwrap().kind,
-            crate::FaultKind::WheelSpin { scale: 0.1 }
+            parse_spec("grip-loss@1..2:axle=rear").unwrap().kind,
+            crate::FaultKind::GripLoss {
+                axle: crate::Axle::Rear,
+                scale: 0.5
+            }
         );
+        // `wheel-spin` was grip-loss on the rear axle under another name (it scaled the
+        // lateral grip too, not the drive traction alone): removed, so it must not parse.
+        assert!(parse_spec("wheel-spin@1..2").is_err());
     }
 
     #[test]

@@ -12,7 +12,7 @@
 //! The rules the entries name are in [`crate::param_checks`]; the window's checks are in
 //! [`crate::FaultConfig::validate`] and [`crate::FaultSchedule::validate`]. What a kind
 //! does to the run is its applier's ([`crate::SensorFaults`], [`crate::BusFaults`], the sim
-//! world, the launcher), not this file's.
+//! world, the node processes), not this file's.
 //!
 //! # Adding a kind
 //!
@@ -20,7 +20,8 @@
 //!    type in [`crate::param_words`]).
 //! 2. Its applier: a sensor kind in `lidar_action.rs` or `odometry_action.rs` (its stage,
 //!    also in the order [`crate::SensorFaults`] documents), a bus kind in `bus_faults.rs`;
-//!    slip and process kinds are applied outside this crate (`src/fault/`, the nodes).
+//!    slip and process kinds are applied outside this crate (`runtime/src/fault/`; the
+//!    node carries out a process kind itself, in `shell/src/session.rs`).
 //! 3. Its tests: its rows in `kind_cases.rs` (the compiler and the length checks point at
 //!    each) and a test of what its applier does, next to the applier.
 
@@ -66,14 +67,6 @@ fault_kinds! {
                 scale: f64 ["-"] = "0.5", "friction multiplier in (0, 1)", check friction_scale;
             },
             example: "grip-loss@20..30:axle=rear,scale=0.3",
-        },
-        WheelSpin = "wheel-spin", Slip, windowed {
-            summary: "the driven rear wheel's friction is multiplied by scale: it spins, the encoder over-reads",
-            params: {
-                scale: f64 ["-"] = "0.1", "rear-axle friction multiplier in (0, 1)",
-                    check friction_scale;
-            },
-            example: "wheel-spin@20..22",
         },
         Kidnap = "kidnap", Slip, instantaneous {
             summary: "at start_s the robot is moved by this offset in the world frame",
@@ -199,7 +192,7 @@ fault_kinds! {
             example: "delay@10..20:topic=estimate,ticks=3",
         },
 
-        // Process: node processes (the launcher and the nodes apply them).
+        // Process: node processes (each node carries out its own).
         Kill = "kill", Process, instantaneous {
             summary: "at start_s the node's process is killed (multi-process runs only)",
             params: {

@@ -212,7 +212,7 @@ mod tests {
                 "must be in (0, 1) (got 0)",
             ),
             (
-                "wheel-spin@1..2:scale=1.5",
+                "grip-loss@1..2:axle=rear,scale=1.5",
                 "scale",
                 "must be in (0, 1) (got 1.5)",
             ),

@@ -21,7 +21,6 @@ pub(crate) fn expected_name(kind: &FaultKind) -> &'static str {
         FaultKind::Patch { .. } => "patch",
         FaultKind::Ice { .. } => "ice",
         FaultKind::GripLoss { .. } => "grip-loss",
-        FaultKind::WheelSpin { .. } => "wheel-spin",
         FaultKind::Kidnap { .. } => "kidnap",
         FaultKind::LidarDropout => "lidar-dropout",
         FaultKind::RangeBias { .. } => "range-bias",
@@ -42,7 +41,7 @@ pub(crate) fn expected_name(kind: &FaultKind) -> &'static str {
     }
 }
 
-/// One value of every variant (21), each valid on its own.
+/// One value of every variant (20), each valid on its own.
 pub(crate) fn one_of_each_kind() -> Vec<FaultKind> {
     vec![
         FaultKind::Patch {
@@ -57,7 +56,6 @@ pub(crate) fn one_of_each_kind() -> Vec<FaultKind> {
             axle: Axle::Front,
             scale: 0.5,
         },
-        FaultKind::WheelSpin { scale: 0.1 },
         FaultKind::Kidnap {
             dx_m: 5.0,
             dy_m: -1.0,
@@ -121,10 +119,6 @@ pub(crate) fn spec_cases() -> Vec<(&'static str, FaultKind)> {
                 axle: Axle::Front,
                 scale: 0.25,
             },
-        ),
-        (
-            "wheel-spin@1..2:scale=0.2",
-            FaultKind::WheelSpin { scale: 0.2 },
         ),
         (
             "kidnap@1:dx_m=1,dy_m=2,dheading_deg=90",
@@ -232,10 +226,6 @@ pub(crate) fn toml_cases() -> Vec<(&'static str, &'static str)> {
         (
             "kind = \"grip-loss\"\nstart_s = 1\nend_s = 2\naxle = \"front\"",
             "grip-loss@1..2:axle=front",
-        ),
-        (
-            "kind = \"wheel-spin\"\nstart_s = 1\nend_s = 2\nscale = 0.2",
-            "wheel-spin@1..2:scale=0.2",
         ),
         (
             "kind = \"kidnap\"\nstart_s = 30\ndy_m = 5",
@@ -353,7 +343,6 @@ pub(crate) fn any_kind(
         ),
         x.clone().prop_map(|mu| FaultKind::Ice { mu }),
         (axle, x.clone()).prop_map(|(axle, scale)| FaultKind::GripLoss { axle, scale }),
-        x.clone().prop_map(|scale| FaultKind::WheelSpin { scale }),
         (x.clone(), x.clone(), x.clone()).prop_map(|(dx_m, dy_m, dheading_deg)| {
             FaultKind::Kidnap {
                 dx_m,

@@ -1,7 +1,7 @@
 //! `fault_kinds!`: the generator behind the kind table in [`crate::fault_kind`]. One entry
 //! declares a kind once (its variant, name, group, parameters with type, unit, default,
 //! help and range check, its cross-parameter and scenario checks, and an example SPEC), and
-//! the macro writes everything that used to be a parallel 21-arm match:
+//! the macro writes everything that used to be a parallel match with an arm per kind:
 //!
 //! - the [`FaultKind`](crate::FaultKind) enum, its variant docs taken from the summary and
 //!   its field docs from the help line and unit;

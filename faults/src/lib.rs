@@ -15,9 +15,11 @@
 //! - stateless random draws ([`unit_draw`](fn@unit_draw)), so a decision does not depend
 //!   on which process asks or in what order.
 //!
-//! It deliberately does not apply slip, kidnap or process faults (the sim world and the
-//! launcher do, reading [`FaultSchedule::active_at`] / [`FaultSchedule::starting_in`] and
-//! the typed [`FaultKind`]), does no IO, reads no clock and keeps no global state.
+//! It deliberately does not apply slip, kidnap or process faults (the sim world applies
+//! slip and kidnap; each node process carries out its own `kill` or `hang`, through
+//! `runtime`'s `fault` module and `shell`'s `Session`; they read the schedule, e.g.
+//! [`FaultSchedule::starting_in`], and the typed [`FaultKind`]), does no IO, reads no clock
+//! and keeps no global state.
 #![warn(missing_docs)]
 
 mod bus_faults;

@@ -1,4 +1,4 @@
-//! A transcript of the crate's observable behaviour for the 21 kinds it shipped with,
+//! A transcript of the crate's observable behaviour for the 20 kinds it has (21 before `wheel-spin` was removed),
 //! compared line for line with `tests/transcript.txt`: the catalogue's text, what a corpus of
 //! SPECs and TOML tables parses to (or the error message), what validation says about each,
 //! and fingerprints of what the sensor and bus stages do to streams of values, with their
@@ -6,7 +6,7 @@
 //!
 //! It pins behaviour across refactors of the kind table and the stages: a change that alters
 //! a message, a default, a random draw or a counter shows up as a diff of the transcript.
-//! The corpus names the 21 kinds explicitly and leaves out the list of known kinds in
+//! The corpus names the 20 kinds explicitly and leaves out the list of known kinds in
 //! messages, so adding a windowed kind does not change it (an instantaneous one changes the
 //! "only kidnap and kill take a single time" messages, rightly). `BLESS=1 cargo test -p faults --test
 //! transcript` rewrites the file (only for a deliberate change of behaviour).
@@ -20,11 +20,10 @@ use faults::{
 };
 
 /// The kinds the transcript covers, in catalogue order.
-const KINDS: [&str; 21] = [
+const KINDS: [&str; 20] = [
     "patch",
     "ice",
     "grip-loss",
-    "wheel-spin",
     "kidnap",
     "lidar-dropout",
     "range-bias",

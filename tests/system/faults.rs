@@ -8,8 +8,20 @@ use crate::harness::bikeloop_in;
 
 /// Runs the seed mission in process with `faults`, returns (exit code, summary).
 fn run_with(faults: &[&str]) -> (i32, Value) {
+    run_edited_with(None, faults)
+}
+
+/// [`run_with`] on the seed scenario with one line replaced (`(find, replace)`).
+fn run_edited_with(edit: Option<(&str, &str)>, faults: &[&str]) -> (i32, Value) {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut args = vec!["run", "--in-process", "--no-record", "--format", "json"];
+    if let Some((find, replace)) = edit {
+        let printed = bikeloop_in(dir.path(), &["scenario", "print"]).stdout.clone();
+        assert!(printed.contains(find), "the seed scenario lacks {find:?}");
+        std::fs::write(dir.path().join("edited.toml"), printed.replacen(find, replace, 1))
+            .expect("write");
+        args.push("edited.toml");
+    }
     for fault in faults {
         args.extend(["--fault", fault]);
     }
@@ -61,19 +73,27 @@ fn a_lidar_dropout_stops_the_corrections_inside_its_window_only() {
 
 #[test]
 fn outliers_are_gated_and_the_error_stays_bounded() {
-    let (code, s) = run_with(&["outliers@0..70:probability=0.1"]);
+    // The hard gate (`gate = 0.99`) rejects most spurious ranges: they are far off.
+    let hard = Some(("gate = \"inflate\"", "gate = 0.99"));
+    let (code, s) = run_edited_with(hard, &["outliers@0..70:probability=0.1"]);
     assert_eq!(code, 0, "{s}");
     let f = fault(&s, 0);
     let corrupted = effect(f, "observations_corrupted");
     assert!(corrupted > 100, "{f}");
-    // Most spurious ranges are far off: the gate catches them.
-    let base = baseline();
+    let base = run_edited_with(hard, &[]).1;
     let extra_gated = num(&s["estimator"], "gated") - num(&base["estimator"], "gated");
     assert!(
         extra_gated > 0.5 * corrupted as f64,
         "gated {extra_gated} of {corrupted}: {s}"
     );
     assert!(num(&s["estimator"], "max_position_error_m") < 1.5, "{s}");
+    // The default soft gate rejects none of them but inflates their covariance by NIS/g,
+    // so each moves the estimate by a small fraction of its error: the error stays as
+    // bounded as under the hard gate.
+    let (code, soft) = run_with(&["outliers@0..70:probability=0.1"]);
+    assert_eq!(code, 0, "{soft}");
+    assert_eq!(num(&soft["estimator"], "gated"), 0.0, "{soft}");
+    assert!(num(&soft["estimator"], "max_position_error_m") < 1.5, "{soft}");
 }
 
 #[test]
@@ -148,7 +168,7 @@ fn bikeloop_faults_lists_every_kind_with_an_example_that_parses() {
     run.expect_code(0);
     let kinds = run.json();
     let kinds = kinds.as_array().expect("array");
-    assert_eq!(kinds.len(), 21);
+    assert_eq!(kinds.len(), 20);
     for kind in kinds {
         let example = kind["example"].as_str().expect("example");
         assert!(example.starts_with(kind["name"].as_str().expect("name")));
@@ -251,7 +271,6 @@ fn every_other_kind_changes_the_run_and_says_what_it_did() {
     for (spec, counter) in [
         ("ice@30..40:mu=0.2", ""),
         ("grip-loss@10..20:axle=front,scale=0.3", ""),
-        ("wheel-spin@10..15", ""),
         ("range-bias@10..30:bias_m=0.5", "observations_corrupted"),
         ("bearing-bias@10..30:bias_deg=10", "observations_corrupted"),
         (

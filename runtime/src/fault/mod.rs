@@ -121,10 +121,6 @@ pub fn friction_overrides(schedule: &FaultSchedule) -> Vec<FrictionOverride> {
                     },
                     scale,
                 },
-                FaultKind::WheelSpin { scale } => OverrideEffect::AxleScale {
-                    axle: sim::REAR_AXLE,
-                    scale,
-                },
                 _ => return None,
             };
             Some(FrictionOverride {
@@ -219,7 +215,7 @@ mod tests {
             "ice@30..40:mu=0.2",
             "lidar-dropout@1..2",
             "grip-loss@5..6:axle=front,scale=0.5",
-            "wheel-spin@7..8",
+            "grip-loss@7..8:axle=rear,scale=0.1",
             "patch@9..10:x_m=80,y_m=120",
         ]);
         let overrides = friction_overrides(&scenario.faults);
