@@ -119,7 +119,7 @@ impl Scenario {
             toml::Deserializer::parse(text).map_err(|err| parse_error(err.to_string()))?;
         // serde_path_to_error names the key (`mission.waypoints[2].x`) that a type error is about;
         // toml's own message quotes the offending line.
-        let scenario: Scenario = serde_path_to_error::deserialize(document).map_err(|err| {
+        let mut scenario: Scenario = serde_path_to_error::deserialize(document).map_err(|err| {
             let path = err.path().to_string();
             let inner = err.into_inner().to_string();
             if path.is_empty() || path == "." {
@@ -128,6 +128,26 @@ impl Scenario {
                 parse_error(format!("at `{path}`: {inner}"))
             }
         })?;
+        // One lidar offset: the robot's, `sim.lidar.offset_m`; the estimator is given it. A
+        // second value in [estimator] could only disagree with it (and the run's log, which
+        // records the sim's, would then replay to another filter). Files this program
+        // writes carry the same value in both places, which is accepted.
+        let given = scenario.estimator.lidar_offset_m;
+        let offset_m = scenario.sim.lidar.offset_m;
+        let stated = toml::from_str::<toml::Table>(text).ok().is_some_and(|table| {
+            table
+                .get("estimator")
+                .and_then(toml::Value::as_table)
+                .is_some_and(|estimator| estimator.contains_key("lidar_offset_m"))
+        });
+        if stated && given.to_bits() != offset_m.to_bits() {
+            return Err(parse_error(format!(
+                "`estimator.lidar_offset_m` = {given} differs from `sim.lidar.offset_m` = {offset_m}: \
+                 there is one lidar offset, `sim.lidar.offset_m`, which the estimator uses too; \
+                 remove `estimator.lidar_offset_m`"
+            )));
+        }
+        scenario.estimator.lidar_offset_m = offset_m;
         scenario
             .validate()
             .map_err(|message| ScenarioError::Invalid {
