@@ -44,7 +44,10 @@ pub struct ControllerSummary {
     pub cte_rms_m: f64,
     /// Largest |true cross-track error| [m].
     pub cte_max_m: f64,
-    /// Integral of the applied lateral acceleration squared, ∫(v ω)² dt.
+    /// Integral of the commanded lateral acceleration squared, ∫(v ω)² dt, over the
+    /// commands the sim acted on (after bus faults, held commands included): the effort
+    /// of the control law as Sujit et al. (2014) compare it, not the robot's physical
+    /// response, which the tyres filter.
     pub control_effort: f64,
 }
 
@@ -54,8 +57,9 @@ pub struct ControllerSummary {
 pub struct SlipSummary {
     /// Largest |slip angle| per axle [rad].
     pub max_abs_slip_angle_rad: [f64; 2],
-    /// Largest |slip ratio| per axle (rear: wheel spin or lock) [-].
-    pub max_abs_slip_ratio: [f64; 2],
+    /// Largest |slip ratio| of the driven rear wheel (spin or lock) [-]. The front wheel
+    /// rolls free: it has no drive torque, so no longitudinal slip to report.
+    pub max_abs_slip_ratio_rear: f64,
     /// Lowest friction coefficient under each axle [-].
     pub min_mu: [f64; 2],
     /// Sim time with either axle on a surface below the floor's default μ [s].
@@ -239,11 +243,11 @@ impl Scorer {
                 self.slip.max_abs_slip_angle_rad[axle] =
                     self.slip.max_abs_slip_angle_rad[axle].max(truth.slip_angle_rad[axle].abs());
             }
-            if truth.slip_ratio[axle].is_finite() {
-                self.slip.max_abs_slip_ratio[axle] =
-                    self.slip.max_abs_slip_ratio[axle].max(truth.slip_ratio[axle].abs());
-            }
             self.slip.min_mu[axle] = self.slip.min_mu[axle].min(truth.mu[axle]);
+            if axle == sim::REAR_AXLE && truth.slip_ratio[axle].is_finite() {
+                self.slip.max_abs_slip_ratio_rear =
+                    self.slip.max_abs_slip_ratio_rear.max(truth.slip_ratio[axle].abs());
+            }
             on_low_friction |= truth.mu[axle] < self.default_mu;
         }
         if on_low_friction {

@@ -273,7 +273,7 @@ impl Summary<'_> {
             "  tyres: max slip angle front {:.1} deg, rear {:.1} deg; max slip ratio rear {:.3}; min mu {:.2}; {:.2} s on low friction",
             slip.max_abs_slip_angle_rad[0].to_degrees(),
             slip.max_abs_slip_angle_rad[1].to_degrees(),
-            slip.max_abs_slip_ratio[1],
+            slip.max_abs_slip_ratio_rear,
             slip.min_mu[0].min(slip.min_mu[1]),
             slip.time_on_low_friction_s
         );
