@@ -29,6 +29,12 @@ pub struct ControllerNode {
     speed_mps: f64,
     /// Mission index of the current path's first waypoint.
     waypoint_offset: usize,
+    /// The mission waypoints, and how many of them (in order) the estimate has come within
+    /// `waypoint_radius_m` of: the referee's rule applied to the estimate, since the
+    /// controller never sees the truth. A re-plan keeps every waypoint from there on.
+    waypoints: Vec<geometry::Pose>,
+    waypoint_radius_m: f64,
+    waypoints_seen: usize,
     last_replan_s: Option<f64>,
     replans: u64,
     braking: bool,
@@ -51,6 +57,9 @@ impl ControllerNode {
             config: scenario.controller.clone(),
             speed_mps: scenario.mission.speed,
             waypoint_offset: 0,
+            waypoints: scenario.mission.waypoint_poses(),
+            waypoint_radius_m: scenario.mission.waypoint_radius,
+            waypoints_seen: 0,
             last_replan_s: None,
             replans: 0,
             braking: false,
@@ -86,7 +95,10 @@ impl ControllerNode {
         {
             return None;
         }
-        let passed = self
+        // Progress along the path says which waypoints lie behind, but a waypoint counts
+        // as passed only once the estimate came within its radius (the referee waits for
+        // the truth there): a re-plan must not drop one that was gone round at a distance.
+        let behind = self
             .follower
             .path()
             .waypoint_s_m
@@ -97,7 +109,7 @@ impl ControllerNode {
             tick: estimate.tick,
             time_s: estimate.time_s,
             from: estimate.pose,
-            next_waypoint: self.waypoint_offset + passed,
+            next_waypoint: (self.waypoint_offset + behind).min(self.waypoints_seen),
         })
     }
 
@@ -160,6 +172,11 @@ impl ControllerNode {
 
     /// The command for one estimate.
     pub fn update(&mut self, estimate: &Estimate) -> Steering {
+        while let Some(waypoint) = self.waypoints.get(self.waypoints_seen)
+            && estimate.pose.position().distance_to(waypoint.position()) <= self.waypoint_radius_m
+        {
+            self.waypoints_seen += 1;
+        }
         let guidance = self.follower.update(estimate.pose, self.speed_mps);
         self.last_target = guidance.target;
         self.last_progress_m = guidance.progress_m;
@@ -280,6 +297,37 @@ mod tests {
             "cooldown of 2 s"
         );
         assert_eq!(controller.replans(), 1);
+    }
+
+    /// Regression: a re-plan used to count a waypoint as passed once the estimate's progress
+    /// along the path was beyond it, even when the robot went round it at a distance; the
+    /// new path then skipped a waypoint the referee still waited for (NLGL's slip runs
+    /// ended `path_ended`).
+    #[test]
+    fn a_replan_keeps_a_waypoint_the_estimate_went_round_at_a_distance() {
+        let (mut controller, scenario) = seed_controller();
+        let path = controller.follower.path().clone();
+        let first_s = path.waypoint_s_m[0];
+        // Along the path 1.5 m to its left: outside the 1 m waypoint radius, inside the
+        // 10 m re-plan distance.
+        let beside = |s: f64, offset_m: f64| {
+            let on = path.pose_at(s).expect("on the path");
+            let left = geometry::Point::new(-on.heading.sin(), on.heading.cos());
+            Pose::new(on.x + offset_m * left.x, on.y + offset_m * left.y, on.heading)
+        };
+        assert!(scenario.mission.waypoint_radius < 1.5);
+        let mut t = 0.0;
+        let mut s = 0.0;
+        while s < first_s + 3.0 {
+            let estimate = estimate_at(beside(s, 1.5), t);
+            controller.update(&estimate);
+            (s, t) = (s + 0.5, t + 0.1);
+        }
+        let far = estimate_at(beside(first_s + 3.0, 15.0), t + 3.0);
+        let steering = controller.update(&far);
+        assert!(steering.progress_m > first_s, "the premise: progress is past waypoint 1");
+        let request = controller.replan_request(&far, &steering).expect("15 m off: re-plan");
+        assert_eq!(request.next_waypoint, 0, "waypoint 1 was never within its radius");
     }
 
     #[test]
