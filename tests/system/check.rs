@@ -45,9 +45,32 @@ fn check_rejects_a_wrong_type_and_names_the_key() {
 
 #[test]
 fn check_rejects_an_estimator_gate_out_of_range() {
-    let run = check_variant("gate = 0.99", "gate = 1.5");
+    let run = check_variant("gate = \"inflate\"", "gate = 1.5");
     run.expect_code(2);
     assert!(run.stderr.contains("gate"), "{}", run.stderr);
+}
+
+/// Regression: `check` passed a per-landmark r_var of the wrong length, which `run`
+/// refused only once its nodes were up (exit 3, `error: error:`). Now both refuse it
+/// before anything starts, with the same message.
+#[test]
+fn check_and_run_refuse_an_r_var_list_of_the_wrong_length_alike() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"]).stdout.clone();
+    let find = "r_var = [0.01, 0.01, 0.01, 0.09, 0.09, 0.09]";
+    assert!(printed.contains(find), "seed scenario lacks {find:?}");
+    std::fs::write(dir.path().join("bad.toml"), printed.replacen(find, "r_var = [0.01, 0.01]", 1))
+        .expect("write");
+    let check = bikeloop_in(dir.path(), &["check", "bad.toml"]);
+    check.expect_code(2);
+    for args in [&["run", "bad.toml"][..], &["run", "bad.toml", "--in-process"][..]] {
+        let run = bikeloop_in(dir.path(), args);
+        run.expect_code(2);
+        assert!(run.stderr.contains("estimator.r_var has 2 values but there are 6 landmarks"), "{}", run.stderr);
+        assert!(!run.stderr.contains("error: error:"), "{}", run.stderr);
+        assert!(!dir.path().join("runs").exists(), "{args:?}: nothing may start");
+    }
+    assert!(check.stderr.contains("estimator.r_var has 2 values"), "{}", check.stderr);
 }
 
 #[test]

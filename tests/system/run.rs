@@ -148,13 +148,40 @@ fn replaying_the_run_log_repeats_the_runs_ekf() {
     assert_eq!(replay["gated"], summary["estimator"]["gated"]);
     // The log carries the noise the run assumed, so the replay uses it by default.
     assert_eq!(replay["noise_sources"]["r_var"], "dataset");
-    for key in ["rmse_x_m", "rmse_y_m", "rmse_heading_rad", "nis_mean"] {
+    for key in [
+        "rmse_x_m",
+        "rmse_y_m",
+        "rmse_heading_rad",
+        "nis_mean",
+        "nees_mean",
+    ] {
         let a = summary["estimator"][key].as_f64().expect("run figure");
         let b = replay[key].as_f64().expect("replay figure");
         assert!(
             (a - b).abs() <= 1e-9 * a.abs().max(1.0),
             "{key}: run {a} vs replay {b}"
         );
+    }
+}
+
+/// One lidar offset: with the lidar 0.3 m ahead of the centre, the run's EKF and the
+/// replay of its log (which records the sim's offset as `d`) are the same filter. Before,
+/// the run's EKF used a second key, `estimator.lidar_offset_m` (0), and the replay the log's
+/// 0.3 m, so the replay did not repeat the run.
+#[test]
+fn with_an_offset_lidar_the_replay_still_repeats_the_runs_ekf() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"]).stdout.clone();
+    let text = printed.replacen("offset_m = 0.0            # mounted", "offset_m = 0.3 # mounted", 1);
+    assert_ne!(text, printed, "the printed scenario changed: update this test");
+    std::fs::write(dir.path().join("offset.toml"), text).expect("write");
+    let summary = run_json(dir.path(), &["offset.toml", "--out", "offset"]);
+    let run = bikeloop_in(dir.path(), &["replay", "offset/log.mat", "--format", "json"]);
+    run.expect_code(0);
+    let replay = run.json();
+    assert_eq!(replay["lidar_offset_m"], 0.3);
+    for key in ["rmse_x_m", "rmse_y_m", "nees_mean", "nis_mean"] {
+        assert_eq!(replay[key], summary["estimator"][key], "{key}");
     }
 }
 

@@ -85,12 +85,7 @@ fn two_by_two_grid_times_three_seeds_writes_csv_json_and_svg() {
         assert_eq!(a["runs"], 3);
         assert!(a["cte_rms_m"]["mean"].is_f64(), "{a}");
         assert!(a["cte_max_m"]["p95"].is_f64(), "{a}");
-        let verdict = a["nees_test"]["verdict"].as_str().expect("nees verdict");
-        assert!(
-            ["consistent", "overconfident", "underconfident"].contains(&verdict),
-            "{verdict}"
-        );
-        assert!(a["nis_test"]["verdict"].is_string(), "{a}");
+        check_verdicts(a);
     }
     assert_eq!(written["runs"][4]["settings"]["controller.gain"], 4);
     assert_eq!(written["runs"][4]["seed"], 1);
@@ -248,4 +243,40 @@ fn ctrl_c_stops_dispatching_and_writes_what_is_done() {
     assert!((1..400).contains(&done), "{done}");
     let rows = csv_rows(&dir.path().join("out/sweep.csv"));
     assert_eq!(rows.len() as u64, 1 + done);
+}
+
+/// The verdicts of one setting agree with their own statistics, and the NIS band is the
+/// textbook one: the seed's soft gate rejects nothing, so the K accepted NIS values of 2
+/// dof each sum to χ²(2K) for a consistent filter and the 95 % band of their mean is
+/// [χ²_{2K}(0.025), χ²_{2K}(0.975)] / K (Bar-Shalom et al. 2001, sec. 5.4), computed here
+/// with statrs, independently of the estimator's chi_square module.
+fn check_verdicts(a: &serde_json::Value) {
+    use statrs::distribution::{ChiSquared, ContinuousCDF};
+    let nis = &a["nis_test"];
+    let k = nis["updates"].as_f64().expect("updates");
+    let chi2 = ChiSquared::new(2.0 * k).expect("dof");
+    let (low, high) = (chi2.inverse_cdf(0.025) / k, chi2.inverse_cdf(0.975) / k);
+    let band = (nis["band"][0].as_f64().expect("low"), nis["band"][1].as_f64().expect("high"));
+    assert!((band.0 - low).abs() < 1e-9 && (band.1 - high).abs() < 1e-9, "{band:?} vs {low} {high}");
+    let mean = nis["mean_nis"].as_f64().expect("mean");
+    let expected = if mean > high {
+        "overconfident"
+    } else if mean < low {
+        "underconfident"
+    } else {
+        "consistent"
+    };
+    assert_eq!(nis["verdict"], expected, "{nis}");
+    let nees = &a["nees_test"];
+    let fraction = |key: &str| nees[key].as_f64().expect(key);
+    let expected = if fraction("fraction_inside") >= 0.9 {
+        "consistent"
+    } else if fraction("fraction_above") > fraction("fraction_below") {
+        "overconfident"
+    } else {
+        "underconfident"
+    };
+    assert_eq!(nees["verdict"], expected, "{nees}");
+    let total = fraction("fraction_inside") + fraction("fraction_above") + fraction("fraction_below");
+    assert!((total - 1.0).abs() < 1e-12, "{nees}");
 }
