@@ -12,7 +12,6 @@
 use std::process::ExitCode;
 
 /// The mission ran but did not complete.
-#[allow(dead_code)] // returned by `bikeloop run` (the sim issue)
 pub const MISSION_FAILED: u8 = 1;
 /// Bad input: a scenario, a dataset or a flag was wrong. Nothing ran.
 pub const BAD_INPUT: u8 = 2;

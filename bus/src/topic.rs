@@ -5,7 +5,8 @@
 //! the first process to create a service and every later one that opens it agree. iceoryx2
 //! checks the explicitly set values of an existing service as minimums; a foreign program
 //! that *creates* a service with smaller values makes our open fail with a clear error
-//! (so outside programs should open, not create, or use the table in the crate docs).
+//! (so outside programs should open, not create, or use exactly the QoS that
+//! `bikeloop bus schema --format json` lists).
 //!
 //! **Isolation.** Each run id maps to its own iceoryx2 `global.prefix`
 //! (`bikeloop_<run_id>_`); every shared-memory object, socket and node file of the run

@@ -19,9 +19,11 @@ open the services). It
 Exit codes: 0 after N poses, 1 on timeout or a bus error, 2 on bad arguments or a ctypes
 layout that differs from the Rust one, 130 when interrupted (SIGINT/SIGTERM).
 
-The message layout is the Rust `#[repr(C)]` layout of `bikeloop::PoseEstimate/v2` in
-bus/src/messages.rs (`assert_layout!`). iceoryx2 matches a payload by its type name, size
-and alignment only, never by its fields, so the offsets are checked here at start-up.
+The message layout is the Rust `#[repr(C)]` layout of `bikeloop::PoseEstimate/v2`,
+declared with the `wire!` macro (bus/src/wire.rs) in bus/src/messages.rs and listed in
+docs/protocol.md (`bikeloop bus schema` prints it). iceoryx2 matches a payload by its type
+name, size and alignment only, never by its fields, so the offsets are checked here at
+start-up.
 """
 
 import argparse
@@ -86,7 +88,7 @@ class PoseEstimate(ctypes.Structure):
         return "bikeloop::PoseEstimate/v2"
 
 
-#: The Rust layout (bus/src/messages.rs, `assert_layout!`): type -> (size, {field: offset}).
+#: The Rust layout (`bikeloop bus schema`, docs/protocol.md): type -> (size, {field: offset}).
 RUST_LAYOUT = {
     Stamp: (24, {"tick": 0, "sim_time_s": 8, "seq": 16}),
     PoseEstimate: (176, {"stamp": 0, "x_m": 24, "y_m": 32, "heading_rad": 40,
@@ -119,7 +121,8 @@ def check_layout() -> None:
             actual = getattr(cls, field).offset
             if actual != offset:
                 problems.append(f"{cls.__name__}.{field} at offset {actual}, Rust offset {offset}")
-        # Like the Rust assert: the fields fill the type, so there is no hidden padding.
+        # Like the Rust compile-time check in `wire!`: the fields fill the type, so there is
+        # no hidden padding.
         field_bytes = sum(ctypes.sizeof(ftype) for _, ftype in cls._fields_)
         if field_bytes != ctypes.sizeof(cls):
             problems.append(f"the fields of {cls.__name__} add up to {field_bytes} bytes, "

@@ -5,8 +5,9 @@
 //! controller ([`path`]).
 //!
 //! Pure core: no IO, no logging, no clock. It does not follow paths (the
-//! controller does), read files (the CLI deserializes the sections), or avoid
-//! obstacles. The node shell (a later issue) and the CLI call it.
+//! controller does), read files (`runtime`'s scenario deserializes the sections), or
+//! avoid obstacles. `runtime`'s planner node (a process of its own through
+//! `shell::serve_planner`) and the CLI (`bikeloop plan`) call it.
 #![warn(missing_docs)]
 
 pub mod dubins;

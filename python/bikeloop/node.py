@@ -9,6 +9,14 @@ layout hash) until Start, sends heartbeats from a background thread, stamps ever
 (`tick` and `sim_time_s` of the input it answers, `seq` per publisher), notifies the event
 service after every send, checks what it sends and receives, and returns when Stop comes.
 
+Roles: `controller` and `estimator`. (A planner of your own has to be written in Rust,
+with `shell::serve_planner`; the sim cannot be replaced.)
+
+Waiting for Start, it has no deadline of its own while it hears the launcher, which
+heartbeats from the launch on. It gives up (`ProtocolError`) once the launcher has been
+silent for `hung_after`, or, when it has not heard the launcher at all, `startup_timeout`
+after it joined: the protocol's value from `schema.json`, not `--startup-timeout`.
+
 `on_tick` is called once per control tick, in lockstep:
 - controller: `on_tick(estimate, path) -> Command | (v_mps, omega_radps)`; call
   `node.replan(x, y, heading, next_waypoint)` inside it for a new path;
@@ -27,16 +35,15 @@ from . import schema
 from .errors import ProtocolError
 from .path import Path
 
-ROLES = ("estimator", "planner", "controller")
+#: The roles a Python node can take.
+ROLES = ("estimator", "controller")
 #: What each role reads and writes (topic names, docs/protocol.md).
 PORTS = {
     "estimator": (["odometry", "lidar_scan"], ["pose_estimate"]),
     "controller": (["path", "pose_estimate"], ["command", "replan_request"]),
-    "planner": (["replan_request"], ["path"]),
 }
-#: The inputs whose publishers the handshake waits for (the planner's request comes later).
-WAIT_FOR = {"estimator": ["odometry", "lidar_scan"], "controller": ["path", "pose_estimate"],
-            "planner": []}
+#: The inputs whose publishers the handshake waits for.
+WAIT_FOR = {"estimator": ["odometry", "lidar_scan"], "controller": ["path", "pose_estimate"]}
 
 
 def _iox2():
@@ -210,12 +217,17 @@ class Stopped(Exception):
 
 
 class Node:
-    """One node of a bikeloop run, in the role `role` (`estimator`, `planner`, `controller`)."""
+    """One node of a bikeloop run, in the role `role` (`estimator` or `controller`).
+
+    Raises ValueError for any other role, before it touches the bus."""
 
     def __init__(self, run_id: str, role: str, report: str = None):
         if role not in ROLES:
-            raise ProtocolError("join", f"role {role!r}: one of {', '.join(ROLES)} "
-                                "(the sim cannot be replaced)")
+            why = {"planner": "; a planner of your own must be written in Rust, with "
+                              "shell::serve_planner",
+                   "sim": "; the sim cannot be replaced"}.get(role, "")
+            raise ValueError(f"role {role!r}: a Python node can only be the "
+                             f"{' or the '.join(ROLES)}{why}")
         self.run_id, self.role, self.report = run_id, role, report
         self.iox2 = _iox2()
         self._node = _iox_node(self.iox2, run_id, role)
@@ -247,7 +259,8 @@ class Node:
             raise Stopped()
 
     def handshake(self):
-        """Waits for a publisher on every input, says Ready, and waits for Start."""
+        """Waits for a publisher on every input, says Ready, and waits for Start (as long as
+        the launcher is heard; see the module docs)."""
         for name in WAIT_FOR[self.role]:
             port = self.ports[name]
             while not port.has_publisher():
@@ -301,7 +314,7 @@ class Node:
                     estimate = self.wait_for("pose_estimate")
                     self._stamp = (estimate.stamp.tick, estimate.stamp.sim_time_s)
                     self._send_command(on_tick(estimate, self.path))
-            elif self.role == "estimator":
+            else:  # the estimator (ROLES has no other)
                 while True:
                     odometry = self.wait_for("odometry")
                     tick = odometry.stamp.tick
@@ -310,8 +323,6 @@ class Node:
                     estimate = on_tick(odometry, scan)
                     estimate.stamp.tick, estimate.stamp.sim_time_s = tick, odometry.stamp.sim_time_s
                     self.ports["pose_estimate"].send(estimate)
-            else:
-                raise ProtocolError("start", "a Python planner serves with `serve_planner`")
         except Stopped:
             return self.stop_reason
         finally:

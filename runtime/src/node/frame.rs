@@ -1,6 +1,8 @@
-//! The values that pass between nodes at one control tick. Each maps field for field to a
-//! bus message (`bus::Odometry` + `bus::LidarScan` + `bus::GroundTruth`, `bus::PoseEstimate`,
-//! `bus::Command`).
+//! The values that pass between nodes at one control tick, and the bus messages they map
+//! to field for field (`shell::convert`): a [`SensorFrame`]'s odometry and scan to
+//! `bus::Odometry` and `bus::LidarScan`, an [`Estimate`] to `bus::PoseEstimate`, a
+//! [`Steering`] to `bus::Command`. A frame's truth and raw beams have no message: they stay
+//! in the sim, for scoring and recording.
 
 use estimator::{LandmarkObservation, Odometry};
 use geometry::{Point, Pose};
