@@ -6,6 +6,7 @@
 mod cli;
 mod cmd;
 mod exit;
+mod interrupt;
 mod launch;
 mod output;
 
@@ -52,6 +53,7 @@ fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Scenario(args) => cmd::scenario::run(&args),
         cli::Command::Replay(args) => cmd::replay::run(&args),
         cli::Command::Sweep(args) => cmd::sweep::run(&args),
+        cli::Command::Tune(args) => cmd::tune::run(&args),
         cli::Command::Faults(args) => cmd::faults::run(&args),
         cli::Command::Bus(args) => cmd::bus::run(&args),
     }

@@ -15,17 +15,15 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use bus::{Bus, ControlKind, NodeId, RunControl, Subscriber, Topic};
+use bus::{Bus, ControlKind, Topic};
 use runtime::scenario::Scenario;
 use runtime::scoring::MissionOutcome;
 use serde::Serialize;
-use shell::protocol::{
-    FINISH_GRACE, HEARTBEAT_PERIOD, HUNG_AFTER, PROTOCOL_VERSION, STOP_GRACE, StopReason, node_id,
-    role_of,
-};
+use shell::protocol::{FINISH_GRACE, HUNG_AFTER, STOP_GRACE, StopReason, role_of};
 use shell::{NodeReport, PortCounters, RealtimeStats};
 
 use super::supervisor::{ChildExit, Supervisor};
+use super::watch::Watch;
 
 /// The nodes of a run, in start order.
 pub const NODES: [faults::Node; 4] = [
@@ -96,173 +94,12 @@ pub enum LaunchError {
     Interrupted,
 }
 
-/// Set by SIGINT/SIGTERM: the launcher then stops the run cleanly instead of dying with
-/// its nodes and leaving the run's shared memory behind.
-static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-extern "C" fn on_interrupt(_signal: libc::c_int) {
-    INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
-}
-
-fn install_interrupt_handler() {
-    let handler = on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t;
-    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-    unsafe {
-        libc::signal(libc::SIGINT, handler);
-        libc::signal(libc::SIGTERM, handler);
-    }
-}
-
-fn interrupted() -> bool {
-    INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst)
-}
-
 /// A fresh run id: letters, digits and '-', unique on this machine.
 pub fn new_run_id() -> String {
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.subsec_nanos());
     format!("r{}-{:08x}", std::process::id(), nanos)
-}
-
-/// A node broke the protocol: which one (when it said), and how.
-struct Violation(Option<faults::Node>, String);
-
-/// The launcher's view of the bus: run control only.
-struct Watch {
-    control_out: bus::Publisher<RunControl>,
-    control_in: Subscriber<RunControl>,
-    external: Vec<faults::Node>,
-    next_beat: Instant,
-}
-
-impl Watch {
-    /// The one external node, when there is exactly one: whom a message without a valid
-    /// sender is about (the built-in nodes send valid ones).
-    fn only_external(&self) -> Option<faults::Node> {
-        match self.external.as_slice() {
-            [only] => Some(*only),
-            _ => None,
-        }
-    }
-
-    /// How messages name `role`: "external controller" for one the user started.
-    fn label(&self, role: faults::Node) -> String {
-        if self.external.contains(&role) {
-            format!("external {}", role.name())
-        } else {
-            role.name().to_owned()
-        }
-    }
-
-    fn say(&mut self, kind: ControlKind, code: i32, value: u64) {
-        let _ = self
-            .control_out
-            .send(RunControl::new(kind, NodeId::Launcher, code, value));
-    }
-
-    fn stop(&mut self, reason: StopReason, about: Option<faults::Node>) {
-        let about = about.map_or(0, |role| u64::from(node_id(role).code()));
-        self.say(ControlKind::Stop, reason.code(), about);
-    }
-
-    /// The launcher's own heartbeat: nodes exit when it falls silent.
-    fn beat_if_due(&mut self) {
-        if Instant::now() >= self.next_beat {
-            self.say(ControlKind::Heartbeat, 0, 0);
-            self.next_beat = Instant::now() + HEARTBEAT_PERIOD;
-        }
-    }
-
-    /// Says Stop, gives the nodes [`STOP_GRACE`], kills the rest: the failure path.
-    fn fail(
-        &mut self,
-        supervisor: &mut Supervisor,
-        reason: StopReason,
-        role: Option<faults::Node>,
-        node: String,
-        how: String,
-    ) -> anyhow::Error {
-        self.stop(reason, role);
-        supervisor.stop_all(STOP_GRACE);
-        LaunchError::NodeDied { node, how }.into()
-    }
-
-    /// After the normal end's Stop: gives each external node until it has written its
-    /// report (the path the launcher printed) or fallen silent (it exited without one),
-    /// within [`FINISH_GRACE`].
-    fn await_external_reports(
-        &mut self,
-        reports: &BTreeMap<&'static str, PathBuf>,
-        last_heard: &[(faults::Node, Instant)],
-    ) {
-        let deadline = Instant::now() + FINISH_GRACE;
-        let mut heard: Vec<(faults::Node, Instant)> = last_heard.to_vec();
-        let external = self.external.clone();
-        let pending = |heard: &[(faults::Node, Instant)]| {
-            external.iter().any(|role| {
-                let written = reports.get(role.name()).is_some_and(|p| p.exists());
-                let alive = heard
-                    .iter()
-                    .any(|(r, t)| r == role && t.elapsed() < 3 * HEARTBEAT_PERIOD);
-                !written && alive
-            })
-        };
-        while pending(&heard) && Instant::now() < deadline {
-            while let Ok(Some(Ok(message))) = self.next() {
-                if let Some(role) = message.node_id().ok().and_then(role_of)
-                    && let Some((_, t)) = heard.iter_mut().find(|(r, _)| *r == role)
-                {
-                    *t = Instant::now();
-                }
-            }
-            let _ = bus::wait_any(&[&self.control_in], Duration::from_millis(20));
-        }
-    }
-
-    /// The next control message, and the first protocol violation it shows (an invalid
-    /// message or a node speaking another protocol version).
-    fn next(&mut self) -> anyhow::Result<Option<Result<RunControl, Violation>>> {
-        if let Some(message) = self.control_in.try_recv()? {
-            if message.control_kind() == Ok(ControlKind::Ready) {
-                let role = message.node_id().ok().and_then(role_of);
-                if message.code != PROTOCOL_VERSION as i32 {
-                    return Ok(Some(Err(Violation(
-                        role,
-                        format!(
-                            "speaks protocol version {} but this bikeloop speaks {PROTOCOL_VERSION} \
-                         (update the node or bikeloop; docs/protocol.md)",
-                            message.code
-                        ),
-                    ))));
-                }
-                if message.value != bus::layout_hash() {
-                    return Ok(Some(Err(Violation(
-                        role,
-                        format!(
-                            "was built for message layouts {:016x} but this bikeloop has {:016x} \
-                         (`bikeloop bus schema` prints them; regenerate the node's message \
-                         definitions)",
-                            message.value,
-                            bus::layout_hash()
-                        ),
-                    ))));
-                }
-            }
-            return Ok(Some(Ok(message)));
-        }
-        if let Some(rejection) = self.control_in.take_first_rejection() {
-            return Ok(Some(Err(Violation(
-                None,
-                format!(
-                    "sent an invalid RunControl: {} (an outside node sends the id of the role \
-                     it takes, 1 sim to 4 controller; docs/protocol.md)",
-                    rejection.error
-                ),
-            ))));
-        }
-        Ok(None)
-    }
 }
 
 /// Runs the mission with one process per node.
@@ -274,7 +111,7 @@ pub fn run_multi_process(
     let run_id = options.run_id.as_str();
     // Bad input never reaches a node process: the checks of every run, before any spawn.
     runtime::preflight::preflight(scenario, runtime::preflight::RunMode::MultiProcess)?;
-    install_interrupt_handler();
+    crate::interrupt::install();
     // Leftovers of an earlier crashed run with this id must not break this one.
     bus::remove_run_resources(run_id).context("removing leftovers of an earlier run")?;
     let result = launch(scenario, out_dir, options);
@@ -479,47 +316,16 @@ fn launch(
     let deadline = Instant::now() + options.startup_timeout;
     let mut ready: Vec<faults::Node> = Vec::new();
     while ready.len() < NODES.len() {
-        if interrupted() {
-            watch.fail(
-                &mut supervisor,
-                StopReason::Interrupted,
-                None,
-                "launcher".into(),
-                "interrupted".into(),
-            );
-            return Err(LaunchError::Interrupted.into());
-        }
-        if let Some((name, exit)) = supervisor.poll().into_iter().next() {
-            let role = NODES.into_iter().find(|r| r.name() == name);
-            return Err(watch.fail(
-                &mut supervisor,
-                StopReason::StartupFailed,
-                role,
-                name,
-                format!("exited during startup ({exit})"),
-            ));
-        }
-        while let Some(message) = watch.next()? {
-            match message {
-                Err(Violation(role, what)) => {
-                    let role = role.or_else(|| watch.only_external());
-                    let name = role.map_or_else(|| "unknown".to_owned(), |r| watch.label(r));
-                    return Err(watch.fail(
-                        &mut supervisor,
-                        StopReason::StartupFailed,
-                        role,
-                        name,
-                        what,
-                    ));
-                }
-                Ok(message) if message.control_kind() == Ok(ControlKind::Ready) => {
-                    if let Some(role) = message.node_id().ok().and_then(role_of)
-                        && !ready.contains(&role)
-                    {
-                        ready.push(role);
-                    }
-                }
-                Ok(_) => {}
+        for message in watch.poll(
+            &mut supervisor,
+            StopReason::StartupFailed,
+            "exited during startup",
+        )? {
+            if message.control_kind() == Ok(ControlKind::Ready)
+                && let Some(role) = message.node_id().ok().and_then(role_of)
+                && !ready.contains(&role)
+            {
+                ready.push(role);
             }
         }
         if Instant::now() > deadline {
@@ -547,42 +353,8 @@ fn launch(
     let mut last_heard: Vec<(faults::Node, Instant)> =
         NODES.iter().map(|role| (*role, Instant::now())).collect();
     loop {
-        if interrupted() {
-            watch.fail(
-                &mut supervisor,
-                StopReason::Interrupted,
-                None,
-                "launcher".into(),
-                "interrupted".into(),
-            );
-            return Err(LaunchError::Interrupted.into());
-        }
-        if let Some((name, exit)) = supervisor.poll().into_iter().next() {
-            let role = NODES.into_iter().find(|r| r.name() == name);
-            return Err(watch.fail(
-                &mut supervisor,
-                StopReason::NodeFailed,
-                role,
-                name,
-                format!("died ({exit})"),
-            ));
-        }
         let mut finished = false;
-        while let Some(message) = watch.next()? {
-            let message = match message {
-                Ok(message) => message,
-                Err(Violation(role, what)) => {
-                    let role = role.or_else(|| watch.only_external());
-                    let name = role.map_or_else(|| "unknown".to_owned(), |r| watch.label(r));
-                    return Err(watch.fail(
-                        &mut supervisor,
-                        StopReason::NodeFailed,
-                        role,
-                        name,
-                        what,
-                    ));
-                }
-            };
+        for message in watch.poll(&mut supervisor, StopReason::NodeFailed, "died")? {
             if let Some(role) = message.node_id().ok().and_then(role_of)
                 && let Some((_, heard)) = last_heard.iter_mut().find(|(r, _)| *r == role)
             {

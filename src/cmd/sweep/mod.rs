@@ -48,24 +48,8 @@ use folder::SweepFolder;
 /// The version every shard's fingerprint includes.
 const VERSION: &str = env!("CARGO_PKG_VERSION");
 
-/// Set by SIGINT/SIGTERM: stop dispatching new runs.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_interrupt(_signal: libc::c_int) {
-    INTERRUPTED.store(true, Ordering::SeqCst);
-}
-
-fn install_interrupt_handler() {
-    let handler = on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t;
-    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-    unsafe {
-        libc::signal(libc::SIGINT, handler);
-        libc::signal(libc::SIGTERM, handler);
-    }
-}
-
 fn interrupted() -> bool {
-    INTERRUPTED.load(Ordering::SeqCst)
+    crate::interrupt::requested()
 }
 
 /// Runs `bikeloop sweep` (or `bikeloop sweep merge`).
@@ -111,7 +95,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         }
     }
 
-    install_interrupt_handler();
+    crate::interrupt::install();
     let shard_runs = shard.runs(&plan);
     let to_do = remaining(&shard_runs, &folder.index);
     let resumed = shard_runs.len() - to_do.len();
@@ -435,8 +419,7 @@ fn run_multi_process(plan: &SweepPlan, spec: &RunSpec, runs_dir: &Path) -> Optio
         }
     });
     if stopped {
-        // The launcher's own handler caught the signal; stop dispatching here too.
-        INTERRUPTED.store(true, Ordering::SeqCst);
+        // The launcher saw the interrupt (the flag is the process's one): stop here too.
         return None;
     }
     Some(record)

@@ -1,0 +1,27 @@
+//! SIGINT/SIGTERM as a flag: the launcher and the sweep stop cleanly (Stop to the nodes,
+//! the runs done written out, the shared memory removed) instead of dying mid-write. One
+//! flag for the whole process, so a sweep of multi-process runs sees the interrupt its
+//! launcher caught.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_interrupt(_signal: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
+/// Routes SIGINT and SIGTERM to the flag (idempotent).
+pub fn install() {
+    let handler = on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t;
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, handler);
+        libc::signal(libc::SIGTERM, handler);
+    }
+}
+
+/// Whether SIGINT or SIGTERM has arrived since [`install`].
+pub fn requested() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
+}
