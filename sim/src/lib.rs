@@ -30,6 +30,7 @@ pub mod ground_truth;
 pub mod lidar;
 pub mod noise;
 pub mod odometry;
+mod rapier_ray_caster;
 pub mod seed_scenario;
 pub mod steering;
 pub mod tyre;

@@ -41,8 +41,8 @@
 
 use geometry::{Point, Pose, wrap_angle};
 use rapier2d::prelude::{
-    ColliderBuilder, ColliderHandle, PhysicsWorld, QueryFilter, QueryPipeline, Ray,
-    RigidBodyBuilder, RigidBodyHandle, Vector,
+    ColliderBuilder, ColliderHandle, PhysicsWorld, QueryFilter, RigidBodyBuilder,
+    RigidBodyHandle, Vector,
 };
 
 use crate::config::SimConfig;
@@ -51,7 +51,8 @@ use crate::driven_wheel::{DrivenWheel, WheelGeometry};
 use crate::error::ConfigError;
 use crate::friction_field::{FrictionField, FrictionOverride, OverrideEffect, ScaleWindow};
 use crate::ground_truth::{AxleTruth, FRONT_AXLE, GroundTruth, REAR_AXLE, Velocity};
-use crate::lidar::{Lidar, LidarScan, RayCaster, RayHit};
+use crate::lidar::{Lidar, LidarScan};
+use crate::rapier_ray_caster::RapierRayCaster;
 use crate::odometry::{OdometrySample, OdometrySensor, WheelOdometry};
 use crate::steering::Steering;
 use crate::tyre::{StabilityBound, TyreContact, TyreForce, TyreModel};
@@ -563,31 +564,6 @@ struct AxleContact {
     /// Body inverse effective mass at the contact along / across the wheel [1/kg].
     inv_mass_longitudinal_per_kg: f64,
     inv_mass_lateral_per_kg: f64,
-}
-
-/// Rapier's query pipeline as the lidar's [`RayCaster`] (the robot is filtered out).
-struct RapierRayCaster<'a> {
-    query: QueryPipeline<'a>,
-}
-
-impl RayCaster for RapierRayCaster<'_> {
-    fn cast_ray(&self, origin: Point, direction_rad: f64, max_range_m: f64) -> Option<RayHit> {
-        let (sin, cos) = direction_rad.sin_cos();
-        let ray = Ray::new(
-            Vector::new(origin.x as f32, origin.y as f32),
-            Vector::new(cos as f32, sin as f32),
-        );
-        let (handle, distance) = self.query.cast_ray(&ray, max_range_m as f32, true)?;
-        let user_data = self
-            .query
-            .colliders
-            .get(handle)
-            .map_or(0, |collider| collider.user_data);
-        Some(RayHit {
-            distance_m: f64::from(distance),
-            landmark_id: (user_data > 0).then_some(user_data as usize),
-        })
-    }
 }
 
 /// A geometry pose as a rapier pose (f32).
