@@ -5,6 +5,7 @@
 
 mod harness;
 
+mod bad_input;
 mod check;
 mod external;
 mod faults;
@@ -12,8 +13,10 @@ mod multiprocess;
 mod output;
 mod plan;
 mod python;
+mod readme;
 mod recording;
 mod replay;
 mod run;
 mod sweep;
 mod sweep_shards;
+mod tune;
