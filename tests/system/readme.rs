@@ -1,0 +1,27 @@
+//! The README's tables of deterministic figures are what the binary prints now:
+//! `scripts/figures.sh --check` reruns every command behind them (about 400 in-process
+//! runs) and fails with a diff naming the stale table.
+
+use std::process::Command;
+
+#[test]
+fn readme_figures_match_the_binary() {
+    let root = &crate::harness::repo_root();
+    let output = Command::new("bash")
+        .arg(root.join("scripts/figures.sh"))
+        .arg("--check")
+        .env("BIKELOOP_BIN", env!("CARGO_BIN_EXE_bikeloop"))
+        .current_dir(root)
+        .output()
+        .expect("run scripts/figures.sh --check");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        output.status.success(),
+        "README figures are stale (run `bash scripts/figures.sh`):\n{stdout}\n{stderr}"
+    );
+    assert!(
+        stdout.contains("the 5 generated README tables match the binary"),
+        "{stdout}\n{stderr}"
+    );
+}
