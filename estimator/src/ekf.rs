@@ -1,8 +1,12 @@
 //! The extended Kalman filter that localises the robot against known landmarks:
-//! [`Ekf`], its inputs ([`Odometry`], [`LandmarkObservation`], [`Landmark`]), the
-//! outlier [`Gate`] (hard, soft or off), its counters ([`EkfStats`]) and the model functions it is
-//! built from ([`motion_model`], [`jacobian_g`], [`jacobian_v`], [`measurement_model`],
-//! [`jacobian_h`]), plus the consistency statistic [`nees`].
+//! [`Ekf`], its parameters ([`EkfParams`]), what one correction did
+//! ([`CorrectionOutcome`]), the optional odometry-scale state ([`ScaleModel`]) and
+//! the consistency statistic [`nees`]. It is built from the inputs and model
+//! functions of [`crate::model`] ([`Odometry`], [`LandmarkObservation`],
+//! [`Landmark`], [`motion_model`], [`jacobian_g`], [`jacobian_v`],
+//! [`measurement_model`], [`jacobian_h`]), the outlier [`Gate`] of [`crate::gate`]
+//! (hard, soft or off) and the counters of [`crate::ekf_stats`] ([`EkfStats`]); all of
+//! them are re-exported here.
 //!
 //! It deliberately knows nothing of datasets, configuration files or time sources:
 //! the caller hands it odometry with a time step and one observation at a time.
@@ -21,40 +25,9 @@
 //! `x = [x, y, θ]ᵀ`: position in the world frame \[m\] and heading \[rad\], θ kept in
 //! (-π, π] by [`geometry::wrap_angle`]. Covariance `P` is 3×3 in the same order.
 //!
-//! # Prediction (motion model, Euler step of the unicycle)
-//!
-//! With odometry `u = [v, ω]ᵀ` held over `Δt`:
-//!
-//! ```text
-//! x' = x + Δt v cos θ
-//! y' = y + Δt v sin θ
-//! θ' = wrap(θ + Δt ω)
-//!
-//!     ∂f/∂x = G = | 1  0  -Δt v sin θ |       ∂f/∂u = V = | Δt cos θ   0  |
-//!                 | 0  1   Δt v cos θ |                   | Δt sin θ   0  |
-//!                 | 0  0   1          |                   | 0          Δt |
-//!
-//! P' = G P Gᵀ + V Q Vᵀ,   Q = diag(v_var, om_var)
-//! ```
-//!
-//! # Measurement model (lidar `d` metres ahead of the robot centre)
-//!
-//! ```text
-//! s  = (x + d cos θ, y + d sin θ)            sensor position
-//! Δx = l_x - s_x,  Δy = l_y - s_y,  q = Δx² + Δy²,  r = √q
-//! h(x) = [ r, wrap(atan2(Δy, Δx) - θ) ]ᵀ     range [m], bearing [rad] relative to the heading
-//! ```
-//!
-//! Jacobian (derived here; checked against central differences in the tests), using
-//! `∂Δx/∂θ = d sin θ` and `∂Δy/∂θ = -d cos θ`:
-//!
-//! ```text
-//!     | -Δx/r    -Δy/r    d (Δx sin θ - Δy cos θ)/r      |
-//! H = |  Δy/q    -Δx/q   -d (Δx cos θ + Δy sin θ)/q - 1  |
-//! ```
-//!
-//! With `d = 0` the last column is `[0, -1]ᵀ`. `H` is undefined when the sensor sits
-//! on the landmark (`q = 0`); [`jacobian_h`] then returns `None`.
+//! The prediction (Euler step of the unicycle, `P' = G P Gᵀ + V Q Vᵀ`) and the
+//! measurement model `h(x)` with its Jacobian `H` (lidar `d` metres ahead of the
+//! robot centre) are derived in [`crate::model`].
 //!
 //! # Correction (one observation at a time)
 //!
@@ -62,7 +35,7 @@
 //! ν = [ r_meas - r̂,  wrap(b_meas - b̂) ]ᵀ     the bearing innovation is ALWAYS wrapped
 //! S = H P Hᵀ + R,  R = diag(range_var, bearing_var) of that landmark
 //! NIS = νᵀ S⁻¹ ν                              ~ χ²(2) for a consistent filter
-//! gate (see "Gating"): g = χ²₂⁻¹(p) = -2 ln(1 - p); above g reject (hard gate),
+//! gate (see crate::gate): g = χ²₂⁻¹(p) = -2 ln(1 - p); above g reject (hard gate),
 //!       or inflate S ← f S, R ← (f - 1) H P Hᵀ + f R with f = NIS/g (soft gate)
 //! K = P Hᵀ S⁻¹
 //! x ← x + K ν   (θ wrapped)
@@ -73,43 +46,8 @@
 //! non-finite, is rejected and counted ([`CorrectionOutcome::Invalid`]); the state is
 //! left untouched. Gated measurements do not change the state either.
 //!
-//! # Gating
-//!
-//! A hard χ² gate ([`Gate::Probability`]) is right only for a filter whose `S` is
-//! right. When the filter is overconfident (`S` too small: understated noise, model
-//! error, a lost estimate) the good observations have large NIS too, the gate rejects
-//! exactly the data that would correct the estimate, `P` keeps shrinking relative to the
-//! error, and the filter locks itself out (Bar-Shalom et al. call it track loss). On the
-//! MRCLAM data with the variances 25 times too small the hard 99 % gate rejects 6,745 of
-//! 6,852 observations and ends metres off, where no gate at all stays within 0.14 m.
-//!
-//! The default is therefore a **soft, adaptive gate** ([`Gate::Inflate`]):
-//!
-//! - Chang's inflation (G. Chang, "Robust Kalman filtering based on Mahalanobis
-//!   distance as outlier judging criterion", J. Geodesy 88, 2014): an observation with
-//!   NIS above `g` is still fused, with `R' = (f - 1) H P Hᵀ + f R`, `f = NIS / g`, so
-//!   that `S' = f S` and its NIS against `S'` is `g`. Its pull on the state, in units of
-//!   `S`, is `g / √NIS`: bounded by that of an observation on the gate, and falling for
-//!   larger outliers, so a gross outlier moves the state little, yet nothing is thrown
-//!   away and an overconfident filter is still pulled back.
-//! - Adaptive threshold: `g` (and the reject threshold, if any) is multiplied by the
-//!   robust NIS scale `c = max(1, median(NIS of the last 50 observations) / (2 ln 2))`
-//!   (2 ln 2 is the median of χ²(2); the median ignores up to half of the window being
-//!   outliers). A consistent filter has `c ≈ 1` and gets Chang's gate at `g`; a filter
-//!   whose `S` is `c` times too small for all of its data no longer treats the bulk of
-//!   it as outliers, and only observations far out of line with the recent ones are
-//!   softened. The window holds every usable observation's NIS, rejected ones too, so a
-//!   gate with a reject threshold cannot lock itself out either. It is cleared by
-//!   [`Ekf::reinitialise`].
-//! - No outright rejection by default: on MRCLAM with the variances 25 times too small
-//!   even a reject threshold at the 1 - 10⁻⁶ quantile (27.6) lets the filter diverge.
-//!
-//! Measured (tests `mrclam` and `synthetic`, figures in the report of issue 15): on
-//! MRCLAM with the README's variances the default beats no gate on every axis (heading
-//! RMSE 0.107 against 0.126 rad) and is close to the hard gate (0.105), and with the
-//! variances 25 times too small it stays at no gate's level or better where the hard gate
-//! diverges. Inflated observations count as accepted, and apart in
-//! [`EkfStats::inflated`].
+//! The default gate is a soft, adaptive one (Chang's inflation with a robust NIS
+//! scale); why, and what it measured against the hard gate, is in [`crate::gate`].
 //!
 //! # Odometry scale (optional, [`Ekf::with_odometry_scale`])
 //!
@@ -126,181 +64,19 @@
 //!      | 0       1   |
 //! ```
 //!
-//! The pose block, its covariance and every public function above are unchanged;
-//! [`Ekf::odometry_scale`] reads `k` and its standard deviation.
+//! The pose block, its covariance and the model functions of [`crate::model`] are
+//! unchanged; [`Ekf::odometry_scale`] reads `k` and its standard deviation.
 
-use std::collections::BTreeMap;
+use geometry::{Pose, wrap_angle};
+use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 
-use geometry::{Point, Pose, wrap_angle};
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
-
-/// Odometry held constant over one prediction step.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Odometry {
-    /// Forward speed \[m/s\].
-    pub v_mps: f64,
-    /// Turn rate \[rad/s\], counter-clockwise positive.
-    pub omega_radps: f64,
-}
-
-/// One range-bearing observation of a known landmark.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LandmarkObservation {
-    /// Which landmark was seen (must equal [`Landmark::id`] of the landmark passed with it).
-    pub landmark_id: usize,
-    /// Range from the lidar to the landmark \[m\].
-    pub range_m: f64,
-    /// Bearing of the landmark relative to the robot heading \[rad\].
-    pub bearing_rad: f64,
-}
-
-/// A landmark of the map with the noise of observations of it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Landmark {
-    /// Identifier; in datasets the 0-based column of `r`/`b` (landmark 1 is id 0).
-    pub id: usize,
-    /// Position in the world frame \[m\].
-    pub position: Point,
-    /// Range noise variance \[m²\].
-    pub range_var: f64,
-    /// Bearing noise variance \[rad²\].
-    pub bearing_var: f64,
-}
-
-/// What the filter does with an observation whose NIS is large.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Gate {
-    /// Accept every observation as it is (the seed's behaviour).
-    Off,
-    /// Hard gate: reject an observation whose NIS exceeds the `p` quantile of χ²(2);
-    /// meaningful for `p` in (0, 1) (configuration validation enforces that).
-    Probability(f64),
-    /// Soft gate (Chang 2014, module doc): above the `probability` quantile `g` of χ²(2),
-    /// inflate the innovation covariance to `(NIS/g) S` and still update; reject only
-    /// above the `reject_probability` quantile, when one is given.
-    Inflate {
-        /// Probability whose χ²(2) quantile starts the inflation, in (0, 1).
-        probability: f64,
-        /// Probability whose χ²(2) quantile rejects outright (greater than
-        /// `probability`, below 1), or `None` to never reject.
-        reject_probability: Option<f64>,
-        /// Scale both thresholds by the robust NIS scale of the recent observations
-        /// (module doc, "Gating"), so that a filter whose `S` is too small for all of
-        /// its data does not treat all of its data as outliers.
-        adaptive: bool,
-    },
-}
-
-/// What a [`Gate`] decides for one NIS value.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum GateDecision {
-    /// Update with the innovation covariance as it is.
-    Accept,
-    /// Update with the innovation covariance multiplied by this factor (> 1).
-    Inflate(f64),
-    /// Do not update.
-    Reject,
-}
-
-impl Gate {
-    /// The gate probability used when none is configured.
-    pub const DEFAULT_PROBABILITY: f64 = 0.99;
-
-    /// The NIS above which the gate acts (rejects or inflates): `None` for [`Gate::Off`],
-    /// else the χ²(2) quantile of its probability (9.2103 for p = 0.99), from
-    /// [`crate::chi_square::quantile`]. `NaN` for a probability outside (0, 1), which
-    /// configuration validation refuses and the filter treats as "reject all".
-    pub fn threshold(&self) -> Option<f64> {
-        match *self {
-            Gate::Off => None,
-            Gate::Probability(p) | Gate::Inflate { probability: p, .. } => Some(nis_quantile(p)),
-        }
-    }
-
-    /// The NIS above which observations are dropped, i.e. where the accepted NIS values
-    /// are truncated (what [`crate::consistency::nis_verdict`] needs): the threshold of a
-    /// hard gate, the reject threshold of a soft one, `None` when nothing is dropped.
-    pub fn rejection_threshold(&self) -> Option<f64> {
-        match *self {
-            Gate::Off => None,
-            Gate::Probability(p) => Some(nis_quantile(p)),
-            Gate::Inflate {
-                reject_probability, ..
-            } => reject_probability.map(nis_quantile),
-        }
-    }
-
-    /// The gate's decision for an observation with this NIS (a NaN NIS is rejected by
-    /// any gate but [`Gate::Off`]), with the thresholds as configured.
-    pub fn decide(&self, nis: f64) -> GateDecision {
-        self.decide_scaled(nis, 1.0)
-    }
-
-    /// [`Gate::decide`] with an adaptive soft gate's thresholds multiplied by
-    /// `nis_scale` (the filter's robust NIS scale, >= 1); the other gates ignore it.
-    pub fn decide_scaled(&self, nis: f64, nis_scale: f64) -> GateDecision {
-        let Some(threshold) = self.threshold() else {
-            return GateDecision::Accept;
-        };
-        if threshold.is_nan() || nis.is_nan() {
-            return GateDecision::Reject;
-        }
-        let scale = match self {
-            Gate::Inflate { adaptive: true, .. } if nis_scale.is_finite() && nis_scale > 1.0 => {
-                nis_scale
-            }
-            _ => 1.0,
-        };
-        let threshold = threshold * scale;
-        if let Some(reject) = self.rejection_threshold()
-            && (reject.is_nan() || nis > reject * scale)
-        {
-            return GateDecision::Reject;
-        }
-        if nis <= threshold {
-            GateDecision::Accept
-        } else {
-            GateDecision::Inflate(nis / threshold)
-        }
-    }
-}
-
-impl Default for Gate {
-    /// The soft 99 % gate without outright rejection (why: [`crate::ekf`] module doc,
-    /// "Gating").
-    fn default() -> Self {
-        Gate::Inflate {
-            probability: Self::DEFAULT_PROBABILITY,
-            reject_probability: None,
-            adaptive: true,
-        }
-    }
-}
-
-impl std::fmt::Display for Gate {
-    /// `off`, `0.99` (hard), `inflate 0.99`, `inflate 0.99 reject 0.999999`, with
-    /// ` adaptive` appended to an adaptive soft gate.
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match *self {
-            Gate::Off => f.write_str("off"),
-            Gate::Probability(p) => write!(f, "{p}"),
-            Gate::Inflate {
-                probability,
-                reject_probability,
-                adaptive,
-            } => {
-                write!(f, "inflate {probability}")?;
-                if let Some(reject) = reject_probability {
-                    write!(f, " reject {reject}")?;
-                }
-                if adaptive {
-                    f.write_str(" adaptive")?;
-                }
-                Ok(())
-            }
-        }
-    }
-}
+pub use crate::ekf_stats::{EkfStats, LandmarkCounts};
+use crate::gate::RecentNis;
+pub use crate::gate::{Gate, GateDecision};
+pub use crate::model::{
+    Landmark, LandmarkObservation, Odometry, jacobian_g, jacobian_h, jacobian_v, measurement_model,
+    motion_model,
+};
 
 /// Fixed parameters of the filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -345,77 +121,6 @@ pub enum CorrectionOutcome {
     /// The observation could not be used (non-finite input, landmark id mismatch,
     /// sensor on the landmark, `S` not positive definite, non-finite result); nothing changed.
     Invalid,
-}
-
-/// Per-landmark counters.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct LandmarkCounts {
-    /// Observations accepted.
-    pub updates: u64,
-    /// Of the accepted observations, those a soft gate inflated.
-    pub inflated: u64,
-    /// Observations rejected by the gate.
-    pub gated: u64,
-    /// Observations rejected as invalid.
-    pub rejected_invalid: u64,
-}
-
-/// Counters of what the filter has done.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub struct EkfStats {
-    /// Prediction steps applied.
-    pub predictions: u64,
-    /// Prediction steps refused (negative or non-finite `dt`, non-finite odometry or result).
-    pub invalid_predictions: u64,
-    /// Observations accepted (including the inflated ones).
-    pub updates: u64,
-    /// Of the accepted observations, those a soft gate ([`Gate::Inflate`]) fused with an
-    /// inflated innovation covariance: counted apart so that nothing is softened silently.
-    pub inflated: u64,
-    /// Observations rejected by the gate.
-    pub gated: u64,
-    /// Observations rejected as invalid.
-    pub rejected_invalid: u64,
-    /// Times the state was reset by [`Ekf::reinitialise`].
-    pub reinitialisations: u64,
-    /// Calls of [`Ekf::reinitialise`] refused (non-finite pose, covariance not
-    /// symmetric positive definite after symmetrising).
-    pub rejected_reinitialisations: u64,
-    per_landmark: BTreeMap<usize, LandmarkCounts>,
-}
-
-impl EkfStats {
-    /// Counters of landmark `id` (all zero for a landmark never observed).
-    pub fn landmark(&self, id: usize) -> LandmarkCounts {
-        self.per_landmark.get(&id).copied().unwrap_or_default()
-    }
-
-    /// Every observed landmark's counters, by ascending id.
-    pub fn landmarks(&self) -> impl Iterator<Item = (usize, LandmarkCounts)> + '_ {
-        self.per_landmark.iter().map(|(id, counts)| (*id, *counts))
-    }
-
-    fn record(&mut self, id: usize, outcome: &CorrectionOutcome, inflated: bool) {
-        let counts = self.per_landmark.entry(id).or_default();
-        match outcome {
-            CorrectionOutcome::Accepted { .. } => {
-                self.updates += 1;
-                counts.updates += 1;
-                if inflated {
-                    self.inflated += 1;
-                    counts.inflated += 1;
-                }
-            }
-            CorrectionOutcome::Gated { .. } => {
-                self.gated += 1;
-                counts.gated += 1;
-            }
-            CorrectionOutcome::Invalid => {
-                self.rejected_invalid += 1;
-                counts.rejected_invalid += 1;
-            }
-        }
-    }
 }
 
 /// The EKF: state `[x, y, θ]`, covariance, parameters and counters.
@@ -738,65 +443,6 @@ impl Ekf {
     }
 }
 
-/// The Euler unicycle step `f(x, u)`: see the module doc. Heading wrapped.
-pub fn motion_model(state: &Vector3<f64>, odometry: &Odometry, dt_s: f64) -> Vector3<f64> {
-    let (sin, cos) = state[2].sin_cos();
-    Vector3::new(
-        state[0] + dt_s * odometry.v_mps * cos,
-        state[1] + dt_s * odometry.v_mps * sin,
-        wrap_angle(state[2] + dt_s * odometry.omega_radps),
-    )
-}
-
-/// `G = ∂f/∂x` of [`motion_model`] at `state`.
-pub fn jacobian_g(state: &Vector3<f64>, odometry: &Odometry, dt_s: f64) -> Matrix3<f64> {
-    let (sin, cos) = state[2].sin_cos();
-    let step = dt_s * odometry.v_mps;
-    Matrix3::new(1.0, 0.0, -step * sin, 0.0, 1.0, step * cos, 0.0, 0.0, 1.0)
-}
-
-/// `V = ∂f/∂u` of [`motion_model`] at `state` (u = [v, ω]).
-pub fn jacobian_v(state: &Vector3<f64>, dt_s: f64) -> Matrix3x2<f64> {
-    let (sin, cos) = state[2].sin_cos();
-    Matrix3x2::new(dt_s * cos, 0.0, dt_s * sin, 0.0, 0.0, dt_s)
-}
-
-/// `h(x) = [range, bearing]` of `landmark` seen by a lidar `lidar_offset_m` ahead of
-/// the robot centre; bearing relative to the heading, wrapped to (-π, π].
-pub fn measurement_model(
-    state: &Vector3<f64>,
-    landmark: Point,
-    lidar_offset_m: f64,
-) -> Vector2<f64> {
-    let (dx, dy) = sensor_to_landmark(state, landmark, lidar_offset_m);
-    Vector2::new(dx.hypot(dy), wrap_angle(dy.atan2(dx) - state[2]))
-}
-
-/// `H = ∂h/∂x` of [`measurement_model`] (2×3, including the lidar-offset terms);
-/// `None` when the sensor is on the landmark, where `H` is undefined.
-pub fn jacobian_h(
-    state: &Vector3<f64>,
-    landmark: Point,
-    lidar_offset_m: f64,
-) -> Option<Matrix2x3<f64>> {
-    let (dx, dy) = sensor_to_landmark(state, landmark, lidar_offset_m);
-    let q = dx * dx + dy * dy;
-    if !q.is_finite() || q <= 0.0 {
-        return None;
-    }
-    let r = q.sqrt();
-    let d = lidar_offset_m;
-    let (sin, cos) = state[2].sin_cos();
-    Some(Matrix2x3::new(
-        -dx / r,
-        -dy / r,
-        d * (dx * sin - dy * cos) / r,
-        dy / q,
-        -dx / q,
-        -d * (dx * cos + dy * sin) / q - 1.0,
-    ))
-}
-
 /// Normalised estimation error squared `eᵀ P⁻¹ e` with `e = estimate - truth`
 /// (heading error wrapped); `None` when `covariance` is not positive definite.
 pub fn nees(estimate: Pose, covariance: &Matrix3<f64>, truth: Pose) -> Option<f64> {
@@ -810,49 +456,6 @@ pub fn nees(estimate: Pose, covariance: &Matrix3<f64>, truth: Pose) -> Option<f6
     value.is_finite().then_some(value)
 }
 
-/// The NIS of the last [`RecentNis::CAPACITY`] usable observations, for the adaptive
-/// gate's robust scale.
-#[derive(Debug, Clone, PartialEq, Default)]
-struct RecentNis {
-    values: std::collections::VecDeque<f64>,
-}
-
-impl RecentNis {
-    /// How many observations the scale looks back over.
-    const CAPACITY: usize = 50;
-    /// Fewer than this, and the scale is 1.
-    const MIN_VALUES: usize = 10;
-    /// The median of χ²(2), 2 ln 2.
-    const CHI2_2_MEDIAN: f64 = 2.0 * std::f64::consts::LN_2;
-
-    fn push(&mut self, nis: f64) {
-        if !nis.is_finite() {
-            return;
-        }
-        if self.values.len() == Self::CAPACITY {
-            self.values.pop_front();
-        }
-        self.values.push_back(nis);
-    }
-
-    /// `max(1, median / median of χ²(2))`: how much larger the NIS runs than a
-    /// consistent filter's, robust to the outliers the gate is for.
-    fn scale(&self) -> f64 {
-        if self.values.len() < Self::MIN_VALUES {
-            return 1.0;
-        }
-        let mut sorted: Vec<f64> = self.values.iter().copied().collect();
-        sorted.sort_by(f64::total_cmp);
-        let n = sorted.len();
-        let median = if n % 2 == 1 {
-            sorted[n / 2]
-        } else {
-            0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
-        };
-        (median / Self::CHI2_2_MEDIAN).max(1.0)
-    }
-}
-
 /// What [`Ekf::innovate`] hands to [`Ekf::apply`].
 struct Innovation {
     nu: Vector2<f64>,
@@ -860,19 +463,6 @@ struct Innovation {
     r: Matrix2<f64>,
     s_inv: Matrix2<f64>,
     nis: f64,
-}
-
-/// The χ²(2) quantile of a gate probability; NaN outside (0, 1).
-fn nis_quantile(p: f64) -> f64 {
-    crate::chi_square::quantile(2.0, p).unwrap_or(f64::NAN)
-}
-
-/// Vector from the lidar to the landmark in the world frame, `(Δx, Δy)`.
-fn sensor_to_landmark(state: &Vector3<f64>, landmark: Point, lidar_offset_m: f64) -> (f64, f64) {
-    let (sin, cos) = state[2].sin_cos();
-    let sensor_x = state[0] + lidar_offset_m * cos;
-    let sensor_y = state[1] + lidar_offset_m * sin;
-    (landmark.x - sensor_x, landmark.y - sensor_y)
 }
 
 fn symmetrise(m: &Matrix3<f64>) -> Matrix3<f64> {
@@ -897,36 +487,9 @@ fn is_finite_matrix2(m: &Matrix2<f64>) -> bool {
 
 #[cfg(test)]
 mod tests {
+    use geometry::Point;
+
     use super::*;
-
-    #[test]
-    fn default_gate_threshold_is_chi2_99_percent() {
-        let threshold = Gate::default().threshold().unwrap();
-        assert!(
-            (threshold - 9.210_340_371_976_18).abs() < 1e-9,
-            "{threshold}"
-        );
-        assert_eq!(Gate::Off.threshold(), None);
-        // 95 %: 5.991464547107979 (tables).
-        let t95 = Gate::Probability(0.95).threshold().unwrap();
-        assert!((t95 - 5.991_464_547_107_979).abs() < 1e-9);
-    }
-
-    #[test]
-    fn measurement_model_with_offset() {
-        // Robot at origin facing +y, lidar 1 m ahead at (0, 1); landmark at (1, 1):
-        // range 1, world direction 0, bearing relative to heading -π/2.
-        let state = Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
-        let z = measurement_model(&state, Point::new(1.0, 1.0), 1.0);
-        assert!((z[0] - 1.0).abs() < 1e-12);
-        assert!((z[1] + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
-    }
-
-    #[test]
-    fn jacobian_h_undefined_on_the_landmark() {
-        let state = Vector3::new(2.0, 3.0, 0.0);
-        assert!(jacobian_h(&state, Point::new(2.0, 3.0), 0.0).is_none());
-    }
 
     #[test]
     fn invalid_inputs_leave_the_filter_unchanged() {

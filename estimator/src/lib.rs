@@ -3,7 +3,11 @@
 //!
 //! The crate owns:
 //! - [`ekf`]: the extended Kalman filter (Euler unicycle prediction, range-bearing
-//!   correction with a lidar offset, Joseph form, chi-square gating, NIS/NEES);
+//!   correction with a lidar offset, Joseph form, NIS/NEES), which re-exports the parts
+//!   it is built from:
+//!   - [`model`]: its inputs, the motion and measurement models and their Jacobians;
+//!   - [`gate`]: the chi-square outlier gate (hard, soft or off, optionally adaptive);
+//!   - [`ekf_stats`]: its counters, in total and per landmark;
 //! - [`chi_square`]: the chi-square arithmetic of the project (quantiles, truncated
 //!   moments under a gate, consistency bands);
 //! - [`consistency`]: the consistency verdicts (NIS of a run, Monte-Carlo NEES/NIS);
@@ -32,8 +36,11 @@ pub mod dataset;
 pub mod dataset_csv;
 pub mod divergence;
 pub mod ekf;
+pub mod ekf_stats;
+pub mod gate;
 pub mod mat5;
 mod mat_scan;
+pub mod model;
 pub mod relocalise;
 pub mod replay;
 pub mod tune;
