@@ -213,7 +213,10 @@ impl Lidar {
         tick: u64,
         time_s: f64,
     ) -> LidarScan {
-        let mut scan = LidarScan::default();
+        let mut scan = LidarScan {
+            beams_m: Vec::with_capacity(self.config.beams),
+            ..LidarScan::default()
+        };
         self.scan_into(world_from_robot, caster, tick, time_s, &mut scan);
         scan
     }

@@ -275,7 +275,10 @@ impl SimWorld {
 
     /// One lidar scan from the current true pose (noisy; see [`crate::lidar`]).
     pub fn scan_lidar(&mut self) -> LidarScan {
-        let mut scan = LidarScan::default();
+        let mut scan = LidarScan {
+            beams_m: Vec::with_capacity(self.config.lidar.beams),
+            ..LidarScan::default()
+        };
         self.scan_lidar_into(&mut scan);
         scan
     }
