@@ -44,6 +44,9 @@ pub enum Command {
     /// Run the mission over a grid of settings x seeds; write sweep.csv, sweep.json, a plot.
     #[command(after_help = SWEEP_AFTER_HELP)]
     Sweep(SweepArgs),
+    /// Identify the EKF's noise from recorded .mat datasets with truth; print the [estimator]
+    /// section and a before/after table, optionally write a scenario file with it.
+    Tune(TuneArgs),
     /// The node protocol for outside programs: message layouts, topics, codes, timeouts
     /// (`bikeloop bus schema`; docs/protocol.md explains it).
     Bus(BusArgs),
@@ -331,6 +334,58 @@ pub struct ReplayArgs {
     /// Also stream the recording to a running Rerun viewer at this URL.
     #[arg(long, value_name = "URL")]
     pub connect: Option<String>,
+}
+
+/// `bikeloop tune`.
+#[derive(Debug, Args)]
+#[command(after_help = "\
+Baseline (\"before\") noise, strongest first: the variables v_var, om_var, r_var, b_var in the
+dataset file, then the [estimator] section of --scenario (default: the built-in seed scenario),
+the precedence `bikeloop replay` uses without flags. A per-landmark list in the scenario whose
+length is not the dataset's landmark count is replaced by its mean for every landmark (a warning
+says so). Every scored replay uses the scenario's gate and odometry-scale state and starts at a
+true pose with P0 = diag(1e-4, 1e-4, 1e-4).
+
+Each FILE is tuned on its own and gets its own report (the engine tunes one dataset; files are
+not merged as `bikeloop replay` merges them). A dataset without truth gets the innovation-based
+estimate of R (covariance matching, Q kept from the baseline), printed with its caveats.
+
+--write FILE: the --scenario (or the seed scenario) with the tuned [estimator] section, for
+`bikeloop replay DATA --scenario FILE` and `bikeloop run FILE`. r_var and b_var are written per
+landmark when the scenario's world has the dataset's landmarks (same positions), else as one value
+each (the observation-weighted mean of the tuned variances; the output scores that too). On a
+dataset that carries its own noise variables those still win in `bikeloop replay`: pass the
+--v-var/--om-var/--r-var/--b-var flags the output prints. An existing FILE is refused unless
+--force.
+
+Example (the UTIAS MRCLAM robot in ../shared/data):
+  bikeloop tune ../shared/data/mrclam2_robot1.mat --holdout 0.5 --write tuned.toml")]
+pub struct TuneArgs {
+    /// Recorded datasets (.mat or .csv, as `bikeloop replay` reads them); each is tuned on its own.
+    #[arg(required = true, value_name = "FILE.mat")]
+    pub datasets: Vec<PathBuf>,
+    /// Fraction of each dataset, at its end, held out: tune on the first part, score before
+    /// and after on the rest. In [0, 1); 0 tunes and scores on every sample (in-sample).
+    #[arg(
+        long,
+        value_name = "FRACTION",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub holdout: f64,
+    /// Write the scenario with the tuned [estimator] section to this file (one dataset only).
+    #[arg(long, value_name = "FILE")]
+    pub write: Option<PathBuf>,
+    /// Overwrite an existing --write FILE.
+    #[arg(long, requires = "write")]
+    pub force: bool,
+    /// Scenario whose [estimator] section is the baseline and the base of --write.
+    /// Default: the built-in seed scenario.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
 }
 
 const SWEEP_AFTER_HELP: &str = "\

@@ -1,0 +1,745 @@
+//! `bikeloop tune FILE.mat [MORE.mat...]`: the noise of the EKF identified from recorded
+//! data by the estimator's tune engine (`estimator::tune`), printed as a before/after
+//! table and an `[estimator]` section, and optionally written into a scenario file.
+//!
+//! Glue only, as every command: the flags are checked first (`--holdout`, `--write`), then
+//! the scenario and every dataset are loaded (a bad one stops the command, exit 2, before
+//! any tuning), then each dataset is tuned on its own. The engine tunes one dataset, so
+//! several files are several reports, not one pooled estimate. A dataset with truth goes
+//! to `estimator::tune`; one without truth to `estimator::estimate_from_innovations`
+//! (covariance matching of R, Q kept), whose caveats are printed with it.
+//!
+//! The baseline ("before") is what `bikeloop replay` would use without flags: the
+//! dataset's own variables, else the scenario's `[estimator]` section
+//! (`ResolvedNoise::resolve`). What this module adds is only the fit of per-landmark lists
+//! to a landmark count they were not written for (the seed lists 6 landmarks, MRCLAM has
+//! 15): the baseline takes such a list's mean, and `--write` writes one value per channel
+//! when the scenario's world and the dataset have different landmarks, so that the file
+//! passes `bikeloop check` and `run` and still replays the dataset.
+
+use std::io::{IsTerminal, Write};
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use estimator::{
+    Dataset, EstimatorConfig, InnovationEstimate, NoiseOverrides, NoiseSource, NoiseSources,
+    PerLandmark, ReplayConfig, ReplayReport, ResolvedNoise, TuneOptions, TuneReport,
+    estimate_from_innovations, tune,
+};
+use runtime::preflight::{RunMode, preflight};
+use runtime::scenario::{Scenario, Source};
+use serde::Serialize;
+
+use crate::cli::{Format, TuneArgs};
+use crate::exit::Internal;
+use crate::output::print_stdout;
+
+/// Covariance-matching passes for a dataset without truth (the engine's doc: 3 is plenty).
+const INNOVATION_PASSES: usize = 3;
+
+/// The spinner appears only when one tuning takes longer than this.
+const PROGRESS_DELAY: Duration = Duration::from_secs(1);
+
+/// What the innovation-based estimate cannot do (`estimator::tune`, "Without truth").
+const INNOVATION_CAVEATS: [&str; 5] = [
+    "it is only as good as Q and the filter's predicted covariance: an overconfident filter \
+     overstates R, an underconfident one understates it",
+    "it cannot separate Q from R: Q is kept as the baseline's, and a wrong Q ends up in R",
+    "linearisation error and measurement biases end up in R",
+    "it runs without a gate (a gate would truncate the innovations it matches), so outliers \
+     are only resisted by the robust (1.4826 MAD) spread",
+    "a landmark whose subtraction went below 1 % of its innovation variance is clamped there \
+     and flagged: its estimate is unreliable",
+];
+
+/// Runs `bikeloop tune`.
+pub fn run(args: &TuneArgs) -> anyhow::Result<ExitCode> {
+    // Flags first, so that a typo costs no loading and no tuning.
+    if !(0.0..1.0).contains(&args.holdout) {
+        bail!(
+            "--holdout must be a fraction in [0, 1): the share of each dataset, at its end, \
+             scored but not tuned on (got {})",
+            args.holdout
+        );
+    }
+    if let Some(path) = &args.write {
+        if args.datasets.len() > 1 {
+            bail!(
+                "--write takes one dataset ({} given): each dataset is tuned on its own, so \
+                 run `bikeloop tune FILE --write SCENARIO` once per dataset",
+                args.datasets.len()
+            );
+        }
+        if !args.force && path.exists() {
+            bail!(
+                "--write {}: the file exists; refusing to overwrite it (add --force, or choose \
+                 another file)",
+                path.display()
+            );
+        }
+    }
+    let (scenario, scenario_source) = Scenario::load_or_seed(args.scenario.as_deref())?;
+    let datasets = args
+        .datasets
+        .iter()
+        .map(|path| {
+            Dataset::load(&[path])
+                .with_context(|| format!("loading the dataset {}", path.display()))
+        })
+        .collect::<anyhow::Result<Vec<Dataset>>>()?;
+
+    let mut outputs = Vec::with_capacity(datasets.len());
+    for (index, (path, dataset)) in args.datasets.iter().zip(&datasets).enumerate() {
+        let label = format!(
+            "tuning {} ({} of {})",
+            path.display(),
+            index + 1,
+            datasets.len()
+        );
+        let output = with_progress(&label, || {
+            tune_one(args, path, dataset, &scenario, &scenario_source)
+        })
+        .with_context(|| format!("tuning {}", path.display()))?;
+        outputs.push(output);
+    }
+
+    // A refused write still prints the report (the tuning is not thrown away),
+    // then fails the command.
+    let mut write_result = Ok(());
+    if let (Some(path), [output]) = (&args.write, outputs.as_mut_slice()) {
+        write_result = match output.written.as_mut() {
+            Some(written) => write_scenario(path, args, &scenario, &scenario_source, written)
+                .map(|()| written.file = Some(path.display().to_string())),
+            None => Err(Internal("the scenario to write was not prepared".to_owned()).into()),
+        };
+    }
+
+    let output = TuneOutput {
+        scenario: scenario_source.to_string(),
+        holdout: args.holdout,
+        datasets: outputs,
+    };
+    match args.format {
+        Format::Json => print_stdout(&(serde_json::to_string_pretty(&output)? + "\n"))?,
+        Format::Table => print_stdout(&output.table())?,
+    }
+    write_result?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Tunes one dataset: the engine's report with truth, the innovation estimate without.
+fn tune_one(
+    args: &TuneArgs,
+    path: &Path,
+    dataset: &Dataset,
+    scenario: &Scenario,
+    scenario_source: &Source,
+) -> anyhow::Result<DatasetOutput> {
+    let base = &scenario.estimator;
+    let (baseline, baseline_sources) = baseline_noise(base, dataset, path, scenario_source)?;
+    let lidar_offset_m = dataset.lidar_offset_m().unwrap_or(base.lidar_offset_m);
+    let file = path.display().to_string();
+    if dataset.has_valid_truth() {
+        let options = TuneOptions {
+            holdout_fraction: args.holdout,
+            lidar_offset_m,
+            ..TuneOptions::from_config(baseline.clone(), base)
+        };
+        let report = tune(dataset, &options)?;
+        let tuned = report.estimator_config(base);
+        let weights: Vec<f64> = report
+            .landmarks
+            .iter()
+            .map(|l| l.observations as f64)
+            .collect();
+        let written = args.write.as_ref().map(|_| {
+            let estimator = fit_to_world(&tuned, same_landmarks(scenario, dataset), &weights);
+            let held_out = (!matches!(estimator.r_var, PerLandmark::Each(_))).then(|| {
+                // One value per channel is not the filter the engine scored: score it too,
+                // and the engine's per-landmark noise the same way, side by side.
+                // The engine's scored part: the held-out samples, or all when none are.
+                let n = dataset.n_samples();
+                let part = if report.tune_samples < n {
+                    report.tune_samples..n
+                } else {
+                    0..n
+                };
+                let as_written = noise_of(&estimator, dataset.n_landmarks());
+                HeldOutReplays {
+                    per_landmark: replay_score(dataset, part.clone(), &report.tuned, &options),
+                    as_written: replay_score(dataset, part, &as_written, &options),
+                }
+            });
+            Written {
+                file: None,
+                per_landmark: matches!(estimator.r_var, PerLandmark::Each(_)),
+                estimator,
+                held_out,
+            }
+        });
+        Ok(DatasetOutput {
+            file,
+            method: "truth",
+            baseline,
+            baseline_sources,
+            dataset_carries_noise: carries_noise(dataset),
+            report: Some(report),
+            innovations: None,
+            caveats: Vec::new(),
+            estimator: tuned,
+            written,
+        })
+    } else {
+        let config = ReplayConfig {
+            initial_pose: Some(scenario.mission.start.to_pose()),
+            initial_covariance: base.initial_covariance_matrix(),
+            noise: baseline.clone(),
+            gate: base.gate,
+            lidar_offset_m,
+            max_range_m: None,
+        };
+        let estimate = estimate_from_innovations(dataset, &config, INNOVATION_PASSES)?;
+        let tuned = EstimatorConfig {
+            r_var: PerLandmark::Each(estimate.landmarks.iter().map(|l| l.range_var_m2).collect()),
+            b_var: PerLandmark::Each(
+                estimate
+                    .landmarks
+                    .iter()
+                    .map(|l| l.bearing_var_rad2)
+                    .collect(),
+            ),
+            ..base.clone()
+        };
+        let weights: Vec<f64> = estimate
+            .landmarks
+            .iter()
+            .map(|l| l.observations as f64)
+            .collect();
+        let written = args.write.as_ref().map(|_| {
+            let estimator = fit_to_world(&tuned, same_landmarks(scenario, dataset), &weights);
+            Written {
+                file: None,
+                per_landmark: matches!(estimator.r_var, PerLandmark::Each(_)),
+                estimator,
+                held_out: None,
+            }
+        });
+        Ok(DatasetOutput {
+            file,
+            method: "innovations",
+            baseline,
+            baseline_sources,
+            dataset_carries_noise: carries_noise(dataset),
+            report: None,
+            innovations: Some(estimate),
+            caveats: INNOVATION_CAVEATS.to_vec(),
+            estimator: tuned,
+            written,
+        })
+    }
+}
+
+/// The "before" noise: `bikeloop replay`'s precedence without flags (the dataset's
+/// variables, then the scenario's section), with a scenario list of the wrong length
+/// replaced by its mean (a warning says so).
+fn baseline_noise(
+    base: &EstimatorConfig,
+    dataset: &Dataset,
+    path: &Path,
+    scenario_source: &Source,
+) -> anyhow::Result<(ResolvedNoise, NoiseSources)> {
+    let n_landmarks = dataset.n_landmarks();
+    let mut section = base.clone();
+    for (name, list, from_dataset) in [
+        ("r_var", &mut section.r_var, dataset.noise().r_var.is_some()),
+        ("b_var", &mut section.b_var, dataset.noise().b_var.is_some()),
+    ] {
+        if let PerLandmark::Each(values) = list
+            && values.len() != n_landmarks
+            && !values.is_empty()
+        {
+            let mean = values.iter().sum::<f64>() / values.len() as f64;
+            if !from_dataset {
+                eprintln!(
+                    "warning: estimator.{name} of {scenario_source} lists {} landmarks but {} \
+                     has {n_landmarks}: the baseline uses their mean {mean:.4e} for every landmark",
+                    values.len(),
+                    path.display()
+                );
+            }
+            *list = PerLandmark::All(mean);
+        }
+    }
+    ResolvedNoise::resolve(
+        &NoiseOverrides::default(),
+        dataset.noise(),
+        &section,
+        n_landmarks,
+    )
+    .with_context(|| {
+        format!(
+            "choosing the baseline noise for {n_landmarks} landmarks (from the dataset's \
+             v_var/om_var/r_var/b_var variables, else the [estimator] section of {scenario_source})"
+        )
+    })
+}
+
+/// Whether the scenario's world has the dataset's landmarks: as many, each within 1 mm of
+/// the dataset's (a `bikeloop run` log has exactly the world's).
+fn same_landmarks(scenario: &Scenario, dataset: &Dataset) -> bool {
+    let world = &scenario.sim.landmarks;
+    world.len() == dataset.n_landmarks()
+        && world
+            .iter()
+            .zip(dataset.landmarks())
+            .all(|(post, point)| (post.x - point.x).hypot(post.y - point.y) <= 1e-3)
+}
+
+/// `tuned` with `r_var` and `b_var` for a scenario whose world has the dataset's landmarks
+/// (`same_landmarks`: the lists as they are) or other ones (one value each, the
+/// `weights`-weighted mean over the dataset's landmarks, observations as weights; a plain
+/// mean when there are none): a list indexes the world's posts in `bikeloop run`.
+fn fit_to_world(tuned: &EstimatorConfig, same_landmarks: bool, weights: &[f64]) -> EstimatorConfig {
+    let pooled = |list: &PerLandmark| match list {
+        PerLandmark::Each(values) if !same_landmarks => {
+            let total: f64 = weights.iter().sum();
+            let mean = if total > 0.0 && weights.len() == values.len() {
+                values.iter().zip(weights).map(|(v, w)| v * w).sum::<f64>() / total
+            } else {
+                values.iter().sum::<f64>() / values.len().max(1) as f64
+            };
+            PerLandmark::All(mean)
+        }
+        other => other.clone(),
+    };
+    EstimatorConfig {
+        r_var: pooled(&tuned.r_var),
+        b_var: pooled(&tuned.b_var),
+        ..tuned.clone()
+    }
+}
+
+/// The per-landmark noise `section` gives `n_landmarks` landmarks (a list of another
+/// length, which [`fit_to_world`] only leaves for the same landmarks, gives its first value).
+fn noise_of(section: &EstimatorConfig, n_landmarks: usize) -> ResolvedNoise {
+    let expand = |list: &PerLandmark| match list {
+        PerLandmark::All(value) => vec![*value; n_landmarks],
+        PerLandmark::Each(values) if values.len() == n_landmarks => values.clone(),
+        PerLandmark::Each(values) => vec![values.first().copied().unwrap_or(f64::NAN); n_landmarks],
+    };
+    ResolvedNoise {
+        v_var: section.v_var,
+        om_var: section.om_var,
+        r_var: expand(&section.r_var),
+        b_var: expand(&section.b_var),
+    }
+}
+
+/// `noise` replayed on the samples `part` as `bikeloop replay` scores a file of them
+/// (started at their first valid true pose; truth heading glitches included).
+fn replay_score(
+    dataset: &Dataset,
+    part: std::ops::Range<usize>,
+    noise: &ResolvedNoise,
+    options: &TuneOptions,
+) -> Option<ReplayScore> {
+    let samples = dataset.samples(part)?;
+    let config = ReplayConfig {
+        initial_pose: None,
+        initial_covariance: options.initial_covariance,
+        noise: noise.clone(),
+        gate: options.gate,
+        lidar_offset_m: options.lidar_offset_m,
+        max_range_m: None,
+    };
+    let report: ReplayReport =
+        estimator::replay_with_scale(&samples, &config, options.odometry_scale).ok()?;
+    Some(ReplayScore {
+        rmse_x_m: report.rmse_x_m,
+        rmse_y_m: report.rmse_y_m,
+        rmse_heading_rad: report.rmse_heading_rad,
+        nees_mean: report.nees_mean,
+        gated: report.gated,
+    })
+}
+
+fn carries_noise(dataset: &Dataset) -> bool {
+    let noise = dataset.noise();
+    noise.v_var.is_some()
+        || noise.om_var.is_some()
+        || noise.r_var.is_some()
+        || noise.b_var.is_some()
+}
+
+/// Writes `scenario` with the tuned section to `path`, after checking that the text reads
+/// back as the scenario meant and passes the checks of `bikeloop check` and `run`.
+fn write_scenario(
+    path: &Path,
+    args: &TuneArgs,
+    scenario: &Scenario,
+    scenario_source: &Source,
+    written: &Written,
+) -> anyhow::Result<()> {
+    let tuned = Scenario {
+        estimator: written.estimator.clone(),
+        ..scenario.clone()
+    };
+    let body = toml::to_string(&tuned)
+        .map_err(|err| Internal(format!("cannot write the scenario as TOML: {err}")))?;
+    let datasets: Vec<String> = args
+        .datasets
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    let text = format!(
+        "# Written by `bikeloop tune {} --holdout {}`: {scenario_source} with the tuned \
+         [estimator] section.\n# Check it with `bikeloop check FILE`; replay with \
+         `bikeloop replay DATA --scenario FILE`.\n\n{body}",
+        datasets.join(" "),
+        args.holdout
+    );
+    let target = Source::File(path.to_path_buf());
+    let read_back = Scenario::from_toml(&text, &target)
+        .map_err(|err| Internal(format!("the scenario written does not read back: {err}")))?;
+    if read_back != tuned {
+        return Err(
+            Internal("the scenario written does not read back as it was meant".to_owned()).into(),
+        );
+    }
+    preflight(&read_back, RunMode::MultiProcess).with_context(|| {
+        format!(
+            "the tuned scenario would not pass `bikeloop check` (base: {scenario_source}); \
+             nothing was written to {}",
+            path.display()
+        )
+    })?;
+    let mut options = std::fs::OpenOptions::new();
+    options.write(true);
+    if args.force {
+        options.create(true).truncate(true);
+    } else {
+        // Checked before the tuning too; `create_new` closes the gap since then.
+        options.create_new(true);
+    }
+    let mut file = match options.open(path) {
+        Ok(file) => file,
+        Err(err) if err.kind() == std::io::ErrorKind::AlreadyExists => bail!(
+            "--write {}: the file exists; refusing to overwrite it (add --force)",
+            path.display()
+        ),
+        Err(err) => bail!("--write {}: cannot create the file: {err}", path.display()),
+    };
+    file.write_all(text.as_bytes())
+        .and_then(|()| file.flush())
+        .map_err(|err| Internal(format!("writing {}: {err}", path.display())))?;
+    Ok(())
+}
+
+/// Runs `work`, with a spinner on stderr when it takes longer than [`PROGRESS_DELAY`] and
+/// stderr is a terminal (never in a pipe or a log).
+fn with_progress<T>(label: &str, work: impl FnOnce() -> T) -> T {
+    if !std::io::stderr().is_terminal() {
+        return work();
+    }
+    let (done, finished) = std::sync::mpsc::channel::<()>();
+    let label = label.to_owned();
+    let spinner = std::thread::spawn(move || {
+        use std::sync::mpsc::RecvTimeoutError;
+        if finished.recv_timeout(PROGRESS_DELAY) != Err(RecvTimeoutError::Timeout) {
+            return;
+        }
+        let bar = indicatif::ProgressBar::new_spinner().with_elapsed(PROGRESS_DELAY);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {msg} [{elapsed}]")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        bar.set_message(label);
+        bar.enable_steady_tick(Duration::from_millis(120));
+        let _ = finished.recv();
+        bar.finish_and_clear();
+    });
+    let result = work();
+    drop(done);
+    let _ = spinner.join();
+    result
+}
+
+/// What `bikeloop tune --format json` prints.
+#[derive(Debug, Serialize)]
+struct TuneOutput {
+    /// The base scenario.
+    scenario: String,
+    holdout: f64,
+    datasets: Vec<DatasetOutput>,
+}
+
+/// One dataset's result.
+#[derive(Debug, Serialize)]
+struct DatasetOutput {
+    file: String,
+    /// `truth` (`estimator::tune`) or `innovations` (covariance matching, no truth).
+    method: &'static str,
+    /// The "before" noise and where each value came from.
+    baseline: ResolvedNoise,
+    baseline_sources: NoiseSources,
+    /// The file has noise variables, which `bikeloop replay` prefers to the scenario's.
+    dataset_carries_noise: bool,
+    report: Option<TuneReport>,
+    innovations: Option<InnovationEstimate>,
+    caveats: Vec<&'static str>,
+    /// The tuned `[estimator]` section, per landmark of the dataset.
+    estimator: EstimatorConfig,
+    written: Option<Written>,
+}
+
+/// The section `--write` writes.
+#[derive(Debug, Serialize)]
+struct Written {
+    /// The file, once written.
+    file: Option<String>,
+    /// `r_var` and `b_var` per landmark (else one value each: the world and the dataset
+    /// have different landmarks).
+    per_landmark: bool,
+    estimator: EstimatorConfig,
+    /// When not per landmark: the held-out part replayed with the tuned per-landmark noise
+    /// and with the noise as written.
+    held_out: Option<HeldOutReplays>,
+}
+
+#[derive(Debug, Serialize)]
+struct HeldOutReplays {
+    per_landmark: Option<ReplayScore>,
+    as_written: Option<ReplayScore>,
+}
+
+/// The figures of a `bikeloop replay` of the held-out samples.
+#[derive(Debug, Clone, Copy, Serialize)]
+struct ReplayScore {
+    rmse_x_m: Option<f64>,
+    rmse_y_m: Option<f64>,
+    rmse_heading_rad: Option<f64>,
+    nees_mean: Option<f64>,
+    gated: u64,
+}
+
+impl TuneOutput {
+    fn table(&self) -> String {
+        use std::fmt::Write as _;
+        let mut out = String::new();
+        for (index, d) in self.datasets.iter().enumerate() {
+            if index > 0 {
+                out.push('\n');
+            }
+            let _ = writeln!(out, "== {} ({})", d.file, method_name(d.method));
+            let s = &d.baseline_sources;
+            let _ = writeln!(
+                out,
+                "baseline (before): v_var {:e} (from {}), om_var {:e} (from {}), r_var from {}, \
+                 b_var from {}; scenario {}",
+                d.baseline.v_var,
+                source_name(s.v_var),
+                d.baseline.om_var,
+                source_name(s.om_var),
+                source_name(s.r_var),
+                source_name(s.b_var),
+                self.scenario
+            );
+            if let Some(report) = &d.report {
+                out.push_str(&report.table());
+            }
+            if let Some(estimate) = &d.innovations {
+                innovation_table(&mut out, d, estimate, self.holdout);
+            }
+            out.push('\n');
+            let _ = writeln!(out, "# tuned [estimator] section for {}", d.file);
+            match section_toml(&d.estimator) {
+                Ok(text) => out.push_str(&text),
+                Err(err) => {
+                    let _ = writeln!(out, "# (cannot print it as TOML: {err})");
+                }
+            }
+            if d.dataset_carries_noise {
+                let _ = writeln!(
+                    out,
+                    "# {} carries its own noise variables, which `bikeloop replay` prefers to a \
+                     scenario's; to replay it with the tuned noise:\n#   bikeloop replay {} {}",
+                    d.file,
+                    d.file,
+                    replay_flags(&d.estimator)
+                );
+            }
+            if let Some(written) = &d.written {
+                written_note(&mut out, d, written);
+            }
+        }
+        out
+    }
+}
+
+fn innovation_table(
+    out: &mut String,
+    d: &DatasetOutput,
+    estimate: &InnovationEstimate,
+    holdout: f64,
+) {
+    use std::fmt::Write as _;
+    let _ = writeln!(
+        out,
+        "no valid truth: R by covariance matching of the innovations ({} passes, Q kept), \
+         mean NIS of the last pass {} (2 if consistent){}",
+        estimate.passes,
+        estimate
+            .nis_mean
+            .map_or_else(|| "n/a".to_owned(), |v| format!("{v:.3}")),
+        if holdout > 0.0 {
+            "; --holdout does not apply (nothing to score against)"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(
+        out,
+        "landmark   obs  sigma_r before  sigma_r after  sigma_b before  sigma_b after"
+    );
+    for l in &estimate.landmarks {
+        let j = l.landmark - 1;
+        let _ = writeln!(
+            out,
+            "{:>8} {:>5}  {:>12.4} m {:>12.4} m {:>11.5} rad {:>10.5} rad{}",
+            l.landmark,
+            l.observations,
+            d.baseline.r_var.get(j).copied().unwrap_or(f64::NAN).sqrt(),
+            l.range_var_m2.sqrt(),
+            d.baseline.b_var.get(j).copied().unwrap_or(f64::NAN).sqrt(),
+            l.bearing_var_rad2.sqrt(),
+            if l.clamped {
+                "  clamped (unreliable)"
+            } else {
+                ""
+            }
+        );
+    }
+    let _ = writeln!(
+        out,
+        "caveats of this estimate (no truth to check it against):"
+    );
+    for caveat in &d.caveats {
+        let _ = writeln!(out, "  - {caveat}");
+    }
+}
+
+fn written_note(out: &mut String, d: &DatasetOutput, written: &Written) {
+    use std::fmt::Write as _;
+    let wrote = written.file.as_deref().map_or_else(
+        || "not written (see the error)".to_owned(),
+        |file| format!("wrote {file}"),
+    );
+    if written.per_landmark {
+        let _ = writeln!(out, "# {wrote}: the base scenario with this section");
+        return;
+    }
+    let value = |list: &PerLandmark| match list {
+        PerLandmark::All(v) => format!("{v:e}"),
+        PerLandmark::Each(values) => format!("{values:?}"),
+    };
+    let _ = writeln!(
+        out,
+        "# {wrote}: the base scenario with this section, but r_var = {} and b_var = {} for \
+         every landmark (the scenario's world and {} have different landmarks; observation-\
+         weighted means)",
+        value(&written.estimator.r_var),
+        value(&written.estimator.b_var),
+        d.file
+    );
+    if let Some(held_out) = &written.held_out {
+        let line = |score: &Option<ReplayScore>| {
+            score.map_or_else(
+                || "n/a".to_owned(),
+                |s| {
+                    let f =
+                        |v: Option<f64>| v.map_or_else(|| "n/a".to_owned(), |v| format!("{v:.3}"));
+                    format!(
+                        "NEES {}, RMSE {} / {} m, {} rad, gated {}",
+                        f(s.nees_mean),
+                        f(s.rmse_x_m),
+                        f(s.rmse_y_m),
+                        f(s.rmse_heading_rad),
+                        s.gated
+                    )
+                },
+            )
+        };
+        let _ = writeln!(
+            out,
+            "# the scored part replayed as `bikeloop replay` scores it (heading glitches \
+             included):\n#   per landmark: {}\n#   as written:   {}",
+            line(&held_out.per_landmark),
+            line(&held_out.as_written)
+        );
+    }
+}
+
+/// The `[estimator]` section as TOML.
+fn section_toml(estimator: &EstimatorConfig) -> Result<String, toml::ser::Error> {
+    #[derive(Serialize)]
+    struct Section<'a> {
+        estimator: &'a EstimatorConfig,
+    }
+    toml::to_string(&Section { estimator })
+}
+
+/// `--v-var .. --om-var .. --r-var .. --b-var ..` of `section`.
+fn replay_flags(section: &EstimatorConfig) -> String {
+    let list = |list: &PerLandmark| match list {
+        PerLandmark::All(v) => format!("{v:e}"),
+        PerLandmark::Each(values) => values
+            .iter()
+            .map(|v| format!("{v:e}"))
+            .collect::<Vec<_>>()
+            .join(","),
+    };
+    format!(
+        "--v-var {:e} --om-var {:e} --r-var {} --b-var {}",
+        section.v_var,
+        section.om_var,
+        list(&section.r_var),
+        list(&section.b_var)
+    )
+}
+
+fn method_name(method: &str) -> &'static str {
+    match method {
+        "truth" => "noise identified against the truth",
+        _ => "no truth: innovation-based estimate",
+    }
+}
+
+fn source_name(source: NoiseSource) -> &'static str {
+    match source {
+        NoiseSource::Flag => "flag",
+        NoiseSource::Dataset => "dataset",
+        NoiseSource::Scenario => "scenario",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fit_to_world_keeps_lists_of_the_same_landmarks_and_pools_the_others() {
+        let tuned = EstimatorConfig {
+            r_var: PerLandmark::Each(vec![1.0, 3.0]),
+            b_var: PerLandmark::All(0.5),
+            ..EstimatorConfig::default()
+        };
+        let same = fit_to_world(&tuned, true, &[1.0, 1.0]);
+        assert_eq!(same.r_var, PerLandmark::Each(vec![1.0, 3.0]));
+        let pooled = fit_to_world(&tuned, false, &[3.0, 1.0]);
+        assert_eq!(pooled.r_var, PerLandmark::All(1.5));
+        assert_eq!(pooled.b_var, PerLandmark::All(0.5));
+        assert_eq!(noise_of(&pooled, 3).r_var, vec![1.5; 3]);
+    }
+}

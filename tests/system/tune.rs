@@ -1,0 +1,163 @@
+//! `bikeloop tune`: the real UTIAS MRCLAM robot in `../shared/data` tuned on its first half,
+//! the scenario it writes checked and replayed on the held-out half against the seed's
+//! noise (issue 15), and the refusals (a bad --holdout, a missing file, --write onto a file).
+
+use std::path::{Path, PathBuf};
+
+use estimator::{Dataset, PerLandmark, write_mat5};
+use runtime::scenario::Scenario;
+
+use crate::harness::{Run, bikeloop_in, shared_data};
+
+fn mrclam() -> PathBuf {
+    let data = shared_data("mrclam2_robot1.mat");
+    assert!(
+        data.exists(),
+        "real-data test needs {} (the shared data folder beside the clone)",
+        data.display()
+    );
+    data
+}
+
+/// Writes the part `--holdout 0.5` holds out (the samples after the first half, as
+/// `estimator::tune` splits) to `out`, so that a plain `bikeloop replay` scores only them.
+fn write_held_out(data: &Path, out: &Path) {
+    let dataset = Dataset::load(&[data]).expect("load the dataset");
+    let n = dataset.n_samples();
+    let tune_samples = (n as f64 * 0.5).round() as usize;
+    let held_out = dataset.samples(tune_samples..n).expect("held-out samples");
+    let file = std::fs::File::create(out).expect("create the held-out file");
+    write_mat5(std::io::BufWriter::new(file), &held_out.to_variables()).expect("write it");
+}
+
+/// The mean NEES of a `bikeloop replay --format json`.
+fn nees_mean(run: &Run) -> f64 {
+    run.json()["nees_mean"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no nees_mean in\n{}", run.stdout))
+}
+
+/// The seed scenario's noise as replay flags for a dataset with other landmarks: its Q, and
+/// each of its range and bearing lists (one per seed landmark) as their mean for all.
+fn seed_noise_flags() -> Vec<String> {
+    let seed = Scenario::seed().expect("seed scenario").estimator;
+    let mean = |list: &PerLandmark| match list {
+        PerLandmark::All(value) => *value,
+        PerLandmark::Each(values) => values.iter().sum::<f64>() / values.len() as f64,
+    };
+    [
+        ("--v-var", seed.v_var),
+        ("--om-var", seed.om_var),
+        ("--r-var", mean(&seed.r_var)),
+        ("--b-var", mean(&seed.b_var)),
+    ]
+    .into_iter()
+    .flat_map(|(flag, value)| [flag.to_owned(), value.to_string()])
+    .collect()
+}
+
+#[test]
+fn tune_real_mrclam_writes_a_scenario_that_replays_the_held_out_half_more_consistently() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data = mrclam();
+    let data = data.to_str().expect("utf-8 path");
+    let run = bikeloop_in(
+        dir.path(),
+        &["tune", data, "--holdout", "0.5", "--write", "tuned.toml"],
+    );
+    run.expect_code(0);
+    for needle in ["rmse_x", "NEES", "3s_x", "gated", "[estimator]"] {
+        assert!(
+            run.stdout.contains(needle),
+            "no {needle:?} in\n{}",
+            run.stdout
+        );
+    }
+    for row in ["before", "after"] {
+        assert!(
+            run.stdout.lines().any(|line| line.starts_with(row)),
+            "no {row} row in\n{}",
+            run.stdout
+        );
+    }
+    let tuned = dir.path().join("tuned.toml");
+    assert!(tuned.is_file(), "tune did not write {}", tuned.display());
+    bikeloop_in(dir.path(), &["check", "tuned.toml"]).expect_code(0);
+    bikeloop_in(
+        dir.path(),
+        &["replay", data, "--scenario", "tuned.toml", "--no-record"],
+    )
+    .expect_code(0);
+
+    // The held-out half, replayed with the written file and with the seed's noise.
+    let held_out = dir.path().join("held_out.mat");
+    write_held_out(Path::new(data), &held_out);
+    let replay = |extra: &[&str]| {
+        let mut args = vec!["replay", "held_out.mat", "--format", "json", "--no-record"];
+        args.extend_from_slice(extra);
+        let run = bikeloop_in(dir.path(), &args);
+        run.expect_code(0);
+        nees_mean(&run)
+    };
+    let nees_tuned = replay(&["--scenario", "tuned.toml"]);
+    let seed_flags = seed_noise_flags();
+    let nees_seed = replay(&seed_flags.iter().map(String::as_str).collect::<Vec<_>>());
+    eprintln!("held-out NEES mean: tuned file {nees_tuned:.3}, seed's noise {nees_seed:.3}");
+    assert!(
+        (nees_tuned - 3.0).abs() < (nees_seed - 3.0).abs(),
+        "held-out NEES with the tuned file {nees_tuned:.3} is not closer to 3 than with the \
+         seed's noise {nees_seed:.3}"
+    );
+}
+
+#[test]
+fn tune_refuses_a_holdout_outside_0_to_1_naming_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data = mrclam();
+    let data = data.to_str().expect("utf-8 path");
+    for bad in ["1", "1.5", "-0.1", "NaN"] {
+        let run = bikeloop_in(dir.path(), &["tune", data, "--holdout", bad]);
+        run.expect_code(2);
+        assert!(
+            run.stderr.contains("--holdout"),
+            "--holdout {bad}: {}",
+            run.stderr
+        );
+        assert!(run.stdout.is_empty(), "--holdout {bad}: {}", run.stdout);
+    }
+}
+
+#[test]
+fn tune_missing_file_exits_2_naming_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = bikeloop_in(dir.path(), &["tune", "no_such_dataset.mat"]);
+    run.expect_code(2);
+    assert!(run.stderr.contains("no_such_dataset.mat"), "{}", run.stderr);
+}
+
+#[test]
+fn tune_refuses_to_write_onto_an_existing_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data = mrclam();
+    let taken = dir.path().join("taken.toml");
+    std::fs::write(&taken, "# mine\n").expect("write taken.toml");
+    let run = bikeloop_in(
+        dir.path(),
+        &[
+            "tune",
+            data.to_str().expect("utf-8 path"),
+            "--write",
+            "taken.toml",
+        ],
+    );
+    run.expect_code(2);
+    assert!(
+        run.stderr.contains("taken.toml") && run.stderr.contains("--force"),
+        "{}",
+        run.stderr
+    );
+    assert_eq!(
+        std::fs::read_to_string(&taken).expect("read taken.toml"),
+        "# mine\n"
+    );
+}
