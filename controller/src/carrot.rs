@@ -11,8 +11,8 @@
 //! θ   = atan2(w_f − w_i)                       line direction, t = (cos θ, sin θ)
 //! R   = (p − w_i) · t                          robot's projection along the line
 //! s   = w_i + (R + δ) t                        the carrot, δ ahead ON the line
-//! ψ_d = atan2(s − p)                           desired heading
-//! u   = κ · wrap(ψ_d − ψ) · v                  lateral acceleration command
+//! ψ_d = atan2(s − p)                           desired course
+//! u   = κ · wrap(ψ_d − χ) · v                  lateral acceleration command
 //! ```
 //!
 //! The seed computed `s = (R + δ) t`, forgetting `w_i`: its carrot lay on a line
@@ -25,15 +25,38 @@
 //! ```text
 //! θ   = atan2(p − c)                           robot's polar angle about the centre
 //! s   = c + ρ (cos(θ + σλ), sin(θ + σλ))       the carrot, lead angle λ ahead on the circle
-//! ψ_d = atan2(s − p),   u = κ · wrap(ψ_d − ψ) · v
+//! ψ_d = atan2(s − p),   u = κ · wrap(ψ_d − χ) · v
 //! ```
 //!
-//! On the orbit itself `wrap(ψ_d − ψ) = σλ/2` (the tangent-chord angle), so the
-//! law commands the turn rate κλ/2 while the orbit needs v/ρ: λ = 2v/(κρ) is the
-//! lead angle without steady-state offset (see `ControllerConfig::lead_angle_deg`).
-//! The turn-rate command of either algorithm is `ω = u / v`.
+//! On the orbit itself, moving along its tangent, `wrap(ψ_d − χ) = σλ/2` (the
+//! tangent-chord angle), so the law commands the turn rate κλ/2 while the orbit needs
+//! v/ρ: λ = 2v/(κρ) is the lead angle without steady-state offset (see
+//! `ControllerConfig::lead_angle_deg`). The turn-rate command of either algorithm is
+//! `ω = u / v`.
+//!
+//! # The angle the law measures from
+//!
+//! Sujit et al. write ψ, the UAV's heading, in still air, where it is also the direction
+//! of the velocity. Here `χ` is the course, the direction of the velocity, as in NLGL
+//! (Park, Deyst & How 2004 measure η from the velocity vector): the follower passes the
+//! course it reads from the track of the estimates, or the body heading ψ below 0.5 m/s,
+//! before the estimate has moved 1 m, and in a slide (the `course` module gives the rule
+//! and why). Under a steady sideslip β, measured from ψ the law would hold the heading,
+//! not the velocity, on the carrot and settle `δ tan β` off a line.
+//!
+//! # Linearised on a line
+//!
+//! With the cross-track error e (left of the line positive) and the course relative to
+//! the line `ε = χ − θ`, small: `ψ_d − θ ≈ −e/δ`, so
+//!
+//! ```text
+//! ė = v ε,   ε̇ = u / v = −κ (ε + e/δ)   ⇒   ë + κ ė + (κ v / δ) e = 0
+//! ω_n = √(κ v / δ),   ζ = ½ √(κ δ / v)
+//! ```
+//!
+//! The seed's κ = 2 1/s, δ = 5 m, v = 5 m/s give ω_n = √2 rad/s and ζ = 1/√2.
 
-use geometry::{Point, Pose, wrap_angle};
+use geometry::{Point, wrap_angle};
 use planner::Segment;
 
 use crate::projection::ZERO_LENGTH_M;
@@ -54,14 +77,20 @@ pub(crate) struct CarrotChaser {
 pub(crate) struct CarrotCommand {
     /// Carrot position s [m].
     pub(crate) carrot: Point,
-    /// u = κ · wrap(ψ_d − ψ) · v [m/s²], before saturation.
+    /// u = κ · wrap(ψ_d − χ) · v [m/s²], before saturation.
     pub(crate) lateral_accel_mps2: f64,
 }
 
 impl CarrotChaser {
-    /// Algorithm 1 on a line, Algorithm 2 on an arc, for the robot at `pose` moving at `speed_mps`.
-    pub(crate) fn steer(&self, segment: &Segment, pose: Pose, speed_mps: f64) -> CarrotCommand {
-        let robot = pose.position();
+    /// Algorithm 1 on a line, Algorithm 2 on an arc, for the robot at `robot` moving
+    /// along the course `course_rad` at `speed_mps`.
+    pub(crate) fn steer(
+        &self,
+        segment: &Segment,
+        robot: Point,
+        course_rad: f64,
+        speed_mps: f64,
+    ) -> CarrotCommand {
         let carrot = match *segment {
             Segment::Line { start, end } => line_carrot(start, end, robot, self.carrot_distance_m),
             Segment::Arc {
@@ -77,15 +106,10 @@ impl CarrotChaser {
                 self.lead_angle_rad,
             ),
         };
-        let desired_heading_rad = robot.bearing_to(carrot);
+        let desired_course_rad = robot.bearing_to(carrot);
         CarrotCommand {
             carrot,
-            lateral_accel_mps2: lateral_accel(
-                desired_heading_rad,
-                pose.heading,
-                self.gain,
-                speed_mps,
-            ),
+            lateral_accel_mps2: lateral_accel(desired_course_rad, course_rad, self.gain, speed_mps),
         }
     }
 }
@@ -114,14 +138,14 @@ pub(crate) fn orbit_carrot(
     centre.offset(theta_rad + turn * lead_angle_rad, radius_m)
 }
 
-/// The carrot law `u = κ · wrap(ψ_d − ψ) · v` [m/s²] (unsaturated).
+/// The carrot law `u = κ · wrap(ψ_d − χ) · v` [m/s²] (unsaturated), χ = `course_rad`.
 pub(crate) fn lateral_accel(
-    desired_heading_rad: f64,
-    heading_rad: f64,
+    desired_course_rad: f64,
+    course_rad: f64,
     gain: f64,
     speed_mps: f64,
 ) -> f64 {
-    gain * wrap_angle(desired_heading_rad - heading_rad) * speed_mps
+    gain * wrap_angle(desired_course_rad - course_rad) * speed_mps
 }
 
 #[cfg(test)]
@@ -196,7 +220,7 @@ mod tests {
             start_angle_rad: -FRAC_PI_2,
             sweep_rad: PI,
         };
-        let command = chaser.steer(&arc, Pose::new(5.0, 0.0, FRAC_PI_2), 5.0);
+        let command = chaser.steer(&arc, Point::new(5.0, 0.0), FRAC_PI_2, 5.0);
         // u = κ (λ/2) v = 2 · 0.5 · 5 = 5 = v²/ρ: exactly what the orbit needs.
         assert!(
             (command.lateral_accel_mps2 - 5.0).abs() < 1e-12,

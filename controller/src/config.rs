@@ -59,6 +59,19 @@ pub struct ControllerConfig {
     /// sensitive to estimate noise. The default, 1.5 m, keeps the seed mission
     /// within 8° at every waypoint.
     pub lookahead_m: f64,
+    /// Both laws: point with the course χ (the direction of the velocity, read from the
+    /// track of the estimates) while the sideslip it implies, |χ − ψ|, is at most this
+    /// [deg], and with the body heading ψ beyond it, when the robot slides (and below
+    /// 0.5 m/s, or before the estimate has moved 1 m). Must be in [0, 180].
+    ///
+    /// In a slide the yaw-rate command no longer turns the velocity, and a law pointing
+    /// with the course keeps yawing and spins the robot out; the heading law does not.
+    /// The default, 5°, is above the seed's sideslip while the tyres grip (under 2° in
+    /// 99 % of its control ticks) and well below the tyres' peak slip angle (14.7°).
+    /// 0 points with the heading always (the laws as Sujit et al. write them for still
+    /// air); 180 with the course whenever it is known (see the `course` module docs for
+    /// what that does on `scenarios/slip-wp1.toml`).
+    pub max_course_sideslip_deg: f64,
     /// Ask the planner for a new path from the current estimate when the cross-track error
     /// exceeds this [m] (after a slide, a spin or a kidnapping); 0 turns re-planning off.
     /// Default 10 m: far beyond normal tracking errors (the seed mission stays under 1 m).
@@ -85,6 +98,7 @@ impl Default for ControllerConfig {
             gain: 2.0,
             max_lateral_accel: 5.0,
             lookahead_m: 1.5,
+            max_course_sideslip_deg: 5.0,
             replan_distance_m: 10.0,
             stale_estimate_s: 0.5,
         }
@@ -106,6 +120,14 @@ impl ControllerConfig {
         positive("controller.gain", self.gain)?;
         positive("controller.max_lateral_accel", self.max_lateral_accel)?;
         positive("controller.lookahead_m", self.lookahead_m)?;
+        let sideslip = self.max_course_sideslip_deg;
+        if !(0.0..=180.0).contains(&sideslip) {
+            return Err(ConfigError::OutOfRange {
+                key: "controller.max_course_sideslip_deg",
+                allowed: "in [0, 180] degrees",
+                value: sideslip,
+            });
+        }
         if !(self.replan_distance_m.is_finite() && self.replan_distance_m >= 0.0) {
             return Err(ConfigError::OutOfRange {
                 key: "controller.replan_distance_m",

@@ -24,14 +24,18 @@
 //! progress s = s_start(k) + max(s_k(p), 0),    finished ⇔ k = last and s_k(p) ≥ length_k
 //! u_sat = clamp(u, −u_max, u_max),              ω = u_sat / v
 //! ```
+//!
+//! The law's `u` is measured from the [`crate::Pointing`] of the `course` module: the
+//! course read from the track of the estimates this follower has seen, or the heading.
 
 use geometry::{Point, Pose};
 use planner::{Path, Segment};
 
 use crate::carrot::CarrotChaser;
 use crate::config::{ControllerConfig, Law};
+use crate::course::CourseTracker;
 use crate::error::ConfigError;
-use crate::guidance::{Command, Guidance};
+use crate::guidance::{Command, Guidance, Pointing};
 use crate::nlgl::{Nlgl, PathPosition};
 use crate::projection::{SegmentProjection, ZERO_LENGTH_M, project};
 
@@ -51,6 +55,8 @@ pub struct PathFollower {
     along_m: Option<f64>,
     /// Progress of the last finite estimate [m].
     progress_m: f64,
+    /// The recent estimates, for the course the laws point with.
+    course: CourseTracker,
 }
 
 /// The guidance law behind [`Law`].
@@ -100,6 +106,7 @@ impl PathFollower {
             segment_idx: 0,
             along_m: None,
             progress_m: 0.0,
+            course: CourseTracker::new(config.max_course_sideslip_deg.to_radians()),
         })
     }
 
@@ -118,8 +125,10 @@ impl PathFollower {
             0.0
         };
         if !estimate.is_finite() {
-            return self.coast(estimate, speed_mps, f64::NAN, false);
+            let pointing = Pointing::Heading(estimate.heading);
+            return self.coast(estimate, speed_mps, f64::NAN, false, pointing);
         }
+        let pointing = self.course.update(estimate, speed_mps);
         let robot = estimate.position();
         self.advance(robot);
         let segment = self.path.segments[self.segment_idx];
@@ -128,9 +137,12 @@ impl PathFollower {
         self.progress_m = self.segment_start_s_m[self.segment_idx] + projection.along_m.max(0.0);
         let is_last = self.segment_idx + 1 == self.path.segments.len();
         if is_last && projection.along_m >= segment.length_m() {
-            return self.coast(estimate, speed_mps, projection.cross_track_m, true);
+            let cross_track_m = projection.cross_track_m;
+            return self.coast(estimate, speed_mps, cross_track_m, true, pointing);
         }
-        let (target, unsaturated_mps2) = self.steer(&segment, projection, estimate, speed_mps);
+        let course_rad = pointing.angle_rad();
+        let (target, unsaturated_mps2) =
+            self.steer(&segment, projection, robot, course_rad, speed_mps);
         let lateral_accel_mps2 =
             unsaturated_mps2.clamp(-self.max_lateral_accel_mps2, self.max_lateral_accel_mps2);
         let omega_radps = if speed_mps > MIN_TURNING_SPEED_MPS {
@@ -151,6 +163,7 @@ impl PathFollower {
             segment_idx: self.segment_idx,
             finished: false,
             estimate,
+            pointing,
         }
     }
 
@@ -191,17 +204,19 @@ impl PathFollower {
         self.along_m = None;
     }
 
-    /// The active law's target and unsaturated lateral acceleration [m/s²].
+    /// The active law's target and unsaturated lateral acceleration [m/s²] for the robot
+    /// at `robot` moving along `course_rad` (the course, or the heading: [`Pointing`]).
     fn steer(
         &self,
         segment: &Segment,
         projection: SegmentProjection,
-        estimate: Pose,
+        robot: Point,
+        course_rad: f64,
         speed_mps: f64,
     ) -> (Point, f64) {
         match self.strategy {
             Strategy::Carrot(chaser) => {
-                let command = chaser.steer(segment, estimate, speed_mps);
+                let command = chaser.steer(segment, robot, course_rad, speed_mps);
                 (command.carrot, command.lateral_accel_mps2)
             }
             Strategy::Nlgl(nlgl) => {
@@ -211,13 +226,12 @@ impl PathFollower {
                     progress_m: self.progress_m,
                     cross_track_m: projection.cross_track_m,
                 };
-                let target = nlgl.virtual_target(
-                    &self.path,
-                    &self.segment_start_s_m,
-                    position,
-                    estimate.position(),
-                );
-                (target, nlgl.lateral_accel(target, estimate, speed_mps))
+                let target =
+                    nlgl.virtual_target(&self.path, &self.segment_start_s_m, position, robot);
+                (
+                    target,
+                    nlgl.lateral_accel(target, robot, course_rad, speed_mps),
+                )
             }
         }
     }
@@ -229,6 +243,7 @@ impl PathFollower {
         speed_mps: f64,
         cross_track_m: f64,
         finished: bool,
+        pointing: Pointing,
     ) -> Guidance {
         let end = self
             .path
@@ -248,6 +263,7 @@ impl PathFollower {
             segment_idx: self.segment_idx,
             finished,
             estimate,
+            pointing,
         }
     }
 }

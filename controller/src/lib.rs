@@ -7,6 +7,9 @@
 //!   cross-track error, saturation; dispatches to the law chosen in [`ControllerConfig`].
 //! - `carrot.rs` (Algorithms 1 and 2) and `nlgl.rs` (Park, Deyst & How 2004):
 //!   the two laws, private strategies behind [`Law`]; their module docs give the equations.
+//! - `course.rs`: the angle both laws measure from, the course (direction of the
+//!   velocity) read from the track of the estimates, or the body heading when slow or
+//!   sliding ([`Pointing`]).
 //! - [`TrackingMetrics`] (`metrics.rs`): cross-track RMS/max, control effort and
 //!   waypoint passage errors of a run.
 //!
@@ -17,6 +20,7 @@
 
 mod carrot;
 mod config;
+mod course;
 mod error;
 mod follower;
 mod guidance;
@@ -27,5 +31,5 @@ mod projection;
 pub use config::{ControllerConfig, Law};
 pub use error::ConfigError;
 pub use follower::PathFollower;
-pub use guidance::{Command, Guidance};
+pub use guidance::{Command, Guidance, Pointing};
 pub use metrics::{TrackingMetrics, TrackingSummary, WaypointPassage};

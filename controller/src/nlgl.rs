@@ -30,12 +30,28 @@
 //! # Guidance law
 //!
 //! ```text
-//! η = wrap(atan2(target − p) − ψ)         angle from the velocity to the line of sight
+//! η = wrap(atan2(target − p) − χ)         angle from the velocity to the line of sight
 //! u = 2 v² sin η / L1                     lateral acceleration,  ω = u / v
 //! ```
 //!
-//! On an orbit the L1 chord makes `sin η = L1 / (2ρ)`, so `u = v²/ρ`: NLGL tracks
-//! circles with no steady-state offset for any L1 < 2ρ.
+//! χ is the course, the direction of the velocity vector, as Park, Deyst & How define η;
+//! it differs from the body heading ψ by the sideslip. The follower passes the course it
+//! reads from the track of the estimates, or ψ below 0.5 m/s, before the estimate has
+//! moved 1 m, and in a slide (the `course` module gives the rule and why).
+//!
+//! On an orbit the velocity is tangent and the L1 chord makes `sin η = L1 / (2ρ)`, so
+//! `u = v²/ρ`: NLGL tracks circles with no steady-state offset for any L1 < 2ρ, and
+//! measured from χ it keeps that under a steady sideslip.
+//!
+//! # Linearised on a line
+//!
+//! With the cross-track error e (left of the line positive, |e| ≪ L1) and the course
+//! relative to the line ε, small: the target is L1 ahead, so `η ≈ −(ε + e/L1)` and
+//!
+//! ```text
+//! ė = v ε,   ë = v ε̇ = u ≈ −(2v²/L1) (ε + e/L1)   ⇒   ë + (2v/L1) ė + (2v²/L1²) e = 0
+//! ω_n = √2 · v / L1,   ζ = 1/√2   (Park, Deyst & How's linear analysis)
+//! ```
 
 use geometry::{Point, Pose, wrap_angle};
 use planner::{Path, Segment};
@@ -100,9 +116,16 @@ impl Nlgl {
         })
     }
 
-    /// `u = 2 v² sin η / L1` [m/s²] (unsaturated) towards `target`.
-    pub(crate) fn lateral_accel(&self, target: Point, pose: Pose, speed_mps: f64) -> f64 {
-        let eta_rad = wrap_angle(pose.position().bearing_to(target) - pose.heading);
+    /// `u = 2 v² sin η / L1` [m/s²] (unsaturated) towards `target`, for the robot at
+    /// `robot` moving along the course `course_rad`.
+    pub(crate) fn lateral_accel(
+        &self,
+        target: Point,
+        robot: Point,
+        course_rad: f64,
+        speed_mps: f64,
+    ) -> f64 {
+        let eta_rad = wrap_angle(robot.bearing_to(target) - course_rad);
         2.0 * speed_mps * speed_mps * eta_rad.sin() / self.lookahead_m
     }
 }
@@ -209,7 +232,7 @@ mod tests {
             };
             let robot = Pose::new(0.0, -5.0, 0.0);
             let target = forward_cut(&arc, robot.position(), 0.0, lookahead_m, false).unwrap();
-            let u = nlgl.lateral_accel(target, robot, 5.0);
+            let u = nlgl.lateral_accel(target, robot.position(), robot.heading, 5.0);
             assert!((u - 5.0).abs() < 1e-12, "L1 {lookahead_m}: u = {u}");
         }
     }

@@ -46,19 +46,106 @@ fn converges_from_3m_offset(start: Point, heading_rad: f64) {
             settled < 0.05,
             "{law:?} heading {heading_rad}: |cte| {settled} after 60 m"
         );
-        // Overshoot to the other side: carrot chasing (δ = 5 m) approaches gently
-        // (0.12 m measured); NLGL with the default L1 = 1.5 m aims only L1 ahead of the closest point
-        // while |e| > L1, so it comes in steeply and overshoots (0.68 m measured).
-        let overshoot = run
-            .guidance
-            .iter()
-            .map(|g| -g.cross_track_m)
-            .fold(0.0, f64::max);
-        let allowed = if law == Law::Carrot { 0.15 } else { 0.75 };
-        assert!(
-            overshoot < allowed,
-            "{law:?} heading {heading_rad}: overshoot {overshoot}"
-        );
+        // Overshoot to the other side, carrot chasing only (NLGL starts outside its
+        // linear regime here; `nlgl_overshoot_in_its_linear_regime` bounds it inside).
+        // Linearised on a line (carrot.rs module doc) the law is ë + κė + (κv/δ)e = 0 with
+        // ζ = ½√(κδ/v) = 1/√2 for κ = 2 1/s, δ = 5 m, v = 5 m/s. Released from e₀ with
+        // ė = 0 (heading along the line), a second-order system overshoots by
+        // e₀·exp(−ζπ/√(1−ζ²)) = 3 m · e^−π = 0.130 m. The real law restores less than the
+        // linear one (|atan x| ≤ |x|, and u saturates at 5 m/s²) with the same damping, so
+        // it overshoots less; 20 % is left for the 100 Hz update.
+        if law == Law::Carrot {
+            let overshoot = overshoot_m(&run);
+            let allowed = 1.2 * 3.0 * (-PI).exp();
+            assert!(
+                overshoot < allowed,
+                "{law:?} heading {heading_rad}: overshoot {overshoot} > {allowed}"
+            );
+        }
+    }
+}
+
+/// Largest excursion to the right of the line [m] (the side opposite a start on the left).
+fn overshoot_m(run: &common::Run) -> f64 {
+    run.guidance
+        .iter()
+        .map(|g| -g.cross_track_m)
+        .fold(0.0, f64::max)
+}
+
+/// NLGL linearised on a line (nlgl.rs module doc): ë + (2v/L1)ė + (2v²/L1²)e = 0, ζ = 1/√2
+/// for any v and L1. Started 0.5 m left of the line (e/L1 = 1/3, where sin and asin are
+/// within 2 % of linear) with ė = 0, the overshoot is e₀·e^−π = 0.0216 m; 20 % is left for
+/// the residual non-linearity and the 100 Hz update.
+#[test]
+fn nlgl_overshoot_in_its_linear_regime() {
+    let start = Point::new(10.0, 20.0);
+    let path = single(line(start, start.offset(0.4, 150.0)));
+    let offset = start.offset(0.4 + FRAC_PI_2, 0.5);
+    let run = drive(
+        &path,
+        &config(Law::Nlgl),
+        Pose::new(offset.x, offset.y, 0.4),
+        5.0,
+        60.0,
+    );
+    let overshoot = overshoot_m(&run);
+    let linear_m = 0.5 * (-PI).exp();
+    assert!(overshoot > 0.5 * linear_m, "underdamped: {overshoot}");
+    assert!(overshoot < 1.2 * linear_m, "overshoot {overshoot}");
+}
+
+/// Settled cross-track error [m] on a long line when the robot slides at a constant
+/// sideslip β (its velocity β left of its heading), mean over the last 50 m.
+fn settled_cte_sliding(config: &ControllerConfig, sideslip_rad: f64) -> f64 {
+    let start = Point::new(-40.0, 5.0);
+    let heading_rad = -0.7;
+    let path = single(line(start, start.offset(heading_rad, 200.0)));
+    let run = common::drive_sliding(
+        &path,
+        config,
+        Pose::new(start.x, start.y, heading_rad),
+        5.0,
+        60.0,
+        sideslip_rad,
+    );
+    let settled: Vec<f64> = run
+        .guidance
+        .iter()
+        .filter(|g| g.progress_m >= 150.0 && !g.finished)
+        .map(|g| g.cross_track_m)
+        .collect();
+    assert!(settled.len() > 100, "did not reach the last 50 m");
+    settled.iter().sum::<f64>() / settled.len() as f64
+}
+
+/// Under a steady sideslip β the heading law's equilibrium points the HEADING at the
+/// target, so the velocity, β off it, is parallel to the line only off it: the carrot
+/// (δ ahead on the line) is then seen at −β from the course, atan(e/δ) = β, e = δ tan β;
+/// NLGL's target (on the L1 circle) at asin(e/L1) = β, e = L1 sin β; both left of the
+/// line for β > 0. Pointing with the course, the equilibrium is on the line (e = 0).
+#[test]
+fn sideslip_offsets_the_heading_law_and_not_the_course_law() {
+    let sideslip_rad = 3f64.to_radians();
+    let heading_law = |law| ControllerConfig {
+        max_course_sideslip_deg: 0.0,
+        ..config(law)
+    };
+    let carrot = settled_cte_sliding(&heading_law(Law::Carrot), sideslip_rad);
+    let carrot_theory = 5.0 * sideslip_rad.tan();
+    assert!(
+        (carrot - carrot_theory).abs() < 0.01 * carrot_theory,
+        "carrot, heading: {carrot} m, theory {carrot_theory} m"
+    );
+    let nlgl = settled_cte_sliding(&heading_law(Law::Nlgl), sideslip_rad);
+    let nlgl_theory = 1.5 * sideslip_rad.sin();
+    assert!(
+        (nlgl - nlgl_theory).abs() < 0.01 * nlgl_theory,
+        "NLGL, heading: {nlgl} m, theory {nlgl_theory} m"
+    );
+    for law in LAWS {
+        let course = settled_cte_sliding(&config(law), sideslip_rad);
+        assert!(course.abs() < 1e-3, "{law:?}, course: {course} m");
     }
 }
 
@@ -111,8 +198,12 @@ fn line_tracking_is_the_same_in_every_direction() {
                 .zip(other)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
+            // Rounding only: the course is the bearing of a 1 m chord between positions
+            // some 60 m from the origin, so each update's pointing angle carries about
+            // 1e-14 rad of rounding that the closed loop accumulates over 2,000 updates
+            // (1.9e-9 m seen); the seed's direction bug was of the order of metres.
             assert!(
-                worst < 1e-9,
+                worst < 1e-7,
                 "{law:?}: cross-track histories differ by {worst}"
             );
         }

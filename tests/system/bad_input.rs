@@ -361,6 +361,12 @@ fn scenario_cases() -> Vec<Case> {
             "controller.lead_angle_deg",
         ),
         scenario(
+            "controller-max-course-sideslip-above-180",
+            Run,
+            Set("controller.max_course_sideslip_deg", "181.0"),
+            "controller.max_course_sideslip_deg",
+        ),
+        scenario(
             "controller-stale-estimate-too-long",
             Run,
             Set("controller.stale_estimate_s", "60.0"),

@@ -43,6 +43,19 @@ pub fn drive(
     speed_mps: f64,
     max_time_s: f64,
 ) -> Run {
+    drive_sliding(path, config, start, speed_mps, max_time_s, 0.0)
+}
+
+/// As [`drive`], but the robot slides at a constant body sideslip `sideslip_rad`: it moves
+/// along the course `heading + sideslip_rad` while it yaws at the commanded rate.
+pub fn drive_sliding(
+    path: &Path,
+    config: &ControllerConfig,
+    start: Pose,
+    speed_mps: f64,
+    max_time_s: f64,
+    sideslip_rad: f64,
+) -> Run {
     let mut follower = PathFollower::new(path.clone(), config).expect("valid config and path");
     let mut metrics = TrackingMetrics::new(path);
     let mut robot = Unicycle::new(start);
@@ -55,7 +68,16 @@ pub fn drive(
         if g.finished {
             break;
         }
-        robot.step(g.command.v_mps, g.command.omega_radps, DT_S);
+        if sideslip_rad == 0.0 {
+            robot.step(g.command.v_mps, g.command.omega_radps, DT_S);
+        } else {
+            // The unicycle moves along its heading: step it along the course, then put
+            // the heading back the sideslip behind.
+            let heading = robot.pose.heading;
+            robot.pose.heading = heading + sideslip_rad;
+            robot.step(g.command.v_mps, g.command.omega_radps, DT_S);
+            robot.pose.heading = geometry::wrap_angle(robot.pose.heading - sideslip_rad);
+        }
     }
     Run {
         guidance,
