@@ -134,12 +134,14 @@ impl Scenario {
         // writes carry the same value in both places, which is accepted.
         let given = scenario.estimator.lidar_offset_m;
         let offset_m = scenario.sim.lidar.offset_m;
-        let stated = toml::from_str::<toml::Table>(text).ok().is_some_and(|table| {
-            table
-                .get("estimator")
-                .and_then(toml::Value::as_table)
-                .is_some_and(|estimator| estimator.contains_key("lidar_offset_m"))
-        });
+        let stated = toml::from_str::<toml::Table>(text)
+            .ok()
+            .is_some_and(|table| {
+                table
+                    .get("estimator")
+                    .and_then(toml::Value::as_table)
+                    .is_some_and(|estimator| estimator.contains_key("lidar_offset_m"))
+            });
         if stated && given.to_bits() != offset_m.to_bits() {
             return Err(parse_error(format!(
                 "`estimator.lidar_offset_m` = {given} differs from `sim.lidar.offset_m` = {offset_m}: \

@@ -245,8 +245,10 @@ impl Scorer {
             }
             self.slip.min_mu[axle] = self.slip.min_mu[axle].min(truth.mu[axle]);
             if axle == sim::REAR_AXLE && truth.slip_ratio[axle].is_finite() {
-                self.slip.max_abs_slip_ratio_rear =
-                    self.slip.max_abs_slip_ratio_rear.max(truth.slip_ratio[axle].abs());
+                self.slip.max_abs_slip_ratio_rear = self
+                    .slip
+                    .max_abs_slip_ratio_rear
+                    .max(truth.slip_ratio[axle].abs());
             }
             on_low_friction |= truth.mu[axle] < self.default_mu;
         }

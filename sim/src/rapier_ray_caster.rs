@@ -31,4 +31,3 @@ impl RayCaster for RapierRayCaster<'_> {
         })
     }
 }
-

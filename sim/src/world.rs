@@ -41,8 +41,8 @@
 
 use geometry::{Point, Pose, wrap_angle};
 use rapier2d::prelude::{
-    ColliderBuilder, ColliderHandle, PhysicsWorld, QueryFilter, RigidBodyBuilder,
-    RigidBodyHandle, Vector,
+    ColliderBuilder, ColliderHandle, PhysicsWorld, QueryFilter, RigidBodyBuilder, RigidBodyHandle,
+    Vector,
 };
 
 use crate::config::SimConfig;
@@ -52,8 +52,8 @@ use crate::error::ConfigError;
 use crate::friction_field::{FrictionField, FrictionOverride, OverrideEffect, ScaleWindow};
 use crate::ground_truth::{AxleTruth, FRONT_AXLE, GroundTruth, REAR_AXLE, Velocity};
 use crate::lidar::{Lidar, LidarScan};
-use crate::rapier_ray_caster::RapierRayCaster;
 use crate::odometry::{OdometrySample, OdometrySensor, WheelOdometry};
+use crate::rapier_ray_caster::RapierRayCaster;
 use crate::steering::Steering;
 use crate::tyre::{StabilityBound, TyreContact, TyreForce, TyreModel};
 

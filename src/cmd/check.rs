@@ -47,7 +47,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
 /// Loads `path` and runs the checks of a (multi-process, the default) run on it.
 fn check_one(path: &std::path::Path) -> anyhow::Result<(Scenario, Preflight)> {
     let (scenario, _) = Scenario::load_or_seed(Some(path))?;
-    let preflight = preflight(&scenario, RunMode::MultiProcess)
-        .with_context(|| path.display().to_string())?;
+    let preflight =
+        preflight(&scenario, RunMode::MultiProcess).with_context(|| path.display().to_string())?;
     Ok((scenario, preflight))
 }

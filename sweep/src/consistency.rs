@@ -125,8 +125,12 @@ pub fn nis_test(
         return None;
     }
     let sum: f64 = runs.iter().map(|&(mean, k)| mean * k as f64).sum();
-    let verdict =
-        estimator::nis_verdict(sum / updates as f64, updates, measurement_dim as f64, truncation)?;
+    let verdict = estimator::nis_verdict(
+        sum / updates as f64,
+        updates,
+        measurement_dim as f64,
+        truncation,
+    )?;
     Some(NisTest {
         updates,
         mean_nis: verdict.mean_nis,

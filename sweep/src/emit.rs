@@ -436,15 +436,15 @@ mod tests {
         assert_contains(
             &text,
             &[
-            "--array=0-3",
-            "--cpus-per-task=2",
-            "--dependency=afterok:\"$array_job\" --kill-on-invalid-dep=yes",
-            "--job-name=bikeloop-seed-study-3f0c9a1e",
-            "exec '/opt/bike loop/bikeloop' sweep /shared/study/scenario.toml --set \
+                "--array=0-3",
+                "--cpus-per-task=2",
+                "--dependency=afterok:\"$array_job\" --kill-on-invalid-dep=yes",
+                "--job-name=bikeloop-seed-study-3f0c9a1e",
+                "exec '/opt/bike loop/bikeloop' sweep /shared/study/scenario.toml --set \
              controller.law=carrot,nlgl --seeds 0..20 --plot-x 'it'\\''s $HOME' --jobs 2 \
              --shard auto --out /shared/study\n",
-            "exec '/opt/bike loop/bikeloop' sweep merge /shared/study/shard-*-of-4 --out /shared/study\n",
-            "<<'BIKELOOP_SCENARIO'\nname = \"x\"\n[a]\nb = '$c'\nBIKELOOP_SCENARIO\n",
+                "exec '/opt/bike loop/bikeloop' sweep merge /shared/study/shard-*-of-4 --out /shared/study\n",
+                "<<'BIKELOOP_SCENARIO'\nname = \"x\"\n[a]\nb = '$c'\nBIKELOOP_SCENARIO\n",
             ],
         );
         let built_in = slurm_script(&spec(None)).expect("script");
@@ -462,19 +462,19 @@ mod tests {
         assert_contains(
             &text,
             &[
-            "completionMode: Indexed",
-            "completions: 4",
-            "name: bikeloop-seed-study-3f0c9a1e\n",
-            "image: ${IMAGE}",
-            "claimName: ${CLAIM}",
-            "command: [\"bikeloop\", \"sweep\", \"/etc/bikeloop/scenario.toml\", \"--set\", \
+                "completionMode: Indexed",
+                "completions: 4",
+                "name: bikeloop-seed-study-3f0c9a1e\n",
+                "image: ${IMAGE}",
+                "claimName: ${CLAIM}",
+                "command: [\"bikeloop\", \"sweep\", \"/etc/bikeloop/scenario.toml\", \"--set\", \
              \"controller.law=carrot,nlgl\", \"--seeds\", \"0..20\", \"--plot-x\", \"it's \\$HOME\", \
              \"--jobs\", \"2\", \"--shard\", \"auto\", \"--shards\", \"4\", \"--out\", \"/shared/study\"]",
-            "  scenario.toml: |2\n    name = \"x\"\n    b = '\\$c'\n---\n",
-            "mountPath: \"/shared/study\"",
-            "name: bikeloop-seed-study-3f0c9a1e-merge",
-            "exec bikeloop sweep merge /shared/study/shard-*-of-4 --out /shared/study",
-            "*\" Complete \"*) break",
+                "  scenario.toml: |2\n    name = \"x\"\n    b = '\\$c'\n---\n",
+                "mountPath: \"/shared/study\"",
+                "name: bikeloop-seed-study-3f0c9a1e-merge",
+                "exec bikeloop sweep merge /shared/study/shard-*-of-4 --out /shared/study",
+                "*\" Complete \"*) break",
             ],
         );
     }

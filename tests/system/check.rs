@@ -56,21 +56,41 @@ fn check_rejects_an_estimator_gate_out_of_range() {
 #[test]
 fn check_and_run_refuse_an_r_var_list_of_the_wrong_length_alike() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let printed = bikeloop_in(dir.path(), &["scenario", "print"]).stdout.clone();
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"])
+        .stdout
+        .clone();
     let find = "r_var = [0.01, 0.01, 0.01, 0.09, 0.09, 0.09]";
     assert!(printed.contains(find), "seed scenario lacks {find:?}");
-    std::fs::write(dir.path().join("bad.toml"), printed.replacen(find, "r_var = [0.01, 0.01]", 1))
-        .expect("write");
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        printed.replacen(find, "r_var = [0.01, 0.01]", 1),
+    )
+    .expect("write");
     let check = bikeloop_in(dir.path(), &["check", "bad.toml"]);
     check.expect_code(2);
-    for args in [&["run", "bad.toml"][..], &["run", "bad.toml", "--in-process"][..]] {
+    for args in [
+        &["run", "bad.toml"][..],
+        &["run", "bad.toml", "--in-process"][..],
+    ] {
         let run = bikeloop_in(dir.path(), args);
         run.expect_code(2);
-        assert!(run.stderr.contains("estimator.r_var has 2 values but there are 6 landmarks"), "{}", run.stderr);
+        assert!(
+            run.stderr
+                .contains("estimator.r_var has 2 values but there are 6 landmarks"),
+            "{}",
+            run.stderr
+        );
         assert!(!run.stderr.contains("error: error:"), "{}", run.stderr);
-        assert!(!dir.path().join("runs").exists(), "{args:?}: nothing may start");
+        assert!(
+            !dir.path().join("runs").exists(),
+            "{args:?}: nothing may start"
+        );
     }
-    assert!(check.stderr.contains("estimator.r_var has 2 values"), "{}", check.stderr);
+    assert!(
+        check.stderr.contains("estimator.r_var has 2 values"),
+        "{}",
+        check.stderr
+    );
 }
 
 #[test]

@@ -16,10 +16,15 @@ fn run_edited_with(edit: Option<(&str, &str)>, faults: &[&str]) -> (i32, Value) 
     let dir = tempfile::tempdir().expect("tempdir");
     let mut args = vec!["run", "--in-process", "--no-record", "--format", "json"];
     if let Some((find, replace)) = edit {
-        let printed = bikeloop_in(dir.path(), &["scenario", "print"]).stdout.clone();
+        let printed = bikeloop_in(dir.path(), &["scenario", "print"])
+            .stdout
+            .clone();
         assert!(printed.contains(find), "the seed scenario lacks {find:?}");
-        std::fs::write(dir.path().join("edited.toml"), printed.replacen(find, replace, 1))
-            .expect("write");
+        std::fs::write(
+            dir.path().join("edited.toml"),
+            printed.replacen(find, replace, 1),
+        )
+        .expect("write");
         args.push("edited.toml");
     }
     for fault in faults {
@@ -93,7 +98,10 @@ fn outliers_are_gated_and_the_error_stays_bounded() {
     let (code, soft) = run_with(&["outliers@0..70:probability=0.1"]);
     assert_eq!(code, 0, "{soft}");
     assert_eq!(num(&soft["estimator"], "gated"), 0.0, "{soft}");
-    assert!(num(&soft["estimator"], "max_position_error_m") < 1.5, "{soft}");
+    assert!(
+        num(&soft["estimator"], "max_position_error_m") < 1.5,
+        "{soft}"
+    );
 }
 
 #[test]

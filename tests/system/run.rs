@@ -15,7 +15,8 @@ fn run_seed_mission_in_process_completes_and_writes_summary_json() {
     let dir = tempfile::tempdir().expect("tempdir");
     let stdout = run_json(dir.path(), &[]);
     let written: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("runs/seed/1/summary.json")).expect("summary.json"),
+        &std::fs::read_to_string(dir.path().join("runs/seed/1/summary.json"))
+            .expect("summary.json"),
     )
     .expect("json");
     assert_eq!(stdout, written);
@@ -171,12 +172,24 @@ fn replaying_the_run_log_repeats_the_runs_ekf() {
 #[test]
 fn with_an_offset_lidar_the_replay_still_repeats_the_runs_ekf() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let printed = bikeloop_in(dir.path(), &["scenario", "print"]).stdout.clone();
-    let text = printed.replacen("offset_m = 0.0            # mounted", "offset_m = 0.3 # mounted", 1);
-    assert_ne!(text, printed, "the printed scenario changed: update this test");
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"])
+        .stdout
+        .clone();
+    let text = printed.replacen(
+        "offset_m = 0.0            # mounted",
+        "offset_m = 0.3 # mounted",
+        1,
+    );
+    assert_ne!(
+        text, printed,
+        "the printed scenario changed: update this test"
+    );
     std::fs::write(dir.path().join("offset.toml"), text).expect("write");
     let summary = run_json(dir.path(), &["offset.toml", "--out", "offset"]);
-    let run = bikeloop_in(dir.path(), &["replay", "offset/log.mat", "--format", "json"]);
+    let run = bikeloop_in(
+        dir.path(),
+        &["replay", "offset/log.mat", "--format", "json"],
+    );
     run.expect_code(0);
     let replay = run.json();
     assert_eq!(replay["lidar_offset_m"], 0.3);
@@ -260,11 +273,19 @@ fn the_seed_mission_warns_about_nothing_and_a_second_run_keeps_the_first() {
         first.stderr
     );
     // The lateral-margin note the check found is in the summary instead.
-    assert!(first.stdout.contains("note: planner.turn_radius"), "{}", first.stdout);
+    assert!(
+        first.stdout.contains("note: planner.turn_radius"),
+        "{}",
+        first.stdout
+    );
     let summary = |n: &str| std::fs::read(dir.path().join(format!("runs/seed/{n}/summary.json")));
     let kept = summary("1").expect("first summary");
     bikeloop_in(dir.path(), &["run", "--in-process", "--no-record"]).expect_code(0);
-    assert_eq!(summary("1").expect("first summary again"), kept, "run 1 was touched");
+    assert_eq!(
+        summary("1").expect("first summary again"),
+        kept,
+        "run 1 was touched"
+    );
     let second = summary("2").expect("second summary");
     assert_eq!(summary("latest").expect("latest"), second);
     let notes: serde_json::Value = serde_json::from_slice(&second).expect("json");
@@ -282,9 +303,29 @@ fn an_out_folder_with_files_is_refused_without_force() {
     let args = ["run", "--in-process", "--no-record", "--out", "mine"];
     let refused = bikeloop_in(dir.path(), &args);
     refused.expect_code(2);
-    assert!(refused.stderr.contains("--out") && refused.stderr.contains("--force"), "{}", refused.stderr);
-    assert_eq!(std::fs::read_to_string(out.join("summary.json")).expect("read"), "keep");
-    let forced = bikeloop_in(dir.path(), &["run", "--in-process", "--no-record", "--out", "mine", "--force"]);
+    assert!(
+        refused.stderr.contains("--out") && refused.stderr.contains("--force"),
+        "{}",
+        refused.stderr
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.json")).expect("read"),
+        "keep"
+    );
+    let forced = bikeloop_in(
+        dir.path(),
+        &[
+            "run",
+            "--in-process",
+            "--no-record",
+            "--out",
+            "mine",
+            "--force",
+        ],
+    );
     forced.expect_code(0);
-    assert_ne!(std::fs::read_to_string(out.join("summary.json")).expect("read"), "keep");
+    assert_ne!(
+        std::fs::read_to_string(out.join("summary.json")).expect("read"),
+        "keep"
+    );
 }

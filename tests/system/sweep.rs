@@ -256,8 +256,14 @@ fn check_verdicts(a: &serde_json::Value) {
     let k = nis["updates"].as_f64().expect("updates");
     let chi2 = ChiSquared::new(2.0 * k).expect("dof");
     let (low, high) = (chi2.inverse_cdf(0.025) / k, chi2.inverse_cdf(0.975) / k);
-    let band = (nis["band"][0].as_f64().expect("low"), nis["band"][1].as_f64().expect("high"));
-    assert!((band.0 - low).abs() < 1e-9 && (band.1 - high).abs() < 1e-9, "{band:?} vs {low} {high}");
+    let band = (
+        nis["band"][0].as_f64().expect("low"),
+        nis["band"][1].as_f64().expect("high"),
+    );
+    assert!(
+        (band.0 - low).abs() < 1e-9 && (band.1 - high).abs() < 1e-9,
+        "{band:?} vs {low} {high}"
+    );
     let mean = nis["mean_nis"].as_f64().expect("mean");
     let expected = if mean > high {
         "overconfident"
@@ -277,6 +283,7 @@ fn check_verdicts(a: &serde_json::Value) {
         "underconfident"
     };
     assert_eq!(nees["verdict"], expected, "{nees}");
-    let total = fraction("fraction_inside") + fraction("fraction_above") + fraction("fraction_below");
+    let total =
+        fraction("fraction_inside") + fraction("fraction_above") + fraction("fraction_below");
     assert!((total - 1.0).abs() < 1e-12, "{nees}");
 }

@@ -313,7 +313,11 @@ mod tests {
         let beside = |s: f64, offset_m: f64| {
             let on = path.pose_at(s).expect("on the path");
             let left = geometry::Point::new(-on.heading.sin(), on.heading.cos());
-            Pose::new(on.x + offset_m * left.x, on.y + offset_m * left.y, on.heading)
+            Pose::new(
+                on.x + offset_m * left.x,
+                on.y + offset_m * left.y,
+                on.heading,
+            )
         };
         assert!(scenario.mission.waypoint_radius < 1.5);
         let mut t = 0.0;
@@ -325,9 +329,17 @@ mod tests {
         }
         let far = estimate_at(beside(first_s + 3.0, 15.0), t + 3.0);
         let steering = controller.update(&far);
-        assert!(steering.progress_m > first_s, "the premise: progress is past waypoint 1");
-        let request = controller.replan_request(&far, &steering).expect("15 m off: re-plan");
-        assert_eq!(request.next_waypoint, 0, "waypoint 1 was never within its radius");
+        assert!(
+            steering.progress_m > first_s,
+            "the premise: progress is past waypoint 1"
+        );
+        let request = controller
+            .replan_request(&far, &steering)
+            .expect("15 m off: re-plan");
+        assert_eq!(
+            request.next_waypoint, 0,
+            "waypoint 1 was never within its radius"
+        );
     }
 
     #[test]
