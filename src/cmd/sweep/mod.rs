@@ -89,9 +89,11 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     };
     let meta = ShardMeta::new(&inputs, &plan, shard, VERSION);
     let mut folder = SweepFolder::open(&folder_dir, &meta, &plan)?;
+    // What `run` puts in its summary's notes (e.g. the seed's zero lateral margin): a
+    // property of the scenario, not a fault of this command, so a note, not a warning.
     if let Some(setting) = plan.settings.first() {
-        for warning in setting.scenario.warnings() {
-            eprintln!("warning: {warning}");
+        for note in setting.scenario.warnings() {
+            eprintln!("note: {note}");
         }
     }
 
