@@ -18,6 +18,7 @@ Usage: figures.py --bin PATH/TO/bikeloop [--check] [--readme README.md]
 import argparse
 import difflib
 import json
+import math
 import os
 import re
 import shutil
@@ -74,6 +75,15 @@ class Bikeloop:
         with open(os.path.join(out, "summary.json")) as f:
             return json.load(f)
 
+    def replay(self, *args):
+        return json.loads(self._call(["replay", "--no-record", "--format", "json", *args]).stdout)
+
+    def tune(self, *args):
+        return json.loads(self._call(["tune", "--format", "json", *args]).stdout)
+
+    def plan(self):
+        return json.loads(self._call(["plan", "--format", "json"]).stdout)
+
     def sweep(self, *args):
         self.count += 1
         out = os.path.join(self.scratch, f"sweep-{self.count}")
@@ -84,6 +94,76 @@ class Bikeloop:
 
 def f(value, digits):
     return f"{value:.{digits}f}"
+
+
+def plan(bl):
+    p = bl.plan()
+    names = ["start"] + [str(i) for i in range(1, len(p["legs"]) + 1)]
+    lines = [f"`bikeloop plan` on the seed mission (turn radius {p['turn_radius_m']:g} m):", "",
+             "| leg | word | arc, line, arc [m] | length [m] |", "|---|---|---|---|"]
+    for i, leg in enumerate(p["legs"]):
+        segments = ", ".join(f(x, 3) for x in leg["segments_m"])
+        lines.append(f"| {names[i]} → {names[i + 1]} | {leg['word']} | {segments} | {f(leg['length_m'], 3)} |")
+    lines.append(f"| total | | | **{f(p['total_length_m'], 3)}** (the seed's RSR-only construction: "
+                 f"{f(p['seed_rsr_total_length_m'], 3)}) |")
+    return "\n".join(lines)
+
+
+MRCLAM = os.path.join(os.path.dirname(ROOT), "shared", "data", "mrclam2_robot1.mat")
+MRCLAM_NOISE = ["--v-var", "0.01", "--om-var", "0.25", "--r-var", "0.0225", "--b-var", "0.0025"]
+
+
+def mrclam(bl):
+    if not os.path.exists(MRCLAM):
+        sys.exit(f"figures.py: the MRCLAM table needs {MRCLAM} (the shared data beside the clone)")
+    rows = [
+        (" ".join(MRCLAM_NOISE) + " (soft gate, default)", MRCLAM_NOISE),
+        ("same, `--gate 0.99` (hard gate)", MRCLAM_NOISE + ["--gate", "0.99"]),
+        ("same, `--gate off`", MRCLAM_NOISE + ["--gate", "off"]),
+        ("`--v-var 0.01 --om-var 0.25 --r-var 0.1 --b-var 0.001 --gate 0.95`",
+         ["--v-var", "0.01", "--om-var", "0.25", "--r-var", "0.1", "--b-var", "0.001", "--gate", "0.95"]),
+    ]
+    lines = ["`bikeloop replay ../shared/data/mrclam2_robot1.mat FLAGS` (all 94,998 steps):", "",
+             "| flags | RMSE x | RMSE y | RMSE heading | inflated / gated | NEES |", "|---|---|---|---|---|---|"]
+    for label, flags in rows:
+        r = bl.replay(MRCLAM, *flags)
+        if not label.startswith("`") and not label.startswith("same"):
+            label = f"`{label.replace(' (soft gate, default)', '')}` (soft gate, default)"
+        lines.append(f"| {label} | {f(r['rmse_x_m'], 3)} m | {f(r['rmse_y_m'], 3)} m | "
+                     f"{f(r['rmse_heading_rad'], 3)} rad | {r['inflated']} / {r['gated']} | {f(r['nees_mean'], 1)} |")
+    t = bl.tune(MRCLAM, "--holdout", "0.5")["datasets"][0]["report"]
+    lines += ["", "`bikeloop tune ../shared/data/mrclam2_robot1.mat --holdout 0.5`: tuned on the first half, "
+              "scored on the held-out half (the seed scenario's noise before):", "",
+              "| | RMSE x / y / heading | within 3σ x / y / heading | NEES |", "|---|---|---|---|"]
+    for name in ["before", "after"]:
+        r = t[name]
+        lines.append(f"| {name} | {f(r['rmse_x_m'], 3)} m / {f(r['rmse_y_m'], 3)} m / {f(r['rmse_heading_rad'], 3)} rad | "
+                     f"{f(r['within_3sigma_x'], 3)} / {f(r['within_3sigma_y'], 3)} / {f(r['within_3sigma_heading'], 3)} | "
+                     f"{f(r['nees_mean'], 2)} |")
+    return "\n".join(lines)
+
+
+def slip_trace(bl):
+    """The slip of one seed of scenarios/slip-wp1.toml under each law."""
+    with open(os.path.join(ROOT, "scenarios", "slip-wp1.toml")) as f_in:
+        base = f_in.read()
+    seed = 5
+    lines = [f"`bikeloop run scenarios/slip-wp1.toml --in-process` with `seed = {seed}` and each `law`:", "",
+             "| law | end | waypoints | max slip angle front / rear | max rear slip ratio | time on the μ = 0.3 patch | cross-track RMS |",
+             "|---|---|---|---|---|---|---|"]
+    for law in ["carrot", "nlgl"]:
+        text = re.sub(r"(?m)^seed = .*$", f"seed = {seed}", base)
+        text = re.sub(r'(?m)^law = "[a-z]+"', f'law = "{law}"', text)
+        path = os.path.join(bl.scratch, f"slip-{law}.toml")
+        with open(path, "w") as f_out:
+            f_out.write(text)
+        r = bl.run(path)
+        slip = r["slip"]
+        front, rear = (math.degrees(a) for a in slip["max_abs_slip_angle_rad"])
+        lines.append(f"| {law} | {r['end_reason']} | {r['waypoints_reached']} of {r['waypoints_total']} | "
+                     f"{front:.0f}° / {rear:.0f}° | {f(slip['max_abs_slip_ratio_rear'], 2)} | "
+                     f"{f(slip['time_on_low_friction_s'], 1)} s | {f(r['controller']['cte_rms_m'], 2)} m |")
+    return "\n".join(lines)
 
 
 def seed_summary(bl):
@@ -221,10 +301,13 @@ def main():
         bl = Bikeloop(binary, scratch)
         generators = {
             "seed-summary": lambda: seed_summary(bl),
+            "plan": lambda: plan(bl),
+            "mrclam": lambda: mrclam(bl),
             "fault-table": lambda: fault_table(bl),
             "carrot-study": lambda: carrot_study(bl, write_plot=not args.check),
             "consistency": lambda: consistency(bl),
             "controller-comparison": lambda: controller_comparison(bl),
+            "slip-trace": lambda: slip_trace(bl),
         }
         found = [m.group("name") for m in BLOCK.finditer(text)]
         missing = sorted(set(generators) - set(found))

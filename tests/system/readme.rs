@@ -1,6 +1,6 @@
 //! The README's tables of deterministic figures are what the binary prints now:
 //! `scripts/figures.sh --check` reruns every command behind them (about 400 in-process
-//! runs) and fails with a diff naming the stale table.
+//! runs, four replays and a tune of the MRCLAM data) and fails with a diff naming the stale table.
 
 use std::process::Command;
 
@@ -20,8 +20,12 @@ fn readme_figures_match_the_binary() {
         output.status.success(),
         "README figures are stale (run `bash scripts/figures.sh`):\n{stdout}\n{stderr}"
     );
+    // Every marked block was checked, not only some: the count comes from the README.
+    let readme = std::fs::read_to_string(root.join("README.md")).expect("read README.md");
+    let blocks = readme.matches("<!-- figures: ").count();
+    assert!(blocks >= 8, "README has {blocks} generated blocks");
     assert!(
-        stdout.contains("the 5 generated README tables match the binary"),
+        stdout.contains(&format!("the {blocks} generated README tables match the binary")),
         "{stdout}\n{stderr}"
     );
 }
