@@ -25,7 +25,9 @@ fn readme_figures_match_the_binary() {
     let blocks = readme.matches("<!-- figures: ").count();
     assert!(blocks >= 8, "README has {blocks} generated blocks");
     assert!(
-        stdout.contains(&format!("the {blocks} generated README tables match the binary")),
+        stdout.contains(&format!(
+            "the {blocks} generated README tables match the binary"
+        )),
         "{stdout}\n{stderr}"
     );
 }
