@@ -160,12 +160,10 @@ pub fn processes_with(needle: &str) -> Vec<u32> {
 pub fn node_pid(id: &str, kind: &str) -> u32 {
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
+        // `bikeloop node KIND ...` of this run: KIND must be the argument after `node`,
+        // not any argument (a run's `--out planner` made every node match "planner").
         let runs = processes_with(id);
-        let nodes = processes_with(kind);
-        if let Some(pid) = runs
-            .iter()
-            .find(|p| nodes.contains(p) && processes_with("node").contains(p))
-        {
+        if let Some(pid) = runs.iter().find(|pid| is_node_of_kind(**pid, kind)) {
             return *pid;
         }
         assert!(
@@ -174,6 +172,16 @@ pub fn node_pid(id: &str, kind: &str) -> u32 {
         );
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// Whether process `pid` runs `... node KIND ...`.
+fn is_node_of_kind(pid: u32, kind: &str) -> bool {
+    let Ok(cmdline) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
+        return false;
+    };
+    let args: Vec<&[u8]> = cmdline.split(|b| *b == 0).collect();
+    args.windows(2)
+        .any(|pair| pair[0] == b"node" && pair[1] == kind.as_bytes())
 }
 
 pub fn spawn_run(dir: &std::path::Path, args: &[&str]) -> Child {
