@@ -70,7 +70,7 @@
 use geometry::{Pose, wrap_angle};
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 
-pub use crate::ekf_stats::{EkfStats, LandmarkCounts};
+pub use crate::ekf_stats::{CorrectionOutcome, EkfStats, LandmarkCounts};
 use crate::gate::RecentNis;
 pub use crate::gate::{Gate, GateDecision};
 pub use crate::model::{
@@ -101,26 +101,6 @@ impl Default for EkfParams {
             gate: Gate::default(),
         }
     }
-}
-
-/// What [`Ekf::correct`] did with one observation.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum CorrectionOutcome {
-    /// The state and covariance were updated; under a soft gate ([`Gate::Inflate`])
-    /// possibly with an inflated innovation covariance (then also counted in
-    /// [`EkfStats::inflated`]; [`Gate::decide`] of `nis` tells by how much).
-    Accepted {
-        /// Normalised innovation squared of the observation, before any inflation.
-        nis: f64,
-    },
-    /// The NIS exceeded the gate's rejection threshold; nothing changed.
-    Gated {
-        /// Normalised innovation squared of the observation.
-        nis: f64,
-    },
-    /// The observation could not be used (non-finite input, landmark id mismatch,
-    /// sensor on the landmark, `S` not positive definite, non-finite result); nothing changed.
-    Invalid,
 }
 
 /// The EKF: state `[x, y, θ]`, covariance, parameters and counters.

@@ -1,11 +1,29 @@
-//! The counters of the filter: [`EkfStats`] (predictions, accepted, inflated, gated
-//! and invalid observations, re-initialisations) and [`LandmarkCounts`] (the
-//! observation counters of one landmark), kept by [`crate::ekf::Ekf`] and read
-//! through [`crate::ekf::Ekf::stats`].
+//! What one correction did ([`CorrectionOutcome`]) and the counters of the filter:
+//! [`EkfStats`] (predictions, accepted, inflated, gated and invalid observations,
+//! re-initialisations) and [`LandmarkCounts`] (the observation counters of one
+//! landmark), kept by [`crate::ekf::Ekf`] and read through [`crate::ekf::Ekf::stats`].
 
 use std::collections::BTreeMap;
 
-use crate::ekf::CorrectionOutcome;
+/// What [`crate::ekf::Ekf::correct`] did with one observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CorrectionOutcome {
+    /// The state and covariance were updated; under a soft gate
+    /// ([`crate::gate::Gate::Inflate`]) possibly with an inflated innovation covariance (then also counted in
+    /// [`EkfStats::inflated`]; [`crate::gate::Gate::decide`] of `nis` tells by how much).
+    Accepted {
+        /// Normalised innovation squared of the observation, before any inflation.
+        nis: f64,
+    },
+    /// The NIS exceeded the gate's rejection threshold; nothing changed.
+    Gated {
+        /// Normalised innovation squared of the observation.
+        nis: f64,
+    },
+    /// The observation could not be used (non-finite input, landmark id mismatch,
+    /// sensor on the landmark, `S` not positive definite, non-finite result); nothing changed.
+    Invalid,
+}
 
 /// Per-landmark counters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
