@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::config::{ConfigError, EstimatorConfig, PerLandmark, check_gate, check_variance};
 use crate::dataset::{Dataset, DatasetNoise};
-use crate::ekf::Gate;
+use crate::ekf::{Gate, Landmark};
 
 /// Everything a replay needs besides the dataset.
 #[derive(Debug, Clone, PartialEq)]
@@ -85,6 +85,22 @@ pub struct NoiseSources {
 }
 
 impl ResolvedNoise {
+    /// The filter's map: `dataset`'s landmarks with this noise's range and bearing
+    /// variances (one per landmark, as [`ResolvedNoise::resolve`] checked).
+    pub(crate) fn landmarks(&self, dataset: &Dataset) -> Vec<Landmark> {
+        dataset
+            .landmarks()
+            .iter()
+            .enumerate()
+            .map(|(id, position)| Landmark {
+                id,
+                position: *position,
+                range_var: self.r_var[id],
+                bearing_var: self.b_var[id],
+            })
+            .collect()
+    }
+
     /// Picks each variance by precedence: flags, then the dataset's variables, then
     /// the scenario; records where each came from. Every value is validated, and a
     /// per-landmark list must have `n_landmarks` values (the error says how to fix it).

@@ -97,17 +97,7 @@ pub fn replay_with_scale(
             .find_map(|k| dataset.truth(k).map(|pose| (k, pose)))
             .ok_or(ReplayError::NoInitialPose)?,
     };
-    let landmarks: Vec<Landmark> = dataset
-        .landmarks()
-        .iter()
-        .enumerate()
-        .map(|(id, position)| Landmark {
-            id,
-            position: *position,
-            range_var: config.noise.r_var[id],
-            bearing_var: config.noise.b_var[id],
-        })
-        .collect();
+    let landmarks = config.noise.landmarks(dataset);
     let params = EkfParams {
         v_var: config.noise.v_var,
         om_var: config.noise.om_var,

@@ -24,7 +24,7 @@ use super::measurement::MIN_OBSERVATIONS;
 use super::robust::robust_sigma;
 use crate::dataset::Dataset;
 use crate::ekf::{
-    Ekf, EkfParams, Gate, Landmark, LandmarkObservation, Odometry, jacobian_h, measurement_model,
+    Ekf, EkfParams, Gate, LandmarkObservation, Odometry, jacobian_h, measurement_model,
 };
 use crate::replay::{ReplayConfig, ReplayError, ResolvedNoise};
 
@@ -145,17 +145,7 @@ fn innovation_pass(
         lidar_offset_m: config.lidar_offset_m,
         gate: Gate::Off,
     };
-    let landmarks: Vec<Landmark> = dataset
-        .landmarks()
-        .iter()
-        .enumerate()
-        .map(|(id, position)| Landmark {
-            id,
-            position: *position,
-            range_var: noise.r_var[id],
-            bearing_var: noise.b_var[id],
-        })
-        .collect();
+    let landmarks = noise.landmarks(dataset);
     let mut ekf = Ekf::new(initial, config.initial_covariance, params);
     let mut by_landmark: Vec<Vec<InnovationSample>> =
         (0..landmarks.len()).map(|_| Vec::new()).collect();
