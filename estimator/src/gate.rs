@@ -210,9 +210,16 @@ impl RecentNis {
         if self.values.len() < Self::MIN_VALUES {
             return 1.0;
         }
-        let mut sorted: Vec<f64> = self.values.iter().copied().collect();
-        sorted.sort_by(f64::total_cmp);
-        let n = sorted.len();
+        // On the stack: this runs for every observation, and a Vec here was the filter's
+        // one heap allocation per correction (dhat). Values that compare equal under
+        // total_cmp are bitwise equal, so the unstable sort gives the same order.
+        let mut window = [0.0; Self::CAPACITY];
+        let n = self.values.len();
+        for (slot, value) in window.iter_mut().zip(&self.values) {
+            *slot = *value;
+        }
+        let sorted = &mut window[..n];
+        sorted.sort_unstable_by(f64::total_cmp);
         let median = if n % 2 == 1 {
             sorted[n / 2]
         } else {
