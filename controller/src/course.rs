@@ -44,7 +44,7 @@
 //! the chord by about δ/b. b = 1 m is two lidar periods of travel at the seed's 5 m/s
 //! (10 Hz scans), so every chord spans two corrections; at 0.5 m the chord follows the
 //! correction noise, at 2 m it lags changes of the sideslip, with no better tracking
-//! (measured, 30 seeds of each of the scenarios in `scenarios/`).
+//! (measured while the constant was chosen, 30 seeds of each scenario in `scenarios/`).
 //!
 //! # When the body heading is used instead (`χ = ψ_k`)
 //!
@@ -60,11 +60,13 @@
 //!   command a yaw rate, and the course follows the yaw only while the tyres grip; in a
 //!   slide more yaw raises the sideslip instead of turning the velocity, and a law that
 //!   closes its loop on the course keeps yawing and spins the robot out, where the heading
-//!   loop sees the body already turned and stops. Measured on `scenarios/slip-wp1.toml`
-//!   (30 seeds) with the course at any sideslip: carrot cross-track RMS 0.41 m with the
-//!   heading, 1.73 m with the estimated course, 1.53 m even with the TRUE sideslip added
-//!   to the heading, with runs lost to spin-outs; with the 5° bound the figures stay at
-//!   the heading law's. The bound also caps what a jump of the estimate (a
+//!   loop sees the body already turned and stops. Measured on `scenarios/slip-wp1.toml`,
+//!   30 seeds (`bikeloop sweep scenarios/slip-wp1.toml --set controller.law=carrot,nlgl
+//!   --set controller.max_course_sideslip_deg=0,5,180 --seeds 0..30`, 2026-12-21): carrot
+//!   cross-track RMS 0.406 m with the heading (0), 0.415 m with the 5° bound, 1.672 m
+//!   with the course at any sideslip (180); NLGL 1.377, 1.569 and 1.761 m. Fault-free the
+//!   course helps the carrot law (0.199, 0.184, 0.155 m) and costs NLGL control effort
+//!   (436, 654, 972). The bound also caps what a jump of the estimate (a
 //!   re-localisation, a kidnapping) can do to the pointing angle.
 
 use std::collections::VecDeque;
