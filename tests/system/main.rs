@@ -5,6 +5,7 @@
 
 mod harness;
 
+mod architecture;
 mod bad_input;
 mod check;
 mod external;
