@@ -73,7 +73,25 @@ use std::collections::VecDeque;
 
 use geometry::{Pose, wrap_angle};
 
-use crate::guidance::Pointing;
+/// Which direction a law measured its angle to the target from, and that angle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Pointing {
+    /// The course χ [rad], the direction of the velocity, read from the track of the
+    /// estimates (the `course` module doc gives how).
+    Course(f64),
+    /// The estimate's body heading ψ [rad]: below 0.5 m/s, or before the estimate has
+    /// moved far enough to give a course.
+    Heading(f64),
+}
+
+impl Pointing {
+    /// The angle [rad] the law measured from.
+    pub(crate) fn angle_rad(self) -> f64 {
+        match self {
+            Pointing::Course(rad) | Pointing::Heading(rad) => rad,
+        }
+    }
+}
 
 /// Chord length b [m] of the estimated track that the course is read over.
 pub(crate) const COURSE_BASELINE_M: f64 = 1.0;

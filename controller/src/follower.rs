@@ -25,7 +25,7 @@
 //! u_sat = clamp(u, −u_max, u_max),              ω = u_sat / v
 //! ```
 //!
-//! The law's `u` is measured from the [`crate::Pointing`] of the `course` module: the
+//! The law's `u` is measured from the pointing angle of the `course` module: the
 //! course read from the track of the estimates this follower has seen, or the heading.
 
 use geometry::{Point, Pose};
@@ -35,7 +35,7 @@ use crate::carrot::CarrotChaser;
 use crate::config::{ControllerConfig, Law};
 use crate::course::CourseTracker;
 use crate::error::ConfigError;
-use crate::guidance::{Command, Guidance, Pointing};
+use crate::guidance::{Command, Guidance};
 use crate::nlgl::{Nlgl, PathPosition};
 use crate::projection::{SegmentProjection, ZERO_LENGTH_M, project};
 
@@ -125,10 +125,9 @@ impl PathFollower {
             0.0
         };
         if !estimate.is_finite() {
-            let pointing = Pointing::Heading(estimate.heading);
-            return self.coast(estimate, speed_mps, f64::NAN, false, pointing);
+            return self.coast(estimate, speed_mps, f64::NAN, false);
         }
-        let pointing = self.course.update(estimate, speed_mps);
+        let course_rad = self.course.update(estimate, speed_mps).angle_rad();
         let robot = estimate.position();
         self.advance(robot);
         let segment = self.path.segments[self.segment_idx];
@@ -138,9 +137,8 @@ impl PathFollower {
         let is_last = self.segment_idx + 1 == self.path.segments.len();
         if is_last && projection.along_m >= segment.length_m() {
             let cross_track_m = projection.cross_track_m;
-            return self.coast(estimate, speed_mps, cross_track_m, true, pointing);
+            return self.coast(estimate, speed_mps, cross_track_m, true);
         }
-        let course_rad = pointing.angle_rad();
         let (target, unsaturated_mps2) =
             self.steer(&segment, projection, robot, course_rad, speed_mps);
         let lateral_accel_mps2 =
@@ -163,7 +161,6 @@ impl PathFollower {
             segment_idx: self.segment_idx,
             finished: false,
             estimate,
-            pointing,
         }
     }
 
@@ -205,7 +202,7 @@ impl PathFollower {
     }
 
     /// The active law's target and unsaturated lateral acceleration [m/s²] for the robot
-    /// at `robot` moving along `course_rad` (the course, or the heading: [`Pointing`]).
+    /// at `robot` moving along `course_rad` (the course, or the heading).
     fn steer(
         &self,
         segment: &Segment,
@@ -243,7 +240,6 @@ impl PathFollower {
         speed_mps: f64,
         cross_track_m: f64,
         finished: bool,
-        pointing: Pointing,
     ) -> Guidance {
         let end = self
             .path
@@ -263,7 +259,6 @@ impl PathFollower {
             segment_idx: self.segment_idx,
             finished,
             estimate,
-            pointing,
         }
     }
 }

@@ -40,27 +40,4 @@ pub struct Guidance {
     pub finished: bool,
     /// The pose estimate this guidance was computed from.
     pub estimate: Pose,
-    /// The direction the law measured its angle to the target from: the course, or the
-    /// body heading (also reported, unused, when coasting without a law).
-    pub pointing: Pointing,
-}
-
-/// Which direction a law measured its angle to the target from, and that angle.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Pointing {
-    /// The course χ [rad], the direction of the velocity, read from the track of the
-    /// estimates (the `course` module doc gives how).
-    Course(f64),
-    /// The estimate's body heading ψ [rad]: below 0.5 m/s, or before the estimate has
-    /// moved far enough to give a course.
-    Heading(f64),
-}
-
-impl Pointing {
-    /// The angle [rad] the law measured from.
-    pub fn angle_rad(self) -> f64 {
-        match self {
-            Pointing::Course(rad) | Pointing::Heading(rad) => rad,
-        }
-    }
 }

@@ -9,7 +9,7 @@
 //!   the two laws, private strategies behind [`Law`]; their module docs give the equations.
 //! - `course.rs`: the angle both laws measure from, the course (direction of the
 //!   velocity) read from the track of the estimates, or the body heading when slow or
-//!   sliding ([`Pointing`]).
+//!   sliding.
 //! - [`TrackingMetrics`] (`metrics.rs`): cross-track RMS/max, control effort and
 //!   waypoint passage errors of a run.
 //!
@@ -31,5 +31,5 @@ mod projection;
 pub use config::{ControllerConfig, Law};
 pub use error::ConfigError;
 pub use follower::PathFollower;
-pub use guidance::{Command, Guidance, Pointing};
+pub use guidance::{Command, Guidance};
 pub use metrics::{TrackingMetrics, TrackingSummary, WaypointPassage};

@@ -187,7 +187,6 @@ mod tests {
             segment_idx: 0,
             finished: false,
             estimate,
-            pointing: crate::guidance::Pointing::Heading(estimate.heading),
         }
     }
 
