@@ -117,7 +117,7 @@ def mrclam(bl):
     if not os.path.exists(MRCLAM):
         sys.exit(f"figures.py: the MRCLAM table needs {MRCLAM} (the shared data beside the clone)")
     rows = [
-        (" ".join(MRCLAM_NOISE) + " (soft gate, default)", MRCLAM_NOISE),
+        ("`" + " ".join(MRCLAM_NOISE) + "` (soft gate, default)", MRCLAM_NOISE),
         ("same, `--gate 0.99` (hard gate)", MRCLAM_NOISE + ["--gate", "0.99"]),
         ("same, `--gate off`", MRCLAM_NOISE + ["--gate", "off"]),
         ("`--v-var 0.01 --om-var 0.25 --r-var 0.1 --b-var 0.001 --gate 0.95`",
@@ -127,8 +127,6 @@ def mrclam(bl):
              "| flags | RMSE x | RMSE y | RMSE heading | inflated / gated | NEES |", "|---|---|---|---|---|---|"]
     for label, flags in rows:
         r = bl.replay(MRCLAM, *flags)
-        if not label.startswith("`") and not label.startswith("same"):
-            label = f"`{label.replace(' (soft gate, default)', '')}` (soft gate, default)"
         lines.append(f"| {label} | {f(r['rmse_x_m'], 3)} m | {f(r['rmse_y_m'], 3)} m | "
                      f"{f(r['rmse_heading_rad'], 3)} rad | {r['inflated']} / {r['gated']} | {f(r['nees_mean'], 1)} |")
     t = bl.tune(MRCLAM, "--holdout", "0.5")["datasets"][0]["report"]

@@ -2,6 +2,8 @@
 //! backticks exists, a path as written from the repository root, a bare file name
 //! somewhere in the tracked tree.
 
+use std::collections::HashSet;
+use std::ffi::{OsStr, OsString};
 use std::path::Path;
 
 /// The backticked words of `text` that name a file (end in a source or doc extension).
@@ -15,21 +17,22 @@ fn named_files(text: &str) -> Vec<&str> {
         .collect()
 }
 
-/// Whether a file named `name` is anywhere below `dir` (build output and venvs skipped).
-fn exists_below(dir: &Path, name: &str) -> bool {
+/// The names of the files below `dir` (build output, venvs and runs skipped), read once.
+fn file_names_below(dir: &Path, into: &mut HashSet<OsString>) {
+    const SKIPPED: [&str; 4] = [".git", "target", ".venv", "runs"];
     let Ok(entries) = std::fs::read_dir(dir) else {
-        return false;
+        return;
     };
-    entries.flatten().any(|entry| {
-        let path = entry.path();
-        let file_name = entry.file_name();
-        let skip = [".git", "target", ".venv", "runs"].map(std::ffi::OsStr::new);
-        if path.is_dir() {
-            !skip.contains(&file_name.as_os_str()) && exists_below(&path, name)
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        if entry.path().is_dir() {
+            if !SKIPPED.iter().any(|skipped| name == OsStr::new(skipped)) {
+                file_names_below(&entry.path(), into);
+            }
         } else {
-            file_name == name
+            into.insert(name);
         }
-    })
+    }
 }
 
 #[test]
@@ -43,15 +46,13 @@ fn architecture_md_is_short_and_names_only_files_that_exist() {
     );
     let files = named_files(&text);
     assert!(files.len() > 50, "only {} file names found", files.len());
+    let mut names = HashSet::new();
+    file_names_below(&root, &mut names);
     let missing: Vec<&str> = files
         .into_iter()
-        .filter(|name| {
-            if name.contains('/') {
-                !root.join(name).exists()
-                    && !exists_below(&root, name.rsplit('/').next().unwrap_or(name))
-            } else {
-                !exists_below(&root, name)
-            }
+        .filter(|file| {
+            let name = file.rsplit('/').next().unwrap_or(file);
+            !root.join(file).exists() && !names.contains(OsStr::new(name))
         })
         .collect();
     assert!(
