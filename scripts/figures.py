@@ -142,20 +142,33 @@ def mrclam(bl):
 
 
 def slip_trace(bl):
-    """The slip of one seed of scenarios/slip-wp1.toml under each law."""
+    """The slip of one seed of scenarios/slip-wp1.toml under each law: the first of seeds
+    0..9 on which NLGL does not complete (seed 0 if it completes on all)."""
     with open(os.path.join(ROOT, "scenarios", "slip-wp1.toml")) as f_in:
         base = f_in.read()
-    seed = 5
-    lines = [f"`bikeloop run scenarios/slip-wp1.toml --in-process` with `seed = {seed}` and each `law`:", "",
+
+    def run(law, seed):
+        text = re.sub(r"(?m)^seed = .*$", f"seed = {seed}", base)
+        text = re.sub(r'(?m)^law = "[a-z]+"', f'law = "{law}"', text)
+        path = os.path.join(bl.scratch, f"slip-{law}-{seed}.toml")
+        with open(path, "w") as f_out:
+            f_out.write(text)
+        return bl.run(path)
+
+    runs = {}
+    for seed in range(10):
+        runs["nlgl"] = run("nlgl", seed)
+        if runs["nlgl"]["end_reason"] != "completed":
+            break
+    else:
+        seed, runs["nlgl"] = 0, run("nlgl", 0)
+    runs["carrot"] = run("carrot", seed)
+    lines = [f"`bikeloop run scenarios/slip-wp1.toml --in-process` with `seed = {seed}` (the first seed "
+             "from 0 on which NLGL does not complete) and each `law`:", "",
              "| law | end | waypoints | max slip angle front / rear | max rear slip ratio | time on the μ = 0.3 patch | cross-track RMS |",
              "|---|---|---|---|---|---|---|"]
     for law in ["carrot", "nlgl"]:
-        text = re.sub(r"(?m)^seed = .*$", f"seed = {seed}", base)
-        text = re.sub(r'(?m)^law = "[a-z]+"', f'law = "{law}"', text)
-        path = os.path.join(bl.scratch, f"slip-{law}.toml")
-        with open(path, "w") as f_out:
-            f_out.write(text)
-        r = bl.run(path)
+        r = runs[law]
         slip = r["slip"]
         front, rear = (math.degrees(a) for a in slip["max_abs_slip_angle_rad"])
         lines.append(f"| {law} | {r['end_reason']} | {r['waypoints_reached']} of {r['waypoints_total']} | "

@@ -297,8 +297,9 @@ pub struct ReplayArgs {
     /// Ignore measurements farther than this [m].
     #[arg(long, value_name = "M")]
     pub max_range: Option<f64>,
-    /// Initial pose `x,y,heading_deg` (metres, degrees). Default: the first valid true pose
-    /// if the dataset has one, else the scenario's start.
+    /// Initial pose `x,y,heading_deg` (metres, degrees). Default: where the recorded filter
+    /// started if the dataset says (`x_init`, `y_init`, `th_init`: a run's log), else the
+    /// first valid true pose if it has one, else the scenario's start.
     #[arg(long, value_name = "X,Y,HEADING_DEG", allow_hyphen_values = true)]
     pub init: Option<String>,
     /// Chi-square gate: `off` (accept every measurement, as the seed), `inflate` (the soft

@@ -9,6 +9,8 @@
 //! ```toml
 //! [estimator]
 //! initial_covariance = [1.0, 1.0, 0.1]   # diag of P0: m^2, m^2, rad^2  (seed)
+//! initial_error = "drawn"   # simulated runs start the filter at a draw from N(start, P0);
+//!                           # "zero" = exactly at the true start (the seed)
 //! v_var = 0.01          # odometry speed variance (m/s)^2     (seed Q)
 //! om_var = 0.25         # odometry turn-rate variance (rad/s)^2
 //! r_var = [0.01, 0.01, 0.01, 0.09, 0.09, 0.09]   # m^2: a number (all landmarks) or one per landmark
@@ -35,6 +37,9 @@ use crate::ekf::{EkfParams, Gate};
 pub struct EstimatorConfig {
     /// Diagonal of the initial covariance P0: [m², m², rad²].
     pub initial_covariance: [f64; 3],
+    /// Where a simulated run starts the filter: a draw from N(true start, P0) or the true
+    /// start itself. Replays start at the dataset's first true pose either way.
+    pub initial_error: InitialError,
     /// Odometry speed noise variance \[(m/s)²\].
     pub v_var: f64,
     /// Odometry turn-rate noise variance \[(rad/s)²\].
@@ -52,6 +57,22 @@ pub struct EstimatorConfig {
     pub divergence: crate::divergence::DivergenceConfig,
     /// Whether to estimate an odometry scale factor as a fourth state.
     pub odometry_scale: OdometryScaleConfig,
+}
+
+/// `estimator.initial_error`: how far from the true start a simulated run's filter begins.
+///
+/// P0 claims that the initial estimate is off by a draw from N(0, P0). Starting every
+/// Monte-Carlo run exactly at the truth makes that claim false, and the first seconds of
+/// every run underconfident; so the default draws the initial estimate from N(start, P0),
+/// one seeded draw per run (the scenario seed, its own noise stream), x, y then heading.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitialError {
+    /// A draw from N(0, P0) added to the true start (default).
+    #[default]
+    Drawn,
+    /// No error: the filter starts at the true start pose (the seed's behaviour).
+    Zero,
 }
 
 /// The `[estimator.odometry_scale]` section: the optional scale state of the EKF
@@ -95,6 +116,7 @@ impl Default for EstimatorConfig {
     fn default() -> Self {
         Self {
             initial_covariance: [1.0, 1.0, 0.1],
+            initial_error: InitialError::default(),
             v_var: 0.01,
             om_var: 0.25,
             r_var: PerLandmark::Each(vec![0.01, 0.01, 0.01, 0.09, 0.09, 0.09]),

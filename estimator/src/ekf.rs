@@ -175,6 +175,25 @@ impl Ekf {
     /// A negative or non-finite `dt_s`, non-finite odometry, or a non-finite result
     /// leaves the filter unchanged and counts [`EkfStats::invalid_predictions`].
     pub fn predict(&mut self, odometry: &Odometry, dt_s: f64) {
+        self.predict_scaled(odometry, dt_s, 1.0);
+    }
+
+    /// [`Self::predict`] with an odometry sample used again, for the `repeat`-th time after
+    /// the tick it belongs to (a zero-order hold over lost odometry; `repeat = 0` is
+    /// [`Self::predict`]).
+    ///
+    /// The held sample's noise is one draw, not a fresh one per tick: after `n` steps on
+    /// the same sample its error in the travelled distance is `n Δt e`, of variance
+    /// `n² Δt² σ²`, where fresh draws would give `n Δt² σ²`. So the step that uses the
+    /// sample for the `repeat`-th extra time adds `(n + 1)² − n² = 2 repeat + 1` times `Q`,
+    /// and the covariance after the hold is that of a perfectly correlated input error.
+    /// What the true input did meanwhile (a new command) is not modelled.
+    pub fn predict_repeated(&mut self, odometry: &Odometry, dt_s: f64, repeat: u64) {
+        self.predict_scaled(odometry, dt_s, (2 * repeat + 1) as f64);
+    }
+
+    /// [`Self::predict`] with `Q` times `q_scale`.
+    fn predict_scaled(&mut self, odometry: &Odometry, dt_s: f64, q_scale: f64) {
         let inputs_ok = dt_s.is_finite()
             && dt_s >= 0.0
             && odometry.v_mps.is_finite()
@@ -184,12 +203,12 @@ impl Ekf {
             return;
         }
         if let Some(scale) = self.scale {
-            self.predict_with_scale(odometry, dt_s, scale);
+            self.predict_with_scale(odometry, dt_s, scale, q_scale);
             return;
         }
         let g = jacobian_g(&self.state, odometry, dt_s);
         let v = jacobian_v(&self.state, dt_s);
-        let q = Matrix2::new(self.params.v_var, 0.0, 0.0, self.params.om_var);
+        let q = self.input_noise(q_scale);
         let state = motion_model(&self.state, odometry, dt_s);
         let covariance = symmetrise(&(g * self.covariance * g.transpose() + v * q * v.transpose()));
         if !is_finite_vector(&state) || !is_finite_matrix(&covariance) {
@@ -203,7 +222,13 @@ impl Ekf {
 
     /// [`Self::predict`] with the scale state: the pose moves with `k v`, and `P` grows by
     /// the blocks of `G₄ P₄ G₄ᵀ + V Q Vᵀ` (module doc).
-    fn predict_with_scale(&mut self, odometry: &Odometry, dt_s: f64, scale: ScaleState) {
+    fn predict_with_scale(
+        &mut self,
+        odometry: &Odometry,
+        dt_s: f64,
+        scale: ScaleState,
+        q_scale: f64,
+    ) {
         let scaled = Odometry {
             v_mps: scale.k * odometry.v_mps,
             omega_radps: odometry.omega_radps,
@@ -217,7 +242,7 @@ impl Ekf {
         );
         // The speed noise is on the measured speed, so it reaches the pose times k.
         let v = jacobian_v(&self.state, dt_s) * Matrix2::new(scale.k, 0.0, 0.0, 1.0);
-        let q = Matrix2::new(self.params.v_var, 0.0, 0.0, self.params.om_var);
+        let q = self.input_noise(q_scale);
         let gc = g * scale.cross;
         let covariance = symmetrise(
             &(g * self.covariance * g.transpose()
@@ -244,6 +269,11 @@ impl Ekf {
         self.covariance = covariance;
         self.scale = Some(next);
         self.stats.predictions += 1;
+    }
+
+    /// The odometry noise `Q = diag(v_var, om_var)`, times `scale`.
+    fn input_noise(&self, scale: f64) -> Matrix2<f64> {
+        Matrix2::new(self.params.v_var, 0.0, 0.0, self.params.om_var) * scale
     }
 
     /// Fuses one observation of `landmark` (sequential correction, Joseph form).
@@ -470,6 +500,43 @@ mod tests {
     use geometry::Point;
 
     use super::*;
+
+    /// A held odometry sample's noise is one draw: after holding it for `n` more ticks
+    /// the along-track variance is that of `(n + 1) Δt e`, not of `n + 1` fresh draws.
+    #[test]
+    fn a_held_sample_grows_the_covariance_as_one_correlated_draw() {
+        let params = EkfParams {
+            v_var: 0.01,
+            om_var: 0.0,
+            ..EkfParams::default()
+        };
+        let straight = Odometry {
+            v_mps: 5.0,
+            omega_radps: 0.0,
+        };
+        let dt = 0.02;
+        for held in [0_u64, 1, 4, 9] {
+            let mut ekf = Ekf::new(Pose::new(0.0, 0.0, 0.0), Matrix3::zeros(), params);
+            ekf.predict(&straight, dt);
+            for repeat in 1..=held {
+                ekf.predict_repeated(&straight, dt, repeat);
+            }
+            let ticks = (held + 1) as f64;
+            let expected = ticks * ticks * dt * dt * params.v_var;
+            let got = ekf.covariance()[(0, 0)];
+            assert!(
+                (got - expected).abs() <= 1e-15 + 1e-12 * expected,
+                "held {held}: var_x {got}, expected {expected}"
+            );
+        }
+        // Fresh samples (`predict`) grow it linearly instead.
+        let mut ekf = Ekf::new(Pose::new(0.0, 0.0, 0.0), Matrix3::zeros(), params);
+        for _ in 0..10 {
+            ekf.predict(&straight, dt);
+        }
+        let linear = 10.0 * dt * dt * params.v_var;
+        assert!((ekf.covariance()[(0, 0)] - linear).abs() < 1e-15);
+    }
 
     #[test]
     fn invalid_inputs_leave_the_filter_unchanged() {

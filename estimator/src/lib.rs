@@ -45,7 +45,7 @@ pub mod relocalise;
 pub mod replay;
 pub mod tune;
 
-pub use config::{ConfigError, EstimatorConfig, OdometryScaleConfig, PerLandmark};
+pub use config::{ConfigError, EstimatorConfig, InitialError, OdometryScaleConfig, PerLandmark};
 pub use consistency::{
     MonteCarloVerdict, NisVerdict, Verdict, monte_carlo_verdict, monte_carlo_verdict_of_sums,
     nees_verdict, nis_verdict,
@@ -61,8 +61,9 @@ pub use ekf::{
 pub use mat5::{Mat5Error, MatVariable, write_mat5};
 pub use relocalise::{Relocalisation, relocalise};
 pub use replay::{
-    EstimateRecord, NoiseOverrides, NoiseSource, NoiseSources, ReplayConfig, ReplayError,
-    ReplayReport, ResolvedNoise, Within3Sigma, replay, replay_with_scale,
+    EstimateRecord, NoiseOverrides, NoiseSource, NoiseSources, ObservationFate, ObservationRecord,
+    ReplayConfig, ReplayError, ReplayReport, ResolvedNoise, Within3Sigma, replay,
+    replay_with_scale,
 };
 pub use tune::{
     Inflation, InnovationEstimate, InnovationNoise, LandmarkNoise, OdometryNoise, Score, TuneError,

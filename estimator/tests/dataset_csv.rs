@@ -49,6 +49,9 @@ fn rich_variables() -> Vec<MatVariable> {
         vec![0.01, 0.02, 0.03, 0.04, 0.05, 0.06],
     ));
     variables.push(MatVariable::scalar("b_var", 0.25));
+    variables.push(MatVariable::scalar("x_init", 0.1 + 0.2));
+    variables.push(MatVariable::scalar("y_init", -1.25));
+    variables.push(MatVariable::scalar("th_init", -0.0));
     variables
 }
 
@@ -430,7 +433,7 @@ fn metadata_errors_name_file_and_line() {
         (
             "# lidar 0.1\n",
             "line 2: unknown metadata `# lidar`; the keys are landmark, d, v_var, om_var, \
-             r_var, b_var (a free comment starts with `##`)",
+             r_var, b_var, x_init, y_init, th_init (a free comment starts with `##`)",
         ),
         ("#\n", "line 2: an empty `#` line; write `##` for a comment"),
         (

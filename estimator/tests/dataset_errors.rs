@@ -597,3 +597,26 @@ fn regression_first_valid_truth() {
         Some(geometry::Pose::new(3.0, 0.0, 0.5))
     );
 }
+
+/// The recorded filter's start pose comes whole or not at all; a whole one is read back.
+#[test]
+fn a_partial_start_pose_is_refused_naming_what_is_missing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut vars = inputs(4);
+    vars.extend(measurements(4, 2));
+    vars.push(MatVariable::scalar("x_init", 1.5));
+    let path = write(dir.path(), "partial.mat", &vars);
+    let message = load_err(&[&path]);
+    assert!(
+        message.contains("x_init") && message.contains("`y_init`, `th_init`"),
+        "{message}"
+    );
+    vars.push(MatVariable::scalar("y_init", -2.0));
+    vars.push(MatVariable::scalar("th_init", 0.25));
+    let path = write(dir.path(), "whole.mat", &vars);
+    let dataset = Dataset::load(&[&path]).expect("whole start pose");
+    assert_eq!(
+        dataset.initial_estimate(),
+        Some(geometry::Pose::new(1.5, -2.0, 0.25))
+    );
+}

@@ -154,6 +154,7 @@ impl Scorer {
                 lidar_offset_m: scenario.sim.lidar.offset_m,
                 v_var: scenario.estimator.v_var,
                 om_var: scenario.estimator.om_var,
+                initial_estimate: crate::node::initial_estimate(scenario),
             },
             default_mu: scenario.sim.friction.default_mu,
             sums: Sums {
@@ -395,6 +396,9 @@ impl RunLog {
             MatVariable::column("y_true", self.y_true),
             MatVariable::column("th_true", self.th_true),
             MatVariable::scalar("d", noise.lidar_offset_m),
+            MatVariable::scalar("x_init", noise.initial_estimate.x),
+            MatVariable::scalar("y_init", noise.initial_estimate.y),
+            MatVariable::scalar("th_init", noise.initial_estimate.heading),
             // The noise the run's EKF assumed, so a replay uses the same by default.
             MatVariable::scalar("v_var", noise.v_var),
             MatVariable::scalar("om_var", noise.om_var),
@@ -409,6 +413,9 @@ struct LogNoise {
     lidar_offset_m: f64,
     v_var: f64,
     om_var: f64,
+    /// Where the estimator started (the drawn initial error included), so that a replay
+    /// of the log starts there too.
+    initial_estimate: Pose,
 }
 
 fn truth_start(frame: &SensorFrame) -> Pose {

@@ -24,6 +24,9 @@ pub enum NoiseSource {
     LidarBeams,
     /// The range and bearing readings of one landmark (1-based id).
     Landmark(usize),
+    /// The estimator's initial error in a simulated run (`estimator.initial_error`): the
+    /// world decides how far from the truth the filter believes it starts.
+    InitialEstimate,
 }
 
 /// Stream ids below this are for the fixed sources; landmark `id` uses `LANDMARK_STREAM_BASE + id`.
@@ -36,6 +39,7 @@ impl NoiseSource {
             NoiseSource::OdometrySpeed => 1,
             NoiseSource::OdometryYawRate => 2,
             NoiseSource::LidarBeams => 3,
+            NoiseSource::InitialEstimate => 4,
             NoiseSource::Landmark(id) => LANDMARK_STREAM_BASE + id as u64,
         }
     }

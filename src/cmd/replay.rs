@@ -143,8 +143,9 @@ fn resolve_config(
     }
     let initial_pose = match args.init.as_deref() {
         Some(text) => Some(parse_init(text)?),
-        // The replay starts at the first valid true pose when there is truth.
-        None if dataset.has_valid_truth() => None,
+        // The replay starts where the recorded filter started when the file says (a run's
+        // log), else at the first valid true pose when there is truth.
+        None if dataset.initial_estimate().is_some() || dataset.has_valid_truth() => None,
         None => Some(scenario.mission.start.to_pose()),
     };
     let overrides = NoiseOverrides {

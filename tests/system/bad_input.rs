@@ -380,6 +380,12 @@ fn scenario_cases() -> Vec<Case> {
             "estimator.v_var",
         ),
         scenario(
+            "estimator-initial-error-unknown-word",
+            Run,
+            Set("estimator.initial_error", "\"random\""),
+            "estimator.initial_error",
+        ),
+        scenario(
             "estimator-om-var-negative",
             Run,
             Set("estimator.om_var", "-0.25"),

@@ -25,6 +25,7 @@
 //! | `d` | 1×1 | lidar offset ahead of the centre \[m\] | optional |
 //! | `v_var`, `om_var` | 1×1 | odometry noise variances | optional |
 //! | `r_var`, `b_var` | 1×1 or L-vector | measurement noise variances | optional |
+//! | `x_init`, `y_init`, `th_init` | 1×1 each | where the recorded filter started \[m, m, rad\] (a `bikeloop run` log: its drawn initial estimate) | optional, all or none |
 //!
 //! Sample and landmark numbers in messages are 1-based (the MATLAB row and column),
 //! so they can be looked up in the file directly. Other variables are ignored.
@@ -57,6 +58,7 @@ pub struct Dataset {
     landmarks: Vec<Point>,
     truth: Option<Truth>,
     lidar_offset_m: Option<f64>,
+    initial_estimate: Option<Pose>,
     noise: DatasetNoise,
     origin: Vec<String>,
 }
@@ -136,6 +138,11 @@ impl Dataset {
         if let Some(d) = self.lidar_offset_m {
             variables.push(MatVariable::scalar("d", d));
         }
+        if let Some(pose) = self.initial_estimate {
+            variables.push(MatVariable::scalar("x_init", pose.x));
+            variables.push(MatVariable::scalar("y_init", pose.y));
+            variables.push(MatVariable::scalar("th_init", pose.heading));
+        }
         if let Some(v_var) = self.noise.v_var {
             variables.push(MatVariable::scalar("v_var", v_var));
         }
@@ -172,6 +179,12 @@ impl Dataset {
                 valid: truth.valid[range.clone()].to_vec(),
             }),
             lidar_offset_m: self.lidar_offset_m,
+            // The start belongs to the first sample only.
+            initial_estimate: if range.start == 0 {
+                self.initial_estimate
+            } else {
+                None
+            },
             noise: self.noise.clone(),
             origin: self
                 .origin
@@ -269,6 +282,11 @@ impl Dataset {
     /// Lidar offset `d` from the file \[m\], if given.
     pub fn lidar_offset_m(&self) -> Option<f64> {
         self.lidar_offset_m
+    }
+
+    /// Where the recorded filter started (`x_init`, `y_init`, `th_init`), if the file says.
+    pub fn initial_estimate(&self) -> Option<Pose> {
+        self.initial_estimate
     }
 
     /// Noise variances from the file.

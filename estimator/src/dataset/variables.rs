@@ -109,6 +109,7 @@ impl Dataset {
 
         let truth = set.truth(n)?;
         let lidar_offset_m = set.optional_scalar("d", false)?;
+        let initial_estimate = set.initial_estimate()?;
         let noise = DatasetNoise {
             v_var: set.optional_scalar("v_var", true)?,
             om_var: set.optional_scalar("om_var", true)?,
@@ -124,6 +125,7 @@ impl Dataset {
             landmarks,
             truth,
             lidar_offset_m,
+            initial_estimate,
             noise,
             origin: set.origins,
         })
@@ -403,6 +405,42 @@ impl Variables {
         let value = var.data[0];
         check_value(var, name, value, variance, None)?;
         Ok(Some(value))
+    }
+
+    /// The optional start pose `x_init`, `y_init`, `th_init`: all three or none.
+    fn initial_estimate(&self) -> Result<Option<Pose>, DatasetError> {
+        const NAMES: [&str; 3] = ["x_init", "y_init", "th_init"];
+        let values = [
+            self.optional_scalar(NAMES[0], false)?,
+            self.optional_scalar(NAMES[1], false)?,
+            self.optional_scalar(NAMES[2], false)?,
+        ];
+        match values {
+            [Some(x), Some(y), Some(heading)] => Ok(Some(Pose::new(x, y, heading))),
+            [None, None, None] => Ok(None),
+            _ => {
+                let missing: Vec<String> = NAMES
+                    .iter()
+                    .zip(values)
+                    .filter(|(_, value)| value.is_none())
+                    .map(|(name, _)| format!("`{name}`"))
+                    .collect();
+                let Some((name, var)) = NAMES
+                    .iter()
+                    .find_map(|name| self.get(name).map(|var| (*name, var)))
+                else {
+                    return Ok(None);
+                };
+                Err(var.shape_error(
+                    name,
+                    format!(
+                        "is given without {}: the start pose needs x_init, y_init and th_init \
+                         together (or none of them)",
+                        missing.join(", ")
+                    ),
+                ))
+            }
+        }
     }
 
     /// An optional 1×1 or L-vector of variances, expanded to L values.

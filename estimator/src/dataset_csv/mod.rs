@@ -32,6 +32,7 @@
 //!    | `# om_var <value>` | `om_var` | odometry turn-rate variance \[(rad/s)²\] |
 //!    | `# r_var <v1> <v2> …` | `r_var` | range variance \[m²\]: one value per landmark, or one for all |
 //!    | `# b_var <v1> <v2> …` | `b_var` | bearing variance \[rad²\]: one value per landmark, or one for all |
+//!    | `# x_init <m>`, `# y_init <m>`, `# th_init <rad>` | `x_init`, … | where the recorded filter started (all or none) |
 //!
 //!    A line starting with `##` is a free comment. Trailing commas on a `#` line are
 //!    ignored (spreadsheets pad every row to the width of the table).
@@ -86,7 +87,7 @@ const MAGIC: &str = "# bikeloop dataset v1";
 const MAGIC_WORDS: [&str; 3] = ["bikeloop", "dataset", "v1"];
 
 /// The single-value metadata keys, in the order they are written.
-const SCALAR_KEYS: [&str; 3] = ["d", "v_var", "om_var"];
+const SCALAR_KEYS: [&str; 6] = ["d", "v_var", "om_var", "x_init", "y_init", "th_init"];
 
 /// The per-landmark metadata keys, in the order they are written.
 const PER_LANDMARK_KEYS: [&str; 2] = ["r_var", "b_var"];

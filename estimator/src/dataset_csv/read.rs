@@ -211,7 +211,7 @@ impl Metadata {
         else {
             return Err(format!(
                 "unknown metadata `# {key}`; the keys are landmark, d, v_var, om_var, r_var, \
-                 b_var (a free comment starts with `##`)"
+                 b_var, x_init, y_init, th_init (a free comment starts with `##`)"
             ));
         };
         if let Some((first, _)) = self.values.get(key) {

@@ -15,8 +15,9 @@ use crate::ekf::{Gate, Landmark};
 /// Everything a replay needs besides the dataset.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayConfig {
-    /// Start pose; `None` starts at the first valid true pose of the dataset
-    /// ([`Dataset::first_valid_truth`]); that is
+    /// Start pose; `None` starts where the dataset says its filter started
+    /// ([`Dataset::initial_estimate`], a run's log), else at the first valid true pose of
+    /// the dataset ([`Dataset::first_valid_truth`]); without either that is
     /// [`ReplayError::NoInitialPose`](super::ReplayError::NoInitialPose) when it has
     /// none, so a caller checks [`Dataset::has_valid_truth`] and passes e.g. the
     /// scenario's start instead.

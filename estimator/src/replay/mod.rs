@@ -14,7 +14,7 @@
 //! Row `k` of the dataset holds the odometry commanded at `t[k]` (`v[k]`, `om[k]`)
 //! and the observations taken at `t[k]` (`r[k, :]`, `b[k, :]`). Hence, from the
 //! start sample `k0` (0, or the first valid true pose when the filter is started
-//! from the truth):
+//! from the truth, that is without a given start or one the dataset carries):
 //!
 //! ```text
 //! correct with row k0
@@ -59,7 +59,9 @@ mod report;
 
 use self::config::validate;
 pub use self::config::{NoiseOverrides, NoiseSource, NoiseSources, ReplayConfig, ResolvedNoise};
-pub use self::report::{EstimateRecord, ReplayReport, Within3Sigma};
+pub use self::report::{
+    EstimateRecord, ObservationFate, ObservationRecord, ReplayReport, Within3Sigma,
+};
 
 /// Why a replay could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -90,7 +92,7 @@ pub fn replay_with_scale(
     scale: Option<crate::ekf::ScaleModel>,
 ) -> Result<ReplayReport, ReplayError> {
     validate(dataset, config)?;
-    let (start, initial) = match config.initial_pose {
+    let (start, initial) = match config.initial_pose.or(dataset.initial_estimate()) {
         Some(pose) => (0, pose),
         // The same sample `Dataset::first_valid_truth` gives, with its index.
         None => (0..dataset.n_samples())
@@ -185,7 +187,7 @@ pub fn replay_with_scale(
         noise: config.noise.clone(),
         gate: config.gate,
         trajectory,
-        nis_all: metrics.nis_all,
+        observations: metrics.observations,
     })
 }
 
@@ -207,21 +209,29 @@ fn correct_row(
             range_m,
             bearing_rad,
         };
-        match ekf.correct(&observation, &landmarks[j]) {
+        let inflated_before = ekf.stats().inflated;
+        let (nis, fate) = match ekf.correct(&observation, &landmarks[j]) {
             CorrectionOutcome::Accepted { nis } => {
                 metrics.nis_sum += nis;
                 metrics.nis_count += 1;
-                metrics.nis_all_sum += nis;
-                metrics.nis_all_count += 1;
-                metrics.nis_all.push(nis);
+                let fate = if ekf.stats().inflated > inflated_before {
+                    ObservationFate::Inflated
+                } else {
+                    ObservationFate::Accepted
+                };
+                (nis, fate)
             }
-            CorrectionOutcome::Gated { nis } => {
-                metrics.nis_all_sum += nis;
-                metrics.nis_all_count += 1;
-                metrics.nis_all.push(nis);
-            }
-            CorrectionOutcome::Invalid => {}
-        }
+            CorrectionOutcome::Gated { nis } => (nis, ObservationFate::Gated),
+            CorrectionOutcome::Invalid => continue,
+        };
+        metrics.nis_all_sum += nis;
+        metrics.nis_all_count += 1;
+        metrics.observations.push(ObservationRecord {
+            sample: k,
+            landmark: j,
+            nis,
+            fate,
+        });
     }
 }
 
@@ -242,7 +252,7 @@ struct Metrics {
     nis_count: u64,
     nis_all_sum: f64,
     nis_all_count: u64,
-    nis_all: Vec<f64>,
+    observations: Vec<ObservationRecord>,
 }
 
 #[derive(Debug, Default, Clone, Copy)]

@@ -1,6 +1,7 @@
 //! What a replay measured: [`ReplayReport`] (serialised as the report's JSON), the
-//! fractions within 3σ ([`Within3Sigma`]) and the estimate at every recorded sample
-//! ([`EstimateRecord`], the trajectory the caller writes).
+//! fractions within 3σ ([`Within3Sigma`]), the estimate at every recorded sample
+//! ([`EstimateRecord`], the trajectory the caller writes) and what became of every
+//! observation ([`ObservationRecord`], for the recording).
 
 use serde::Serialize;
 
@@ -65,10 +66,34 @@ pub struct ReplayReport {
     /// The estimate at every recorded sample (not serialised).
     #[serde(skip)]
     pub trajectory: Vec<EstimateRecord>,
-    /// The NIS of every usable observation, gated ones included, in the order fused
-    /// (not serialised; what `nis_mean_all` averages).
+    /// Every usable observation, gated ones included, in the order fused (not
+    /// serialised; their NIS is what `nis_mean_all` averages).
     #[serde(skip)]
-    pub nis_all: Vec<f64>,
+    pub observations: Vec<ObservationRecord>,
+}
+
+/// One usable observation as the replay fused it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObservationRecord {
+    /// The sample (row of the dataset) it belongs to.
+    pub sample: usize,
+    /// The landmark's 0-based column.
+    pub landmark: usize,
+    /// Its NIS before any inflation.
+    pub nis: f64,
+    /// What the gate did with it.
+    pub fate: ObservationFate,
+}
+
+/// What the gate did with an observation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObservationFate {
+    /// Fused as it was.
+    Accepted,
+    /// Fused with an inflated covariance (the soft gate).
+    Inflated,
+    /// Rejected.
+    Gated,
 }
 
 /// Fractions of samples within 3σ (`None` without truth).

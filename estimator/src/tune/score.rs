@@ -149,7 +149,15 @@ fn score(dataset: &Dataset, report: &ReplayReport, glitches: &[bool]) -> Score {
         within_3sigma_heading: per(sums.within_heading as f64, heading_samples),
         nis_mean: report.nis_mean,
         nis_mean_all: report.nis_mean_all,
-        nis_median_all: (!report.nis_all.is_empty()).then(|| median(&mut report.nis_all.clone())),
+        nis_median_all: (!report.observations.is_empty()).then(|| {
+            median(
+                &mut report
+                    .observations
+                    .iter()
+                    .map(|o| o.nis)
+                    .collect::<Vec<_>>(),
+            )
+        }),
         nis_verdict: report.nis_verdict,
         updates: report.updates,
         gated: report.gated,

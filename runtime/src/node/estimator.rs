@@ -12,11 +12,16 @@
 //! the gate again), the divergence is withdrawn instead.
 //!
 //! When the odometry of a tick is lost (a bus fault), the filter predicts with the last
-//! odometry it has (zero-order hold), so its covariance keeps growing honestly.
+//! odometry it has (zero-order hold). The held sample's noise is then one draw used several
+//! times, so each held tick adds more process noise than a fresh sample would
+//! ([`Ekf::predict_repeated`]): the covariance grows as for a fully correlated error.
 
 use estimator::{
-    CorrectionOutcome, DivergenceMonitor, Ekf, Landmark, LandmarkObservation, Odometry,
+    CorrectionOutcome, DivergenceMonitor, Ekf, InitialError, Landmark, LandmarkObservation,
+    Odometry,
 };
+use geometry::{Pose, wrap_angle};
+use sim::noise::{NoiseSource, gaussian};
 
 use super::frame::Estimate;
 use crate::fault::BusLink;
@@ -24,6 +29,23 @@ use crate::scenario::Scenario;
 
 /// Probability under which a relocalisation's residual cost must lie.
 const FIX_COST_PROBABILITY: f64 = 0.99;
+
+/// Where the filter starts: the true start, plus one draw from N(0, P0) per axis (x, y,
+/// heading, from the scenario seed's own stream) unless `estimator.initial_error = "zero"`.
+pub fn initial_estimate(scenario: &Scenario) -> Pose {
+    let start = scenario.mission.start.to_pose();
+    match scenario.estimator.initial_error {
+        InitialError::Zero => start,
+        InitialError::Drawn => {
+            let mut rng = NoiseSource::InitialEstimate.rng(scenario.seed);
+            let [x_var, y_var, heading_var] = scenario.estimator.initial_covariance;
+            let x = start.x + gaussian(&mut rng, x_var);
+            let y = start.y + gaussian(&mut rng, y_var);
+            let heading = wrap_angle(start.heading + gaussian(&mut rng, heading_var));
+            Pose::new(x, y, heading)
+        }
+    }
+}
 
 /// The estimator node: EKF plus the landmark map, behind the bus faults on its inputs.
 pub struct EstimatorNode {
@@ -38,6 +60,8 @@ pub struct EstimatorNode {
     last_time_s: Option<f64>,
     last_odometry: Odometry,
     odometry_held: u64,
+    /// Ticks in a row the last odometry has been held for (0 when this tick's arrived).
+    held_in_a_row: u64,
     nis_sum: f64,
     nis_count: u64,
     corrections: Vec<(LandmarkObservation, CorrectionOutcome)>,
@@ -46,12 +70,13 @@ pub struct EstimatorNode {
 }
 
 impl EstimatorNode {
-    /// The EKF of `scenario`, started at the mission start, with the scenario's landmark map.
+    /// The EKF of `scenario`, started at the mission start (plus the drawn initial error,
+    /// [`initial_estimate`]), with the scenario's landmark map.
     pub fn new(scenario: &Scenario) -> anyhow::Result<Self> {
         let landmarks = scenario.landmarks()?;
         let params = scenario.estimator.ekf_params();
         let mut ekf = Ekf::new(
-            scenario.mission.start.to_pose(),
+            initial_estimate(scenario),
             scenario.estimator.initial_covariance_matrix(),
             params,
         );
@@ -80,6 +105,7 @@ impl EstimatorNode {
                 omega_radps: 0.0,
             },
             odometry_held: 0,
+            held_in_a_row: 0,
             nis_sum: 0.0,
             nis_count: 0,
             corrections: Vec::new(),
@@ -120,11 +146,18 @@ impl EstimatorNode {
         scan: Option<&[LandmarkObservation]>,
     ) -> Estimate {
         match odometry {
-            Some(odometry) => self.last_odometry = *odometry,
-            None => self.odometry_held += 1,
+            Some(odometry) => {
+                self.last_odometry = *odometry;
+                self.held_in_a_row = 0;
+            }
+            None => {
+                self.odometry_held += 1;
+                self.held_in_a_row += 1;
+            }
         }
         if let Some(last) = self.last_time_s {
-            self.ekf.predict(&self.last_odometry, time_s - last);
+            self.ekf
+                .predict_repeated(&self.last_odometry, time_s - last, self.held_in_a_row);
         }
         self.last_time_s = Some(time_s);
         self.corrections.clear();
@@ -237,5 +270,70 @@ impl EstimatorNode {
     /// The landmark map the EKF uses.
     pub fn landmarks(&self) -> &[Landmark] {
         &self.landmarks
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seed_with(initial_error: InitialError, seed: u64) -> Scenario {
+        let mut scenario = Scenario::seed().expect("seed scenario");
+        scenario.estimator.initial_error = initial_error;
+        scenario.seed = seed;
+        scenario
+    }
+
+    #[test]
+    fn zero_initial_error_starts_at_the_true_start() {
+        let scenario = seed_with(InitialError::Zero, 3);
+        assert_eq!(
+            initial_estimate(&scenario),
+            scenario.mission.start.to_pose()
+        );
+    }
+
+    /// The drawn start is reproducible per seed, differs between seeds, and over many
+    /// seeds its error has the mean 0 and the variances of P0 (within 5 standard errors).
+    #[test]
+    fn drawn_initial_errors_follow_p0() {
+        let n = 4000;
+        let start = seed_with(InitialError::Drawn, 0).mission.start.to_pose();
+        let p0 = seed_with(InitialError::Drawn, 0)
+            .estimator
+            .initial_covariance;
+        assert_eq!(
+            initial_estimate(&seed_with(InitialError::Drawn, 7)),
+            initial_estimate(&seed_with(InitialError::Drawn, 7))
+        );
+        assert_ne!(
+            initial_estimate(&seed_with(InitialError::Drawn, 7)),
+            initial_estimate(&seed_with(InitialError::Drawn, 8))
+        );
+        let errors: Vec<[f64; 3]> = (0..n)
+            .map(|seed| {
+                let pose = initial_estimate(&seed_with(InitialError::Drawn, seed));
+                [
+                    pose.x - start.x,
+                    pose.y - start.y,
+                    wrap_angle(pose.heading - start.heading),
+                ]
+            })
+            .collect();
+        for axis in 0..3 {
+            let var = p0[axis];
+            let mean = errors.iter().map(|e| e[axis]).sum::<f64>() / n as f64;
+            let mean_sq = errors.iter().map(|e| e[axis] * e[axis]).sum::<f64>() / n as f64;
+            let n = n as f64;
+            assert!(
+                mean.abs() < 5.0 * (var / n).sqrt(),
+                "axis {axis}: mean {mean}"
+            );
+            // The sample variance of a Gaussian has standard error var * sqrt(2 / n).
+            assert!(
+                (mean_sq - var).abs() < 5.0 * var * (2.0 / n).sqrt(),
+                "axis {axis}: variance {mean_sq}, P0 says {var}"
+            );
+        }
     }
 }

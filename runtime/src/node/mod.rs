@@ -20,7 +20,7 @@ mod referee;
 mod sim;
 
 pub use controller::ControllerNode;
-pub use estimator::EstimatorNode;
+pub use estimator::{EstimatorNode, initial_estimate};
 pub use frame::{Estimate, SensorFrame, Steering, TruthSample};
 pub use planner::{PlannerNode, ReplanRequest};
 pub use referee::{EndReason, Referee, WaypointReached};
