@@ -1,56 +1,67 @@
-//! The default layout: the 2D world large on the left, the plots in tabs of two on the
-//! right, the nodes' text logs below. Sent once, by the primary stream.
+//! The layouts recordings open with: [`default_blueprint`] for a closed-loop run (the 2D
+//! world large on the left, the plots in tabs on the right, the nodes' text logs below;
+//! sent once, by the primary stream) and [`replay_blueprint`] for a replay of a dataset,
+//! which has no commands, tyres or faults to show.
 
 use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
-    Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial2DView, Tabs, TextLogView,
+    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView, Tabs, TextLogView,
     TimePanel, TimeSeriesView, Vertical,
 };
 
-/// The layout every recording opens with.
+/// The estimation error plots both layouts open with.
+const ERRORS: [(&str, &str); 3] = [
+    ("x error", "/plots/error/x"),
+    ("y error", "/plots/error/y"),
+    ("heading error", "/plots/error/heading"),
+];
+
+/// The layout every recording of a run opens with: three rows of plot tabs.
 pub fn default_blueprint() -> Blueprint {
-    let plots = Vertical::new([
-        Tabs::new([
-            TimeSeriesView::new("x error")
-                .with_origin("/plots/error/x")
-                .into(),
-            TimeSeriesView::new("y error")
-                .with_origin("/plots/error/y")
-                .into(),
-            TimeSeriesView::new("heading error")
-                .with_origin("/plots/error/heading")
-                .into(),
-            TimeSeriesView::new("NIS").with_origin("/plots/nis").into(),
-            TimeSeriesView::new("faults")
-                .with_origin("/plots/faults")
-                .into(),
-        ])
-        .into(),
-        Tabs::new([
-            TimeSeriesView::new("command")
-                .with_origin("/plots/command")
-                .into(),
-            TimeSeriesView::new("lateral acceleration")
-                .with_origin("/plots/lateral_accel")
-                .into(),
-            TimeSeriesView::new("cross-track")
-                .with_origin("/plots/cross_track")
-                .into(),
-        ])
-        .into(),
-        Tabs::new([
-            TimeSeriesView::new("slip angle")
-                .with_origin("/plots/tyres/slip_angle")
-                .into(),
-            TimeSeriesView::new("slip ratio")
-                .with_origin("/plots/tyres/slip_ratio")
-                .into(),
-            TimeSeriesView::new("μ under the wheels")
-                .with_origin("/plots/tyres/mu")
-                .into(),
-        ])
-        .into(),
-    ]);
+    framed([
+        plot_tabs(
+            ERRORS
+                .iter()
+                .chain(&[("NIS", "/plots/nis"), ("faults", "/plots/faults")]),
+        ),
+        plot_tabs(&[
+            ("command", "/plots/command"),
+            ("lateral acceleration", "/plots/lateral_accel"),
+            ("cross-track", "/plots/cross_track"),
+        ]),
+        plot_tabs(&[
+            ("slip angle", "/plots/tyres/slip_angle"),
+            ("slip ratio", "/plots/tyres/slip_ratio"),
+            ("μ under the wheels", "/plots/tyres/mu"),
+        ]),
+    ])
+}
+
+/// The layout of a replay: the world beside the errors with ±3σ and the NEES, the NIS
+/// against its band and the gated observations per landmark, the summary below.
+pub fn replay_blueprint() -> Blueprint {
+    framed([
+        plot_tabs(ERRORS.iter().chain(&[("NEES", "/plots/nees")])),
+        plot_tabs(&[
+            ("NIS", "/plots/nis"),
+            ("gated per landmark", "/plots/gated"),
+        ]),
+    ])
+}
+
+/// One tab of a time-series view per (title, entity).
+fn plot_tabs<'a>(plots: impl IntoIterator<Item = &'a (&'a str, &'a str)>) -> ContainerLike {
+    Tabs::new(
+        plots
+            .into_iter()
+            .map(|(title, origin)| TimeSeriesView::new(*title).with_origin(*origin).into()),
+    )
+    .into()
+}
+
+/// The world left of the rows of `plots`, the text logs below, the side panels collapsed.
+fn framed(plots: impl IntoIterator<Item = ContainerLike>) -> Blueprint {
+    let plots = Vertical::new(plots);
     let top = Horizontal::new([
         Spatial2DView::new("world").with_origin("/world").into(),
         plots.into(),

@@ -9,6 +9,7 @@ use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 
 use super::Recorder as _;
 use super::columns::{Arrow, Column, Point, Strips, point, series};
+use super::nis_band::NisBands;
 use super::sim::heading_arrow;
 use super::{FlushClock, text};
 use runtime::node::Estimate;
@@ -16,8 +17,6 @@ use runtime::scenario::Scenario;
 
 /// Points on the covariance ellipse.
 const ELLIPSE_POINTS: usize = 36;
-/// The NIS band: two-sided, this much probability inside.
-const NIS_BAND: f64 = 0.95;
 
 /// Records the estimator node's entities.
 pub struct EstimatorRecorder {
@@ -34,9 +33,8 @@ pub struct EstimatorRecorder {
     invalid: Column<Strips>,
     /// The scan's mean NIS, the band's lower and upper bound.
     nis: Column<[f64; 3]>,
-    /// [`chi2_band`] of 2n dof for n = 1, 2, …: computed once per n (the inverse χ² CDF is
-    /// an iterative solve, too dear for every scan).
-    nis_bands: Vec<(f64, f64)>,
+    /// The band of a scan's mean NIS under the scenario's gate.
+    nis_bands: NisBands,
 }
 
 impl EstimatorRecorder {
@@ -66,8 +64,8 @@ impl EstimatorRecorder {
             "plots/nis",
             &[
                 ("NIS (mean of the scan)", [40, 110, 230]),
-                ("χ² 2.5%", [120, 120, 120]),
-                ("χ² 97.5%", [120, 120, 120]),
+                ("95% band, lower (under the gate)", [120, 120, 120]),
+                ("95% band, upper (under the gate)", [120, 120, 120]),
             ],
         )?;
         Ok(Self {
@@ -82,7 +80,7 @@ impl EstimatorRecorder {
             gated: Column::new("world/lidar/gated"),
             invalid: Column::new("world/lidar/invalid"),
             nis: Column::new("plots/nis"),
-            nis_bands: Vec::new(),
+            nis_bands: NisBands::new(scenario.estimator.gate.rejection_threshold()),
         })
     }
 
@@ -172,15 +170,9 @@ impl EstimatorRecorder {
             self.invalid.push(tick, t, Strips(invalid));
             if !nis_accepted.is_empty() {
                 let count = nis_accepted.len();
-                let n = count as f64;
-                let mean = nis_accepted.iter().sum::<f64>() / n;
-                // n observations of 2 dof: n·mean ~ χ²(2n).
-                while self.nis_bands.len() < count {
-                    let dof = 2.0 * (self.nis_bands.len() + 1) as f64;
-                    self.nis_bands.push(chi2_band(dof));
-                }
-                let (lower, upper) = self.nis_bands[count - 1];
-                self.nis.push(tick, t, [mean, lower / n, upper / n]);
+                let mean = nis_accepted.iter().sum::<f64>() / count as f64;
+                let (lower, upper) = self.nis_bands.band(count);
+                self.nis.push(tick, t, [mean, lower, upper]);
             }
         }
         if self.flush.tick() {
@@ -205,11 +197,6 @@ impl super::Recorder for EstimatorRecorder {
         self.invalid.flush(rec)?;
         self.nis.flush(rec)
     }
-}
-
-/// The two-sided [`NIS_BAND`] interval of χ²(dof) (NaN where it is undefined).
-fn chi2_band(dof: f64) -> (f64, f64) {
-    estimator::chi_square::sum_band(dof, 1, NIS_BAND).unwrap_or((f64::NAN, f64::NAN))
 }
 
 /// The 3σ ellipse of the position block of a row-major (x, y, heading) covariance, as a
@@ -273,13 +260,5 @@ mod tests {
         let pose = Pose::new(0.0, 0.0, 0.0);
         assert!(ellipse_3sigma(pose, &[-1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]).is_empty());
         assert!(ellipse_3sigma(pose, &[f64::NAN; 9]).is_empty());
-    }
-
-    #[test]
-    fn the_chi2_band_of_2_dof_is_the_closed_form() {
-        // χ²(2): cdf 1 - exp(-x/2), so the p-quantile is -2 ln(1 - p).
-        let (lower, upper) = chi2_band(2.0);
-        assert!((lower - (-2.0 * (1.0_f64 - 0.025).ln())).abs() < 1e-9);
-        assert!((upper - (-2.0 * 0.025_f64.ln())).abs() < 1e-9);
     }
 }

@@ -20,6 +20,7 @@ mod controller;
 mod estimator;
 mod merge;
 mod mission;
+mod nis_band;
 mod node;
 mod planner;
 mod replay;
@@ -71,24 +72,32 @@ impl Target {
 }
 
 /// Who opens a stream: the primary (the sim, or the single in-process stream) also sends
-/// the recording's name and the default blueprint; the others send only their data.
+/// the recording's name and the default blueprint, a replay its name and the replay's
+/// blueprint; the others send only their data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Role {
     /// Sends properties and the blueprint.
     Primary,
     /// Sends data only.
     Part,
+    /// The single stream of `bikeloop replay`: properties and the replay's own layout.
+    Replay,
 }
 
 /// Opens a stream to `target` for the recording `recording_id`.
 pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<RecordingStream> {
     // `recording_id` turns properties off; the primary turns them back on (after it).
     let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).recording_id(recording_id);
-    if role == Role::Primary {
+    let layout = match role {
+        Role::Primary => Some(blueprint::default_blueprint()),
+        Role::Replay => Some(blueprint::replay_blueprint()),
+        Role::Part => None,
+    };
+    if let Some(layout) = layout {
         builder = builder
             .send_properties(true)
             .recording_name(format!("bikeloop {recording_id}"))
-            .with_blueprint(blueprint::default_blueprint());
+            .with_blueprint(layout);
     }
     let rec = match (&target.file, &target.connect) {
         (Some(file), None) => builder

@@ -117,7 +117,7 @@ fn record_replay(
     let rec = record::open(
         &target,
         &format!("bikeloop-replay-{stem}"),
-        record::Role::Primary,
+        record::Role::Replay,
     )?;
     record::record_replay(&rec, dataset, report)?;
     record::close(rec)?;

@@ -333,3 +333,51 @@ fn replay_real_mrclam_without_noise_settings_says_how_to_set_them() {
         run.stderr
     );
 }
+
+/// The replay's recording has its own layout and content: NIS against the band under the
+/// gate, NEES, gated and inflated observations per landmark equal to the report's counts,
+/// and the summary in the log (`tests/python/check_replay_recording.py`). Once with the hard
+/// gate (observations gated, a truncated band) and once with the default soft gate
+/// (observations inflated).
+#[test]
+fn replay_recording_of_real_data_has_its_own_layout_and_counts() {
+    let root = crate::harness::repo_root();
+    let python = root.join(".venv/bin/python");
+    assert!(
+        python.exists(),
+        "{} missing: run scripts/install-python.sh",
+        python.display()
+    );
+    let data = shared_data("mrclam2_robot1.mat");
+    let data = data.to_string_lossy().into_owned();
+    let dir = tempfile::tempdir().expect("tempdir");
+    for gate in ["0.99", "inflate"] {
+        let recording = dir.path().join(format!("replay-{gate}.rrd"));
+        let report = dir.path().join(format!("replay-{gate}.json"));
+        let recording_arg = recording.to_string_lossy().into_owned();
+        let mut args = vec!["replay", data.as_str(), "--format", "json"];
+        args.extend(MRCLAM_SETTINGS);
+        args.extend(["--gate", gate, "--recording", recording_arg.as_str()]);
+        let run = bikeloop(&args);
+        run.expect_code(0);
+        let json = run.json();
+        let counted = if gate == "0.99" { "gated" } else { "inflated" };
+        assert!(
+            json[counted].as_u64().unwrap_or(0) > 0,
+            "gate {gate}: the replay {counted} nothing, so the check below checks nothing"
+        );
+        std::fs::write(&report, &run.stdout).expect("write the report");
+        let output = std::process::Command::new(&python)
+            .arg(root.join("tests/python/check_replay_recording.py"))
+            .arg(&recording)
+            .arg(&report)
+            .output()
+            .expect("run check_replay_recording.py");
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(
+            output.status.success() && stdout.starts_with("ok ("),
+            "gate {gate}: the recording check failed\n--- stdout\n{stdout}\n--- stderr\n{stderr}"
+        );
+    }
+}
