@@ -54,6 +54,17 @@ fn signal_name(signal: i32) -> &'static str {
     }
 }
 
+/// Which of the children that ended since the last poll the run's failure is blamed on: the
+/// first killed by a signal, else the first. A node killed from outside (or crashed) dies at
+/// once; a peer that exits in reaction can end before the launcher's next poll, and then both
+/// are seen at once, in spawn order, which named the wrong node.
+pub fn culprit(ended: &[(String, ChildExit)]) -> Option<&(String, ChildExit)> {
+    ended
+        .iter()
+        .find(|(_, exit)| matches!(exit, ChildExit::Signal(_)))
+        .or_else(|| ended.first())
+}
+
 /// One supervised child.
 #[derive(Debug)]
 pub struct Supervised {
@@ -178,6 +189,21 @@ mod tests {
         let mut command = Command::new("sh");
         command.arg("-c").arg(script);
         command
+    }
+
+    #[test]
+    fn the_culprit_is_the_child_a_signal_ended() {
+        let ended = vec![
+            ("estimator".to_owned(), ChildExit::Code(1)),
+            ("planner".to_owned(), ChildExit::Signal(libc::SIGKILL)),
+        ];
+        assert_eq!(culprit(&ended).map(|(n, _)| n.as_str()), Some("planner"));
+        let codes = vec![
+            ("sim".to_owned(), ChildExit::Code(2)),
+            ("controller".to_owned(), ChildExit::Code(1)),
+        ];
+        assert_eq!(culprit(&codes).map(|(n, _)| n.as_str()), Some("sim"));
+        assert_eq!(culprit(&[]), None);
     }
 
     #[test]

@@ -129,7 +129,8 @@ impl Watch {
             );
             return Err(LaunchError::Interrupted.into());
         }
-        if let Some((name, exit)) = supervisor.poll().into_iter().next() {
+        let ended = supervisor.poll();
+        if let Some((name, exit)) = super::supervisor::culprit(&ended).cloned() {
             let role = NODES.into_iter().find(|r| r.name() == name);
             return Err(self.fail(supervisor, reason, role, name, format!("{exited} ({exit})")));
         }
