@@ -384,6 +384,11 @@ pub struct TuneArgs {
     /// Default: the built-in seed scenario.
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
+    /// Write a Rerun recording of the scored part (the held-out samples, else all) replayed
+    /// with the tuned noise, beside the same samples with the baseline noise (one dataset
+    /// with truth only). Refuses an existing file.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub recording: Option<PathBuf>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,

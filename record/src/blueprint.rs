@@ -5,8 +5,8 @@
 
 use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
-    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView, Tabs, TextLogView,
-    TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView, Tabs,
+    TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 
 /// The estimation error plots both layouts open with.
@@ -38,15 +38,25 @@ pub fn default_blueprint() -> Blueprint {
 }
 
 /// The layout of a replay: the world beside the errors with ±3σ and the NEES, the NIS
-/// against its band and the gated observations per landmark, the summary below.
-pub fn replay_blueprint() -> Blueprint {
-    framed([
+/// against its band and the gated observations per landmark, the summary below; with
+/// `before` (a tune's recording) a third row with the baseline noise's errors and NEES.
+pub fn replay_blueprint(before: bool) -> Blueprint {
+    let mut rows = vec![
         plot_tabs(ERRORS.iter().chain(&[("NEES", "/plots/nees")])),
         plot_tabs(&[
             ("NIS", "/plots/nis"),
             ("gated per landmark", "/plots/gated"),
         ]),
-    ])
+    ];
+    if before {
+        rows.push(plot_tabs(&[
+            ("before: x error", "/plots/before/error/x"),
+            ("before: y error", "/plots/before/error/y"),
+            ("before: heading error", "/plots/before/error/heading"),
+            ("before: NEES", "/plots/before/nees"),
+        ]));
+    }
+    framed(rows)
 }
 
 /// One tab of a time-series view per (title, entity).

@@ -38,7 +38,7 @@ pub use merge::merge_parts;
 pub use mission::MissionRecorder;
 pub use node::NodeRecorder;
 pub use planner::PlannerRecorder;
-pub use replay::record_replay;
+pub use replay::{record_replay, record_tune};
 pub use sim::SimRecorder;
 pub use worker::Worker;
 
@@ -82,6 +82,9 @@ pub enum Role {
     Part,
     /// The single stream of `bikeloop replay`: properties and the replay's own layout.
     Replay,
+    /// The single stream of `bikeloop tune --recording`: the replay's layout plus the
+    /// baseline's errors beside the tuned ones.
+    Tune,
 }
 
 /// Opens a stream to `target` for the recording `recording_id`.
@@ -90,7 +93,8 @@ pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<R
     let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).recording_id(recording_id);
     let layout = match role {
         Role::Primary => Some(blueprint::default_blueprint()),
-        Role::Replay => Some(blueprint::replay_blueprint()),
+        Role::Replay => Some(blueprint::replay_blueprint(false)),
+        Role::Tune => Some(blueprint::replay_blueprint(true)),
         Role::Part => None,
     };
     if let Some(layout) = layout {

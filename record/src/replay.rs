@@ -50,23 +50,7 @@ fn log_styles(rec: &RecordingStream, dataset: &Dataset) -> anyhow::Result<()> {
             .with_colors([Color::from_rgb(250, 190, 0)])
             .with_labels((1..=landmarks.len()).map(|j| format!("L{j}"))),
     )?;
-    for (k, axis) in AXES.iter().enumerate() {
-        let unit = if k == 2 { "rad" } else { "m" };
-        series(
-            rec,
-            &format!("plots/error/{axis}"),
-            &error_styles(axis, unit),
-        )?;
-    }
-    series(
-        rec,
-        "plots/nees",
-        &[
-            ("NEES", [40, 110, 230]),
-            ("χ²(3) 2.5%", [120, 120, 120]),
-            ("χ²(3) 97.5%", [120, 120, 120]),
-        ],
-    )?;
+    error_series_styles(rec, "plots/")?;
     series(
         rec,
         "plots/nis",
@@ -100,30 +84,106 @@ fn log_styles(rec: &RecordingStream, dataset: &Dataset) -> anyhow::Result<()> {
 
 const AXES: [&str; 3] = ["x", "y", "heading"];
 
+/// The names and colours of `{prefix}error/*` and `{prefix}nees`.
+fn error_series_styles(rec: &RecordingStream, prefix: &str) -> anyhow::Result<()> {
+    for (k, axis) in AXES.iter().enumerate() {
+        let unit = if k == 2 { "rad" } else { "m" };
+        series(
+            rec,
+            &format!("{prefix}error/{axis}"),
+            &error_styles(axis, unit),
+        )?;
+    }
+    series(
+        rec,
+        &format!("{prefix}nees"),
+        &[
+            ("NEES", [40, 110, 230]),
+            ("χ²(3) 2.5%", [120, 120, 120]),
+            ("χ²(3) 97.5%", [120, 120, 120]),
+        ],
+    )
+}
+
+/// Records a tune's scored part: the replay with the tuned noise as [`record_replay`] does
+/// (`after`), and the same samples replayed with the baseline noise (`before`) as
+/// `plots/before/error/*` and `plots/before/nees`, with both summaries in the log.
+pub fn record_tune(
+    rec: &RecordingStream,
+    dataset: &Dataset,
+    before: &ReplayReport,
+    after: &ReplayReport,
+) -> anyhow::Result<()> {
+    record_replay(rec, dataset, after)?;
+    error_series_styles(rec, "plots/before/")?;
+    record_errors(rec, dataset, before, "plots/before/")?;
+    let t0 = dataset.t_s().first().copied().unwrap_or(0.0);
+    for (label, report) in [
+        ("before (baseline noise)", before),
+        ("after (tuned noise)", after),
+    ] {
+        super::text(
+            rec,
+            "tune",
+            0,
+            t0,
+            TextLogLevel::INFO,
+            format!("tune, {label}: {}", summary_line(report)),
+        )?;
+    }
+    Ok(())
+}
+
 /// The world's trajectories, the errors with ±3σ and the NEES, one row per sample.
 fn record_trajectories(
     rec: &RecordingStream,
     dataset: &Dataset,
     report: &ReplayReport,
 ) -> anyhow::Result<()> {
+    record_errors(rec, dataset, report, "plots/")?;
     let mut estimate = Column::<Point>::new("world/robot/estimate/position");
     let mut truth = Column::<Point>::new("world/robot/truth/position");
-    // Per axis: the error, +3σ, −3σ.
-    let mut error: [Column<[f64; 3]>; 3] = AXES.map(|a| Column::new(format!("plots/error/{a}")));
-    let mut nees = Column::<[f64; 3]>::new("plots/nees");
-    let (nees_low, nees_high) =
-        estimator::chi_square::sum_band(3.0, 1, NEES_BAND).unwrap_or((f64::NAN, f64::NAN));
     let mut truth_trail = Vec::new();
     let mut estimate_trail = Vec::new();
     for (k, e) in report.trajectory.iter().enumerate() {
         let tick = k as u64;
         estimate.push(tick, e.t, Point(point(e.x, e.y)));
         estimate_trail.push(point(e.x, e.y));
+        if let Some(pose) = dataset.truth(k) {
+            truth.push(tick, e.t, Point(point(pose.x, pose.y)));
+            truth_trail.push(point(pose.x, pose.y));
+        }
+    }
+    estimate.flush(rec)?;
+    truth.flush(rec)?;
+    rec.log_static(
+        "world/robot/truth/trail",
+        &LineStrips2D::new([truth_trail]).with_colors([Color::from_rgb(30, 30, 30)]),
+    )?;
+    rec.log_static(
+        "world/robot/estimate/trail",
+        &LineStrips2D::new([estimate_trail]).with_colors([Color::from_rgb(40, 110, 230)]),
+    )?;
+    Ok(())
+}
+
+/// `{prefix}error/{x,y,heading}` (the error, +3σ, −3σ) and `{prefix}nees` (NEES and its
+/// band) at every sample with truth.
+fn record_errors(
+    rec: &RecordingStream,
+    dataset: &Dataset,
+    report: &ReplayReport,
+    prefix: &str,
+) -> anyhow::Result<()> {
+    let mut error: [Column<[f64; 3]>; 3] = AXES.map(|a| Column::new(format!("{prefix}error/{a}")));
+    let mut nees = Column::<[f64; 3]>::new(format!("{prefix}nees"));
+    let (nees_low, nees_high) =
+        estimator::chi_square::sum_band(3.0, 1, NEES_BAND).unwrap_or((f64::NAN, f64::NAN));
+    for (k, e) in report.trajectory.iter().enumerate() {
+        let tick = k as u64;
         let Some(pose) = dataset.truth(k) else {
             continue;
         };
-        truth.push(tick, e.t, Point(point(pose.x, pose.y)));
-        truth_trail.push(point(pose.x, pose.y));
         let estimated = Pose::new(e.x, e.y, e.heading);
         let err = errors(estimated, pose);
         let sigma = [e.var_x, e.var_y, e.var_heading].map(|v| v.max(0.0).sqrt());
@@ -145,21 +205,10 @@ fn record_trajectories(
             nees.push(tick, e.t, [value, nees_low, nees_high]);
         }
     }
-    estimate.flush(rec)?;
-    truth.flush(rec)?;
     for error in &mut error {
         error.flush(rec)?;
     }
-    nees.flush(rec)?;
-    rec.log_static(
-        "world/robot/truth/trail",
-        &LineStrips2D::new([truth_trail]).with_colors([Color::from_rgb(30, 30, 30)]),
-    )?;
-    rec.log_static(
-        "world/robot/estimate/trail",
-        &LineStrips2D::new([estimate_trail]).with_colors([Color::from_rgb(40, 110, 230)]),
-    )?;
-    Ok(())
+    nees.flush(rec)
 }
 
 /// The running mean of the last [`NIS_WINDOW`] accepted observations' NIS, at each sample

@@ -1,6 +1,7 @@
 """Checks the Rerun recording of a `bikeloop replay` against the replay's JSON report.
 
     .venv/bin/python tests/python/check_replay_recording.py RECORDING.rrd REPORT.json
+    .venv/bin/python tests/python/check_replay_recording.py --tune RECORDING.rrd
 
 Reads the file with rerun-sdk==0.36.3 (the helpers of check_recording.py) and checks:
 
@@ -15,6 +16,11 @@ Reads the file with rerun-sdk==0.36.3 (the helpers of check_recording.py) and ch
   5. For every landmark j, the last row of `/plots/gated/Lj` (gated so far, inflated so
      far) equals report["gated_per_landmark"][j] and report["inflated_per_landmark"][j].
   6. `/log/replay` has its summary line.
+
+With --tune (the recording of `bikeloop tune --recording`, no report): checks 1 and 2 (the
+recording id `bikeloop-tune-...`), that `/plots/before/error/{x,y,heading}` and
+`/plots/error/{x,y,heading}` (3 scalars a row) are logged at the same ticks, that both NEES
+series exist, and that `/log/tune` holds the before and the after summary.
 
 Prints `ok (...)` or `FAIL` lines (exit 1); exit 2 on bad usage or an unreadable report.
 """
@@ -32,10 +38,14 @@ NIS = "/plots/nis"
 NEES = "/plots/nees"
 GATED = "/plots/gated/L{}"
 REPLAY_LOG = "/log/replay"
+TUNE_LOG = "/log/tune"
 RECORDING_PREFIX = "bikeloop-replay-"
+TUNE_PREFIX = "bikeloop-tune-"
 
 
 def main() -> int:
+    if len(sys.argv) == 3 and sys.argv[1] == "--tune":
+        return report_outcome(lambda: check_tune(sys.argv[2]))
     if len(sys.argv) != 3:
         print(__doc__, file=sys.stderr)
         return 2
@@ -45,25 +55,47 @@ def main() -> int:
     except (OSError, ValueError) as err:
         print(f"check_replay_recording: cannot read {report_path}: {err}", file=sys.stderr)
         return 2
-    figures, failures = [], []
-    try:
-        figures.append(base.check_verify(recording))
-        store = stores(recording)
+
+    def checks() -> list[str]:
+        figures = [base.check_verify(recording)]
+        store = stores(recording, RECORDING_PREFIX)
         figures.append(check_nis(store, report))
         figures.append(check_nees(store))
         figures.append(check_gated(store, report))
-        figures.append(check_log(store))
+        figures.append(check_log(store, REPLAY_LOG, 1))
+        return figures
+
+    return report_outcome(checks)
+
+
+def report_outcome(checks) -> int:
+    try:
+        figures = checks()
     except base.CheckFailed as err:
-        failures.append(str(err))
-    if failures:
-        for failure in failures:
-            print(f"check_replay_recording: FAIL: {failure}", file=sys.stderr)
+        print(f"check_replay_recording: FAIL: {err}", file=sys.stderr)
         return 1
     print(f"ok ({'; '.join(figures)})")
     return 0
 
 
-def stores(recording: str):
+def check_tune(recording: str) -> list[str]:
+    figures = [base.check_verify(recording)]
+    store = stores(recording, TUNE_PREFIX)
+    for axis in ("x", "y", "heading"):
+        after = base.read_scalars(store, f"/plots/error/{axis}", 3)
+        before = base.read_scalars(store, f"/plots/before/error/{axis}", 3)
+        if after["ticks"] != before["ticks"]:
+            raise base.CheckFailed(
+                f"/plots/error/{axis} and /plots/before/error/{axis} are logged at different ticks "
+                f"({len(after['ticks'])} vs {len(before['ticks'])} rows)"
+            )
+    figures.append(f"before and after errors at the same {len(after['ticks'])} samples")
+    figures.append(f"{len(rows(store, NEES, 3))} NEES rows after, {len(rows(store, '/plots/before/nees', 3))} before")
+    figures.append(check_log(store, TUNE_LOG, 2))
+    return figures
+
+
+def stores(recording: str, prefix: str):
     from rerun.experimental import RrdReader
 
     reader = RrdReader(recording)
@@ -71,8 +103,10 @@ def stores(recording: str):
     if len(recordings) != 1:
         raise base.CheckFailed(f"expected exactly one recording, found {len(recordings)}")
     entry = recordings[0]
-    if entry.application_id != base.APPLICATION_ID or not entry.recording_id.startswith(RECORDING_PREFIX):
-        raise base.CheckFailed(f"recording {entry.application_id}/{entry.recording_id} is not a replay's")
+    if entry.application_id != base.APPLICATION_ID or not entry.recording_id.startswith(prefix):
+        raise base.CheckFailed(
+            f"recording {entry.application_id}/{entry.recording_id} is not {prefix}... of {base.APPLICATION_ID}"
+        )
     if not [b for b in reader.blueprints() if b.application_id == base.APPLICATION_ID]:
         raise base.CheckFailed("no blueprint store")
     return reader.stream(store=entry).collect()
@@ -125,14 +159,17 @@ def check_gated(store, report: dict) -> str:
     return f"gated per landmark = report ({sum(gated)} gated, {sum(inflated)} inflated)"
 
 
-def check_log(store) -> str:
-    if REPLAY_LOG not in store.schema().entity_paths():
-        raise base.CheckFailed(f"the recording has no entity {REPLAY_LOG}")
-    table = store.reader(index=base.TICK, contents=[REPLAY_LOG]).to_arrow_table().to_pylist()
-    texts = [r.get(f"{REPLAY_LOG}:{base.TEXT}") for r in table]
-    if not any(t and "replay:" in str(t) for t in texts):
-        raise base.CheckFailed(f"{REPLAY_LOG} has no summary line")
-    return "summary logged"
+def check_log(store, entity: str, lines: int) -> str:
+    if entity not in store.schema().entity_paths():
+        raise base.CheckFailed(f"the recording has no entity {entity}")
+    column = f"{entity}:{base.TEXT}"
+    found = 0
+    for chunk in store.stream():
+        if chunk.entity_path == entity and not chunk.is_static:
+            found += chunk.num_rows
+    if found != lines:
+        raise base.CheckFailed(f"{entity} has {found} rows, expected {lines} ({column})")
+    return f"{entity}: {lines} line(s)"
 
 
 if __name__ == "__main__":

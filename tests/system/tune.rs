@@ -63,9 +63,36 @@ fn tune_real_mrclam_writes_a_scenario_that_replays_the_held_out_half_more_consis
     let data = data.to_str().expect("utf-8 path");
     let run = bikeloop_in(
         dir.path(),
-        &["tune", data, "--holdout", "0.5", "--write", "tuned.toml"],
+        &[
+            "tune",
+            data,
+            "--holdout",
+            "0.5",
+            "--write",
+            "tuned.toml",
+            "--recording",
+            "tune.rrd",
+        ],
     );
     run.expect_code(0);
+    // The recording of the held-out half, tuned beside the baseline.
+    let root = crate::harness::repo_root();
+    let check = std::process::Command::new(root.join(".venv/bin/python"))
+        .arg(root.join("tests/python/check_replay_recording.py"))
+        .arg("--tune")
+        .arg(dir.path().join("tune.rrd"))
+        .output()
+        .expect("run check_replay_recording.py (scripts/install-python.sh)");
+    assert!(
+        check.status.success(),
+        "the tune's recording check failed:\n{}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
+    // A second run does not overwrite the first one's recording.
+    let again = bikeloop_in(dir.path(), &["tune", data, "--recording", "tune.rrd"]);
+    again.expect_code(2);
+    assert!(again.stderr.contains("--recording"), "{}", again.stderr);
     for needle in ["rmse_x", "NEES", "3s_x", "gated", "[estimator]"] {
         assert!(
             run.stdout.contains(needle),

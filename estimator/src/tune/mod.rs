@@ -304,7 +304,7 @@ impl TuneReport {
         let o = &self.odometry;
         let _ = writeln!(
             out,
-            "odometry ({} windows of {} s, {} left out): v_var {:.3e}, om_var {:.3e} \
+            "odometry ({} windows of {:.3} s, {} left out): v_var {:.3e}, om_var {:.3e} \
              (per step {:.3e}, {:.3e}); bias {:+.4} m and {:+.4} rad per window; \
              outliers {:.1} %;\ninflation: Q x {:.3}, turn rate x {:.3} -> v_var {:.3e}, om_var {:.3e}; \
              R range x {:.3}, bearing x {:.3}; \

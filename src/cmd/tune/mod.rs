@@ -56,6 +56,73 @@ const INNOVATION_CAVEATS: [&str; 5] = [
      and flagged: its estimate is unreliable",
 ];
 
+/// The engine's scored part: the held-out samples, or all when none are.
+fn scored_part(report: &estimator::TuneReport, dataset: &Dataset) -> std::ops::Range<usize> {
+    let n = dataset.n_samples();
+    if report.tune_samples < n {
+        report.tune_samples..n
+    } else {
+        0..n
+    }
+}
+
+/// The samples `part` of `dataset`, replayed with `noise` as the tune's scoring does.
+fn replay_part(
+    dataset: &Dataset,
+    part: std::ops::Range<usize>,
+    noise: &ResolvedNoise,
+    options: &TuneOptions,
+) -> Option<(Dataset, ReplayReport)> {
+    let samples = dataset.samples(part)?;
+    let config = ReplayConfig {
+        initial_pose: None,
+        initial_covariance: options.initial_covariance,
+        noise: noise.clone(),
+        gate: options.gate,
+        lidar_offset_m: options.lidar_offset_m,
+        max_range_m: None,
+    };
+    let report = estimator::replay_with_scale(&samples, &config, options.odometry_scale).ok()?;
+    Some((samples, report))
+}
+
+/// `--recording`: the scored part with the tuned noise, beside the baseline's
+/// (`record::record_tune`).
+fn record_before_after(
+    file: &Path,
+    dataset_path: &Path,
+    dataset: &Dataset,
+    part: std::ops::Range<usize>,
+    baseline: &ResolvedNoise,
+    tuned: &ResolvedNoise,
+    options: &TuneOptions,
+) -> anyhow::Result<()> {
+    let replayed = |noise| {
+        replay_part(dataset, part.clone(), noise, options)
+            .context("the scored part could not be replayed for the recording")
+    };
+    let (samples, before) = replayed(baseline)?;
+    let (_, after) = replayed(tuned)?;
+    if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the folder {}", dir.display()))?;
+    }
+    let stem = dataset_path
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let target = record::Target {
+        file: Some(file.to_path_buf()),
+        connect: None,
+    };
+    let rec = record::open(
+        &target,
+        &format!("bikeloop-tune-{stem}"),
+        record::Role::Tune,
+    )?;
+    record::record_tune(&rec, &samples, &before, &after)?;
+    record::close(rec)
+}
+
 /// Runs `bikeloop tune`.
 pub fn run(args: &TuneArgs) -> anyhow::Result<ExitCode> {
     // Flags first, so that a typo costs no loading and no tuning.
@@ -65,6 +132,21 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<ExitCode> {
              scored but not tuned on (got {})",
             args.holdout
         );
+    }
+    if let Some(path) = &args.recording {
+        if args.datasets.len() > 1 {
+            bail!(
+                "--recording takes one dataset ({} given): run `bikeloop tune FILE --recording \
+                 FILE.rrd` once per dataset",
+                args.datasets.len()
+            );
+        }
+        if path.exists() {
+            bail!(
+                "--recording {}: the file exists; refusing to overwrite it (choose another name)",
+                path.display()
+            );
+        }
     }
     if let Some(path) = &args.write {
         if args.datasets.len() > 1 {
@@ -150,6 +232,17 @@ fn tune_one(
             ..TuneOptions::from_config(baseline.clone(), base)
         };
         let report = tune(dataset, &options)?;
+        if let Some(file) = &args.recording {
+            record_before_after(
+                file,
+                path,
+                dataset,
+                scored_part(&report, dataset),
+                &baseline,
+                &report.tuned,
+                &options,
+            )?;
+        }
         let tuned = report.estimator_config(base);
         let weights: Vec<f64> = report
             .landmarks
@@ -161,13 +254,7 @@ fn tune_one(
             let held_out = (!matches!(estimator.r_var, PerLandmark::Each(_))).then(|| {
                 // One value per channel is not the filter the engine scored: score it too,
                 // and the engine's per-landmark noise the same way, side by side.
-                // The engine's scored part: the held-out samples, or all when none are.
-                let n = dataset.n_samples();
-                let part = if report.tune_samples < n {
-                    report.tune_samples..n
-                } else {
-                    0..n
-                };
+                let part = scored_part(&report, dataset);
                 let as_written = noise_of(&estimator, dataset.n_landmarks());
                 HeldOutReplays {
                     per_landmark: replay_score(dataset, part.clone(), &report.tuned, &options),
@@ -245,7 +332,7 @@ fn tune_one(
 
 /// The "before" noise: `bikeloop replay`'s precedence without flags (the dataset's
 /// variables, then the scenario's section), with a scenario list of the wrong length
-/// replaced by its mean (a warning says so).
+/// replaced by its mean (a note says so for the built-in scenario, a warning for a file).
 fn baseline_noise(
     base: &EstimatorConfig,
     dataset: &Dataset,
@@ -264,8 +351,14 @@ fn baseline_noise(
         {
             let mean = values.iter().sum::<f64>() / values.len() as f64;
             if !from_dataset {
+                // The built-in seed world has its own six landmarks: expected, so a note; a
+                // scenario file written for this dataset should have matched it.
+                let level = match scenario_source {
+                    Source::BuiltIn => "note",
+                    Source::File(_) => "warning",
+                };
                 eprintln!(
-                    "warning: estimator.{name} of {scenario_source} lists {} landmarks but {} \
+                    "{level}: estimator.{name} of {scenario_source} lists {} landmarks but {} \
                      has {n_landmarks}: the baseline uses their mean {mean:.4e} for every landmark",
                     values.len(),
                     path.display()
@@ -347,17 +440,7 @@ fn replay_score(
     noise: &ResolvedNoise,
     options: &TuneOptions,
 ) -> Option<ReplayScore> {
-    let samples = dataset.samples(part)?;
-    let config = ReplayConfig {
-        initial_pose: None,
-        initial_covariance: options.initial_covariance,
-        noise: noise.clone(),
-        gate: options.gate,
-        lidar_offset_m: options.lidar_offset_m,
-        max_range_m: None,
-    };
-    let report: ReplayReport =
-        estimator::replay_with_scale(&samples, &config, options.odometry_scale).ok()?;
+    let (_, report) = replay_part(dataset, part, noise, options)?;
     Some(ReplayScore {
         rmse_x_m: report.rmse_x_m,
         rmse_y_m: report.rmse_y_m,
