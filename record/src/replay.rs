@@ -67,6 +67,7 @@ fn log_styles(rec: &RecordingStream, dataset: &Dataset) -> anyhow::Result<()> {
                 "95% band, upper (under the gate)".to_owned(),
                 [120, 120, 120],
             ),
+            ("consistent mean (under the gate)".to_owned(), [40, 160, 40]),
         ],
     )?;
     for j in 1..=landmarks.len() {
@@ -158,7 +159,8 @@ fn record_trajectories(
     truth.flush(rec)?;
     rec.log_static(
         "world/robot/truth/trail",
-        &LineStrips2D::new([truth_trail]).with_colors([Color::from_rgb(30, 30, 30)]),
+        // Light, as the run's truth: the viewer's background is dark.
+        &LineStrips2D::new([truth_trail]).with_colors([Color::from_rgb(200, 200, 200)]),
     )?;
     rec.log_static(
         "world/robot/estimate/trail",

@@ -126,8 +126,21 @@ def rows(store, entity: str, width: int) -> list[list[float]]:
     return out
 
 
+def series_names(store, entity: str) -> list[str]:
+    """The names of `entity`'s plotted series (its static SeriesLines)."""
+    table = store.reader(index=None, contents=[entity]).to_arrow_table().to_pylist()
+    names = [row.get(f"{entity}:SeriesLines:names") for row in table]
+    names = [n for n in names if n]
+    if not names:
+        raise base.CheckFailed(f"{entity} has no static SeriesLines names")
+    return list(names[0])
+
+
 def check_nis(store, report: dict) -> str:
     nis = rows(store, NIS, 4)
+    names = series_names(store, NIS)
+    if len(names) != 4:
+        raise base.CheckFailed(f"{NIS} has 4 scalars a row but {len(names)} series names: {names}")
     for k, (_, low, high, consistent) in enumerate(nis):
         if not low <= consistent <= high:
             raise base.CheckFailed(f"{NIS} row {k}: consistent mean {consistent} outside [{low}, {high}]")
