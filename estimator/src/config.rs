@@ -1,6 +1,7 @@
 //! The scenario's `[estimator]` section ([`EstimatorConfig`]), the number-or-list
-//! per-landmark variance ([`PerLandmark`]), the serde form of [`Gate`] (a probability
-//! or `"off"`) and [`ConfigError`].
+//! per-landmark variance ([`PerLandmark`]) and the serde form of [`Gate`] (a probability
+//! or `"off"`); their error is [`ConfigError`] (`config_error.rs`, which the divergence
+//! section's checks share).
 //!
 //! It only parses and validates values; it does not read files (the caller owns the
 //! TOML document) and does not decide precedence between sources of noise (that is
@@ -28,6 +29,7 @@ use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::ser::{SerializeSeq, Serializer};
 use serde::{Deserialize, Serialize};
 
+pub use crate::config_error::ConfigError;
 use crate::ekf::{EkfParams, Gate};
 
 /// The `[estimator]` section of a scenario. Names of the variances mirror the
@@ -244,40 +246,6 @@ impl PerLandmark {
             }),
         }
     }
-}
-
-/// Why an estimator setting cannot be used.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ConfigError {
-    /// A value is out of its allowed range.
-    #[error("{key} must be {requirement} (got {got})")]
-    Invalid {
-        /// The setting, e.g. `estimator.v_var`.
-        key: String,
-        /// What is allowed.
-        requirement: &'static str,
-        /// The offending value.
-        got: String,
-    },
-    /// A per-landmark list does not have one value per landmark.
-    #[error(
-        "{key} has {got} values but there are {n_landmarks} landmarks; \
-         give a single number, or {n_landmarks} values"
-    )]
-    LandmarkCount {
-        /// The setting, e.g. `estimator.r_var`.
-        key: String,
-        /// How many values were given.
-        got: usize,
-        /// How many landmarks the map has.
-        n_landmarks: usize,
-    },
-    /// The dataset's map is empty, so there is nothing to localise against.
-    #[error(
-        "the dataset has 0 landmarks (`l` is empty and `r`, `b` have 0 columns); \
-         the replay needs at least one landmark"
-    )]
-    NoLandmarks,
 }
 
 /// `value` must be a finite variance > 0.

@@ -34,7 +34,7 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::ConfigError;
+use crate::config_error::ConfigError;
 use crate::ekf::CorrectionOutcome;
 
 /// The `[estimator.divergence]` section: when the NIS says the filter has diverged.

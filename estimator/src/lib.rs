@@ -31,6 +31,7 @@
 
 pub mod chi_square;
 pub mod config;
+mod config_error;
 pub mod consistency;
 pub mod dataset;
 pub mod dataset_csv;

@@ -25,14 +25,16 @@ pub enum RunMode {
 /// says what the accepted mission looks like.
 pub fn preflight(scenario: &Scenario, mode: RunMode) -> anyhow::Result<Preflight> {
     scenario.validate().map_err(anyhow::Error::msg)?;
-    crate::fault::validate(scenario, mode == RunMode::MultiProcess).map_err(|message| {
-        let hint = if mode == RunMode::InProcess && message.contains("multi-process") {
-            " (drop --in-process)"
-        } else {
-            ""
-        };
-        anyhow::anyhow!("faults: {message}{hint}")
-    })?;
+    scenario
+        .validate_faults(mode == RunMode::MultiProcess)
+        .map_err(|message| {
+            let hint = if mode == RunMode::InProcess && message.contains("multi-process") {
+                " (drop --in-process)"
+            } else {
+                ""
+            };
+            anyhow::anyhow!("faults: {message}{hint}")
+        })?;
     let mut planner = PlannerNode::new(scenario)?;
     let path = planner.mission_path()?;
     EstimatorNode::new(scenario)?;

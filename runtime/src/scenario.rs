@@ -180,8 +180,38 @@ impl Scenario {
         self.estimator.validate().map_err(|e| e.to_string())?;
         self.sim.validate().map_err(|e| e.to_string())?;
         // Process faults need a multi-process run; `bikeloop run --in-process` checks again.
-        crate::fault::validate(self, true)?;
-        Ok(())
+        self.validate_faults(true)
+    }
+
+    /// Checks the fault schedule for a run in the given mode against this world
+    /// ([`Self::fault_facts`]); the message names the fault and the parameter.
+    pub fn validate_faults(&self, multi_process: bool) -> Result<(), String> {
+        self.faults
+            .validate(&self.fault_facts(multi_process))
+            .map_err(|err| err.to_string())
+    }
+
+    /// What the fault schedule is checked against: the landmark ids, the time limit, the
+    /// run mode and the sensors' own noise.
+    pub fn fault_facts(&self, multi_process: bool) -> faults::ScenarioFacts {
+        faults::ScenarioFacts {
+            landmark_ids: (1..=self.sim.landmarks.len()).collect(),
+            time_limit_s: self.sim.time_limit_s,
+            multi_process,
+            nominal: self.nominal_noise(),
+        }
+    }
+
+    /// The sensors' own noise (the first landmark's lidar noise; the fault stage sets the
+    /// others per landmark).
+    pub fn nominal_noise(&self) -> faults::NominalNoise {
+        let first = self.sim.landmarks.first();
+        faults::NominalNoise {
+            range_std_m: first.map_or(0.0, |l| l.range_var.max(0.0).sqrt()),
+            bearing_std_rad: first.map_or(0.0, |l| l.bearing_var.max(0.0).sqrt()),
+            v_std_mps: self.sim.odometry.v_var.max(0.0).sqrt(),
+            omega_std_radps: self.sim.odometry.om_var.max(0.0).sqrt(),
+        }
     }
 
     /// The mission's planned path (the planner's version 0).

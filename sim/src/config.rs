@@ -13,7 +13,10 @@ use geometry::Point;
 use serde::{Deserialize, Serialize};
 
 use crate::driven_wheel::MotorConfig;
-use crate::error::ConfigError;
+use crate::error::{
+    ConfigError, check_finite, check_finite_pair, check_non_negative, check_positive,
+};
+pub use crate::landmark_config::LandmarkConfig;
 use crate::seed_scenario;
 use crate::steering::SteeringConfig;
 use crate::tyre::TyreModel;
@@ -313,62 +316,6 @@ impl PatchConfig {
     }
 }
 
-/// One `[[sim.landmarks]]` entry: a fixed circular post the lidar can identify.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LandmarkConfig {
-    /// Post centre, world x [m].
-    pub x: f64,
-    /// Post centre, world y [m].
-    pub y: f64,
-    /// Post radius [m].
-    #[serde(default = "default_landmark_radius_m")]
-    pub radius_m: f64,
-    /// Variance of the range reading's Gaussian noise [m²].
-    #[serde(default = "default_landmark_range_var")]
-    pub range_var: f64,
-    /// Variance of the bearing reading's Gaussian noise [rad²].
-    #[serde(default = "default_landmark_bearing_var")]
-    pub bearing_var: f64,
-}
-
-fn default_landmark_radius_m() -> f64 {
-    0.2
-}
-fn default_landmark_range_var() -> f64 {
-    0.01
-}
-fn default_landmark_bearing_var() -> f64 {
-    0.25
-}
-
-impl LandmarkConfig {
-    /// A post at (`x`, `y`) [m] with the default radius and the given noise variances.
-    pub fn new(x: f64, y: f64, range_var: f64, bearing_var: f64) -> Self {
-        Self {
-            x,
-            y,
-            radius_m: default_landmark_radius_m(),
-            range_var,
-            bearing_var,
-        }
-    }
-
-    /// The post centre.
-    pub fn centre(&self) -> Point {
-        Point::new(self.x, self.y)
-    }
-
-    /// Checks the post; `key` is its dotted position, e.g. `sim.landmarks[2]`.
-    pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
-        check_finite(&format!("{key}.x"), self.x)?;
-        check_finite(&format!("{key}.y"), self.y)?;
-        check_positive(&format!("{key}.radius_m"), self.radius_m)?;
-        check_non_negative(&format!("{key}.range_var"), self.range_var)?;
-        check_non_negative(&format!("{key}.bearing_var"), self.bearing_var)
-    }
-}
-
 /// One `[[sim.walls]]` entry: a fixed box obstacle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -484,64 +431,6 @@ impl OdometryConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_non_negative("sim.odometry.v_var", self.v_var)?;
         check_non_negative("sim.odometry.om_var", self.om_var)
-    }
-}
-
-/// `value` must be finite.
-pub(crate) fn check_finite(key: &str, value: f64) -> Result<(), ConfigError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(ConfigError::new(key, "must be finite", value))
-    }
-}
-
-/// Both coordinates must be finite.
-pub(crate) fn check_finite_pair(key: &str, value: [f64; 2]) -> Result<(), ConfigError> {
-    if value[0].is_finite() && value[1].is_finite() {
-        Ok(())
-    } else {
-        Err(ConfigError::new(
-            key,
-            "must be finite",
-            format!("[{}, {}]", value[0], value[1]),
-        ))
-    }
-}
-
-/// `value` must be finite and > 0.
-pub(crate) fn check_positive(key: &str, value: f64) -> Result<(), ConfigError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ConfigError::new(key, "must be finite and > 0", value))
-    }
-}
-
-/// `value` must be finite and >= 0.
-pub(crate) fn check_non_negative(key: &str, value: f64) -> Result<(), ConfigError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(ConfigError::new(key, "must be finite and >= 0", value))
-    }
-}
-
-/// `value` must lie in `[low, high]` (both finite).
-pub(crate) fn check_in_range(
-    key: &str,
-    value: f64,
-    low: f64,
-    high: f64,
-) -> Result<(), ConfigError> {
-    if value.is_finite() && value >= low && value <= high {
-        Ok(())
-    } else {
-        Err(ConfigError::new(
-            key,
-            format!("must be in [{low}, {high}]"),
-            value,
-        ))
     }
 }
 

@@ -37,8 +37,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{check_non_negative, check_positive};
 use crate::error::ConfigError;
+use crate::error::{check_non_negative, check_positive};
 
 /// The rear motor's speed loop and torque limit (`[sim.vehicle.motor]`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -1,7 +1,8 @@
 //! [`ConfigError`]: the one error type of the `sim` crate, raised when a scenario's
 //! `[sim]` section (or an argument of a world-editing call such as
 //! [`crate::SimWorld::kidnap`]) is not usable. It names the offending key, says what is
-//! allowed and shows the value it got.
+//! allowed and shows the value it got. The value checks that raise it (`check_positive`
+//! and the like) are here too, for every section's `validate`.
 //!
 //! Deliberately absent: runtime errors. Once a [`crate::SimWorld`] is built, stepping it
 //! cannot fail; expected numeric outcomes elsewhere in the crate are plain values.
@@ -28,5 +29,63 @@ impl ConfigError {
             requirement: requirement.into(),
             got: got.to_string(),
         }
+    }
+}
+
+/// `value` must be finite.
+pub(crate) fn check_finite(key: &str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::new(key, "must be finite", value))
+    }
+}
+
+/// Both coordinates must be finite.
+pub(crate) fn check_finite_pair(key: &str, value: [f64; 2]) -> Result<(), ConfigError> {
+    if value[0].is_finite() && value[1].is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            key,
+            "must be finite",
+            format!("[{}, {}]", value[0], value[1]),
+        ))
+    }
+}
+
+/// `value` must be finite and > 0.
+pub(crate) fn check_positive(key: &str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(key, "must be finite and > 0", value))
+    }
+}
+
+/// `value` must be finite and >= 0.
+pub(crate) fn check_non_negative(key: &str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(key, "must be finite and >= 0", value))
+    }
+}
+
+/// `value` must lie in `[low, high]` (both finite).
+pub(crate) fn check_in_range(
+    key: &str,
+    value: f64,
+    low: f64,
+    high: f64,
+) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= low && value <= high {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            key,
+            format!("must be in [{low}, {high}]"),
+            value,
+        ))
     }
 }

@@ -27,6 +27,7 @@ pub mod driven_wheel;
 pub mod error;
 pub mod friction_field;
 pub mod ground_truth;
+mod landmark_config;
 pub mod lidar;
 pub mod noise;
 pub mod odometry;

@@ -35,7 +35,7 @@
 
 use geometry::{Point, Pose};
 
-use crate::config::LandmarkConfig;
+use crate::landmark_config::LandmarkConfig;
 
 /// Default lidar maximum range [m], chosen with the landmark layout (see the module doc).
 pub const LIDAR_MAX_RANGE_M: f64 = 50.0;

@@ -24,8 +24,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{check_non_negative, check_positive};
 use crate::error::ConfigError;
+use crate::error::{check_non_negative, check_positive};
 
 /// The steering actuator and yaw-rate loop (`[sim.vehicle.steering]`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

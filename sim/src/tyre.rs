@@ -46,8 +46,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{check_in_range, check_non_negative, check_positive};
 use crate::error::ConfigError;
+use crate::error::{check_in_range, check_non_negative, check_positive};
 
 /// Tyre parameters (`[sim.vehicle.tyre]`), shared by both axles.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -22,16 +22,10 @@ use serde::Serialize;
 use shell::protocol::{FINISH_GRACE, HUNG_AFTER, STOP_GRACE, StopReason, role_of};
 use shell::{NodeReport, PortCounters, RealtimeStats};
 
+pub use super::error::LaunchError;
+pub use super::nodes::NODES;
 use super::supervisor::{ChildExit, Supervisor};
 use super::watch::Watch;
-
-/// The nodes of a run, in start order.
-pub const NODES: [faults::Node; 4] = [
-    faults::Node::Planner,
-    faults::Node::Controller,
-    faults::Node::Estimator,
-    faults::Node::Sim,
-];
 
 /// How to launch a run.
 #[derive(Debug, Clone)]
@@ -75,23 +69,6 @@ pub struct LaunchOutcome {
     pub nodes: Vec<NodeSummary>,
     /// The run id.
     pub run_id: String,
-}
-
-/// Why a multi-process run failed.
-#[derive(Debug, thiserror::Error)]
-pub enum LaunchError {
-    /// A node exited, was killed, stopped answering or broke the protocol before the run
-    /// ended.
-    #[error("node {node} {how}; the run was stopped")]
-    NodeDied {
-        /// The node ("external controller" for one the user started).
-        node: String,
-        /// What happened to it.
-        how: String,
-    },
-    /// SIGINT or SIGTERM reached the launcher.
-    #[error("interrupted; the run was stopped and its nodes ended")]
-    Interrupted,
 }
 
 /// A fresh run id: letters, digits and '-', unique on this machine.

@@ -12,7 +12,8 @@ use shell::protocol::{
     FINISH_GRACE, HEARTBEAT_PERIOD, PROTOCOL_VERSION, STOP_GRACE, StopReason, node_id, role_of,
 };
 
-use super::launcher::{LaunchError, NODES};
+use super::error::LaunchError;
+use super::nodes::NODES;
 use super::supervisor::Supervisor;
 
 /// A node broke the protocol: which one (when it said), and how.

@@ -16,7 +16,7 @@
 mod link;
 mod outcome;
 
-use faults::{FaultKind, FaultSchedule, NominalNoise, ScenarioFacts, SensorFaults};
+use faults::{FaultKind, FaultSchedule, SensorFaults};
 use sim::{FrictionOverride, FrictionPatch, OverrideEffect};
 
 use crate::scenario::Scenario;
@@ -44,44 +44,13 @@ pub fn bus_link<T: Clone>(scenario: &Scenario, topic: faults::BusTopic) -> BusLi
     )
 }
 
-/// What the fault schedule is checked against.
-pub fn facts(scenario: &Scenario, multi_process: bool) -> ScenarioFacts {
-    ScenarioFacts {
-        landmark_ids: (1..=scenario.sim.landmarks.len()).collect(),
-        time_limit_s: scenario.sim.time_limit_s,
-        multi_process,
-        nominal: nominal_noise(scenario),
-    }
-}
-
-/// Checks the schedule for a run in the given mode; the message names the fault and the
-/// parameter.
-pub fn validate(scenario: &Scenario, multi_process: bool) -> Result<(), String> {
-    scenario
-        .faults
-        .validate(&facts(scenario, multi_process))
-        .map_err(|err| err.to_string())
-}
-
-/// The sensors' own noise (the first landmark's lidar noise; the others are set per
-/// landmark in [`sensor_faults`]).
-fn nominal_noise(scenario: &Scenario) -> NominalNoise {
-    let first = scenario.sim.landmarks.first();
-    NominalNoise {
-        range_std_m: first.map_or(0.0, |l| l.range_var.max(0.0).sqrt()),
-        bearing_std_rad: first.map_or(0.0, |l| l.bearing_var.max(0.0).sqrt()),
-        v_std_mps: scenario.sim.odometry.v_var.max(0.0).sqrt(),
-        omega_std_radps: scenario.sim.odometry.om_var.max(0.0).sqrt(),
-    }
-}
-
 /// The sensor stage of the scenario's faults, with each post's own lidar noise.
 pub fn sensor_faults(scenario: &Scenario) -> SensorFaults {
     let ids: Vec<usize> = (1..=scenario.sim.landmarks.len()).collect();
     let mut stage = SensorFaults::new(
         &scenario.faults,
         fault_seed(scenario),
-        nominal_noise(scenario),
+        scenario.nominal_noise(),
         &ids,
     );
     for (j, landmark) in scenario.sim.landmarks.iter().enumerate() {
@@ -256,10 +225,10 @@ mod tests {
     #[test]
     fn process_faults_are_refused_in_process_and_bus_faults_are_not() {
         let kill = seed_with(&["kill@12:node=estimator"]);
-        let err = validate(&kill, false).expect_err("in process");
+        let err = kill.validate_faults(false).expect_err("in process");
         assert!(err.contains("kill"), "{err}");
-        assert_eq!(validate(&kill, true), Ok(()));
+        assert_eq!(kill.validate_faults(true), Ok(()));
         let drop = seed_with(&["drop@10..30:topic=odometry,probability=0.2"]);
-        assert_eq!(validate(&drop, false), Ok(()));
+        assert_eq!(drop.validate_faults(false), Ok(()));
     }
 }
