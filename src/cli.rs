@@ -326,7 +326,8 @@ pub struct ReplayArgs {
     #[arg(long, value_name = "estimates.csv")]
     pub out: Option<PathBuf>,
     /// Write the Rerun recording of the replay here. Default:
-    /// runs/replay-<first dataset's name>/recording.rrd.
+    /// a fresh runs/replay-<first dataset's name>/<n>/recording.rrd. An existing file is
+    /// refused.
     #[arg(long, value_name = "FILE")]
     pub recording: Option<PathBuf>,
     /// Do not write the Rerun recording.

@@ -27,7 +27,9 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     let (config, sources) = resolve_config(args, &scenario, &dataset)
         .with_context(|| format!("configuring the replay (scenario: {scenario_source})"))?;
 
-    // Open the output file before the replay, so a bad path fails fast.
+    // Where the recording goes, and the output file, before the replay, so that a bad or
+    // taken path fails fast.
+    let recording_file = recording_path(args)?;
     let estimates_file = args
         .out
         .as_ref()
@@ -52,7 +54,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         );
     }
 
-    let recording = record_replay(args, &dataset, &report)?;
+    let recording = record_replay(args, recording_file, &dataset, &report)?;
     if let (Some(file), Some(path)) = (estimates_file, &args.out) {
         write_estimates_csv(file, &report)
             .map_err(|err| Internal(format!("writing estimates to {}: {err}", path.display())))?;
@@ -77,25 +79,39 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Writes (or streams) the replay's recording; the file written, if any.
+/// The recording's file: none with `--no-record`; `--recording FILE` if it does not exist
+/// yet (a taken file is refused: no replay overwrites another's); else a fresh
+/// `runs/replay-<first dataset's name>/<n>/recording.rrd`, numbered like a run's folder.
+fn recording_path(args: &ReplayArgs) -> anyhow::Result<Option<std::path::PathBuf>> {
+    if args.no_record {
+        return Ok(None);
+    }
+    if let Some(path) = &args.recording {
+        if path.exists() {
+            bail!(
+                "--recording {}: the file exists; refusing to overwrite it (choose another name, \
+                 or leave out --recording for a fresh runs/replay-<dataset>/<n>/)",
+                path.display()
+            );
+        }
+        return Ok(Some(path.clone()));
+    }
+    let stem = args.datasets[0].file_stem().map_or_else(
+        || "dataset".to_owned(),
+        |s| s.to_string_lossy().into_owned(),
+    );
+    let folder = crate::output::run_folder(None, &format!("replay-{stem}"), false)?;
+    Ok(Some(folder.join("recording.rrd")))
+}
+
+/// Writes (or streams) the replay's recording into `file` (and/or the viewer of
+/// `--connect`); the file written, if any.
 fn record_replay(
     args: &ReplayArgs,
+    file: Option<std::path::PathBuf>,
     dataset: &Dataset,
     report: &ReplayReport,
 ) -> anyhow::Result<Option<std::path::PathBuf>> {
-    let file = if args.no_record {
-        None
-    } else {
-        Some(args.recording.clone().unwrap_or_else(|| {
-            let stem = args.datasets[0].file_stem().map_or_else(
-                || "dataset".to_owned(),
-                |s| s.to_string_lossy().into_owned(),
-            );
-            std::path::PathBuf::from("runs")
-                .join(format!("replay-{stem}"))
-                .join("recording.rrd")
-        }))
-    };
     let target = record::Target {
         file: file.clone(),
         connect: args.connect.clone(),

@@ -381,3 +381,47 @@ fn replay_recording_of_real_data_has_its_own_layout_and_counts() {
         );
     }
 }
+
+/// No replay overwrites another's recording: without `--recording` each replay gets a fresh
+/// `runs/replay-<dataset>/<n>/`, and a `--recording` file that exists is refused (exit 2)
+/// before the replay runs.
+#[test]
+fn replays_keep_each_others_recordings() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    write(&dir.path().join("d.mat"), &synthetic_variables(50, true));
+    for n in 1..=2 {
+        bikeloop_in(
+            dir.path(),
+            &["replay", "d.mat", "--r-var", "0.01", "--b-var", "0.01"],
+        )
+        .expect_code(0);
+        let file = dir.path().join(format!("runs/replay-d/{n}/recording.rrd"));
+        assert!(
+            file.is_file(),
+            "replay {n} did not write {}",
+            file.display()
+        );
+    }
+    let first = dir.path().join("runs/replay-d/1/recording.rrd");
+    let before = std::fs::read(&first).expect("read");
+    let run = bikeloop_in(
+        dir.path(),
+        &[
+            "replay",
+            "d.mat",
+            "--r-var",
+            "0.01",
+            "--b-var",
+            "0.01",
+            "--recording",
+            "runs/replay-d/1/recording.rrd",
+        ],
+    );
+    run.expect_code(2);
+    assert!(run.stderr.contains("--recording"), "{}", run.stderr);
+    assert_eq!(
+        std::fs::read(&first).expect("read"),
+        before,
+        "the file was kept"
+    );
+}
