@@ -27,14 +27,24 @@ pub struct EstimatorSummary {
     pub max_position_error_m: f64,
     /// Mean NEES (3 for a consistent filter).
     pub nees_mean: f64,
-    /// Mean NIS of accepted observations (2 for a consistent filter).
+    /// Mean NIS of accepted observations; a consistent filter has `nis_consistent_mean`.
     pub nis_mean: f64,
+    /// The mean NIS of the accepted observations of a consistent filter under the
+    /// scenario's gate: χ²(2) truncated at the gate's rejection threshold (2 without one,
+    /// 1.907 under a hard 0.99 gate; `estimator::chi_square::truncated_moments`).
+    #[serde(default = "untruncated_nis_mean")]
+    pub nis_consistent_mean: f64,
     /// Observations rejected by the gate.
     pub gated: u64,
     /// Observations accepted.
     pub updates: u64,
     /// Observations refused as invalid.
     pub rejected_invalid: u64,
+}
+
+/// The consistent mean NIS without a gate: of summaries written before the figure existed.
+fn untruncated_nis_mean() -> f64 {
+    2.0
 }
 
 /// Controller figures of a run, measured on the true pose.
@@ -128,6 +138,7 @@ pub struct Scorer {
     speed_mps: f64,
     landmarks: Vec<Landmark>,
     log_noise: LogNoise,
+    nis_consistent_mean: f64,
     default_mu: f64,
     sums: Sums,
     slip: SlipSummary,
@@ -156,6 +167,11 @@ impl Scorer {
                 om_var: scenario.estimator.om_var,
                 initial_estimate: crate::node::initial_estimate(scenario),
             },
+            nis_consistent_mean: estimator::chi_square::truncated_moments(
+                2.0,
+                scenario.estimator.gate.rejection_threshold(),
+            )
+            .map_or(untruncated_nis_mean(), |moments| moments.mean),
             default_mu: scenario.sim.friction.default_mu,
             sums: Sums {
                 nees_series: Vec::with_capacity(rows),
@@ -283,6 +299,7 @@ impl Scorer {
                 max_position_error_m: sums.max_position_error_m,
                 nees_mean: sums.nees_sum / sums.nees_count.max(1) as f64,
                 nis_mean: last.map_or(0.0, |e| e.nis_sum / e.nis_count.max(1) as f64),
+                nis_consistent_mean: self.nis_consistent_mean,
                 gated: last.map_or(0, |e| e.gated),
                 updates: last.map_or(0, |e| e.updates),
                 rejected_invalid: last.map_or(0, |e| e.rejected_invalid),

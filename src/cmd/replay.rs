@@ -323,8 +323,9 @@ impl ReplayOutput<'_> {
         );
         let _ = writeln!(
             out,
-            "  NIS mean {} (2 if consistent)   NEES mean {} (3 if consistent)",
+            "  NIS mean {} ({} if consistent under the gate)   NEES mean {} (3 if consistent)",
             nis,
+            opt(r.nis_verdict.map(|v| v.expected_mean)),
             opt(r.nees_mean)
         );
         let gate = r.gate;

@@ -251,13 +251,14 @@ impl Summary<'_> {
         let e = &o.estimator;
         let _ = writeln!(
             out,
-            "  EKF: RMSE x {:.3} m, y {:.3} m, heading {:.4} rad; max position error {:.3} m; NEES {:.2}, NIS {:.2}; {} updates, {} gated",
+            "  EKF: RMSE x {:.3} m, y {:.3} m, heading {:.4} rad; max position error {:.3} m; NEES {:.2} (3 if consistent), NIS {:.2} ({:.3} if consistent under the gate); {} updates, {} gated",
             e.rmse_x_m,
             e.rmse_y_m,
             e.rmse_heading_rad,
             e.max_position_error_m,
             e.nees_mean,
             e.nis_mean,
+            e.nis_consistent_mean,
             e.updates,
             e.gated
         );

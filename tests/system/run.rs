@@ -329,3 +329,38 @@ fn an_out_folder_with_files_is_refused_without_force() {
         "keep"
     );
 }
+
+/// `summary.json` says what NIS mean a consistent filter has under the run's gate: under a
+/// hard gate at p = 0.99 (threshold t = -2 ln 0.01) the accepted NIS are chi-square(2)
+/// truncated at t, whose mean is (2 - (t + 2) e^(-t/2)) / p = 1.907, not 2.
+#[test]
+fn the_summary_states_the_consistent_nis_under_the_gate() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let printed = bikeloop_in(dir.path(), &["scenario", "print"])
+        .stdout
+        .clone();
+    let hard = printed.replacen("gate = \"inflate\"", "gate = 0.99", 1);
+    assert_ne!(
+        hard, printed,
+        "the printed scenario changed: update this test"
+    );
+    std::fs::write(dir.path().join("hard.toml"), hard).expect("write");
+    let t = -2.0 * 0.01_f64.ln();
+    let truncated = (2.0 - (t + 2.0) * (-t / 2.0).exp()) / 0.99;
+    for (file, expected) in [("hard.toml", truncated), ("", 2.0)] {
+        let out = format!("out-{}", if file.is_empty() { "seed" } else { "hard" });
+        let mut args = vec!["--out", out.as_str()];
+        if !file.is_empty() {
+            args.push(file);
+        }
+        let summary = run_json(dir.path(), &args);
+        let got = summary["estimator"]["nis_consistent_mean"]
+            .as_f64()
+            .expect("nis_consistent_mean");
+        // The soft gate still rejects above its 0.999999 threshold: 2 to within 1e-4.
+        assert!(
+            (got - expected).abs() < 1e-4,
+            "{file:?}: nis_consistent_mean {got}, expected {expected}"
+        );
+    }
+}
