@@ -88,15 +88,26 @@ pub struct OdometryScaleConfig {
     pub initial_std: f64,
     /// Its random walk per square root of a second \[1/√s\].
     pub walk_std: f64,
+    /// Its random walk per m/s of change of the smoothed odometry speed \[s/m\]: the
+    /// slip of a driven wheel changes when the speed does ([`crate::ekf`], "Odometry scale").
+    pub speed_change_walk: f64,
+    /// The time constant of that smoothing \[s\].
+    pub speed_smoothing_s: f64,
 }
 
 impl Default for OdometryScaleConfig {
-    /// On, ±5 % at the start, wandering 1 % per √s.
+    /// On, ±5 % at the start, wandering 1 % per √s and 10 % of each m/s of (2 s smoothed)
+    /// speed change. A real robot's scale also drifts at a steady speed (load, tyre
+    /// pressure, wear), hence the walk with time; the seed mission sets it to 0, because the
+    /// simulated tyre's slip changes only with the drive force, and with 0 its 50-seed NEES
+    /// test passes (README, "Consistency over 50 seeds").
     fn default() -> Self {
         Self {
             estimate: true,
             initial_std: 0.05,
             walk_std: 0.01,
+            speed_change_walk: 0.1,
+            speed_smoothing_s: 2.0,
         }
     }
 }
@@ -107,6 +118,8 @@ impl OdometryScaleConfig {
         self.estimate.then_some(crate::ekf::ScaleModel {
             initial_std: self.initial_std,
             walk_std: self.walk_std,
+            speed_change_walk: self.speed_change_walk,
+            speed_smoothing_s: self.speed_smoothing_s,
         })
     }
 }
@@ -154,6 +167,10 @@ impl EstimatorConfig {
         for (key, value) in [
             ("estimator.odometry_scale.initial_std", scale.initial_std),
             ("estimator.odometry_scale.walk_std", scale.walk_std),
+            (
+                "estimator.odometry_scale.speed_change_walk",
+                scale.speed_change_walk,
+            ),
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(ConfigError::Invalid {
@@ -163,11 +180,23 @@ impl EstimatorConfig {
                 });
             }
         }
-        if scale.estimate && scale.initial_std == 0.0 && scale.walk_std == 0.0 {
+        if !(scale.speed_smoothing_s.is_finite() && scale.speed_smoothing_s > 0.0) {
+            return Err(ConfigError::Invalid {
+                key: "estimator.odometry_scale.speed_smoothing_s".to_owned(),
+                requirement: "a finite time constant > 0 in seconds",
+                got: scale.speed_smoothing_s.to_string(),
+            });
+        }
+        if scale.estimate
+            && scale.initial_std == 0.0
+            && scale.walk_std == 0.0
+            && scale.speed_change_walk == 0.0
+        {
             return Err(ConfigError::Invalid {
                 key: "estimator.odometry_scale".to_owned(),
-                requirement: "initial_std or walk_std > 0 when estimate = true (or estimate = false)",
-                got: "both 0".to_owned(),
+                requirement: "initial_std, walk_std or speed_change_walk > 0 when estimate = true \
+                              (or estimate = false)",
+                got: "all 0".to_owned(),
             });
         }
         Ok(())

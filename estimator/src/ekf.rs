@@ -64,6 +64,16 @@
 //!      | 0       1   |
 //! ```
 //!
+//! The scale of a driven wheel changes most when the speed does: accelerating takes drive
+//! force, and the tyre's longitudinal slip grows with it (the sim's encoder reads 5-15 %
+//! fast while the robot accelerates from rest, and within 1 % at a steady speed). So besides
+//! the walk over time, `k` walks with the change of a smoothed speed: with `v̄` the
+//! odometry speed low-passed over `speed_smoothing_s` (τ), each step adds
+//! `(σ_Δv · Δv̄)²` to its variance (`σ_Δv` = `speed_change_walk`, per m/s of change).
+//! A time walk alone must be large enough for the slip of an acceleration and then keeps
+//! `P` too large at a steady speed: on the seed mission's 50-seed Monte Carlo the
+//! speed-change walk is what makes the NEES test pass (README, "Consistency over 50 seeds").
+//!
 //! The pose block, its covariance and the model functions of [`crate::model`] are
 //! unchanged; [`Ekf::odometry_scale`] reads `k` and its standard deviation.
 
@@ -121,6 +131,10 @@ pub struct ScaleModel {
     pub initial_std: f64,
     /// Random-walk standard deviation per square root of a second \[1/√s\].
     pub walk_std: f64,
+    /// Random-walk standard deviation per m/s of change of the smoothed speed \[s/m\].
+    pub speed_change_walk: f64,
+    /// Time constant of the speed's low-pass for [`Self::speed_change_walk`] \[s\] (> 0).
+    pub speed_smoothing_s: f64,
 }
 
 /// The scale factor `k`, its variance, and its covariance with the pose.
@@ -130,6 +144,10 @@ struct ScaleState {
     var: f64,
     cross: Vector3<f64>,
     walk_var_per_s: f64,
+    speed_change_walk: f64,
+    speed_smoothing_s: f64,
+    /// The low-passed odometry speed (starts at rest).
+    v_smooth: f64,
 }
 
 impl Ekf {
@@ -152,14 +170,21 @@ impl Ekf {
     pub fn with_odometry_scale(mut self, model: ScaleModel) -> Self {
         let ok = model.initial_std.is_finite()
             && model.walk_std.is_finite()
+            && model.speed_change_walk.is_finite()
+            && model.speed_smoothing_s.is_finite()
             && model.initial_std >= 0.0
             && model.walk_std >= 0.0
-            && (model.initial_std > 0.0 || model.walk_std > 0.0);
+            && model.speed_change_walk >= 0.0
+            && model.speed_smoothing_s > 0.0
+            && (model.initial_std > 0.0 || model.walk_std > 0.0 || model.speed_change_walk > 0.0);
         self.scale = ok.then(|| ScaleState {
             k: 1.0,
             var: model.initial_std * model.initial_std,
             cross: Vector3::zeros(),
             walk_var_per_s: model.walk_std * model.walk_std,
+            speed_change_walk: model.speed_change_walk,
+            speed_smoothing_s: model.speed_smoothing_s,
+            v_smooth: 0.0,
         });
         self
     }
@@ -251,9 +276,13 @@ impl Ekf {
                 + g_k * g_k.transpose() * scale.var
                 + v * q * v.transpose()),
         );
+        let v_smooth = scale.v_smooth
+            + (dt_s / scale.speed_smoothing_s).min(1.0) * (odometry.v_mps - scale.v_smooth);
+        let speed_change_std = scale.speed_change_walk * (v_smooth - scale.v_smooth);
         let next = ScaleState {
             cross: gc + g_k * scale.var,
-            var: scale.var + scale.walk_var_per_s * dt_s,
+            var: scale.var + scale.walk_var_per_s * dt_s + speed_change_std * speed_change_std,
+            v_smooth,
             ..scale
         };
         let state = motion_model(&self.state, &scaled, dt_s);
@@ -676,11 +705,66 @@ mod tests {
         )
     }
 
+    /// The speed-change walk opens the scale's variance while the speed changes, and not
+    /// at a steady speed (`walk_std` 0): the first second of a ramp from rest to 5 m/s adds
+    /// about (σ_Δv · Δv̄)², the same second at 5 m/s adds nothing.
+    #[test]
+    fn the_scale_walks_with_speed_changes_not_with_time() {
+        let model = ScaleModel {
+            initial_std: 0.01,
+            walk_std: 0.0,
+            speed_change_walk: 0.1,
+            speed_smoothing_s: 0.5,
+        };
+        let new_filter = || {
+            Ekf::new(
+                Pose::new(0.0, 0.0, 0.0),
+                Matrix3::zeros(),
+                EkfParams::default(),
+            )
+            .with_odometry_scale(model)
+        };
+        let variance = |ekf: &Ekf| {
+            ekf.odometry_scale()
+                .map(|(_, std)| std * std)
+                .unwrap_or(0.0)
+        };
+        let dt = 0.02;
+        let at = |v_mps| Odometry {
+            v_mps,
+            omega_radps: 0.0,
+        };
+        // Steady: hold 5 m/s until the smoothed speed has caught up, then one more second.
+        let mut steady = new_filter();
+        for _ in 0..1000 {
+            steady.predict(&at(5.0), dt);
+        }
+        let before = variance(&steady);
+        for _ in 0..50 {
+            steady.predict(&at(5.0), dt);
+        }
+        assert!(
+            (variance(&steady) - before).abs() < 1e-12,
+            "steady speed: {before} -> {}",
+            variance(&steady)
+        );
+        // A ramp from rest: the smoothed speed moves, and the variance grows with it.
+        let mut ramp = new_filter();
+        let start = variance(&ramp);
+        for step in 1..=50 {
+            ramp.predict(&at(5.0 * step as f64 / 50.0), dt);
+        }
+        let grown = variance(&ramp) - start;
+        assert!(grown > 1e-5, "a ramp adds {grown}");
+    }
+
     #[test]
     fn the_scale_state_learns_a_5_percent_odometry_scale_error() {
         let model = ScaleModel {
             initial_std: 0.05,
             walk_std: 0.01,
+            speed_change_walk: 0.0,
+            speed_smoothing_s: 1.0,
         };
         let (error_with, scale) = drive_with_scale_error(Some(model));
         let (k, k_std) = scale.expect("estimated");
@@ -707,14 +791,20 @@ mod tests {
             ScaleModel {
                 initial_std: 0.0,
                 walk_std: 0.0,
+                speed_change_walk: 0.0,
+                speed_smoothing_s: 1.0,
             },
             ScaleModel {
                 initial_std: f64::NAN,
                 walk_std: 0.01,
+                speed_change_walk: 0.0,
+                speed_smoothing_s: 1.0,
             },
             ScaleModel {
                 initial_std: -1.0,
                 walk_std: 0.01,
+                speed_change_walk: 0.0,
+                speed_smoothing_s: 1.0,
             },
         ] {
             assert_eq!(

@@ -284,7 +284,13 @@ mod tests {
         let scenario = Scenario::seed().expect("seed scenario");
         assert_eq!(scenario.sim, sim::SimConfig::default());
         assert_eq!(scenario.controller, controller::ControllerConfig::default());
-        assert_eq!(scenario.estimator, estimator::EstimatorConfig::default());
+        // One documented exception: the seed mission turns the scale's walk with time off
+        // (its file says so and gives the default, 0.01; the simulated slip changes only
+        // with the drive force).
+        let mut estimator = estimator::EstimatorConfig::default();
+        assert_eq!(estimator.odometry_scale.walk_std, 0.01);
+        estimator.odometry_scale.walk_std = 0.0;
+        assert_eq!(scenario.estimator, estimator);
         assert_eq!(scenario.planner, planner::PlannerConfig::default());
     }
 

@@ -493,6 +493,18 @@ fn scenario_cases() -> Vec<Case> {
             Set("estimator.odometry_scale.initial_std", "-0.05"),
             "estimator.odometry_scale.initial_std",
         ),
+        scenario(
+            "estimator-odometry-scale-speed-smoothing-zero",
+            Run,
+            Set("estimator.odometry_scale.speed_smoothing_s", "0.0"),
+            "estimator.odometry_scale.speed_smoothing_s",
+        ),
+        scenario(
+            "estimator-odometry-scale-speed-change-walk-negative",
+            Run,
+            Set("estimator.odometry_scale.speed_change_walk", "-0.1"),
+            "estimator.odometry_scale.speed_change_walk",
+        ),
         // [sim]
         scenario(
             "sim-physics-rate-zero",
