@@ -56,6 +56,26 @@ const INNOVATION_CAVEATS: [&str; 5] = [
      and flagged: its estimate is unreliable",
 ];
 
+/// What `--write` saves: `tuned` fitted to the scenario's world (per-landmark lists
+/// weighted by each landmark's `observations`), and the held-out replays `held_out` makes
+/// of it, if any.
+fn written_section(
+    tuned: &EstimatorConfig,
+    scenario: &Scenario,
+    dataset: &Dataset,
+    observations: impl Iterator<Item = usize>,
+    held_out: impl FnOnce(&EstimatorConfig) -> Option<HeldOutReplays>,
+) -> Written {
+    let weights: Vec<f64> = observations.map(|n| n as f64).collect();
+    let estimator = fit_to_world(tuned, same_landmarks(scenario, dataset), &weights);
+    Written {
+        file: None,
+        per_landmark: matches!(estimator.r_var, PerLandmark::Each(_)),
+        held_out: held_out(&estimator),
+        estimator,
+    }
+}
+
 /// The engine's scored part: the held-out samples, or all when none are.
 fn scored_part(report: &estimator::TuneReport, dataset: &Dataset) -> std::ops::Range<usize> {
     let n = dataset.n_samples();
@@ -244,29 +264,20 @@ fn tune_one(
             )?;
         }
         let tuned = report.estimator_config(base);
-        let weights: Vec<f64> = report
-            .landmarks
-            .iter()
-            .map(|l| l.observations as f64)
-            .collect();
         let written = args.write.as_ref().map(|_| {
-            let estimator = fit_to_world(&tuned, same_landmarks(scenario, dataset), &weights);
-            let held_out = (!matches!(estimator.r_var, PerLandmark::Each(_))).then(|| {
-                // One value per channel is not the filter the engine scored: score it too,
-                // and the engine's per-landmark noise the same way, side by side.
-                let part = scored_part(&report, dataset);
-                let as_written = noise_of(&estimator, dataset.n_landmarks());
-                HeldOutReplays {
-                    per_landmark: replay_score(dataset, part.clone(), &report.tuned, &options),
-                    as_written: replay_score(dataset, part, &as_written, &options),
-                }
-            });
-            Written {
-                file: None,
-                per_landmark: matches!(estimator.r_var, PerLandmark::Each(_)),
-                estimator,
-                held_out,
-            }
+            let observations = report.landmarks.iter().map(|l| l.observations);
+            written_section(&tuned, scenario, dataset, observations, |estimator| {
+                (!matches!(estimator.r_var, PerLandmark::Each(_))).then(|| {
+                    // One value per channel is not the filter the engine scored: score it
+                    // too, and the engine's per-landmark noise the same way, side by side.
+                    let part = scored_part(&report, dataset);
+                    let as_written = noise_of(estimator, dataset.n_landmarks());
+                    HeldOutReplays {
+                        per_landmark: replay_score(dataset, part.clone(), &report.tuned, &options),
+                        as_written: replay_score(dataset, part, &as_written, &options),
+                    }
+                })
+            })
         });
         Ok(DatasetOutput {
             file,
@@ -301,19 +312,9 @@ fn tune_one(
             ),
             ..base.clone()
         };
-        let weights: Vec<f64> = estimate
-            .landmarks
-            .iter()
-            .map(|l| l.observations as f64)
-            .collect();
         let written = args.write.as_ref().map(|_| {
-            let estimator = fit_to_world(&tuned, same_landmarks(scenario, dataset), &weights);
-            Written {
-                file: None,
-                per_landmark: matches!(estimator.r_var, PerLandmark::Each(_)),
-                estimator,
-                held_out: None,
-            }
+            let observations = estimate.landmarks.iter().map(|l| l.observations);
+            written_section(&tuned, scenario, dataset, observations, |_| None)
         });
         Ok(DatasetOutput {
             file,
