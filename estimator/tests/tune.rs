@@ -38,6 +38,22 @@ fn mrclam_holdout_half_meets_the_issue_15_figures() {
     };
     let report = tune(&dataset, &options).expect("tune runs");
     println!("{}", report.table());
+    // What is tuned depends on the data, not on the baseline it is compared with: the
+    // seed scenario's noise (bearings 100 times the README's) tunes to the same filter.
+    let seed_like = TuneOptions {
+        baseline: ResolvedNoise {
+            v_var: 0.01,
+            om_var: 0.25,
+            r_var: vec![0.05; l],
+            b_var: vec![0.25; l],
+        },
+        ..options.clone()
+    };
+    let again = tune(&dataset, &seed_like).expect("tune runs");
+    assert_eq!(
+        (&again.tuned, again.inflation),
+        (&report.tuned, report.inflation)
+    );
     assert_eq!(report.tune_samples, 47_500);
     // The Vicon heading glitches are found and left out of heading and NEES scoring.
     assert_eq!(report.heading_glitches, 27);

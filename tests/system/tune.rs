@@ -137,6 +137,57 @@ fn tune_real_mrclam_writes_a_scenario_that_replays_the_held_out_half_more_consis
     );
 }
 
+/// Issue 15's figures for the command as a user types it: the seed scenario's filter
+/// (no scale walk) as the baseline, everything else default.
+#[test]
+fn tune_cli_on_mrclam_meets_the_issue_15_figures_on_the_held_out_half() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data = mrclam();
+    let data = data.to_str().expect("utf-8 path");
+    let run = bikeloop_in(
+        dir.path(),
+        &["tune", data, "--holdout", "0.5", "--format", "json"],
+    );
+    run.expect_code(0);
+    let json = run.json();
+    let report = &json["datasets"][0]["report"];
+    let figure = |part: &str, key: &str| {
+        report[part][key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("no {part}.{key} in\n{}", run.stdout))
+    };
+    for axis in ["x", "y", "heading"] {
+        let within = figure("after", &format!("within_3sigma_{axis}"));
+        assert!(within >= 0.9, "{axis}: {within} of errors within 3 sigma");
+    }
+    for (key, bound) in [
+        ("rmse_x_m", 0.13),
+        ("rmse_y_m", 0.09),
+        ("rmse_heading_rad", 0.11),
+        ("nees_mean", 4.5),
+    ] {
+        let got = figure("after", key);
+        assert!(got <= bound, "after: {key} {got} above {bound}");
+    }
+    // The velocity command's scale drifts: the tune chose a walk the seed does not have.
+    let walk = report["inflation"]["scale_walk_std"].as_f64();
+    let seed_walk = Scenario::seed()
+        .expect("seed scenario")
+        .estimator
+        .odometry_scale
+        .walk_std;
+    assert!(
+        walk.is_some_and(|w| w > seed_walk),
+        "scale walk {walk:?}, seed {seed_walk}"
+    );
+    let written = &json["datasets"][0]["estimator"]["odometry_scale"]["walk_std"];
+    assert_eq!(
+        written.as_f64(),
+        walk,
+        "the section does not carry the walk"
+    );
+}
+
 #[test]
 fn tune_refuses_a_holdout_outside_0_to_1_naming_it() {
     let dir = tempfile::tempdir().expect("tempdir");

@@ -12,6 +12,13 @@
 //! and heading of the RMSE relative to the baseline's) is taken: a 5 × 5 grid of
 //! `(β_r, β_b)` in factors of 4 around 1, then a coordinate search over `(γ, β_r, β_b)`
 //! in steps of 4, 2 and √2.
+//! The yardstick of that RMSE is the identified noise made consistent (γ = β_r = β_b = 1),
+//! not the baseline, so that what is tuned depends on the data alone.
+//! When the filter has the odometry-scale state, the scale's random walk with time is
+//! process noise too: after the grid, its `walk_std` is taken from [`WALK_STDS`] (α
+//! re-bisected for each) by the same rule, before the coordinate search. On MRCLAM the
+//! velocity command's scale drifts (held-out y RMSE 0.093 m with no walk, 0.089 m with
+//! 0.01/√s), and the simulated robot's does not (the seed scenario's 0).
 //! The scales absorb what the white-noise model misses. On MRCLAM that is a lot: the
 //! residuals of consecutive observations of a landmark are correlated (lag-1
 //! correlation about 0.95 for range and 0.8 for bearing), so a filter that treats them
@@ -23,10 +30,15 @@ use serde::Serialize;
 use super::score::{Score, score_part};
 use super::{TuneError, TuneOptions};
 use crate::dataset::Dataset;
+use crate::ekf::ScaleModel;
 use crate::replay::ResolvedNoise;
 
 /// The scale factors of `R` tried by step 5 (range and bearing each), then refined.
 pub const R_SCALES: [f64; 5] = [1.0 / 16.0, 0.25, 1.0, 4.0, 16.0];
+
+/// The odometry scale's random walks with time tried by step 5 \[1/√s\] (the library
+/// default 0.01 among them).
+pub const WALK_STDS: [f64; 5] = [0.0, 0.003, 0.01, 0.03, 0.1];
 
 /// The scales step 5 chose.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -39,12 +51,29 @@ pub struct Inflation {
     pub range: f64,
     /// `R_bearing = β_b σ_b²`.
     pub bearing: f64,
+    /// The odometry scale's `walk_std` \[1/√s\] chosen from [`WALK_STDS`]; `None` when the
+    /// filter has no scale state.
+    pub scale_walk_std: Option<f64>,
+}
+
+impl Inflation {
+    /// `options` with the scale walk of this inflation (the filter it was scored as).
+    pub fn options(&self, options: &TuneOptions) -> TuneOptions {
+        TuneOptions {
+            odometry_scale: options.odometry_scale.map(|scale| ScaleModel {
+                walk_std: self.scale_walk_std.unwrap_or(scale.walk_std),
+                ..scale
+            }),
+            ..options.clone()
+        }
+    }
 }
 
 /// Step 5 of the module doc: for each `(β_r, β_b)` of a log grid (γ = 1), α by bisection
 /// on log α for a tuning-part mean NEES of 3; the consistent setting with the smallest
-/// RMSE on the tuning part (each axis relative to the baseline's) wins; then a coordinate
-/// search over `(γ, β_r, β_b)` in steps of 4, 2 and √2, α re-bisected at every point.
+/// RMSE on the tuning part (each axis relative to that of γ = β_r = β_b = 1) wins; then
+/// the scale walk from [`WALK_STDS`] (with a scale state); then a coordinate search over
+/// `(γ, β_r, β_b)` in steps of 4, 2 and √2, α re-bisected at every point.
 pub(crate) fn choose_inflation(
     dataset: &Dataset,
     part: std::ops::Range<usize>,
@@ -59,45 +88,79 @@ pub(crate) fn choose_inflation(
             part.clone(),
             glitches,
             &scaled(measured, inflation),
-            options,
+            &inflation.options(options),
         )
     };
-    let consistent =
-        |turn_rate: f64, range: f64, bearing: f64| -> Result<(Inflation, Score), TuneError> {
-            let at = |log_alpha: f64| Inflation {
-                process: log_alpha.exp(),
-                turn_rate,
-                range,
-                bearing,
-            };
-            // NEES falls as Q grows; α in [e^-6, e^12] ≈ [0.0025, 1.6e5].
-            let log_alpha = bisect(-6.0, 12.0, |a| Ok(score_at(at(a))?.nees_mean - TARGET_NEES))?;
-            Ok((at(log_alpha), score_at(at(log_alpha))?))
+    // The consistent α for the other scales of `shape` (its `process` is ignored).
+    let consistent = |shape: Inflation| -> Result<(Inflation, Score), TuneError> {
+        let at = |log_alpha: f64| Inflation {
+            process: log_alpha.exp(),
+            ..shape
         };
-    // Accuracy relative to the baseline on the tuning part, every axis weighted alike.
-    let baseline = score_part(dataset, part.clone(), glitches, &options.baseline, options)?;
-    let cost = |s: &Score| {
-        s.rmse_x_m / baseline.rmse_x_m
-            + s.rmse_y_m / baseline.rmse_y_m
-            + s.rmse_heading_rad / baseline.rmse_heading_rad
+        // NEES falls as Q grows; α in [e^-6, e^12] ≈ [0.0025, 1.6e5].
+        let log_alpha = bisect(-6.0, 12.0, |a| Ok(score_at(at(a))?.nees_mean - TARGET_NEES))?;
+        Ok((at(log_alpha), score_at(at(log_alpha))?))
     };
-    let better = |candidate: &(Inflation, Score), best: &Option<(Inflation, Score)>| {
-        best.as_ref()
-            .is_none_or(|(_, s)| cost(&candidate.1) < cost(s))
+    let unit = Inflation {
+        process: 1.0,
+        turn_rate: 1.0,
+        range: 1.0,
+        bearing: 1.0,
+        scale_walk_std: options.odometry_scale.map(|scale| scale.walk_std),
+    };
+    // Accuracy relative to the identified noise made consistent, every axis weighted
+    // alike: a yardstick of the data alone, not of the baseline compared with later.
+    let (_, reference) = consistent(unit)?;
+    let cost = |s: &Score| {
+        s.rmse_x_m / reference.rmse_x_m
+            + s.rmse_y_m / reference.rmse_y_m
+            + s.rmse_heading_rad / reference.rmse_heading_rad
     };
     let mut best: Option<(Inflation, Score)> = None;
+    let consider = |best: &mut Option<(Inflation, Score)>, shape: Inflation| {
+        let candidate = consistent(shape)?;
+        if best
+            .as_ref()
+            .is_none_or(|(_, s)| cost(&candidate.1) < cost(s))
+        {
+            *best = Some(candidate);
+        }
+        Ok::<(), TuneError>(())
+    };
     for range in R_SCALES {
         for bearing in R_SCALES {
-            let candidate = consistent(1.0, range, bearing)?;
-            if better(&candidate, &best) {
-                best = Some(candidate);
-            }
+            consider(
+                &mut best,
+                Inflation {
+                    range,
+                    bearing,
+                    ..unit
+                },
+            )?;
+        }
+    }
+    let centre = |best: &Option<(Inflation, Score)>| {
+        best.map(|(inflation, _)| inflation)
+            .ok_or(TuneError::NoData {
+                what: "consistent setting",
+            })
+    };
+    if let Some(scale) = options.odometry_scale {
+        let at = centre(&best)?;
+        // A walk of 0 with no other scale noise would freeze the state (the config refuses it).
+        let frozen = scale.initial_std == 0.0 && scale.speed_change_walk == 0.0;
+        for walk_std in WALK_STDS.into_iter().filter(|&w| w > 0.0 || !frozen) {
+            consider(
+                &mut best,
+                Inflation {
+                    scale_walk_std: Some(walk_std),
+                    ..at
+                },
+            )?;
         }
     }
     for step in [4.0, 2.0, std::f64::consts::SQRT_2] {
-        let (centre, _) = best.ok_or(TuneError::NoData {
-            what: "consistent setting",
-        })?;
+        let at = centre(&best)?;
         let neighbours = [
             (step, 1.0, 1.0),
             (1.0 / step, 1.0, 1.0),
@@ -107,14 +170,15 @@ pub(crate) fn choose_inflation(
             (1.0, 1.0, 1.0 / step),
         ];
         for (turn_rate, range, bearing) in neighbours {
-            let candidate = consistent(
-                centre.turn_rate * turn_rate,
-                centre.range * range,
-                centre.bearing * bearing,
+            consider(
+                &mut best,
+                Inflation {
+                    turn_rate: at.turn_rate * turn_rate,
+                    range: at.range * range,
+                    bearing: at.bearing * bearing,
+                    ..at
+                },
             )?;
-            if better(&candidate, &best) {
-                best = Some(candidate);
-            }
         }
     }
     best.ok_or(TuneError::NoData {

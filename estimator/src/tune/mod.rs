@@ -28,7 +28,9 @@
 //!    the residuals `z - h(x_true)`; `R = σ²` before step 5.
 //! 5. **Consistency** ([`inflation`]). `Q = α diag(v_var, γ om_var)`,
 //!    `R = diag(β_r σ_r², β_b σ_b²)`: α by bisection for a mean NEES of 3 on the tuning
-//!    part, `(γ, β_r, β_b)` the consistent setting with the smallest tuning-part RMSE.
+//!    part, `(γ, β_r, β_b)` and, with a scale state, the scale's `walk_std` the
+//!    consistent setting with the smallest tuning-part RMSE (measured against the
+//!    identified noise made consistent, so the baseline does not enter).
 //! 6. **Score** ([`score`]). The baseline and the tuned noise are replayed on the
 //!    held-out part and scored.
 //!
@@ -56,7 +58,7 @@ pub mod robust;
 pub mod score;
 
 pub use glitches::{GLITCH_NEIGHBOURS, heading_glitches};
-pub use inflation::{Inflation, R_SCALES};
+pub use inflation::{Inflation, R_SCALES, WALK_STDS};
 pub use innovations::{InnovationEstimate, InnovationNoise, estimate_from_innovations};
 pub use measurement::{LandmarkNoise, MIN_OBSERVATIONS, SIGMA_QUANTILE};
 pub use odometry::OdometryNoise;
@@ -242,7 +244,13 @@ pub fn tune(dataset: &Dataset, options: &TuneOptions) -> Result<TuneReport, Tune
         &options.baseline,
         options,
     )?;
-    let after = score_part(dataset, score_range.clone(), &glitches, &tuned, options)?;
+    let after = score_part(
+        dataset,
+        score_range.clone(),
+        &glitches,
+        &tuned,
+        &inflation.options(options),
+    )?;
     Ok(TuneReport {
         tune_samples: tune_samples.min(n),
         total_samples: n,
@@ -259,13 +267,19 @@ pub fn tune(dataset: &Dataset, options: &TuneOptions) -> Result<TuneReport, Tune
 }
 
 impl TuneReport {
-    /// `base` with the tuned variances (`v_var`, `om_var`, `r_var`, `b_var` per landmark).
+    /// `base` with the tuned variances (`v_var`, `om_var`, `r_var`, `b_var` per landmark)
+    /// and, when `base` estimates the odometry scale, the chosen scale walk.
     pub fn estimator_config(&self, base: &EstimatorConfig) -> EstimatorConfig {
+        let mut odometry_scale = base.odometry_scale;
+        if let (true, Some(walk_std)) = (odometry_scale.estimate, self.inflation.scale_walk_std) {
+            odometry_scale.walk_std = walk_std;
+        }
         EstimatorConfig {
             v_var: self.tuned.v_var,
             om_var: self.tuned.om_var,
             r_var: PerLandmark::Each(self.tuned.r_var.clone()),
             b_var: PerLandmark::Each(self.tuned.b_var.clone()),
+            odometry_scale,
             ..base.clone()
         }
     }
@@ -307,7 +321,7 @@ impl TuneReport {
             "odometry ({} windows of {:.3} s, {} left out): v_var {:.3e}, om_var {:.3e} \
              (per step {:.3e}, {:.3e}); bias {:+.4} m and {:+.4} rad per window; \
              outliers {:.1} %;\ninflation: Q x {:.3}, turn rate x {:.3} -> v_var {:.3e}, om_var {:.3e}; \
-             R range x {:.3}, bearing x {:.3}; \
+             R range x {:.3}, bearing x {:.3}; odometry scale walk {}; \
              tuning part NEES {:.2}, median NIS {:.3}",
             o.windows,
             o.window_s,
@@ -325,6 +339,10 @@ impl TuneReport {
             self.tuned.om_var,
             self.inflation.range,
             self.inflation.bearing,
+            self.inflation.scale_walk_std.map_or_else(
+                || "- (no scale state)".to_owned(),
+                |w| format!("{w}/sqrt(s)")
+            ),
             self.tuning.nees_mean,
             self.tuning.nis_median_all.unwrap_or(f64::NAN)
         );

@@ -113,16 +113,15 @@ fn record_before_after(
     dataset_path: &Path,
     dataset: &Dataset,
     part: std::ops::Range<usize>,
-    baseline: &ResolvedNoise,
-    tuned: &ResolvedNoise,
-    options: &TuneOptions,
+    (baseline, options): (&ResolvedNoise, &TuneOptions),
+    (tuned, tuned_options): (&ResolvedNoise, &TuneOptions),
 ) -> anyhow::Result<()> {
-    let replayed = |noise| {
+    let replayed = |noise, options| {
         replay_part(dataset, part.clone(), noise, options)
             .context("the scored part could not be replayed for the recording")
     };
-    let (samples, before) = replayed(baseline)?;
-    let (_, after) = replayed(tuned)?;
+    let (samples, before) = replayed(baseline, options)?;
+    let (_, after) = replayed(tuned, tuned_options)?;
     if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the folder {}", dir.display()))?;
@@ -252,15 +251,16 @@ fn tune_one(
             ..TuneOptions::from_config(baseline.clone(), base)
         };
         let report = tune(dataset, &options)?;
+        // The tuned filter: the tuned noise, and the scale walk the tune chose.
+        let tuned_options = report.inflation.options(&options);
         if let Some(file) = &args.recording {
             record_before_after(
                 file,
                 path,
                 dataset,
                 scored_part(&report, dataset),
-                &baseline,
-                &report.tuned,
-                &options,
+                (&baseline, &options),
+                (&report.tuned, &tuned_options),
             )?;
         }
         let tuned = report.estimator_config(base);
@@ -273,8 +273,13 @@ fn tune_one(
                     let part = scored_part(&report, dataset);
                     let as_written = noise_of(estimator, dataset.n_landmarks());
                     HeldOutReplays {
-                        per_landmark: replay_score(dataset, part.clone(), &report.tuned, &options),
-                        as_written: replay_score(dataset, part, &as_written, &options),
+                        per_landmark: replay_score(
+                            dataset,
+                            part.clone(),
+                            &report.tuned,
+                            &tuned_options,
+                        ),
+                        as_written: replay_score(dataset, part, &as_written, &tuned_options),
                     }
                 })
             })
