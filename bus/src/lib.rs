@@ -12,10 +12,13 @@
 //! | file | owns |
 //! |---|---|
 //! | `messages.rs` | the `#[repr(C)]` wire types and [`Message`] |
-//! | `wire.rs` | the `wire!` macro that declares them and describes their layout, [`schema`], [`layout_hash`] |
+//! | `wire.rs` | the `wire!` macro that declares them and describes their layout |
+//! | `schema.rs` | [`schema`] (every wire type in order), [`layout_hash`], [`Topic::message`] |
 //! | `control.rs` | [`ControlKind`] and [`NodeId`], the codes a [`RunControl`] carries |
 //! | `validate.rs` | [`Validate`], [`InvalidMessage`] |
+//! | `checks.rs` | each message's [`Validate`] rules |
 //! | `topic.rs` | [`Topic`], its [`Qos`] (one function for every process), [`run_prefix`], [`run_config`] |
+//! | `service.rs` | opening a topic's iceoryx2 services with its QoS |
 //! | `transport.rs` | [`Bus`], [`Publisher`], [`Subscriber`], [`wait_any`], [`TopicCounters`] |
 //! | `cleanup.rs` | [`remove_run_resources`], [`leftover_files`], [`alive_nodes`] |
 //! | `error.rs` | [`BusError`] |
@@ -54,10 +57,13 @@
 //!   SIGTERM and SIGINT keep their default action (see `transport.rs`).
 #![warn(missing_docs)]
 
+mod checks;
 mod cleanup;
 mod control;
 mod error;
 mod messages;
+mod schema;
+mod service;
 mod topic;
 mod transport;
 mod validate;
@@ -71,10 +77,10 @@ pub use messages::{
     Odometry, Path, PathSegment, PoseEstimate, ReplanRequest, RunControl, SEGMENT_ARC,
     SEGMENT_LINE, Stamp,
 };
+pub use schema::{layout_hash, schema};
 pub use topic::{MAX_RUN_ID_LEN, Qos, Topic, run_config, run_prefix};
 pub use transport::{Bus, Publisher, Rejection, Subscriber, TopicCounters, Wakeable, wait_any};
 pub use validate::{InvalidMessage, Validate};
-pub use wire::{layout_hash, schema};
 
 /// Application name: the start of every run's iceoryx2 prefix (`bikeloop_<run_id>_`).
 pub const APPLICATION: &str = "bikeloop";

@@ -1,7 +1,7 @@
 //! Topics, their quality of service, and run isolation: [`Topic`], [`Qos`], [`run_config`].
 //!
 //! **One function decides the QoS of every service** ([`Topic::qos`], applied by
-//! `open_publish_subscribe`/`open_event`), and every bikeloop process goes through it, so
+//! `service.rs`), and every bikeloop process goes through it, so
 //! the first process to create a service and every later one that opens it agree. iceoryx2
 //! checks the explicitly set values of an existing service as minimums; a foreign program
 //! that *creates* a service with smaller values makes our open fail with a clear error
@@ -19,14 +19,13 @@
 //! `iceoryx2.toml` found in the working directory or the user's home, so that every
 //! process of a run has the same settings wherever it was started.
 //!
-//! This file does not create ports (see `transport.rs`) nor remove files (`cleanup.rs`).
+//! This file does not open services (`service.rs`), create ports (`transport.rs`) nor
+//! remove files (`cleanup.rs`).
 
 use iceoryx2::config::Config;
-use iceoryx2::prelude::{FileName, Node, SemanticString, ServiceName, ipc};
-use iceoryx2::service::port_factory::{event, publish_subscribe};
+use iceoryx2::prelude::{FileName, SemanticString};
 
 use crate::error::BusError;
-use crate::messages::Message;
 
 /// Longest accepted run id.
 pub const MAX_RUN_ID_LEN: usize = 32;
@@ -90,20 +89,6 @@ impl Topic {
             Topic::Command => "command",
             Topic::ReplanRequest => "replan_request",
             Topic::RunControl => "run_control",
-        }
-    }
-
-    /// The wire type published on this topic.
-    pub const fn message(self) -> &'static str {
-        use crate::wire::Wire;
-        match self {
-            Topic::Odometry => crate::Odometry::SCHEMA.type_name,
-            Topic::LidarScan => crate::LidarScan::SCHEMA.type_name,
-            Topic::PoseEstimate => crate::PoseEstimate::SCHEMA.type_name,
-            Topic::Path => crate::Path::SCHEMA.type_name,
-            Topic::Command => crate::Command::SCHEMA.type_name,
-            Topic::ReplanRequest => crate::ReplanRequest::SCHEMA.type_name,
-            Topic::RunControl => crate::RunControl::SCHEMA.type_name,
         }
     }
 
@@ -201,52 +186,4 @@ pub fn run_config(run_id: &str) -> Result<Config, BusError> {
     config.global.prefix = FileName::new(prefix.as_bytes())
         .map_err(|e| BusError::iceoryx(format!("prefix {prefix:?} of run {run_id:?}"), e))?;
     Ok(config)
-}
-
-/// Opens (or creates) the publish-subscribe service of `topic` with payload `T`.
-pub(crate) fn open_publish_subscribe<T: Message>(
-    node: &Node<ipc::Service>,
-    topic: Topic,
-) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, BusError> {
-    let q = topic.qos();
-    node.service_builder(&service_name(topic)?)
-        .publish_subscribe::<T>()
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .enable_safe_overflow(q.enable_safe_overflow)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .open_or_create()
-        .map_err(|e| {
-            BusError::iceoryx(
-                format!(
-                    "opening service {:?} for payload {}",
-                    topic.service_name(),
-                    core::any::type_name::<T>()
-                ),
-                e,
-            )
-        })
-}
-
-/// Opens (or creates) the event service paired with `topic` (iceoryx2 defaults).
-pub(crate) fn open_event(
-    node: &Node<ipc::Service>,
-    topic: Topic,
-) -> Result<event::PortFactory<ipc::Service>, BusError> {
-    node.service_builder(&service_name(topic)?)
-        .event()
-        .open_or_create()
-        .map_err(|e| {
-            BusError::iceoryx(
-                format!("opening event service {:?}", topic.service_name()),
-                e,
-            )
-        })
-}
-
-fn service_name(topic: Topic) -> Result<ServiceName, BusError> {
-    ServiceName::new(topic.service_name())
-        .map_err(|e| BusError::iceoryx(format!("service name {:?}", topic.service_name()), e))
 }

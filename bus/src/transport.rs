@@ -37,7 +37,8 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use crate::error::BusError;
 use crate::messages::Message;
-use crate::topic::{Topic, open_event, open_publish_subscribe, run_config};
+use crate::service::{open_event, open_publish_subscribe};
+use crate::topic::{Topic, run_config};
 use crate::validate::InvalidMessage;
 
 /// How often the startup helpers ([`Subscriber::wait_for_publisher`],

@@ -31,9 +31,9 @@ use std::fmt;
 use serde::de::{self, Deserialize, Deserializer, MapAccess, Visitor};
 use serde::ser::{Serialize, SerializeMap, Serializer};
 
-use crate::catalogue::{KindInfo, known_kinds};
 use crate::fault_error::FaultError;
-use crate::fault_kind::FaultKind;
+use crate::fault_kind::{FaultKind, known_kinds};
+use crate::kind_info::KindInfo;
 use crate::params::{Params, RawValue, number_from};
 
 /// Keys of a `[[faults]]` table besides the kind's parameters.

@@ -3,7 +3,8 @@
 //! instantaneous, a summary, each parameter (Rust type, unit, default, help line, range
 //! check), the cross-parameter and scenario checks, and an example SPEC. The generator,
 //! `fault_kinds!` ([`crate::kind_table`]), turns the table into the enum, the catalogue
-//! ([`crate::catalogue`]) and the functions that print, read and check parameters, so a
+//! ([`catalogue`], [`KindInfo::find`]) and the functions that print, read and check
+//! parameters, so a
 //! parameter's name is written once, as its field.
 //!
 //! Units are in the field names. Angles are in degrees here (`*_deg`) because this is the
@@ -25,7 +26,7 @@
 //! 3. Its tests: its rows in `kind_cases.rs` (the compiler and the length checks point at
 //!    each) and a test of what its applier does, next to the applier.
 
-use crate::catalogue::FaultGroup;
+use crate::kind_info::{FaultGroup, KindInfo};
 use crate::kind_table::fault_kinds;
 use crate::param_checks::{
     bearing_bias, delay_ticks, finite, friction_scale, known_landmark, moves_the_robot,
@@ -33,9 +34,6 @@ use crate::param_checks::{
     unit_probability,
 };
 use crate::param_words::{Axle, BusTopic, Node, Sensor};
-
-/// Largest accepted `ticks` of `latency` and `delay` (20 s at 50 Hz): bounds the queues.
-pub const MAX_DELAY_TICKS: u64 = 1000;
 
 fault_kinds! {
     /// What a fault does. Kebab-case names (`lidar-dropout`) in TOML and SPECs.
@@ -237,12 +235,33 @@ impl FaultKind {
     }
 }
 
+/// Every fault kind, grouped slip, sensor, bus, process.
+pub fn catalogue() -> &'static [KindInfo] {
+    CATALOGUE
+}
+
+/// The names of every kind, comma separated (for error messages).
+pub(crate) fn known_kinds() -> String {
+    CATALOGUE
+        .iter()
+        .map(|info| info.name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl KindInfo {
+    /// The catalogue entry named `name`, if any.
+    pub fn find(name: &str) -> Option<&'static KindInfo> {
+        CATALOGUE.iter().find(|info| info.name == name)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::catalogue::{KindInfo, catalogue};
     use crate::fault_config::FaultConfig;
     use crate::fault_error::FaultError;
+    use crate::param_checks::MAX_DELAY_TICKS;
     use crate::params::ParamValue;
     use crate::spec::parse_spec;
     use crate::test_support::seed_facts;

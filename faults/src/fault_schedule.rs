@@ -14,24 +14,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::catalogue::FaultGroup;
 use crate::fault_config::FaultConfig;
 use crate::fault_error::FaultError;
-use crate::nominal_noise::NominalNoise;
+use crate::kind_info::FaultGroup;
 use crate::param_checks::Violation;
-
-/// What validation needs to know about the scenario and the run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ScenarioFacts {
-    /// Ids of the scenario's landmarks.
-    pub landmark_ids: Vec<usize>,
-    /// The mission's time limit \[s\]; every window must lie in `[0, time_limit_s)`.
-    pub time_limit_s: f64,
-    /// True when each node runs in its own process (`kill` and `hang` need that).
-    pub multi_process: bool,
-    /// The sensors' nominal noise (`noise-scale` of a noiseless sensor cannot apply).
-    pub nominal: NominalNoise,
-}
+use crate::scenario_facts::ScenarioFacts;
 
 /// Every fault of a run, in order; a fault's index is its position here.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -119,6 +106,7 @@ fn check_against(fault: &FaultConfig, facts: &ScenarioFacts) -> Result<(), Viola
 mod tests {
     use super::*;
     use crate::kind_cases::one_of_each_kind;
+    use crate::nominal_noise::NominalNoise;
     use crate::spec::parse_spec;
     use crate::test_support::seed_facts;
 

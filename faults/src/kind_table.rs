@@ -6,7 +6,7 @@
 //! - the [`FaultKind`](crate::FaultKind) enum, its variant docs taken from the summary and
 //!   its field docs from the help line and unit;
 //! - `CATALOGUE`, the [`KindInfo`](crate::KindInfo) of every kind in table order, which
-//!   [`crate::catalogue`] serves;
+//!   [`crate::catalogue`] serves (with `known_kinds`, which the table's file defines);
 //! - `FaultKind::info`, `FaultKind::params`, `FaultKind::from_params` (the one reader
 //!   behind the TOML and SPEC forms), `FaultKind::check_params` and
 //!   `FaultKind::check_scenario`.
@@ -67,15 +67,15 @@ macro_rules! fault_kinds {
         }
 
         /// Every kind's catalogue entry, in table order (slip, sensor, bus, process).
-        pub(crate) static CATALOGUE: &[$crate::catalogue::KindInfo] = &[
+        pub(crate) static CATALOGUE: &[$crate::kind_info::KindInfo] = &[
             $(
-                $crate::catalogue::KindInfo {
+                $crate::kind_info::KindInfo {
                     name: $name,
-                    group: $crate::catalogue::FaultGroup::$group,
+                    group: $crate::kind_info::FaultGroup::$group,
                     instantaneous: $crate::kind_table::fault_kinds!(@instantaneous $when),
                     summary: $summary,
                     params: &[$($(
-                        $crate::catalogue::ParamInfo {
+                        $crate::kind_info::ParamInfo {
                             name: stringify!($field),
                             unit: $crate::kind_table::fault_kinds!(@unit $($unit)?),
                             default: $crate::kind_table::fault_kinds!(@default $default),
@@ -95,7 +95,7 @@ macro_rules! fault_kinds {
 
         impl FaultKind {
             /// The kind's catalogue entry (name, group, parameters, defaults, example).
-            pub fn info(&self) -> &'static $crate::catalogue::KindInfo {
+            pub fn info(&self) -> &'static $crate::kind_info::KindInfo {
                 let slot = match self {
                     $(FaultKind::$variant { .. } => Slot::$variant,)+
                 };
@@ -117,7 +117,7 @@ macro_rules! fault_kinds {
             /// in), parameter by parameter in catalogue order: the first missing or
             /// ill-typed one is the error.
             pub(crate) fn from_params(
-                info: &'static $crate::catalogue::KindInfo,
+                info: &'static $crate::kind_info::KindInfo,
                 params: &$crate::params::Params,
             ) -> Result<Self, $crate::fault_error::FaultError> {
                 match info.name {
@@ -129,7 +129,7 @@ macro_rules! fault_kinds {
                     // Only reachable with a `KindInfo` from outside the table.
                     other => Err($crate::fault_error::FaultError::UnknownKind {
                         kind: other.to_owned(),
-                        known: $crate::catalogue::known_kinds(),
+                        known: known_kinds(),
                     }),
                 }
             }
@@ -152,7 +152,7 @@ macro_rules! fault_kinds {
             /// process mode); the window's are [`crate::FaultSchedule::validate`]'s.
             pub(crate) fn check_scenario(
                 &self,
-                facts: &$crate::fault_schedule::ScenarioFacts,
+                facts: &$crate::scenario_facts::ScenarioFacts,
             ) -> Result<(), $crate::param_checks::Violation> {
                 match *self {
                     $(

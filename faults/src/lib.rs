@@ -23,7 +23,8 @@
 #![warn(missing_docs)]
 
 mod bus_faults;
-mod catalogue;
+#[cfg(test)]
+mod catalogue_tests;
 mod fault_config;
 mod fault_effects;
 mod fault_error;
@@ -31,6 +32,7 @@ mod fault_kind;
 mod fault_schedule;
 #[cfg(test)]
 mod kind_cases;
+mod kind_info;
 mod kind_table;
 mod lidar_action;
 mod memory_stage;
@@ -39,6 +41,7 @@ mod odometry_action;
 mod param_checks;
 mod param_words;
 mod params;
+mod scenario_facts;
 mod sensor_draws;
 mod sensor_fault;
 mod sensor_faults;
@@ -48,15 +51,17 @@ mod test_support;
 mod unit_draw;
 
 pub use bus_faults::{BusFaults, Delivery};
-pub use catalogue::{FaultGroup, KindInfo, ParamInfo, catalogue};
 pub use fault_config::FaultConfig;
 pub use fault_effects::FaultEffects;
 pub use fault_error::FaultError;
-pub use fault_kind::{FaultKind, MAX_DELAY_TICKS};
-pub use fault_schedule::{FaultSchedule, ScenarioFacts};
+pub use fault_kind::{FaultKind, catalogue};
+pub use fault_schedule::FaultSchedule;
+pub use kind_info::{FaultGroup, KindInfo, ParamInfo};
 pub use nominal_noise::NominalNoise;
+pub use param_checks::MAX_DELAY_TICKS;
 pub use param_words::{Axle, BusTopic, Node, Sensor};
 pub use params::ParamValue;
+pub use scenario_facts::ScenarioFacts;
 pub use sensor_faults::SensorFaults;
 pub use spec::parse_spec;
 pub use unit_draw::{gaussian_draw, unit_draw};

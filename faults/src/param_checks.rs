@@ -7,9 +7,11 @@
 //! applies to which parameter is the table's; the window's rules are
 //! [`crate::FaultConfig::validate`]'s and [`crate::FaultSchedule::validate`]'s.
 
-use crate::fault_kind::MAX_DELAY_TICKS;
-use crate::fault_schedule::ScenarioFacts;
 use crate::param_words::Sensor;
+use crate::scenario_facts::ScenarioFacts;
+
+/// Largest accepted `ticks` of `latency` and `delay` (20 s at 50 Hz): bounds the queues.
+pub const MAX_DELAY_TICKS: u64 = 1000;
 
 /// A parameter that is out of range: which one and why (made a
 /// [`crate::FaultError`] by the caller).

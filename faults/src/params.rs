@@ -14,8 +14,8 @@ use std::fmt;
 use serde::de::{self, Deserialize, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 use serde::ser::{Serialize, Serializer};
 
-use crate::catalogue::KindInfo;
 use crate::fault_error::FaultError;
+use crate::kind_info::KindInfo;
 
 /// A typed parameter value, as a SPEC prints it and as `summary.json` records it.
 #[derive(Debug, Clone, Copy, PartialEq)]

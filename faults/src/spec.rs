@@ -16,9 +16,10 @@
 
 use std::collections::BTreeMap;
 
-use crate::catalogue::{KindInfo, catalogue};
 use crate::fault_config::FaultConfig;
 use crate::fault_error::FaultError;
+use crate::fault_kind::catalogue;
+use crate::kind_info::KindInfo;
 use crate::params::RawValue;
 
 /// Parses one `--fault` SPEC (see the module doc for the grammar).

@@ -4,8 +4,9 @@
 
 use estimator::{LandmarkObservation, Odometry};
 
-use crate::fault_schedule::{FaultSchedule, ScenarioFacts};
+use crate::fault_schedule::FaultSchedule;
 use crate::nominal_noise::NominalNoise;
+use crate::scenario_facts::ScenarioFacts;
 use crate::sensor_faults::SensorFaults;
 use crate::spec::parse_spec;
 

@@ -154,7 +154,7 @@ def check_layouts(document=None):
 
 def invalid_field(message, prefix=""):
     """The first field that breaks the bus's rules (a non-finite float, a count beyond its
-    array), or None. The same rules as bus/src/validate.rs, which the Rust nodes apply."""
+    array), or None. The same rules as bus/src/checks.rs, which the Rust nodes apply."""
     limits = {"n_observations": MAX_OBSERVATIONS, "n_segments": MAX_SEGMENTS,
               "n_waypoints": MAX_WAYPOINTS}
     for name, ftype in message._fields_:

@@ -60,3 +60,157 @@ fn architecture_md_is_short_and_names_only_files_that_exist() {
         "ARCHITECTURE.md names files that do not exist: {missing:?}"
     );
 }
+
+/// The module paths (lower-case segments) that `text` names after `crate::` or
+/// `super::`, grouped imports (`crate::{a::X, b}`) spread out; `super` paths come back
+/// with a leading `super`.
+fn module_paths(text: &str) -> Vec<Vec<String>> {
+    fn segments(mut rest: &str, mut path: Vec<String>, out: &mut Vec<Vec<String>>) {
+        loop {
+            rest = rest.trim_start();
+            if let Some(group) = rest.strip_prefix('{') {
+                let mut depth = 0;
+                let mut start = 0;
+                for (i, c) in group.char_indices() {
+                    match c {
+                        '{' => depth += 1,
+                        '}' if depth == 0 => {
+                            segments(&group[start..i], path.clone(), out);
+                            return;
+                        }
+                        '}' => depth -= 1,
+                        ',' if depth == 0 => {
+                            segments(&group[start..i], path.clone(), out);
+                            start = i + 1;
+                        }
+                        _ => {}
+                    }
+                }
+                return;
+            }
+            let end = rest
+                .find(|c: char| !(c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_'))
+                .unwrap_or(rest.len());
+            if end == 0 {
+                break;
+            }
+            path.push(rest[..end].to_owned());
+            match rest[end..].strip_prefix("::") {
+                Some(next) => rest = next,
+                None => break,
+            }
+        }
+        if !path.is_empty() {
+            out.push(path);
+        }
+    }
+    let mut out = Vec::new();
+    for (marker, lead) in [("crate::", None), ("super::", Some("super"))] {
+        for (at, _) in text.match_indices(marker) {
+            let before = text[..at].chars().next_back();
+            if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+                continue;
+            }
+            let path = lead.map(|l| vec![l.to_owned()]).unwrap_or_default();
+            segments(&text[at + marker.len()..], path, &mut out);
+        }
+    }
+    out
+}
+
+/// The `.rs` files below `dir`.
+fn rust_files(dir: &Path, into: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir)
+        .expect("read a source folder")
+        .flatten()
+    {
+        let path = entry.path();
+        if path.is_dir() {
+            rust_files(&path, into);
+        } else if path.extension() == Some(OsStr::new("rs")) {
+            into.push(path);
+        }
+    }
+}
+
+/// The file a module path names from `file` (the longest prefix that is a file; a
+/// module's own `mod.rs` or the crate root, which only re-export, name nothing).
+fn resolve(src: &Path, file: &Path, path: &[String]) -> Option<std::path::PathBuf> {
+    let (base, segments) = match path.split_first() {
+        Some((first, rest)) if first == "super" => {
+            let dir = file.parent()?;
+            let dir = if file.file_name() == Some(OsStr::new("mod.rs")) {
+                dir.parent()?
+            } else {
+                dir
+            };
+            (dir.to_path_buf(), rest)
+        }
+        _ => (src.to_path_buf(), path),
+    };
+    (1..=segments.len()).rev().find_map(|n| {
+        let mut module = base.clone();
+        for segment in &segments[..n] {
+            module.push(segment);
+        }
+        let as_file = module.with_extension("rs");
+        (as_file.is_file() && as_file != file).then_some(as_file)
+    })
+}
+
+/// Inside every crate, no production file imports, directly or through others, a file
+/// that imports it (the test modules at a file's end are left out; so are re-exports
+/// through a crate root or a `mod.rs`, which this reading does not follow).
+#[test]
+fn no_crate_has_an_import_circle_between_its_files() {
+    let root = crate::harness::repo_root();
+    let mut circles = Vec::new();
+    let mut crates = vec![root.join("src")];
+    for entry in std::fs::read_dir(&root).expect("read the root").flatten() {
+        let src = entry.path().join("src");
+        if entry.path().join("Cargo.toml").is_file() && src.is_dir() {
+            crates.push(src);
+        }
+    }
+    let mut edges_seen = 0;
+    for src in crates {
+        let mut files = Vec::new();
+        rust_files(&src, &mut files);
+        let mut edges: std::collections::BTreeMap<_, std::collections::BTreeSet<_>> =
+            Default::default();
+        for file in &files {
+            let text = std::fs::read_to_string(file).expect("read a source file");
+            let production = text.split("#[cfg(test)]").next().unwrap_or("");
+            let code: String = production
+                .lines()
+                .filter(|line| !line.trim_start().starts_with("//"))
+                .collect::<Vec<_>>()
+                .join("\n");
+            let targets = edges.entry(file.clone()).or_default();
+            for path in module_paths(&code) {
+                if let Some(target) = resolve(&src, file, &path) {
+                    targets.insert(target);
+                }
+            }
+            edges_seen += targets.len();
+        }
+        // A file is on a circle when it reaches itself.
+        for start in &files {
+            let mut stack = vec![start.clone()];
+            let mut seen = HashSet::new();
+            while let Some(file) = stack.pop() {
+                for next in edges.get(&file).into_iter().flatten() {
+                    if next == start {
+                        circles.push(start.strip_prefix(&root).unwrap_or(start).to_owned());
+                    } else if seen.insert(next.clone()) {
+                        stack.push(next.clone());
+                    }
+                }
+            }
+        }
+    }
+    assert!(edges_seen > 100, "only {edges_seen} imports read");
+    circles.sort();
+    circles.dedup();
+    assert!(circles.is_empty(), "files on an import circle: {circles:?}");
+}

@@ -1,0 +1,57 @@
+//! Opening a topic's two iceoryx2 services, the publish-subscribe one with the topic's
+//! [`Topic::qos`] and the event one paired with it, under the topic's service name.
+
+use iceoryx2::prelude::{Node, ServiceName, ipc};
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+use crate::error::BusError;
+use crate::messages::Message;
+use crate::topic::Topic;
+
+/// Opens (or creates) the publish-subscribe service of `topic` with payload `T`.
+pub(crate) fn open_publish_subscribe<T: Message>(
+    node: &Node<ipc::Service>,
+    topic: Topic,
+) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, BusError> {
+    let q = topic.qos();
+    node.service_builder(&service_name(topic)?)
+        .publish_subscribe::<T>()
+        .history_size(q.history_size)
+        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
+        .enable_safe_overflow(q.enable_safe_overflow)
+        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
+        .max_publishers(q.max_publishers)
+        .max_subscribers(q.max_subscribers)
+        .open_or_create()
+        .map_err(|e| {
+            BusError::iceoryx(
+                format!(
+                    "opening service {:?} for payload {}",
+                    topic.service_name(),
+                    core::any::type_name::<T>()
+                ),
+                e,
+            )
+        })
+}
+
+/// Opens (or creates) the event service paired with `topic` (iceoryx2 defaults).
+pub(crate) fn open_event(
+    node: &Node<ipc::Service>,
+    topic: Topic,
+) -> Result<event::PortFactory<ipc::Service>, BusError> {
+    node.service_builder(&service_name(topic)?)
+        .event()
+        .open_or_create()
+        .map_err(|e| {
+            BusError::iceoryx(
+                format!("opening event service {:?}", topic.service_name()),
+                e,
+            )
+        })
+}
+
+fn service_name(topic: Topic) -> Result<ServiceName, BusError> {
+    ServiceName::new(topic.service_name())
+        .map_err(|e| BusError::iceoryx(format!("service name {:?}", topic.service_name()), e))
+}
