@@ -149,7 +149,7 @@ impl DivergenceMonitor {
     /// newest one in the window (a rewound clock) clears the window first.
     pub fn observe(&mut self, t_s: f64, outcome: &CorrectionOutcome) -> DivergenceStatus {
         let nis = match *outcome {
-            CorrectionOutcome::Accepted { nis } | CorrectionOutcome::Gated { nis } => nis,
+            CorrectionOutcome::Accepted { nis, .. } | CorrectionOutcome::Gated { nis } => nis,
             CorrectionOutcome::Invalid => return self.status(),
         };
         if !self.config.enabled || !t_s.is_finite() {
@@ -247,7 +247,10 @@ mod tests {
     }
 
     fn accepted() -> CorrectionOutcome {
-        CorrectionOutcome::Accepted { nis: 1.0 }
+        CorrectionOutcome::Accepted {
+            nis: 1.0,
+            inflated: false,
+        }
     }
 
     #[test]
@@ -288,7 +291,13 @@ mod tests {
         // invalid outcomes are ignored. Sparse: one per 0.5 s, window of 1 s holds 2.
         let mut sparse = DivergenceMonitor::new(DivergenceConfig::default(), THRESHOLD);
         for k in 0..50 {
-            sparse.observe(0.5 * k as f64, &CorrectionOutcome::Accepted { nis: 30.0 });
+            sparse.observe(
+                0.5 * k as f64,
+                &CorrectionOutcome::Accepted {
+                    nis: 30.0,
+                    inflated: false,
+                },
+            );
             sparse.observe(0.5 * k as f64, &CorrectionOutcome::Invalid);
         }
         assert_eq!(sparse.window_counts(), (2, 2));

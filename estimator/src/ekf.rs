@@ -314,21 +314,18 @@ impl Ekf {
         observation: &LandmarkObservation,
         landmark: &Landmark,
     ) -> CorrectionOutcome {
-        let (outcome, inflated) = match self.innovate(observation, landmark) {
-            None => (CorrectionOutcome::Invalid, false),
+        let outcome = match self.innovate(observation, landmark) {
+            None => CorrectionOutcome::Invalid,
             Some(innovation) => {
                 let decision = self
                     .params
                     .gate
                     .decide_scaled(innovation.nis, self.recent_nis.scale());
                 self.recent_nis.push(innovation.nis);
-                (
-                    self.apply(&innovation, decision),
-                    matches!(decision, GateDecision::Inflate(_)),
-                )
+                self.apply(&innovation, decision)
             }
         };
-        self.stats.record(landmark.id, &outcome, inflated);
+        self.stats.record(landmark.id, &outcome);
         outcome
     }
 
@@ -478,7 +475,10 @@ impl Ekf {
         self.state = state;
         self.covariance = covariance;
         self.scale = scale;
-        CorrectionOutcome::Accepted { nis }
+        CorrectionOutcome::Accepted {
+            nis,
+            inflated: matches!(decision, GateDecision::Inflate(_)),
+        }
     }
 }
 

@@ -9,11 +9,13 @@ use std::collections::BTreeMap;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CorrectionOutcome {
     /// The state and covariance were updated; under a soft gate
-    /// ([`crate::gate::Gate::Inflate`]) possibly with an inflated innovation covariance (then also counted in
-    /// [`EkfStats::inflated`]; [`crate::gate::Gate::decide`] of `nis` tells by how much).
+    /// ([`crate::gate::Gate::Inflate`]) possibly with an inflated innovation covariance.
     Accepted {
         /// Normalised innovation squared of the observation, before any inflation.
         nis: f64,
+        /// The soft gate inflated the innovation covariance (also counted in
+        /// [`EkfStats::inflated`]; [`crate::gate::Gate::decide`] of `nis` tells by how much).
+        inflated: bool,
     },
     /// The NIS exceeded the gate's rejection threshold; nothing changed.
     Gated {
@@ -73,10 +75,10 @@ impl EkfStats {
         self.per_landmark.iter().map(|(id, counts)| (*id, *counts))
     }
 
-    pub(crate) fn record(&mut self, id: usize, outcome: &CorrectionOutcome, inflated: bool) {
+    pub(crate) fn record(&mut self, id: usize, outcome: &CorrectionOutcome) {
         let counts = self.per_landmark.entry(id).or_default();
-        match outcome {
-            CorrectionOutcome::Accepted { .. } => {
+        match *outcome {
+            CorrectionOutcome::Accepted { inflated, .. } => {
                 self.updates += 1;
                 counts.updates += 1;
                 if inflated {

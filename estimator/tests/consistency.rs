@@ -56,7 +56,8 @@ fn monte_carlo(q_scale: f64, gate: Gate, runs: u64) -> (Vec<Vec<f64>>, Vec<Vec<f
                         range_m: run.r[k][j],
                         bearing_rad: run.b[k][j],
                     };
-                    if let CorrectionOutcome::Accepted { nis } = ekf.correct(&observation, landmark)
+                    if let CorrectionOutcome::Accepted { nis, .. } =
+                        ekf.correct(&observation, landmark)
                     {
                         nis_at_tick.push(nis);
                     }

@@ -48,9 +48,10 @@ fn regression_bearing_innovation_wrapped() {
         bearing_rad: -PI + 0.002,
     };
     let outcome = ekf.correct(&observation, &landmark);
-    let CorrectionOutcome::Accepted { nis } = outcome else {
+    let CorrectionOutcome::Accepted { nis, inflated } = outcome else {
         panic!("expected an accepted update, got {outcome:?}");
     };
+    assert!(!inflated, "a small NIS is fused as it is");
     let after = ekf.pose();
     let heading_change = geometry::wrap_angle(after.heading - heading);
     assert!(nis < 0.01, "nis {nis}: the innovation was not wrapped");
@@ -299,7 +300,7 @@ fn ten_sigma_outlier_is_gated_by_the_hard_gate_softened_by_default_and_accepted_
         },
     );
     let outcome = open.correct(&outlier, &landmark);
-    let CorrectionOutcome::Accepted { nis: open_nis } = outcome else {
+    let CorrectionOutcome::Accepted { nis: open_nis, .. } = outcome else {
         panic!("expected accepted with the gate off, got {outcome:?}");
     };
     assert!((open_nis - nis).abs() < 1e-9);
@@ -313,7 +314,13 @@ fn ten_sigma_outlier_is_gated_by_the_hard_gate_softened_by_default_and_accepted_
     // by 9.21 / NIS of the open filter's step, and the count says it was softened.
     let mut soft = Ekf::new(pose, p0, EkfParams::default());
     let outcome = soft.correct(&outlier, &landmark);
-    assert_eq!(outcome, CorrectionOutcome::Accepted { nis });
+    assert_eq!(
+        outcome,
+        CorrectionOutcome::Accepted {
+            nis,
+            inflated: true
+        }
+    );
     let step = |ekf: &Ekf| Vector3::new(ekf.pose().x - pose.x, ekf.pose().y - pose.y, 0.0);
     let ratio = step(&soft).norm() / step(&open).norm();
     let expected = Gate::default().threshold().unwrap() / nis;

@@ -219,7 +219,8 @@ fn monte_carlo(
                         range_m: run.r[k][j],
                         bearing_rad: run.b[k][j],
                     };
-                    if let CorrectionOutcome::Accepted { nis } = ekf.correct(&observation, landmark)
+                    if let CorrectionOutcome::Accepted { nis, .. } =
+                        ekf.correct(&observation, landmark)
                     {
                         nis_by_step[k].push(nis);
                     }

@@ -126,7 +126,7 @@ impl EstimatorRecorder {
                     ),
                 ];
                 match outcome {
-                    CorrectionOutcome::Accepted { nis } => {
+                    CorrectionOutcome::Accepted { nis, .. } => {
                         nis_accepted.push(*nis);
                         rays[0].push(ray);
                     }

@@ -209,12 +209,11 @@ fn correct_row(
             range_m,
             bearing_rad,
         };
-        let inflated_before = ekf.stats().inflated;
         let (nis, fate) = match ekf.correct(&observation, &landmarks[j]) {
-            CorrectionOutcome::Accepted { nis } => {
+            CorrectionOutcome::Accepted { nis, inflated } => {
                 metrics.nis_sum += nis;
                 metrics.nis_count += 1;
-                let fate = if ekf.stats().inflated > inflated_before {
+                let fate = if inflated {
                     ObservationFate::Inflated
                 } else {
                     ObservationFate::Accepted

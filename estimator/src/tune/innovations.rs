@@ -174,7 +174,7 @@ fn innovation_pass(
                 range_m,
                 bearing_rad,
             };
-            if let crate::ekf::CorrectionOutcome::Accepted { nis } =
+            if let crate::ekf::CorrectionOutcome::Accepted { nis, .. } =
                 ekf.correct(&observation, &landmarks[j])
             {
                 nis_sum += nis;

@@ -170,7 +170,7 @@ impl EstimatorNode {
                 continue;
             };
             let outcome = self.ekf.correct(observation, landmark);
-            if let CorrectionOutcome::Accepted { nis } = outcome {
+            if let CorrectionOutcome::Accepted { nis, .. } = outcome {
                 self.nis_sum += nis;
                 self.nis_count += 1;
             }
