@@ -9,7 +9,9 @@ Every table between a pair of markers
 is what `bikeloop` prints for the commands named in the table's own first line, run here
 in process with no recording. `scripts/figures.sh` writes the tables into README.md (and the
 carrot study's plot into docs/); `scripts/figures.sh --check` exits 1 with a diff when a
-table differs from what the binary prints now (a system test runs it). Timings are never
+table differs from what the binary prints now (a system test runs it). It also writes (or
+checks) the wire contract's generated files, python/bikeloop/schema.json and the reference
+section of docs/protocol.md, from `bikeloop bus schema`. Timings are never
 generated: they depend on the machine and are measured by `bikeloop bench`.
 
 Usage: figures.py --bin PATH/TO/bikeloop [--check] [--readme README.md]
@@ -300,6 +302,38 @@ BLOCK = re.compile(
 )
 
 
+PROTOCOL_BEGIN = "<!-- generated: bikeloop bus schema --format markdown -->\n"
+PROTOCOL_END = "<!-- end generated -->"
+
+
+def contract_files(binary, check):
+    """The wire contract's generated files: python/bikeloop/schema.json is `bikeloop bus
+    schema`, docs/protocol.md's reference section `bikeloop bus schema --format markdown`.
+    Writes them (or, with `check`, names the stale ones)."""
+    def printed(*args):
+        return subprocess.run([binary, "bus", "schema", *args], check=True,
+                              capture_output=True, text=True).stdout
+
+    stale = []
+    schema_path = os.path.join(ROOT, "python", "bikeloop", "schema.json")
+    page_path = os.path.join(ROOT, "docs", "protocol.md")
+    with open(page_path) as f_in:
+        page = f_in.read()
+    start = page.index(PROTOCOL_BEGIN) + len(PROTOCOL_BEGIN)
+    stop = page.index(PROTOCOL_END, start)
+    wanted = {schema_path: printed(),
+              page_path: page[:start] + printed("--format", "markdown") + page[stop:]}
+    for path, text in wanted.items():
+        with open(path) as f_in:
+            if f_in.read() == text:
+                continue
+        stale.append(os.path.relpath(path, ROOT))
+        if not check:
+            with open(path, "w") as f_out:
+                f_out.write(text)
+    return stale
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bin", required=True, help="the bikeloop binary")
@@ -340,13 +374,22 @@ def main():
             return match.group(1) + body + match.group(4)
 
         new_text = BLOCK.sub(replace, text)
+    contract = contract_files(binary, args.check)
     if args.check:
+        if contract:
+            print(f"figures.py: {', '.join(contract)} differ from `bikeloop bus schema`; "
+                  "run scripts/figures.sh to regenerate them")
         if differing:
             print(f"figures.py: {len(differing)} README table(s) differ from what the binary prints: "
                   f"{', '.join(differing)}; run scripts/figures.sh to regenerate them")
             sys.exit(1)
-        print(f"figures.py: the {len(found)} generated README tables match the binary")
+        if contract:
+            sys.exit(1)
+        print(f"figures.py: the {len(found)} generated README tables and the contract files "
+              "match the binary")
     else:
+        for path in contract:
+            print(f"figures.py: regenerated {path}")
         with open(args.readme, "w") as f_out:
             f_out.write(new_text)
         print(f"figures.py: wrote {len(found)} tables into {args.readme} ({len(differing)} changed)")

@@ -124,7 +124,7 @@ wire! {
 
 wire! {
     /// The estimator's pose estimate with its covariance and cumulative counters.
-    PoseEstimate = "bikeloop::PoseEstimate/v2" {
+    PoseEstimate = "bikeloop::PoseEstimate/v3" {
         /// Header.
         stamp: Stamp,
         /// Estimated x of the robot's reference point [m], world frame.
@@ -149,6 +149,9 @@ wire! {
         reinitialisations: u64,
         /// Times the estimator declared itself diverged (NIS persistently out of bounds).
         divergences: u64,
+        /// Of the accepted updates so far, those a soft gate fused with an inflated
+        /// innovation covariance (0 under a hard gate or none).
+        inflated: u64,
     }
 }
 
@@ -319,6 +322,7 @@ impl PoseEstimate {
             nis_count: 0,
             reinitialisations: 0,
             divergences: 0,
+            inflated: 0,
         }
     }
 }

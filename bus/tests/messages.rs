@@ -214,7 +214,7 @@ fn sizes_match_the_documented_layouts() {
         (size_of::<Stamp>(), 24),
         (size_of::<Odometry>(), 48),
         (size_of::<LidarScan>(), 800),
-        (size_of::<PoseEstimate>(), 176),
+        (size_of::<PoseEstimate>(), 184),
         (size_of::<Path>(), 7464),
         (size_of::<Command>(), 80),
         (size_of::<ReplanRequest>(), 56),

@@ -19,7 +19,7 @@ open the services). It
 Exit codes: 0 after N poses, 1 on timeout or a bus error, 2 on bad arguments or a ctypes
 layout that differs from the Rust one, 130 when interrupted (SIGINT/SIGTERM).
 
-The message layout is the Rust `#[repr(C)]` layout of `bikeloop::PoseEstimate/v2`,
+The message layout is the Rust `#[repr(C)]` layout of `bikeloop::PoseEstimate/v3`,
 declared with the `wire!` macro (bus/src/wire.rs) in bus/src/messages.rs and listed in
 docs/protocol.md (`bikeloop bus schema` prints it). iceoryx2 matches a payload by its type
 name, size and alignment only, never by its fields, so the offsets are checked here at
@@ -64,7 +64,7 @@ class Stamp(ctypes.Structure):
 
 
 class PoseEstimate(ctypes.Structure):
-    """`bikeloop::PoseEstimate/v2`: the estimator's EKF state after one tick (176 bytes)."""
+    """`bikeloop::PoseEstimate/v3`: the estimator's EKF state after one tick (184 bytes)."""
 
     _fields_ = [
         ("stamp", Stamp),
@@ -79,22 +79,23 @@ class PoseEstimate(ctypes.Structure):
         ("nis_count", ctypes.c_uint64),        # terms in nis_sum
         ("reinitialisations", ctypes.c_uint64),  # re-initialisations from the lidar so far
         ("divergences", ctypes.c_uint64),        # divergences the estimator declared so far
+        ("inflated", ctypes.c_uint64),           # of the updates, those a soft gate inflated
     ]
 
     @staticmethod
     def type_name() -> str:
         # Must equal the Rust #[type_name("...")] exactly, or the open fails with
         # IncompatibleTypes (and without this method iceoryx2 would use "PoseEstimate").
-        return "bikeloop::PoseEstimate/v2"
+        return "bikeloop::PoseEstimate/v3"
 
 
 #: The Rust layout (`bikeloop bus schema`, docs/protocol.md): type -> (size, {field: offset}).
 RUST_LAYOUT = {
     Stamp: (24, {"tick": 0, "sim_time_s": 8, "seq": 16}),
-    PoseEstimate: (176, {"stamp": 0, "x_m": 24, "y_m": 32, "heading_rad": 40,
+    PoseEstimate: (184, {"stamp": 0, "x_m": 24, "y_m": 32, "heading_rad": 40,
                          "covariance": 48, "updates": 120, "gated": 128,
                          "rejected_invalid": 136, "nis_sum": 144, "nis_count": 152,
-                         "reinitialisations": 160, "divergences": 168}),
+                         "reinitialisations": 160, "divergences": 168, "inflated": 176}),
 }
 RUST_ALIGNMENT = 8
 
@@ -129,7 +130,7 @@ def check_layout() -> None:
                             f"not {ctypes.sizeof(cls)} (implicit padding)")
     if problems:
         raise ListenerError(
-            "the ctypes layout does not match bikeloop::PoseEstimate/v2 in bus/src/messages.rs:\n  "
+            "the ctypes layout does not match bikeloop::PoseEstimate/v3 in bus/src/messages.rs:\n  "
             + "\n  ".join(problems), EXIT_BAD_INPUT)
 
 

@@ -64,14 +64,14 @@ class LidarScan(ctypes.Structure):
         return list(self.observations[:min(self.n_observations, MAX_OBSERVATIONS)])
 
 
-@_named("bikeloop::PoseEstimate/v2")
+@_named("bikeloop::PoseEstimate/v3")
 class PoseEstimate(ctypes.Structure):
     _fields_ = [("stamp", Stamp), ("x_m", ctypes.c_double), ("y_m", ctypes.c_double),
                 ("heading_rad", ctypes.c_double), ("covariance", ctypes.c_double * 9),
                 ("updates", ctypes.c_uint64), ("gated", ctypes.c_uint64),
                 ("rejected_invalid", ctypes.c_uint64), ("nis_sum", ctypes.c_double),
                 ("nis_count", ctypes.c_uint64), ("reinitialisations", ctypes.c_uint64),
-                ("divergences", ctypes.c_uint64)]
+                ("divergences", ctypes.c_uint64), ("inflated", ctypes.c_uint64)]
 
 
 @_named("bikeloop::Path/v1")

@@ -40,6 +40,10 @@ pub struct EstimatorSummary {
     pub updates: u64,
     /// Observations refused as invalid.
     pub rejected_invalid: u64,
+    /// Of the accepted observations, those a soft gate fused with an inflated innovation
+    /// covariance (0 under a hard gate).
+    #[serde(default)]
+    pub inflated: u64,
 }
 
 /// The consistent mean NIS without a gate: of summaries written before the figure existed.
@@ -303,6 +307,7 @@ impl Scorer {
                 gated: last.map_or(0, |e| e.gated),
                 updates: last.map_or(0, |e| e.updates),
                 rejected_invalid: last.map_or(0, |e| e.rejected_invalid),
+                inflated: last.map_or(0, |e| e.inflated),
             },
             controller: ControllerSummary {
                 cte_rms_m: (sums.cte_sq_dt / sums.tracked_s.max(f64::MIN_POSITIVE)).sqrt(),

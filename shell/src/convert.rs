@@ -123,6 +123,7 @@ pub fn estimate_to_message(estimate: &Estimate) -> bus::PoseEstimate {
     message.nis_count = estimate.nis_count;
     message.reinitialisations = estimate.reinitialisations;
     message.divergences = estimate.divergences;
+    message.inflated = estimate.inflated;
     message
 }
 
@@ -140,6 +141,7 @@ pub fn estimate_from_message(message: &bus::PoseEstimate) -> Estimate {
         nis_count: message.nis_count,
         reinitialisations: message.reinitialisations,
         divergences: message.divergences,
+        inflated: message.inflated,
     }
 }
 

@@ -1,6 +1,7 @@
 //! The README's tables of deterministic figures are what the binary prints now:
 //! `scripts/figures.sh --check` reruns every command behind them (about 400 in-process
-//! runs, four replays and a tune of the MRCLAM data) and fails with a diff naming the stale table.
+//! runs, four replays and a tune of the MRCLAM data) and fails with a diff naming the stale table;
+//! it checks the wire contract's generated files (schema.json, docs/protocol.md) too.
 
 use std::process::Command;
 
@@ -26,7 +27,7 @@ fn readme_figures_match_the_binary() {
     assert!(blocks >= 8, "README has {blocks} generated blocks");
     assert!(
         stdout.contains(&format!(
-            "the {blocks} generated README tables match the binary"
+            "the {blocks} generated README tables and the contract files match the binary"
         )),
         "{stdout}\n{stderr}"
     );

@@ -364,3 +364,39 @@ fn the_summary_states_the_consistent_nis_under_the_gate() {
         );
     }
 }
+
+/// The soft gate's inflations are counted in `summary.json` in both modes (the multi-process
+/// count crosses the bus in `PoseEstimate.inflated`) and agree with a replay of the run's log.
+#[test]
+fn the_summary_counts_the_observations_the_soft_gate_inflated() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let in_process = run_json(dir.path(), &["--out", "ip"]);
+    let multi = bikeloop_in(
+        dir.path(),
+        &[
+            "run",
+            "--no-record",
+            "--format",
+            "json",
+            "--run-id",
+            "inflated-count",
+            "--out",
+            "mp",
+        ],
+    );
+    multi.expect_code(0);
+    let inflated = |summary: &serde_json::Value| {
+        summary["estimator"]["inflated"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("no estimator.inflated in {summary}"))
+    };
+    let count = inflated(&in_process);
+    assert!(count > 0, "the seed mission's soft gate inflated nothing");
+    assert_eq!(inflated(&multi.json()), count, "multi-process differs");
+    let replay = bikeloop_in(
+        dir.path(),
+        &["replay", "ip/log.mat", "--format", "json", "--no-record"],
+    );
+    replay.expect_code(0);
+    assert_eq!(replay.json()["inflated"].as_u64(), Some(count));
+}

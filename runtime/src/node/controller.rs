@@ -249,6 +249,7 @@ mod tests {
             nis_count: 0,
             reinitialisations: 0,
             divergences: 0,
+            inflated: 0,
         }
     }
 

@@ -248,6 +248,7 @@ impl EstimatorNode {
             nis_count: self.nis_count,
             reinitialisations: stats.reinitialisations,
             divergences: self.monitor.declarations(),
+            inflated: stats.inflated,
         }
     }
 

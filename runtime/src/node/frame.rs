@@ -67,6 +67,8 @@ pub struct Estimate {
     pub reinitialisations: u64,
     /// Times it declared itself diverged so far.
     pub divergences: u64,
+    /// Of the accepted observations so far, those a soft gate inflated.
+    pub inflated: u64,
 }
 
 /// The controller's output at one control tick.
