@@ -223,6 +223,11 @@ pub struct BenchArgs {
     /// Only the in-process figures (with and without recording): a few seconds.
     #[arg(long)]
     pub in_process_only: bool,
+    /// Also time the multi-process lockstep loop with the node processes pinned to CPUs,
+    /// for each placement of the experiment (unpinned, sim+estimator | controller+planner,
+    /// ...), `--runs` times each, interleaved.
+    #[arg(long, conflicts_with = "in_process_only")]
+    pub cpu_placements: bool,
 }
 
 /// `bikeloop bench-relay`.

@@ -64,6 +64,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
             realtime_speed: args.realtime.then_some(args.speed),
             record: !args.no_record,
             connect: args.connect.clone(),
+            cpu_placement: Default::default(),
         };
         let launched = crate::launch::launcher::run_multi_process(&scenario, &out_dir, &options)
             .map_err(

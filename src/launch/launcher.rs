@@ -22,6 +22,7 @@ use serde::Serialize;
 use shell::protocol::{FINISH_GRACE, HUNG_AFTER, STOP_GRACE, StopReason, role_of};
 use shell::{NodeReport, PortCounters, RealtimeStats};
 
+use super::cpu_placement::{CpuPlacement, allowed_cpus, pin};
 pub use super::error::LaunchError;
 pub use super::nodes::NODES;
 use super::supervisor::{ChildExit, Supervisor};
@@ -42,6 +43,8 @@ pub struct LaunchOptions {
     pub record: bool,
     /// Also stream every node's part to a running viewer at this URL.
     pub connect: Option<String>,
+    /// CPUs to pin the node processes to (`cpu_placement::EXPERIMENT`); none by default.
+    pub cpu_placement: CpuPlacement,
 }
 
 /// One node's line in `summary.json`.
@@ -284,6 +287,18 @@ fn launch(
             .args(&args)
             .stdin(std::process::Stdio::null())
             .stdout(std::process::Stdio::null());
+        if let Some(slot) = options.cpu_placement.slot_of(role) {
+            let cpus = allowed_cpus().context("reading the CPUs this process may use")?;
+            let cpu = *cpus.get(slot).with_context(|| {
+                format!(
+                    "the placement {:?} needs {} CPUs, this process may use {}",
+                    options.cpu_placement.name,
+                    options.cpu_placement.slots_needed(),
+                    cpus.len()
+                )
+            })?;
+            pin(&mut command, cpu);
+        }
         supervisor
             .spawn(name, command)
             .with_context(|| format!("starting the {name} node"))?;

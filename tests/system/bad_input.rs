@@ -1295,6 +1295,11 @@ fn flag_cases() -> Vec<Case> {
             &["bench", "--runs=-1", "--in-process-only"],
             "--runs",
         ),
+        Case::new(
+            "bench-placements-without-processes",
+            &["bench", "--in-process-only", "--cpu-placements"],
+            "--cpu-placements",
+        ),
         // the others
         Case::new("scenario-without-action", &["scenario"], "print"),
         Case::new(

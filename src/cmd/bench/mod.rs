@@ -20,6 +20,7 @@ use runtime::mission::{run_in_process, run_in_process_observed};
 use runtime::scenario::Scenario;
 
 use crate::cli::BenchArgs;
+use crate::launch::cpu_placement::{CpuPlacement, EXPERIMENT, allowed_cpus};
 use crate::launch::launcher::{LaunchOptions, new_run_id, run_multi_process};
 use crate::output::print_stdout;
 
@@ -143,7 +144,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         let _ = std::fs::remove_dir_all(&record_dir);
         let _ = writeln!(
             report,
-            "  recording: with recording.rrd (budget: +25% of the run's wall time):\n    {recording_line}"
+            "  recording: with recording.rrd (budget: +15% of the run's wall time):\n    {recording_line}"
         );
         print_stdout(&report)?;
         return Ok(ExitCode::SUCCESS);
@@ -194,7 +195,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     );
     let _ = writeln!(
         report,
-        "  recording: the figures above record nothing; with recording.rrd (budget: +25% of the run's wall time):"
+        "  recording: the figures above record nothing; with recording.rrd (budget: +15% of the run's wall time):"
     );
     let _ = writeln!(report, "    {recording_line}");
     let _ = writeln!(
@@ -209,8 +210,59 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         multi_total_recorded_s * 1e3,
         (multi_total_recorded_s / multi_total_s - 1.0) * 100.0
     );
+    if args.cpu_placements {
+        let _ = writeln!(
+            report,
+            "  CPU placement of the node processes (the lockstep loop, median of {} runs each):",
+            args.runs
+        );
+        for (placement, loop_s) in placement_medians(&scenario, args.runs)? {
+            let _ = writeln!(
+                report,
+                "    {:<38} {:>9.1} ms  {:>8.0}x real time   {:>7.1} us per control tick",
+                placement,
+                loop_s * 1e3,
+                sim_time_s / loop_s,
+                loop_s / control_ticks * 1e6
+            );
+        }
+    }
     print_stdout(&report)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The median lockstep-loop wall time [s] of `runs` unrecorded multi-process runs under each
+/// placement of the experiment this machine has the CPUs for, the placements interleaved run
+/// by run so that a slow spell of the machine falls on all.
+fn placement_medians(scenario: &Scenario, runs: usize) -> anyhow::Result<Vec<(&'static str, f64)>> {
+    let cpus = allowed_cpus().context("reading the CPUs this process may use")?;
+    let placements: Vec<CpuPlacement> = EXPERIMENT
+        .into_iter()
+        .filter(|p| p.slots_needed() <= cpus.len())
+        .collect();
+    let out_dir = tempfile_dir("placement")?;
+    let mut times = vec![Vec::new(); placements.len()];
+    for _ in 0..runs {
+        for (placement, times) in placements.iter().zip(&mut times) {
+            let options = LaunchOptions {
+                run_id: new_run_id(),
+                external: Vec::new(),
+                startup_timeout: shell::protocol::STARTUP_TIMEOUT,
+                realtime_speed: None,
+                record: false,
+                connect: None,
+                cpu_placement: *placement,
+            };
+            let launched = run_multi_process(scenario, &out_dir, &options)?;
+            times.push(launched.loop_wall_time_s);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out_dir);
+    Ok(placements
+        .iter()
+        .zip(&mut times)
+        .map(|(placement, times)| (placement.name, median(times)))
+        .collect())
 }
 
 /// Median wall times of `runs` multi-process runs, each without recording (in `plain_dir`)
@@ -232,6 +284,7 @@ fn multi_process_medians(
                 realtime_speed: None,
                 record,
                 connect: None,
+                cpu_placement: Default::default(),
             };
             let started = Instant::now();
             let launched = run_multi_process(scenario, out_dir, &options)?;

@@ -406,6 +406,7 @@ fn run_multi_process(plan: &SweepPlan, spec: &RunSpec, runs_dir: &Path) -> Optio
             realtime_speed: None,
             record: false,
             connect: None,
+            cpu_placement: Default::default(),
         };
         match crate::launch::launcher::run_multi_process(scenario, &run_dir, &options) {
             Ok(launched) => Ok(launched.outcome),
