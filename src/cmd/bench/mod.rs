@@ -133,7 +133,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         split.join(", "),
         in_process_per_tick_us - accounted_us
     );
-    let (one, two) = sweep_scaling(&scenario, args.runs.max(4))?;
+    let (one, two) = sweep_scaling(&scenario, scaling_runs(args.runs))?;
     let _ = writeln!(
         report,
         "  sweep throughput: {one:.1} runs/s on 1 thread, {two:.1} runs/s on 2 threads ({:.2}x)",
@@ -296,8 +296,14 @@ fn multi_process_medians(
     Ok(times.map(|mut t| median(&mut t)))
 }
 
-/// Runs a second of the seed mission on 1 thread and on 2 (`runs` missions each, seeds
-/// 0, 1, ...), as a sweep does: (runs/s on 1 thread, runs/s on 2).
+/// Missions the sweep-scaling figure runs for `--runs runs`: an even number, so that the
+/// two threads get as many each, and at least 8.
+fn scaling_runs(runs: usize) -> usize {
+    2 * runs.max(4)
+}
+
+/// Runs the mission `runs` times on 1 thread and on 2 (seeds 0, 1, ..., the second
+/// thread taking every other seed), as a sweep does: (runs/s on 1 thread, runs/s on 2).
 fn sweep_scaling(scenario: &Scenario, runs: usize) -> anyhow::Result<(f64, f64)> {
     let with_seed = |seed: usize| Scenario {
         seed: seed as u64,
@@ -347,4 +353,22 @@ fn tempfile_dir(what: &str) -> anyhow::Result<std::path::PathBuf> {
     let dir = std::env::temp_dir().join(format!("bikeloop-bench-{}-{what}", std::process::id()));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     Ok(dir)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: with `--runs 5` the scaling ran 5 missions, 3 on one thread and 2 on
+    /// the other, so two threads could not reach more than 5/3 = 1.67x of one.
+    #[test]
+    fn the_scaling_runs_split_evenly_over_two_threads() {
+        for runs in 1..=12 {
+            let total = scaling_runs(runs);
+            let first = (0..total).step_by(2).count();
+            let second = (1..total).step_by(2).count();
+            assert_eq!(first, second, "--runs {runs}: {total} missions");
+            assert!(total >= 8, "--runs {runs}: {total} missions");
+        }
+    }
 }
