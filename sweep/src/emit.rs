@@ -77,7 +77,6 @@ pub fn slurm_script(spec: &JobSpec) -> Result<String, SweepError> {
         out_dir = spec.out_dir,
         bikeloop = spec.bikeloop,
     );
-    let mut shard_command = vec![spec.bikeloop.clone(), "sweep".to_owned()];
     if let Some(toml) = &spec.scenario_toml {
         text.push_str(&format!(
             "# The scenario, frozen at submission: every shard reads this copy.\n\
@@ -90,20 +89,13 @@ pub fn slurm_script(spec: &JobSpec) -> Result<String, SweepError> {
              mv \"$out/scenario.toml.new\" \"$out/scenario.toml\"\n",
             newline = if toml.ends_with('\n') { "" } else { "\n" },
         ));
-        shard_command.push(format!("{}/scenario.toml", spec.out_dir));
     }
-    shard_command.extend(spec.flags.iter().cloned());
-    shard_command.extend(
-        [
-            "--jobs",
-            &spec.jobs.to_string(),
-            "--shard",
-            "auto",
-            "--out",
-            &spec.out_dir,
-        ]
-        .map(str::to_owned),
-    );
+    let scenario = spec
+        .scenario_toml
+        .as_ref()
+        .map(|_| format!("{}/scenario.toml", spec.out_dir));
+    // Slurm tells each task the array's size (`--shard auto` reads it): no `--shards`.
+    let shard_command = shard_command(spec, &spec.bikeloop, scenario, None);
     let merge_command = format!(
         "{} sweep merge {out}/shard-*-of-{n} --out {out}",
         shell_quote(&spec.bikeloop),
@@ -135,29 +127,36 @@ pub fn slurm_script(spec: &JobSpec) -> Result<String, SweepError> {
     Ok(text)
 }
 
+/// The command every shard runs: `BIKELOOP sweep [SCENARIO] FLAGS --jobs J --shard auto
+/// [--shards N] --out DIR`, one word per element.
+fn shard_command(
+    spec: &JobSpec,
+    bikeloop: &str,
+    scenario: Option<String>,
+    shards: Option<usize>,
+) -> Vec<String> {
+    let mut command = vec![bikeloop.to_owned(), "sweep".to_owned()];
+    command.extend(scenario);
+    command.extend(spec.flags.iter().cloned());
+    command.extend(["--jobs".to_owned(), spec.jobs.to_string()]);
+    command.extend(["--shard".to_owned(), "auto".to_owned()]);
+    if let Some(n) = shards {
+        command.extend(["--shards".to_owned(), n.to_string()]);
+    }
+    command.extend(["--out".to_owned(), spec.out_dir.clone()]);
+    command
+}
+
 /// The Kubernetes script: the Indexed Job's manifest, the wait, and the merge Job.
 pub fn kubernetes_script(spec: &JobSpec) -> Result<String, SweepError> {
     check_spec(spec)?;
     let name = job_name(spec);
     let n = spec.shards;
-    let mut shard_command = vec!["bikeloop".to_owned(), "sweep".to_owned()];
-    if spec.scenario_toml.is_some() {
-        shard_command.push("/etc/bikeloop/scenario.toml".to_owned());
-    }
-    shard_command.extend(spec.flags.iter().cloned());
-    shard_command.extend(
-        [
-            "--jobs",
-            &spec.jobs.to_string(),
-            "--shard",
-            "auto",
-            "--shards",
-            &n.to_string(),
-            "--out",
-            &spec.out_dir,
-        ]
-        .map(str::to_owned),
-    );
+    let scenario = spec
+        .scenario_toml
+        .as_ref()
+        .map(|_| "/etc/bikeloop/scenario.toml".to_owned());
+    let shard_command = shard_command(spec, "bikeloop", scenario, Some(n));
     let merge_command = [
         "sh".to_owned(),
         "-c".to_owned(),
