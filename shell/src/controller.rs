@@ -25,79 +25,61 @@ pub fn serve_controller<C: ControllerStep>(
     let mut estimate_in = bus.subscriber::<bus::PoseEstimate>(Topic::PoseEstimate)?;
     let mut command_out = bus.publisher::<bus::Command>(Topic::Command)?;
     let mut replan_out = bus.publisher::<bus::ReplanRequest>(Topic::ReplanRequest)?;
-    let report = |controller: Option<&C>, path_in, estimate_in, command_out, replan_out| {
-        NodeReport {
-            fault_effects: controller
-                .map(ControllerStep::fault_effects)
-                .unwrap_or_default(),
-            ..NodeReport::default()
+    // The controller, once it has been built from the mission path (a Stop can come first).
+    let controller = 'serve: {
+        if let Waited::Stopped =
+            session.handshake(&mut [&mut path_in, &mut estimate_in], &mut || Ok(()))?
+        {
+            break 'serve None;
         }
-        .with_input(path_in)
-        .with_input(estimate_in)
-        .with_output(command_out)
-        .with_output(replan_out)
-    };
-    if let Waited::Stopped =
-        session.handshake(&mut [&mut path_in, &mut estimate_in], &mut || Ok(()))?
-    {
-        return Ok(report(
-            None,
-            &path_in,
-            &estimate_in,
-            &command_out,
-            &replan_out,
-        ));
-    }
-    // The mission path is latched: it may come before or after Start.
-    let mission =
-        match session.wait_for(&mut path_in, "mission path", "planner", |p| p.version == 0)? {
-            Waited::Got(path) => convert::path_from_message(&path),
-            Waited::Stopped => {
-                return Ok(report(
-                    None,
-                    &path_in,
-                    &estimate_in,
-                    &command_out,
-                    &replan_out,
-                ));
-            }
-        };
-    let mut controller = make(mission)?;
-    let mut version = 0u64;
-    loop {
-        let message =
-            match session.wait_for(&mut estimate_in, "pose estimate", "estimator", |_| true)? {
-                Waited::Got(estimate) => estimate,
-                Waited::Stopped => break,
+        // The mission path is latched: it may come before or after Start.
+        let mission =
+            match session.wait_for(&mut path_in, "mission path", "planner", |p| p.version == 0)? {
+                Waited::Got(path) => convert::path_from_message(&path),
+                Waited::Stopped => break 'serve None,
             };
-        let (tick, time_s) = (message.stamp.tick, message.stamp.sim_time_s);
-        session.advance(time_s, observer);
-        let estimate = convert::estimate_from_message(&message);
-        let steering = match controller.step(tick, time_s, estimate) {
-            ControllerReply::Command(steering) => steering,
-            ControllerReply::Replan(request) => {
-                replan_out.send(convert::replan_to_message(&request))?;
-                let wanted = version + 1;
-                let path =
-                    match session.wait_for(&mut path_in, "re-planned path", "planner", |p| {
-                        p.version == wanted
-                    })? {
-                        Waited::Got(path) => convert::path_from_message(&path),
-                        Waited::Stopped => break,
-                    };
-                version = wanted;
-                observer.path(&path, version, request.tick, request.time_s)?;
-                controller.replanned(path)?
-            }
-        };
-        command_out.send(convert::steering_to_message(&steering, time_s))?;
-        observer.command(tick, time_s, &steering, controller.is_braking())?;
+        let mut controller = make(mission)?;
+        let mut version = 0u64;
+        loop {
+            let message =
+                match session.wait_for(&mut estimate_in, "pose estimate", "estimator", |_| true)? {
+                    Waited::Got(estimate) => estimate,
+                    Waited::Stopped => break,
+                };
+            let (tick, time_s) = (message.stamp.tick, message.stamp.sim_time_s);
+            session.advance(time_s, observer);
+            let estimate = convert::estimate_from_message(&message);
+            let steering = match controller.step(tick, time_s, estimate) {
+                ControllerReply::Command(steering) => steering,
+                ControllerReply::Replan(request) => {
+                    replan_out.send(convert::replan_to_message(&request))?;
+                    let wanted = version + 1;
+                    let path =
+                        match session.wait_for(&mut path_in, "re-planned path", "planner", |p| {
+                            p.version == wanted
+                        })? {
+                            Waited::Got(path) => convert::path_from_message(&path),
+                            Waited::Stopped => break,
+                        };
+                    version = wanted;
+                    observer.path(&path, version, request.tick, request.time_s)?;
+                    controller.replanned(path)?
+                }
+            };
+            command_out.send(convert::steering_to_message(&steering, time_s))?;
+            observer.command(tick, time_s, &steering, controller.is_braking())?;
+        }
+        Some(controller)
+    };
+    Ok(NodeReport {
+        fault_effects: controller
+            .as_ref()
+            .map(ControllerStep::fault_effects)
+            .unwrap_or_default(),
+        ..NodeReport::default()
     }
-    Ok(report(
-        Some(&controller),
-        &path_in,
-        &estimate_in,
-        &command_out,
-        &replan_out,
-    ))
+    .with_input(&path_in)
+    .with_input(&estimate_in)
+    .with_output(&command_out)
+    .with_output(&replan_out))
 }
