@@ -74,7 +74,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     let in_process_s = median(&mut in_process);
     let recorded_s = median(&mut recorded);
     let recording_line = format!(
-        "in-process          {:>9.1} ms  +{:.1}% ({:.1} us per control tick; open {:.1} ms, close {:.1} ms), file {:.1} MB",
+        "in-process          {:>9.1} ms  {:+.1}% ({:+.1} us per control tick; open {:.1} ms, close {:.1} ms), file {:.1} MB",
         recorded_s * 1e3,
         (recorded_s / in_process_s - 1.0) * 100.0,
         (recorded_s - in_process_s) / control_ticks * 1e6,
@@ -88,13 +88,11 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         scenario.name, args.runs
     );
     let in_process_per_tick_us = in_process_s / control_ticks * 1e6;
-    let _ = writeln!(
-        report,
-        "  in-process          {:>9.1} ms  {:>8.0}x real time   {:>7.1} us per control tick",
-        in_process_s * 1e3,
-        sim_time_s / in_process_s,
-        in_process_per_tick_us
-    );
+    let timing = Timing {
+        sim_time_s,
+        control_ticks,
+    };
+    let _ = writeln!(report, "{}", timing.line("  in-process", in_process_s));
     // The floors and stages, over the same inputs (stages.rs), median of the runs.
     let mut measured = Vec::with_capacity(args.runs);
     for _ in 0..args.runs {
@@ -108,10 +106,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     let floor_per_tick_us = floor_s / control_ticks * 1e6;
     let _ = writeln!(
         report,
-        "  physics floor       {:>9.1} ms  {:>8.0}x real time   {:>7.1} us per control tick (the sim's steps alone: fixed command, no sensors)",
-        floor_s * 1e3,
-        sim_time_s / floor_s,
-        floor_per_tick_us
+        "{} (the sim's steps alone: fixed command, no sensors)",
+        timing.line("  physics floor", floor_s)
     );
     let _ = writeln!(
         report,
@@ -172,16 +168,13 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
 
     let _ = writeln!(
         report,
-        "  multi-process loop  {:>9.1} ms  {:>8.0}x real time   {:>7.1} us per control tick",
-        multi_loop_s * 1e3,
-        sim_time_s / multi_loop_s,
-        per_tick_us
+        "{}",
+        timing.line("  multi-process loop", multi_loop_s)
     );
     let _ = writeln!(
         report,
-        "  multi-process total {:>9.1} ms  {:>8.0}x real time   (with process start-up and handshake)",
-        multi_total_s * 1e3,
-        sim_time_s / multi_total_s
+        "{} (the whole run: process start-up and handshake too)",
+        timing.line("  multi-process total", multi_total_s)
     );
     let _ = writeln!(
         report,
@@ -200,13 +193,13 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     let _ = writeln!(report, "    {recording_line}");
     let _ = writeln!(
         report,
-        "    multi-process loop  {:>9.1} ms  +{:.1}%",
+        "    multi-process loop  {:>9.1} ms  {:+.1}%",
         multi_loop_recorded_s * 1e3,
         (multi_loop_recorded_s / multi_loop_s - 1.0) * 100.0
     );
     let _ = writeln!(
         report,
-        "    multi-process total {:>9.1} ms  +{:.1}% (with the merge of the four parts)",
+        "    multi-process total {:>9.1} ms  {:+.1}% (with the merge of the four parts)",
         multi_total_recorded_s * 1e3,
         (multi_total_recorded_s / multi_total_s - 1.0) * 100.0
     );
@@ -219,16 +212,31 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         for (placement, loop_s) in placement_medians(&scenario, args.runs)? {
             let _ = writeln!(
                 report,
-                "    {:<38} {:>9.1} ms  {:>8.0}x real time   {:>7.1} us per control tick",
-                placement,
-                loop_s * 1e3,
-                sim_time_s / loop_s,
-                loop_s / control_ticks * 1e6
+                "{}",
+                timing.line(&format!("    {placement}"), loop_s)
             );
         }
     }
     print_stdout(&report)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The mission a wall time is set against.
+struct Timing {
+    sim_time_s: f64,
+    control_ticks: f64,
+}
+
+impl Timing {
+    /// `label`, then the wall time, the real-time factor and the time per control tick.
+    fn line(&self, label: &str, wall_s: f64) -> String {
+        format!(
+            "{label:<42} {:>9.1} ms  {:>8.0}x real time   {:>7.1} us per control tick",
+            wall_s * 1e3,
+            self.sim_time_s / wall_s,
+            wall_s / self.control_ticks * 1e6
+        )
+    }
 }
 
 /// The median lockstep-loop wall time [s] of `runs` unrecorded multi-process runs under each
