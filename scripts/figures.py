@@ -192,7 +192,8 @@ def seed_summary(bl):
          f"{f(e['rmse_heading_rad'], 3)} rad (max position error {f(e['max_position_error_m'], 2)} m)"),
         ("NEES / NIS mean", f"{f(e['nees_mean'], 2)} (3 if consistent) / {f(e['nis_mean'], 2)} "
          f"({f(e['nis_consistent_mean'], 3)} under the gate)"),
-        ("observations accepted / rejected by the gate", f"{e['updates']} / {e['gated']}"),
+        ("observations accepted (of them inflated by the soft gate) / rejected by the gate",
+         f"{e['updates']} ({e['inflated']}) / {e['gated']}"),
         ("true cross-track error RMS / max", f"{f(c['cte_rms_m'], 3)} m / {f(c['cte_max_m'], 2)} m"),
         ("dead reckoning from the same odometry, final error", f"{f(s['odometry_only_final_error_m'], 1)} m"),
         ("trajectory hash", f"`{s['trajectory_hash']}`"),

@@ -252,7 +252,7 @@ impl Summary<'_> {
         let e = &o.estimator;
         let _ = writeln!(
             out,
-            "  EKF: RMSE x {:.3} m, y {:.3} m, heading {:.4} rad; max position error {:.3} m; NEES {:.2} (3 if consistent), NIS {:.2} ({:.3} if consistent under the gate); {} updates, {} gated",
+            "  EKF: RMSE x {:.3} m, y {:.3} m, heading {:.4} rad; max position error {:.3} m; NEES {:.2} (3 if consistent), NIS {:.2} ({:.3} if consistent under the gate); {} updates ({} inflated by the soft gate), {} gated, {} invalid",
             e.rmse_x_m,
             e.rmse_y_m,
             e.rmse_heading_rad,
@@ -261,7 +261,9 @@ impl Summary<'_> {
             e.nis_mean,
             e.nis_consistent_mean,
             e.updates,
-            e.gated
+            e.inflated,
+            e.gated,
+            e.rejected_invalid
         );
         let c = &o.controller;
         let _ = writeln!(
