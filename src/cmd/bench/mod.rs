@@ -129,11 +129,20 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         split.join(", "),
         in_process_per_tick_us - accounted_us
     );
-    let (one, two) = sweep_scaling(&scenario, scaling_runs(args.runs))?;
+    // The machine's speed drifts within seconds: one-thread and two-thread batches take
+    // turns, and the ratio is the median of the pairs' ratios.
+    let mut pairs = Vec::with_capacity(args.runs);
+    for _ in 0..args.runs {
+        pairs.push(sweep_scaling(&scenario, scaling_runs(args.runs))?);
+    }
+    let one = median(&mut pairs.iter().map(|p| p.0).collect::<Vec<_>>());
+    let two = median(&mut pairs.iter().map(|p| p.1).collect::<Vec<_>>());
+    let ratio = median(&mut pairs.iter().map(|p| p.1 / p.0).collect::<Vec<_>>());
     let _ = writeln!(
         report,
-        "  sweep throughput: {one:.1} runs/s on 1 thread, {two:.1} runs/s on 2 threads ({:.2}x)",
-        two / one
+        "  sweep throughput: {one:.1} runs/s on 1 thread, {two:.1} runs/s on 2 threads \
+         ({ratio:.2}x, the median of {} interleaved pairs of batches)",
+        pairs.len()
     );
 
     if args.in_process_only {
@@ -304,8 +313,8 @@ fn multi_process_medians(
     Ok(times.map(|mut t| median(&mut t)))
 }
 
-/// Missions the sweep-scaling figure runs for `--runs runs`: an even number, so that the
-/// two threads get as many each, and at least 8.
+/// Missions in each batch of the sweep-scaling figure for `--runs runs`: an even number, so
+/// that the two threads get as many each, and at least 8.
 fn scaling_runs(runs: usize) -> usize {
     2 * runs.max(4)
 }
