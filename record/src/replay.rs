@@ -8,7 +8,6 @@
 
 use estimator::{Dataset, ObservationFate, ReplayReport};
 use geometry::{Pose, wrap_angle};
-use nalgebra::Matrix3;
 use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 
 use super::columns::{Column, Point, point, series};
@@ -186,24 +185,13 @@ fn record_errors(
         let Some(pose) = dataset.truth(k) else {
             continue;
         };
-        let estimated = Pose::new(e.x, e.y, e.heading);
+        let estimated = e.pose();
         let err = errors(estimated, pose);
         let sigma = [e.var_x, e.var_y, e.var_heading].map(|v| v.max(0.0).sqrt());
         for a in 0..3 {
             error[a].push(tick, e.t, [err[a], 3.0 * sigma[a], -3.0 * sigma[a]]);
         }
-        let covariance = Matrix3::new(
-            e.var_x,
-            e.cov_xy,
-            e.cov_x_heading,
-            e.cov_xy,
-            e.var_y,
-            e.cov_y_heading,
-            e.cov_x_heading,
-            e.cov_y_heading,
-            e.var_heading,
-        );
-        if let Some(value) = estimator::nees(estimated, &covariance, pose) {
+        if let Some(value) = estimator::nees(estimated, &e.covariance(), pose) {
             nees.push(tick, e.t, [value, nees_low, nees_high]);
         }
     }

@@ -3,6 +3,8 @@
 //! ([`EstimateRecord`], the trajectory the caller writes) and what became of every
 //! observation ([`ObservationRecord`], for the recording).
 
+use geometry::Pose;
+use nalgebra::Matrix3;
 use serde::Serialize;
 
 use super::ResolvedNoise;
@@ -130,4 +132,26 @@ pub struct EstimateRecord {
     pub cov_x_heading: f64,
     /// Covariance of y and the heading \[m rad\].
     pub cov_y_heading: f64,
+}
+
+impl EstimateRecord {
+    /// The estimated pose.
+    pub fn pose(&self) -> Pose {
+        Pose::new(self.x, self.y, self.heading)
+    }
+
+    /// The covariance of (x, y, heading).
+    pub fn covariance(&self) -> Matrix3<f64> {
+        Matrix3::new(
+            self.var_x,
+            self.cov_xy,
+            self.cov_x_heading,
+            self.cov_xy,
+            self.var_y,
+            self.cov_y_heading,
+            self.cov_x_heading,
+            self.cov_y_heading,
+            self.var_heading,
+        )
+    }
 }

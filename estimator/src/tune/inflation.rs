@@ -91,15 +91,29 @@ pub(crate) fn choose_inflation(
             &inflation.options(options),
         )
     };
-    // The consistent α for the other scales of `shape` (its `process` is ignored).
+    // The consistent α for the other scales of `shape` (its `process` is ignored), each
+    // shape bisected once: the grid, the walk ladder and the coordinate search revisit some.
+    let found = std::cell::RefCell::new(std::collections::HashMap::new());
     let consistent = |shape: Inflation| -> Result<(Inflation, Score), TuneError> {
+        let key = [
+            shape.turn_rate,
+            shape.range,
+            shape.bearing,
+            shape.scale_walk_std.unwrap_or(f64::NAN),
+        ]
+        .map(f64::to_bits);
+        if let Some(&known) = found.borrow().get(&key) {
+            return Ok(known);
+        }
         let at = |log_alpha: f64| Inflation {
             process: log_alpha.exp(),
             ..shape
         };
         // NEES falls as Q grows; α in [e^-6, e^12] ≈ [0.0025, 1.6e5].
         let log_alpha = bisect(-6.0, 12.0, |a| Ok(score_at(at(a))?.nees_mean - TARGET_NEES))?;
-        Ok((at(log_alpha), score_at(at(log_alpha))?))
+        let result = (at(log_alpha), score_at(at(log_alpha))?);
+        found.borrow_mut().insert(key, result);
+        Ok(result)
     };
     let unit = Inflation {
         process: 1.0,

@@ -10,13 +10,14 @@
 //! 3σ, gated and inflated counts.
 
 use geometry::wrap_angle;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::robust::median;
 use super::{TuneError, TuneOptions};
 use crate::consistency::NisVerdict;
 use crate::dataset::Dataset;
+use crate::ekf::nees;
 use crate::replay::{ReplayConfig, ReplayReport, ResolvedNoise, replay_with_scale};
 
 /// One replay scored against the truth (heading glitches left out of heading and NEES).
@@ -99,17 +100,6 @@ fn score(dataset: &Dataset, report: &ReplayReport, glitches: &[bool]) -> Score {
             estimate.y - truth.y,
             wrap_angle(estimate.heading - truth.heading),
         );
-        let covariance = Matrix3::new(
-            estimate.var_x,
-            estimate.cov_xy,
-            estimate.cov_x_heading,
-            estimate.cov_xy,
-            estimate.var_y,
-            estimate.cov_y_heading,
-            estimate.cov_x_heading,
-            estimate.cov_y_heading,
-            estimate.var_heading,
-        );
         sums.samples += 1;
         sums.sq_x += error[0] * error[0];
         sums.sq_y += error[1] * error[1];
@@ -121,12 +111,9 @@ fn score(dataset: &Dataset, report: &ReplayReport, glitches: &[bool]) -> Score {
         }
         sums.sq_heading += error[2] * error[2];
         sums.within_heading += usize::from(error[2].abs() <= 3.0 * estimate.var_heading.sqrt());
-        if let Some(cholesky) = covariance.cholesky() {
-            let nees = error.dot(&cholesky.solve(&error));
-            if nees.is_finite() {
-                sums.nees += nees;
-                sums.nees_count += 1;
-            }
+        if let Some(nees) = nees(estimate.pose(), &estimate.covariance(), truth) {
+            sums.nees += nees;
+            sums.nees_count += 1;
         }
     }
     let per = |sum: f64, count: usize| {
