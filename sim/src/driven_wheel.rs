@@ -39,6 +39,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::ConfigError;
 use crate::error::{check_non_negative, check_positive};
+use crate::tyre::TyreForce;
 
 /// The rear motor's speed loop and torque limit (`[sim.vehicle.motor]`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -133,8 +134,9 @@ impl DrivenWheel {
     }
 
     /// Advances the spin by one backward-Euler step of `dt_s` under the motor's speed loop
-    /// (towards `target_omega_radps`) and the tyre force `longitudinal_force_n(surface_speed)`
-    /// (bounded by `max_force_n` in magnitude), and returns that force at the new spin rate.
+    /// (towards `target_omega_radps`) and the tyre force `tyre_force(surface_speed)`, whose
+    /// longitudinal part is bounded by `max_force_n` in magnitude, and returns that force at
+    /// the new spin rate.
     /// The motor's proportional term is implicit too: a motor controller runs far faster than
     /// the physics step. See the module doc.
     pub fn spin_implicit(
@@ -144,30 +146,30 @@ impl DrivenWheel {
         wheel: WheelGeometry,
         dt_s: f64,
         max_force_n: f64,
-        longitudinal_force_n: impl Fn(f64) -> f64,
-    ) -> f64 {
+        tyre_force: impl Fn(f64) -> TyreForce,
+    ) -> TyreForce {
         let omega = self.omega_radps;
         let (inertia, radius) = (wheel.inertia_kgm2, wheel.radius_m);
         // The residual and the force it used: the force at the solution is the last one
-        // evaluated there, not evaluated again.
+        // evaluated there, not evaluated again (by the solve or by its caller).
         let residual = |omega_next: f64| {
-            let force_n = longitudinal_force_n(omega_next * radius);
+            let force = tyre_force(omega_next * radius);
             let h = inertia * (omega_next - omega) / dt_s
                 - self.motor_torque(motor, target_omega_radps, omega_next)
-                + radius * force_n;
-            (h, force_n)
+                + radius * force.longitudinal_n;
+            (h, force)
         };
         let reach = dt_s * (motor.max_torque_nm + radius * max_force_n.abs()) / inertia;
         let (mut low, mut high) = (omega - reach, omega + reach);
         let ((mut h_low, force_low), (mut h_high, force_high)) = (residual(low), residual(high));
-        let (omega_next, force_n) = if h_low < 0.0 && h_high > 0.0 {
+        let (omega_next, force) = if h_low < 0.0 && h_high > 0.0 {
             // Illinois: regula falsi that halves the stale end's residual when an end repeats.
             let mut last_moved = 0i8;
-            let mut solution = (omega, f64::NAN);
+            let mut solution = (omega, force_low);
             for _ in 0..MAX_SOLVE_ITERATIONS {
                 let omega_next = (low * h_high - high * h_low) / (h_high - h_low);
-                let (h, force_n) = residual(omega_next);
-                solution = (omega_next, force_n);
+                let (h, force) = residual(omega_next);
+                solution = (omega_next, force);
                 if h == 0.0 {
                     break;
                 }
@@ -197,12 +199,12 @@ impl DrivenWheel {
             (high, force_high)
         } else {
             // A residual is NaN: stay, as a step that could not be solved.
-            (omega, longitudinal_force_n(omega * radius))
+            (omega, tyre_force(omega * radius))
         };
         self.omega_radps = omega_next;
         self.angle_rad += omega_next * dt_s;
         self.motor_torque_nm = self.motor_torque(motor, target_omega_radps, omega_next);
-        force_n
+        force
     }
 }
 
@@ -224,6 +226,14 @@ mod tests {
         radius_m: 0.1,
     };
 
+    /// A tyre whose longitudinal force is `longitudinal_n(surface_speed)`, and nothing else.
+    fn longitudinal(longitudinal_n: impl Fn(f64) -> f64) -> impl Fn(f64) -> TyreForce {
+        move |surface_mps| TyreForce {
+            longitudinal_n: longitudinal_n(surface_mps),
+            ..TyreForce::default()
+        }
+    }
+
     /// A motor that always gives `torque` (no speed feedback).
     fn constant(torque: f64) -> (MotorConfig, DrivenWheel) {
         let motor = MotorConfig {
@@ -241,8 +251,8 @@ mod tests {
     #[test]
     fn unloaded_wheel_accelerates_at_torque_over_inertia() {
         let (motor, mut wheel) = constant(2.0);
-        let force = wheel.spin_implicit(&motor, 0.0, WHEEL, 0.005, 0.0, |_| 0.0);
-        assert_eq!(force, 0.0);
+        let force = wheel.spin_implicit(&motor, 0.0, WHEEL, 0.005, 0.0, |_| TyreForce::default());
+        assert_eq!(force, TyreForce::default());
         assert!(
             (wheel.omega_radps - 1.0).abs() < 1e-9,
             "{}",
@@ -256,15 +266,15 @@ mod tests {
     fn implicit_solve_satisfies_backward_euler_on_a_stiff_tyre() {
         // A linear tyre of 5000 N/(m/s) saturating at 80 N: r² k dt / I = 25, far beyond
         // explicit Euler's stability limit of 2.
-        let tyre = |surface: f64| (5000.0 * (surface - 1.0)).clamp(-80.0, 80.0);
+        let tyre = longitudinal(|surface| (5000.0 * (surface - 1.0)).clamp(-80.0, 80.0));
         let dt = 0.005;
         let (motor, mut wheel) = constant(0.5);
         wheel.omega_radps = 12.0;
         for _ in 0..200 {
             let before = wheel.omega_radps;
-            let force = wheel.spin_implicit(&motor, 0.0, WHEEL, dt, 80.0, tyre);
+            let force = wheel.spin_implicit(&motor, 0.0, WHEEL, dt, 80.0, &tyre);
             let residual = WHEEL.inertia_kgm2 * (wheel.omega_radps - before) / dt - 0.5
-                + WHEEL.radius_m * force;
+                + WHEEL.radius_m * force.longitudinal_n;
             assert!(residual.abs() < 1e-6, "residual {residual}");
         }
         // Steady state: r F = τ → F = 5 N → surface speed 1 + 5/5000 (no oscillation).
@@ -277,10 +287,10 @@ mod tests {
     #[test]
     fn wheel_spins_up_when_the_tyre_saturates() {
         // Torque 3 N m against at most 10 N * 0.1 m: the wheel must accelerate at 2 / 0.01.
-        let tyre = |surface: f64| (1000.0 * surface).clamp(-10.0, 10.0);
+        let tyre = longitudinal(|surface| (1000.0 * surface).clamp(-10.0, 10.0));
         let (motor, mut wheel) = constant(3.0);
         for _ in 0..100 {
-            wheel.spin_implicit(&motor, 0.0, WHEEL, 0.005, 10.0, tyre);
+            wheel.spin_implicit(&motor, 0.0, WHEEL, 0.005, 10.0, &tyre);
         }
         let expected = 100.0 * 0.005 * (3.0 - 1.0) / 0.01;
         assert!(
@@ -301,7 +311,7 @@ mod tests {
         let mut wheel = DrivenWheel::default();
         let mut previous_error: f64 = 10.0;
         for _ in 0..20 {
-            wheel.spin_implicit(&motor, 10.0, WHEEL, 0.005, 0.0, |_| 0.0);
+            wheel.spin_implicit(&motor, 10.0, WHEEL, 0.005, 0.0, |_| TyreForce::default());
             let error = 10.0 - wheel.omega_radps;
             assert!(
                 error > 0.0 && error < previous_error,

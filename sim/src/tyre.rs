@@ -212,23 +212,6 @@ impl TyreModel {
         }
     }
 
-    /// [`Self::force`]'s longitudinal component alone (the driven wheel's implicit solve
-    /// evaluates it several times a step), computed by the same operations, so equal to
-    /// the bit.
-    pub fn longitudinal_force_n(&self, contact: &TyreContact, bound: &StabilityBound) -> f64 {
-        let slip = self.slip(contact);
-        let (magnitude_n, combined) = self.magnitude(contact, &slip);
-        let longitudinal_n = if combined > 0.0 {
-            -magnitude_n * slip.longitudinal / combined
-        } else {
-            0.0
-        };
-        let removal = self.max_slip_removal / bound.dt_s;
-        let v_ref = self.reference_speed_mps(contact.velocity_longitudinal_mps);
-        let max_longitudinal_n = self.max_longitudinal_n(&slip, v_ref, removal, bound);
-        longitudinal_n.clamp(-max_longitudinal_n, max_longitudinal_n)
-    }
-
     /// `μ N sin(C atan(B κ))` and the combined slip κ (both 0 without slip).
     fn magnitude(&self, contact: &TyreContact, slip: &Slip) -> (f64, f64) {
         let combined = slip.longitudinal.hypot(slip.lateral);

@@ -426,7 +426,7 @@ impl SimWorld {
             inertia_kgm2: vehicle.wheel_inertia_kgm2,
             radius_m: vehicle.wheel_radius_m,
         };
-        self.wheel.spin_implicit(
+        let rear_force = self.wheel.spin_implicit(
             &vehicle.motor,
             target_wheel_omega_radps,
             geometry,
@@ -437,16 +437,8 @@ impl SimWorld {
                     wheel_surface_speed_mps: Some(surface_mps),
                     ..rear_contact
                 };
-                tyre.longitudinal_force_n(&contact, &rear_bound)
+                tyre.force(&contact, &rear_bound)
             },
-        );
-        let rear_surface = Some(self.wheel.surface_speed_mps(vehicle.wheel_radius_m));
-        let rear_force = tyre.force(
-            &TyreContact {
-                wheel_surface_speed_mps: rear_surface,
-                ..rear_contact
-            },
-            &rear_bound,
         );
 
         self.last_forces = [front_force, rear_force];
