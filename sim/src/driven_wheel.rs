@@ -28,9 +28,16 @@
 //! `h` is increasing (the `I/dt` term dominates the gentle post-peak fall of the tyre curve;
 //! `τ` falls with `ω⁺`), and since `|τ| ≤ τ_max` and `|Fx| ≤ F_max = μ N` its root lies in
 //! `ω ± dt (τ_max + r F_max) / I`. The integral term is updated once per step, explicitly. The solver is
-//! the Illinois variant of regula falsi on that bracket (Dowell & Jarratt, BIT 11, 1971): it
-//! keeps the bracket, so it cannot diverge, and converges superlinearly. The encoder angle
-//! advances by `ω⁺ dt`.
+//! the Illinois variant of regula falsi (Dowell & Jarratt, BIT 11, 1971): it keeps a bracket,
+//! so it cannot diverge, and converges superlinearly. The encoder angle advances by `ω⁺ dt`.
+//!
+//! The first bracket it tries is narrow: the last step's change carried forward, ± the larger
+//! of 1e-4 rad/s and half that change. Between steps the root moves smoothly, so it nearly
+//! always holds the root and the solve takes about 3.6 tyre evaluations a step on the seed
+//! mission; the whole admissible bracket took 8.8. When the narrow bracket misses (a new
+//! command, a kidnap), the solve falls back to the admissible one. It stops when the root is
+//! known to 1e-10 rad/s: the bracket is that narrow, or the secant through it says the last
+//! probe is that close.
 //!
 //! Deliberately absent: back-EMF (torque does not fall with speed), gear backlash, and the
 //! motor's reaction on the body (it acts about the horizontal wheel axle, not about yaw).
@@ -80,8 +87,12 @@ impl MotorConfig {
 
 /// Iteration cap of the implicit spin solve (it normally converges in well under 20).
 const MAX_SOLVE_ITERATIONS: usize = 60;
-/// The solve stops when the bracket is narrower than this [rad/s].
+/// The solve stops when the root is known to this [rad/s] (see [`illinois`]).
 const SOLVE_TOLERANCE_RADPS: f64 = 1e-10;
+/// The first bracket tried reaches at least this far either side of the predicted root [rad/s].
+const WARM_HALF_WIDTH_RADPS: f64 = 1e-4;
+/// ... and at least this many times the last step's change.
+const WARM_WIDTH_PER_CHANGE: f64 = 0.5;
 
 /// The driven rear wheel's state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -94,6 +105,8 @@ pub struct DrivenWheel {
     pub speed_error_integral_rad: f64,
     /// The motor torque of the last step [N m].
     pub motor_torque_nm: f64,
+    /// The last step's change of the spin rate [rad/s]: where the next solve looks first.
+    pub last_change_radps: f64,
 }
 
 impl DrivenWheel {
@@ -150,62 +163,106 @@ impl DrivenWheel {
     ) -> TyreForce {
         let omega = self.omega_radps;
         let (inertia, radius) = (wheel.inertia_kgm2, wheel.radius_m);
-        // The residual and the force it used: the force at the solution is the last one
+        // Each probe keeps the force it used: the force at the solution is the last one
         // evaluated there, not evaluated again (by the solve or by its caller).
-        let residual = |omega_next: f64| {
+        let probe = |omega_next: f64| {
             let force = tyre_force(omega_next * radius);
-            let h = inertia * (omega_next - omega) / dt_s
-                - self.motor_torque(motor, target_omega_radps, omega_next)
-                + radius * force.longitudinal_n;
-            (h, force)
+            Probe {
+                omega_radps: omega_next,
+                residual: inertia * (omega_next - omega) / dt_s
+                    - self.motor_torque(motor, target_omega_radps, omega_next)
+                    + radius * force.longitudinal_n,
+                force,
+            }
         };
         let reach = dt_s * (motor.max_torque_nm + radius * max_force_n.abs()) / inertia;
-        let (mut low, mut high) = (omega - reach, omega + reach);
-        let ((mut h_low, force_low), (mut h_high, force_high)) = (residual(low), residual(high));
-        let (omega_next, force) = if h_low < 0.0 && h_high > 0.0 {
-            // Illinois: regula falsi that halves the stale end's residual when an end repeats.
-            let mut last_moved = 0i8;
-            let mut solution = (omega, force_low);
-            for _ in 0..MAX_SOLVE_ITERATIONS {
-                let omega_next = (low * h_high - high * h_low) / (h_high - h_low);
-                let (h, force) = residual(omega_next);
-                solution = (omega_next, force);
-                if h == 0.0 {
-                    break;
-                }
-                if h < 0.0 {
-                    low = omega_next;
-                    h_low = h;
-                    if last_moved == -1 {
-                        h_high *= 0.5;
-                    }
-                    last_moved = -1;
-                } else {
-                    high = omega_next;
-                    h_high = h;
-                    if last_moved == 1 {
-                        h_low *= 0.5;
-                    }
-                    last_moved = 1;
-                }
-                if high - low < SOLVE_TOLERANCE_RADPS {
-                    break;
-                }
-            }
-            solution
-        } else if h_low >= 0.0 {
-            (low, force_low)
-        } else if h_high <= 0.0 {
-            (high, force_high)
+        let (admissible_low, admissible_high) = (omega - reach, omega + reach);
+        // First a narrow bracket around the last step's change carried forward; the whole
+        // admissible one only if the root is not inside it.
+        let predicted = (omega + self.last_change_radps).clamp(admissible_low, admissible_high);
+        let half_width =
+            WARM_HALF_WIDTH_RADPS.max(WARM_WIDTH_PER_CHANGE * self.last_change_radps.abs());
+        let mut low = probe((predicted - half_width).max(admissible_low));
+        let mut high = probe((predicted + half_width).min(admissible_high));
+        if !Probe::bracket(&low, &high) {
+            low = probe(admissible_low);
+            high = probe(admissible_high);
+        }
+        let solution = if Probe::bracket(&low, &high) {
+            illinois(&probe, low, high)
+        } else if low.residual >= 0.0 {
+            low
+        } else if high.residual <= 0.0 {
+            high
         } else {
             // A residual is NaN: stay, as a step that could not be solved.
-            (omega, tyre_force(omega * radius))
+            probe(omega)
+        };
+        let omega_next = solution.omega_radps;
+        self.last_change_radps = if (omega_next - omega).is_finite() {
+            omega_next - omega
+        } else {
+            0.0
         };
         self.omega_radps = omega_next;
         self.angle_rad += omega_next * dt_s;
         self.motor_torque_nm = self.motor_torque(motor, target_omega_radps, omega_next);
-        force
+        solution.force
     }
+}
+
+/// One evaluation of the spin residual `h`: where, its value, and the tyre force it used.
+#[derive(Clone, Copy)]
+struct Probe<F> {
+    omega_radps: f64,
+    residual: f64,
+    force: F,
+}
+
+impl<F> Probe<F> {
+    /// True if the root lies strictly between `low` and `high`.
+    fn bracket(low: &Probe<F>, high: &Probe<F>) -> bool {
+        low.residual < 0.0 && high.residual > 0.0
+    }
+}
+
+/// The Illinois variant of regula falsi (Dowell & Jarratt, BIT 11, 1971) on a bracket
+/// `h(low) < 0 < h(high)`: regula falsi that halves the stale end's residual when an end
+/// repeats. It stops when the bracket is narrower than [`SOLVE_TOLERANCE_RADPS`], or when the
+/// secant through the bracket puts the root less than that from the last probe, and returns
+/// that probe.
+fn illinois<F: Copy>(probe: &impl Fn(f64) -> Probe<F>, low: Probe<F>, high: Probe<F>) -> Probe<F> {
+    let (mut low, mut h_low) = (low.omega_radps, low.residual);
+    let (mut high, mut h_high) = (high.omega_radps, high.residual);
+    let mut last_moved = 0i8;
+    let mut solution = probe((low * h_high - high * h_low) / (h_high - h_low));
+    for _ in 0..MAX_SOLVE_ITERATIONS {
+        let (omega_next, h) = (solution.omega_radps, solution.residual);
+        if h == 0.0 {
+            break;
+        }
+        let slope = (h_high - h_low) / (high - low);
+        if h < 0.0 {
+            low = omega_next;
+            h_low = h;
+            if last_moved == -1 {
+                h_high *= 0.5;
+            }
+            last_moved = -1;
+        } else {
+            high = omega_next;
+            h_high = h;
+            if last_moved == 1 {
+                h_low *= 0.5;
+            }
+            last_moved = 1;
+        }
+        if high - low < SOLVE_TOLERANCE_RADPS || (h / slope).abs() < SOLVE_TOLERANCE_RADPS {
+            break;
+        }
+        solution = probe((low * h_high - high * h_low) / (h_high - h_low));
+    }
+    solution
 }
 
 /// The wheel's spin inertia and radius.
@@ -335,5 +392,128 @@ mod tests {
         // Error 50 rad/s for 5 s would integrate to 250 rad; kp e alone already exceeds the
         // limit, so conditional integration never starts.
         assert_eq!(wheel.speed_error_integral_rad, 0.0);
+    }
+
+    /// The seed robot's rear tyre on a dry floor at `forward_mps`, as the world evaluates it.
+    fn seed_tyre(forward_mps: f64) -> impl Fn(f64) -> TyreForce {
+        use crate::tyre::{StabilityBound, TyreContact, TyreModel};
+        let bound = StabilityBound {
+            inv_mass_longitudinal_per_kg: 0.05,
+            inv_mass_lateral_per_kg: 0.05,
+            dt_s: 0.005,
+        };
+        move |surface_mps| {
+            let contact = TyreContact {
+                velocity_longitudinal_mps: forward_mps,
+                velocity_lateral_mps: 0.02,
+                wheel_surface_speed_mps: Some(surface_mps),
+                normal_load_n: 49.0,
+                mu: 0.9,
+            };
+            TyreModel::default().force(&contact, &bound)
+        }
+    }
+
+    /// The backward-Euler residual of a step from `before` to `wheel`'s new spin rate.
+    fn residual_after(
+        motor: &MotorConfig,
+        target: f64,
+        before: f64,
+        wheel: &DrivenWheel,
+        tyre: &impl Fn(f64) -> TyreForce,
+    ) -> f64 {
+        let after = wheel.omega_radps;
+        WHEEL.inertia_kgm2 * (after - before) / 0.005 - wheel.motor_torque(motor, target, after)
+            + WHEEL.radius_m * tyre(after * WHEEL.radius_m).longitudinal_n
+    }
+
+    #[test]
+    fn a_cruising_wheel_solves_in_a_few_tyre_evaluations_a_step() {
+        // A speed loop settling at 50 rad/s while the ground speeds up: each step's root lies
+        // near the last step's change carried forward, so the narrow first bracket holds it.
+        let motor = MotorConfig::default();
+        let mut wheel = DrivenWheel {
+            omega_radps: 40.0,
+            ..DrivenWheel::default()
+        };
+        let evaluations = std::cell::Cell::new(0u32);
+        let steps = 400;
+        for step in 0..steps {
+            let tyre = seed_tyre(3.0 + 0.002 * step as f64);
+            let counted = |surface_mps: f64| {
+                evaluations.set(evaluations.get() + 1);
+                tyre(surface_mps)
+            };
+            let before = wheel.omega_radps;
+            wheel.integrate_speed_error(&motor, 50.0, 0.005);
+            wheel.spin_implicit(&motor, 50.0, WHEEL, 0.005, 0.9 * 49.0, counted);
+            let residual = residual_after(&motor, 50.0, before, &wheel, &tyre);
+            assert!(residual.abs() < 1e-8, "step {step}: residual {residual}");
+        }
+        // The whole admissible bracket alone costs two evaluations and about seven
+        // iterations a step.
+        let per_step = f64::from(evaluations.get()) / f64::from(steps);
+        assert!(per_step < 4.0, "{per_step} tyre evaluations a step");
+    }
+
+    #[test]
+    fn a_jump_of_the_target_falls_back_to_the_admissible_bracket_and_still_solves() {
+        let motor = MotorConfig::default();
+        let tyre = seed_tyre(3.0);
+        let mut wheel = DrivenWheel::default();
+        for (step, target) in [30.0, 30.0, 30.0, -20.0, -20.0, 60.0, 0.0]
+            .into_iter()
+            .enumerate()
+        {
+            let before = wheel.omega_radps;
+            wheel.integrate_speed_error(&motor, target, 0.005);
+            wheel.spin_implicit(&motor, target, WHEEL, 0.005, 0.9 * 49.0, &tyre);
+            let residual = residual_after(&motor, target, before, &wheel, &tyre);
+            assert!(residual.abs() < 1e-8, "step {step}: residual {residual}");
+            assert_eq!(wheel.last_change_radps, wheel.omega_radps - before);
+        }
+    }
+
+    #[test]
+    fn the_solution_is_the_root_to_the_solve_tolerance() {
+        // Against the root found by bisection to the last bit, from a spread of states.
+        let motor = MotorConfig::default();
+        for (omega, ground, target, last_change) in [
+            (30.0, 3.0, 31.0, 0.0),
+            (30.0, 3.0, 31.0, 0.4),
+            (5.0, 0.1, 60.0, -2.0),
+            (50.0, 4.9, 0.0, 0.0),
+            (-10.0, -1.0, 10.0, 1e-3),
+        ] {
+            let tyre = seed_tyre(ground);
+            let start = DrivenWheel {
+                omega_radps: omega,
+                last_change_radps: last_change,
+                ..DrivenWheel::default()
+            };
+            let mut solved = start;
+            solved.spin_implicit(&motor, target, WHEEL, 0.005, 0.9 * 49.0, &tyre);
+            let h = |after: f64| {
+                let probe = DrivenWheel {
+                    omega_radps: after,
+                    ..start
+                };
+                residual_after(&motor, target, omega, &probe, &tyre)
+            };
+            let (mut low, mut high) = (omega - 1e3, omega + 1e3);
+            for _ in 0..200 {
+                let middle = 0.5 * (low + high);
+                if h(middle) < 0.0 {
+                    low = middle;
+                } else {
+                    high = middle;
+                }
+            }
+            let error = solved.omega_radps - 0.5 * (low + high);
+            assert!(
+                error.abs() < 1e-9,
+                "from {omega} rad/s: off the root by {error}"
+            );
+        }
     }
 }
