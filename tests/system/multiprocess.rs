@@ -285,6 +285,7 @@ fn bench_prints_absolute_figures_and_ratios() {
         "in-process tick by stage [us]: physics ",
         "sweep throughput: ",
         "multi-process tick / (in-process tick + raw round trip): ",
+        "(the last flush and the footer), and while running ",
     ] {
         assert!(
             run.stdout.contains(needle),
