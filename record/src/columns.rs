@@ -11,7 +11,8 @@
 
 use anyhow::Context;
 use rerun::{
-    Arrows2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines, TimeColumn,
+    Arrows2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SerializationResult,
+    SerializedComponentColumn, SeriesLines, TimeColumn,
 };
 
 /// Physics-tick timeline.
@@ -21,28 +22,18 @@ pub const SIM_TIME: &str = "sim_time";
 
 /// One row's value of a column.
 pub trait RowValue: Sized {
-    /// Sends `rows` (one per time) to `path`.
-    fn send(
-        rec: &RecordingStream,
-        path: &str,
-        index: [TimeColumn; 2],
-        rows: Vec<Self>,
-    ) -> anyhow::Result<()>;
+    /// `rows` (one per time) as the entity's component columns.
+    fn columns(rows: Vec<Self>) -> SerializationResult<Vec<SerializedComponentColumn>>;
 }
 
 /// `N` scalars per row: the series `0..N` of one plot entity (named by [`series`]); `[v]`
 /// for a plot of one series.
 impl<const N: usize> RowValue for [f64; N] {
-    fn send(
-        rec: &RecordingStream,
-        path: &str,
-        index: [TimeColumn; 2],
-        rows: Vec<Self>,
-    ) -> anyhow::Result<()> {
+    fn columns(rows: Vec<Self>) -> SerializationResult<Vec<SerializedComponentColumn>> {
         let lengths = vec![N; rows.len()];
-        let scalars = Scalars::new(rows.into_iter().flatten());
-        rec.send_columns(path, index, scalars.columns(lengths)?)?;
-        Ok(())
+        Ok(Scalars::new(rows.into_iter().flatten())
+            .columns(lengths)?
+            .collect())
     }
 }
 
@@ -72,15 +63,10 @@ pub fn series<S: AsRef<str>>(
 pub struct Point(pub [f32; 2]);
 
 impl RowValue for Point {
-    fn send(
-        rec: &RecordingStream,
-        path: &str,
-        index: [TimeColumn; 2],
-        rows: Vec<Self>,
-    ) -> anyhow::Result<()> {
-        let points = Points2D::new(rows.into_iter().map(|p| p.0));
-        rec.send_columns(path, index, points.columns_of_unit_batches()?)?;
-        Ok(())
+    fn columns(rows: Vec<Self>) -> SerializationResult<Vec<SerializedComponentColumn>> {
+        Ok(Points2D::new(rows.into_iter().map(|p| p.0))
+            .columns_of_unit_batches()?
+            .collect())
     }
 }
 
@@ -94,16 +80,11 @@ pub struct Arrow {
 }
 
 impl RowValue for Arrow {
-    fn send(
-        rec: &RecordingStream,
-        path: &str,
-        index: [TimeColumn; 2],
-        rows: Vec<Self>,
-    ) -> anyhow::Result<()> {
-        let arrows = Arrows2D::from_vectors(rows.iter().map(|a| a.vector))
-            .with_origins(rows.iter().map(|a| a.origin));
-        rec.send_columns(path, index, arrows.columns_of_unit_batches()?)?;
-        Ok(())
+    fn columns(rows: Vec<Self>) -> SerializationResult<Vec<SerializedComponentColumn>> {
+        Ok(Arrows2D::from_vectors(rows.iter().map(|a| a.vector))
+            .with_origins(rows.iter().map(|a| a.origin))
+            .columns_of_unit_batches()?
+            .collect())
     }
 }
 
@@ -112,16 +93,11 @@ impl RowValue for Arrow {
 pub struct Strips(pub Vec<Vec<[f32; 2]>>);
 
 impl RowValue for Strips {
-    fn send(
-        rec: &RecordingStream,
-        path: &str,
-        index: [TimeColumn; 2],
-        rows: Vec<Self>,
-    ) -> anyhow::Result<()> {
+    fn columns(rows: Vec<Self>) -> SerializationResult<Vec<SerializedComponentColumn>> {
         let lengths: Vec<usize> = rows.iter().map(|row| row.0.len()).collect();
-        let strips = LineStrips2D::new(rows.into_iter().flat_map(|row| row.0));
-        rec.send_columns(path, index, strips.columns(lengths)?)?;
-        Ok(())
+        Ok(LineStrips2D::new(rows.into_iter().flat_map(|row| row.0))
+            .columns(lengths)?
+            .collect())
     }
 }
 
@@ -160,7 +136,9 @@ impl<V: RowValue> Column<V> {
             TimeColumn::new_sequence(TICK, std::mem::take(&mut self.ticks)),
             TimeColumn::new_duration_secs(SIM_TIME, std::mem::take(&mut self.times_s)),
         ];
-        V::send(rec, &self.path, index, std::mem::take(&mut self.rows))
+        let columns = V::columns(std::mem::take(&mut self.rows))
+            .with_context(|| format!("cannot record {}", self.path))?;
+        rec.send_columns(self.path.as_str(), index, columns)
             .with_context(|| format!("cannot record {}", self.path))
     }
 }
