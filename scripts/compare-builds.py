@@ -3,11 +3,12 @@
 A change to the physics' numerics (rapier's stepping, the wheel solve) is a deliberate choice
 that must be measured against the build before it (issue 16). This runs both binaries on the
 seed mission, on scenarios/slip-wp1.toml and on every fault of the README's fault table
-(`FAULTS` in scripts/figures.py), in process and without recording, and prints per mission:
-whether the runs have the same length, the largest difference of the true position and
-heading over the whole log.csv, and which summary.json figures differ and by how much (wall
-times and the trajectory hash left out). Counts (updates, gated, re-plans, ...) that differ
-are listed by name.
+(`FAULTS` in scripts/figures.py), in process and without recording, each with its scenario's
+own seed and control law, and prints per mission: the two logs' lengths, the largest
+difference of the true position and heading over the rows both logs have, and which
+summary.json figures differ and by how much (wall times and the trajectory hash left out).
+Counts (updates, gated, re-plans, ...) that differ are listed by name. The README's sweeps
+(other seeds, the other control law) are not run: regenerate the figures for those.
 
 Usage: compare-builds.py OLD_BINARY NEW_BINARY
 Exits 0 after printing; it judges nothing.
@@ -58,8 +59,10 @@ def compare(old, new, args, scratch):
     new_summary, _, new_rows = run(new, args, os.path.join(scratch, "new"))
     x, y, heading = (header.index(name) for name in ("x_true", "y_true", "th_true"))
     pairs = list(zip(old_rows, new_rows))
-    position = max(math.hypot(a[x] - b[x], a[y] - b[y]) for a, b in pairs)
-    angle = max(abs(math.remainder(a[heading] - b[heading], math.tau)) for a, b in pairs)
+    position = max((math.hypot(a[x] - b[x], a[y] - b[y]) for a, b in pairs), default=math.nan)
+    angle = max((abs(math.remainder(a[heading] - b[heading], math.tau)) for a, b in pairs),
+                default=math.nan)
+    lengths = f"{len(old_rows)} / {len(new_rows)}" + ("" if len(old_rows) == len(new_rows) else " (differ)")
     new_leaves = dict(leaves(new_summary))
     relative, counts = [], []
     for key, value in leaves(old_summary):
@@ -72,7 +75,7 @@ def compare(old, new, args, scratch):
             counts.append(f"{key}: {value} -> {other}")
     relative.sort(reverse=True)
     largest = "none" if not relative else "{:.1e} ({}: {:.6g} -> {:.6g})".format(*relative[0])
-    return (f"| {len(old_rows)} / {len(new_rows)} | {position:.1e} | {angle:.1e} | "
+    return (f"| {lengths} | {position:.1e} | {angle:.1e} | "
             f"{len(relative)}, largest {largest} | {'; '.join(counts) or 'none'} |")
 
 

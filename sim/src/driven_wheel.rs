@@ -35,9 +35,10 @@
 //! of 1e-4 rad/s and half that change. Between steps the root moves smoothly, so it nearly
 //! always holds the root and the solve takes about 3.6 tyre evaluations a step on the seed
 //! mission; the whole admissible bracket took 8.8. When the narrow bracket misses (a new
-//! command, a kidnap), the solve falls back to the admissible one. It stops when the root is
-//! known to 1e-10 rad/s: the bracket is that narrow, or the secant through it says the last
-//! probe is that close.
+//! command, a kidnap), the solve goes on from its end on the root's side out to the
+//! admissible bound. It stops when the bracket is narrower than 1e-10 rad/s, or when the
+//! secant through the bracket puts the root that close to the last probe (an estimate: a
+//! secant steeper than `h` there understates the distance).
 //!
 //! Deliberately absent: back-EMF (torque does not fall with speed), gear backlash, and the
 //! motor's reaction on the body (it acts about the horizontal wheel axle, not about yaw).
@@ -87,7 +88,7 @@ impl MotorConfig {
 
 /// Iteration cap of the implicit spin solve (it normally converges in well under 20).
 const MAX_SOLVE_ITERATIONS: usize = 60;
-/// The solve stops when the root is known to this [rad/s] (see [`illinois`]).
+/// The solve stops when the root is within this of its last probe [rad/s] (see [`illinois`]).
 const SOLVE_TOLERANCE_RADPS: f64 = 1e-10;
 /// The first bracket tried reaches at least this far either side of the predicted root [rad/s].
 const WARM_HALF_WIDTH_RADPS: f64 = 1e-4;
@@ -177,26 +178,40 @@ impl DrivenWheel {
         };
         let reach = dt_s * (motor.max_torque_nm + radius * max_force_n.abs()) / inertia;
         let (admissible_low, admissible_high) = (omega - reach, omega + reach);
-        // First a narrow bracket around the last step's change carried forward; the whole
-        // admissible one only if the root is not inside it.
-        let predicted = (omega + self.last_change_radps).clamp(admissible_low, admissible_high);
-        let half_width =
-            WARM_HALF_WIDTH_RADPS.max(WARM_WIDTH_PER_CHANGE * self.last_change_radps.abs());
-        let mut low = probe((predicted - half_width).max(admissible_low));
-        let mut high = probe((predicted + half_width).min(admissible_high));
-        if !Probe::bracket(&low, &high) {
-            low = probe(admissible_low);
-            high = probe(admissible_high);
-        }
-        let solution = if Probe::bracket(&low, &high) {
-            illinois(&probe, low, high)
-        } else if low.residual >= 0.0 {
-            low
-        } else if high.residual <= 0.0 {
-            high
-        } else {
-            // A residual is NaN: stay, as a step that could not be solved.
+        let solvable = matches!(
+            admissible_low.partial_cmp(&admissible_high),
+            Some(std::cmp::Ordering::Less)
+        );
+        let solution = if !solvable {
+            // A NaN state or parameter: stay, as a step that could not be solved.
             probe(omega)
+        } else {
+            // First a narrow bracket around the last step's change carried forward. If the
+            // root is not inside it, the side it is on, out to the admissible bound.
+            let predicted = (omega + self.last_change_radps).clamp(admissible_low, admissible_high);
+            let half_width =
+                WARM_HALF_WIDTH_RADPS.max(WARM_WIDTH_PER_CHANGE * self.last_change_radps.abs());
+            let warm_low = probe((predicted - half_width).max(admissible_low));
+            let warm_high = probe((predicted + half_width).min(admissible_high));
+            let (low, high) = if Probe::bracket(&warm_low, &warm_high) {
+                (warm_low, warm_high)
+            } else if warm_low.residual >= 0.0 {
+                (probe(admissible_low), warm_low)
+            } else if warm_high.residual <= 0.0 {
+                (warm_high, probe(admissible_high))
+            } else {
+                (probe(admissible_low), probe(admissible_high))
+            };
+            if Probe::bracket(&low, &high) {
+                illinois(&probe, low, high)
+            } else if low.residual >= 0.0 {
+                low
+            } else if high.residual <= 0.0 {
+                high
+            } else {
+                // A residual is NaN: stay, as a step that could not be solved.
+                probe(omega)
+            }
         };
         let omega_next = solution.omega_radps;
         self.last_change_radps = if (omega_next - omega).is_finite() {
@@ -228,9 +243,9 @@ impl<F> Probe<F> {
 
 /// The Illinois variant of regula falsi (Dowell & Jarratt, BIT 11, 1971) on a bracket
 /// `h(low) < 0 < h(high)`: regula falsi that halves the stale end's residual when an end
-/// repeats. It stops when the bracket is narrower than [`SOLVE_TOLERANCE_RADPS`], or when the
-/// secant through the bracket puts the root less than that from the last probe, and returns
-/// that probe.
+/// repeats. It stops when a probe is the root to the bit, when the bracket is narrower than
+/// [`SOLVE_TOLERANCE_RADPS`], when the secant through the bracket puts the root less than that
+/// from the last probe, or after [`MAX_SOLVE_ITERATIONS`], and returns the last probe.
 fn illinois<F: Copy>(probe: &impl Fn(f64) -> Probe<F>, low: Probe<F>, high: Probe<F>) -> Probe<F> {
     let (mut low, mut h_low) = (low.omega_radps, low.residual);
     let (mut high, mut h_high) = (high.omega_radps, high.residual);
@@ -457,20 +472,55 @@ mod tests {
     }
 
     #[test]
-    fn a_jump_of_the_target_falls_back_to_the_admissible_bracket_and_still_solves() {
+    fn a_jump_of_the_target_leaves_the_narrow_bracket_and_still_solves() {
         let motor = MotorConfig::default();
         let tyre = seed_tyre(3.0);
         let mut wheel = DrivenWheel::default();
-        for (step, target) in [30.0, 30.0, 30.0, -20.0, -20.0, 60.0, 0.0]
-            .into_iter()
-            .enumerate()
-        {
+        let evaluations = std::cell::Cell::new(0u32);
+        let counted = |surface_mps: f64| {
+            evaluations.set(evaluations.get() + 1);
+            tyre(surface_mps)
+        };
+        let targets = [30.0, 30.0, 30.0, -20.0, -20.0, 60.0, 0.0];
+        for (step, target) in targets.into_iter().enumerate() {
             let before = wheel.omega_radps;
+            evaluations.set(0);
             wheel.integrate_speed_error(&motor, target, 0.005);
-            wheel.spin_implicit(&motor, target, WHEEL, 0.005, 0.9 * 49.0, &tyre);
+            let force = wheel.spin_implicit(&motor, target, WHEEL, 0.005, 0.9 * 49.0, counted);
             let residual = residual_after(&motor, target, before, &wheel, &tyre);
             assert!(residual.abs() < 1e-8, "step {step}: residual {residual}");
-            assert_eq!(wheel.last_change_radps, wheel.omega_radps - before);
+            // The force handed back is the tyre's at the new spin, to the bit (the world
+            // applies it without evaluating the tyre again).
+            assert_eq!(
+                force,
+                tyre(wheel.omega_radps * WHEEL.radius_m),
+                "step {step}"
+            );
+            if step == 3 || step == 5 {
+                // The target jumped: the narrow bracket (2 probes) missed, and the solve went
+                // on beyond it.
+                assert!(
+                    evaluations.get() >= 4,
+                    "step {step}: {} probes",
+                    evaluations.get()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_root_beyond_the_admissible_bracket_gives_its_bound() {
+        // A tyre that pushes 1000 N whatever the slip, against a bound of 10 N: the residual
+        // is positive across the bracket, and the solve returns its lower end, as before.
+        let motor = MotorConfig::default();
+        let reach = 0.005 * (motor.max_torque_nm + WHEEL.radius_m * 10.0) / WHEEL.inertia_kgm2;
+        for (force_n, expected) in [(1000.0, 20.0 - reach), (-1000.0, 20.0 + reach)] {
+            let mut wheel = DrivenWheel {
+                omega_radps: 20.0,
+                ..DrivenWheel::default()
+            };
+            wheel.spin_implicit(&motor, 20.0, WHEEL, 0.005, 10.0, longitudinal(|_| force_n));
+            assert_eq!(wheel.omega_radps, expected, "tyre force {force_n} N");
         }
     }
 
@@ -515,5 +565,22 @@ mod tests {
                 "from {omega} rad/s: off the root by {error}"
             );
         }
+    }
+
+    #[test]
+    fn a_nan_state_stays_where_it_is_instead_of_panicking() {
+        // Regression: the narrow bracket's clamp panicked on NaN bounds.
+        let motor = MotorConfig::default();
+        let tyre = longitudinal(|surface| (1000.0 * surface).clamp(-10.0, 10.0));
+        let mut wheel = DrivenWheel {
+            omega_radps: 20.0,
+            ..DrivenWheel::default()
+        };
+        wheel.spin_implicit(&motor, 30.0, WHEEL, 0.005, f64::NAN, &tyre);
+        assert_eq!(wheel.omega_radps, 20.0);
+        assert_eq!(wheel.last_change_radps, 0.0);
+        wheel.omega_radps = f64::NAN;
+        wheel.spin_implicit(&motor, 30.0, WHEEL, 0.005, 10.0, &tyre);
+        assert!(wheel.omega_radps.is_nan());
     }
 }

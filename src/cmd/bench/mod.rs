@@ -40,7 +40,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     // of the machine falls on both.
     let record_dir = tempfile_dir("recorded")?;
     let (mut in_process, mut recorded) = (Vec::new(), Vec::new());
-    // Of the recorded runs: opening the stream (static world, blueprint), and closing it
+    // Of the recorded runs: opening the stream (static world, blueprint), running the
+    // mission with it (against the unrecorded run just before, pair by pair), and closing it
     // (the last flush, the writer catching up, the footer).
     let (mut opening, mut running, mut closing) = (Vec::new(), Vec::new(), Vec::new());
     let mut sim_time_s = 0.0;
@@ -49,7 +50,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     for _ in 0..args.runs {
         let started = Instant::now();
         let outcome = run_in_process(&scenario)?;
-        in_process.push(started.elapsed().as_secs_f64());
+        let unrecorded_s = started.elapsed().as_secs_f64();
+        in_process.push(unrecorded_s);
         sim_time_s = outcome.sim_time_s;
         ticks = outcome.ticks;
 
@@ -67,7 +69,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         let total_s = started.elapsed().as_secs_f64();
         recorded.push(total_s);
         opening.push(opened_s);
-        running.push(ran_s - opened_s);
+        running.push(ran_s - opened_s - unrecorded_s);
         closing.push(total_s - ran_s);
         recording_bytes = std::fs::metadata(&file).map_or(0, |m| m.len());
     }
@@ -76,15 +78,15 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     let recorded_s = median(&mut recorded);
     // What a longer mission would pay: the fixed cost of opening and closing the file, and
     // the cost per control tick while it runs.
-    let running_s = median(&mut running);
+    let running_extra_s = median(&mut running);
     let recording_line = format!(
         "in-process          {:>9.1} ms  {:+.1}%: open {:.1} ms and close {:.1} ms (the last flush and the footer), and while running {:+.1} us per control tick ({:+.1}%); file {:.1} MB",
         recorded_s * 1e3,
         (recorded_s / in_process_s - 1.0) * 100.0,
         median(&mut opening) * 1e3,
         median(&mut closing) * 1e3,
-        (running_s - in_process_s) / control_ticks * 1e6,
-        (running_s / in_process_s - 1.0) * 100.0,
+        running_extra_s / control_ticks * 1e6,
+        running_extra_s / in_process_s * 100.0,
         recording_bytes as f64 / 1e6
     );
     let _ = writeln!(
