@@ -380,6 +380,10 @@ pub struct TuneArgs {
         allow_negative_numbers = true
     )]
     pub holdout: f64,
+    /// Replays at once while the noise is inflated to consistency (the slow step). Default:
+    /// the available parallelism. What is tuned does not depend on it.
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
     /// Write the scenario with the tuned [estimator] section to this file (one dataset only).
     #[arg(long, value_name = "FILE")]
     pub write: Option<PathBuf>,

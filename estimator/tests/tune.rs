@@ -129,17 +129,22 @@ fn simulated(steps: usize, seed: u64) -> (Dataset, SimSpec) {
     (dataset, spec)
 }
 
+/// A baseline of 1 for every variance (the tune does not depend on it).
+fn unit_noise() -> ResolvedNoise {
+    ResolvedNoise {
+        v_var: 1.0,
+        om_var: 1.0,
+        r_var: vec![1.0; 6],
+        b_var: vec![1.0; 6],
+    }
+}
+
 #[test]
 fn tune_recovers_the_simulated_noise() {
     let (dataset, spec) = simulated(6000, 77);
     let options = TuneOptions {
         holdout_fraction: 0.5,
-        ..TuneOptions::new(ResolvedNoise {
-            v_var: 1.0,
-            om_var: 1.0,
-            r_var: vec![1.0; 6],
-            b_var: vec![1.0; 6],
-        })
+        ..TuneOptions::new(unit_noise())
     };
     let report = tune(&dataset, &options).expect("tune runs");
     println!("{}", report.table());
@@ -163,6 +168,41 @@ fn tune_recovers_the_simulated_noise() {
     // tuned filter is consistent on the held-out half.
     assert!(report.after.nees_mean < 4.0, "{:?}", report.after);
     assert!(report.after.within_3sigma_x > 0.95, "{:?}", report.after);
+}
+
+#[test]
+fn tuning_on_two_threads_tunes_the_same_as_on_one() {
+    // With a scale state, so that every round of step 5 runs: the grid, the walk ladder
+    // and the coordinate search.
+    let (dataset, _) = simulated(2000, 78);
+    let one = TuneOptions {
+        holdout_fraction: 0.5,
+        odometry_scale: Some(estimator::ScaleModel {
+            initial_std: 0.02,
+            walk_std: 0.01,
+            speed_change_walk: 0.0,
+            speed_smoothing_s: 1.0,
+        }),
+        jobs: 1,
+        ..TuneOptions::new(unit_noise())
+    };
+    let on_one = tune(&dataset, &one).expect("tune runs");
+    for jobs in [2, 3] {
+        let on_more = tune(
+            &dataset,
+            &TuneOptions {
+                jobs,
+                ..one.clone()
+            },
+        )
+        .expect("tune runs");
+        assert_eq!(on_more, on_one, "{jobs} threads");
+    }
+    assert!(
+        on_one.inflation.scale_walk_std.is_some(),
+        "{:?}",
+        on_one.inflation
+    );
 }
 
 #[test]

@@ -206,6 +206,17 @@ fn tune_refuses_a_holdout_outside_0_to_1_naming_it() {
 }
 
 #[test]
+fn tune_refuses_zero_jobs_naming_the_flag() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data = mrclam();
+    let data = data.to_str().expect("utf-8 path");
+    let run = bikeloop_in(dir.path(), &["tune", data, "--jobs", "0"]);
+    run.expect_code(2);
+    assert!(run.stderr.contains("--jobs"), "{}", run.stderr);
+    assert!(run.stdout.is_empty(), "{}", run.stdout);
+}
+
+#[test]
 fn tune_missing_file_exits_2_naming_it() {
     let dir = tempfile::tempdir().expect("tempdir");
     let run = bikeloop_in(dir.path(), &["tune", "no_such_dataset.mat"]);

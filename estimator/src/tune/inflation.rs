@@ -91,29 +91,51 @@ pub(crate) fn choose_inflation(
             &inflation.options(options),
         )
     };
-    // The consistent α for the other scales of `shape` (its `process` is ignored), each
-    // shape bisected once: the grid, the walk ladder and the coordinate search revisit some.
-    let found = std::cell::RefCell::new(std::collections::HashMap::new());
+    // The consistent α for the other scales of `shape` (its `process` is ignored).
     let consistent = |shape: Inflation| -> Result<(Inflation, Score), TuneError> {
-        let key = [
-            shape.turn_rate,
-            shape.range,
-            shape.bearing,
-            shape.scale_walk_std.unwrap_or(f64::NAN),
-        ]
-        .map(f64::to_bits);
-        if let Some(&known) = found.borrow().get(&key) {
-            return Ok(known);
-        }
         let at = |log_alpha: f64| Inflation {
             process: log_alpha.exp(),
             ..shape
         };
         // NEES falls as Q grows; α in [e^-6, e^12] ≈ [0.0025, 1.6e5].
         let log_alpha = bisect(-6.0, 12.0, |a| Ok(score_at(at(a))?.nees_mean - TARGET_NEES))?;
-        let result = (at(log_alpha), score_at(at(log_alpha))?);
-        found.borrow_mut().insert(key, result);
-        Ok(result)
+        Ok((at(log_alpha), score_at(at(log_alpha))?))
+    };
+    // Each shape is bisected once (the grid, the walk ladder and the coordinate search
+    // revisit some), the shapes of one round on `options.jobs` threads at once; the rounds
+    // and the order of comparison are those of the module doc, so the choice does not
+    // depend on the number of threads.
+    let mut found = std::collections::HashMap::new();
+    let mut round = |shapes: &[Inflation]| -> Result<Vec<(Inflation, Score)>, TuneError> {
+        let key = |shape: &Inflation| {
+            [
+                shape.turn_rate,
+                shape.range,
+                shape.bearing,
+                shape.scale_walk_std.unwrap_or(f64::NAN),
+            ]
+            .map(f64::to_bits)
+        };
+        let mut new: Vec<Inflation> = Vec::new();
+        for shape in shapes {
+            if !found.contains_key(&key(shape)) && !new.iter().any(|n| key(n) == key(shape)) {
+                new.push(*shape);
+            }
+        }
+        for (shape, result) in new
+            .iter()
+            .zip(in_parallel(&new, options.jobs, |&shape| consistent(shape)))
+        {
+            found.insert(key(shape), result?);
+        }
+        shapes
+            .iter()
+            .map(|shape| {
+                found.get(&key(shape)).copied().ok_or(TuneError::NoData {
+                    what: "consistent setting",
+                })
+            })
+            .collect()
     };
     let unit = Inflation {
         process: 1.0,
@@ -124,35 +146,37 @@ pub(crate) fn choose_inflation(
     };
     // Accuracy relative to the identified noise made consistent, every axis weighted
     // alike: a yardstick of the data alone, not of the baseline compared with later.
-    let (_, reference) = consistent(unit)?;
+    let (_, reference) = round(&[unit])?.first().copied().ok_or(TuneError::NoData {
+        what: "consistent setting",
+    })?;
     let cost = |s: &Score| {
         s.rmse_x_m / reference.rmse_x_m
             + s.rmse_y_m / reference.rmse_y_m
             + s.rmse_heading_rad / reference.rmse_heading_rad
     };
-    let mut best: Option<(Inflation, Score)> = None;
-    let consider = |best: &mut Option<(Inflation, Score)>, shape: Inflation| {
-        let candidate = consistent(shape)?;
-        if best
-            .as_ref()
-            .is_none_or(|(_, s)| cost(&candidate.1) < cost(s))
-        {
-            *best = Some(candidate);
+    // The candidates of a round, in order: the first of the lowest cost wins.
+    let consider = |best: &mut Option<(Inflation, Score)>, candidates: Vec<(Inflation, Score)>| {
+        for candidate in candidates {
+            if best
+                .as_ref()
+                .is_none_or(|(_, s)| cost(&candidate.1) < cost(s))
+            {
+                *best = Some(candidate);
+            }
         }
-        Ok::<(), TuneError>(())
     };
-    for range in R_SCALES {
-        for bearing in R_SCALES {
-            consider(
-                &mut best,
-                Inflation {
-                    range,
-                    bearing,
-                    ..unit
-                },
-            )?;
-        }
-    }
+    let mut best: Option<(Inflation, Score)> = None;
+    let grid: Vec<Inflation> = R_SCALES
+        .into_iter()
+        .flat_map(|range| {
+            R_SCALES.into_iter().map(move |bearing| Inflation {
+                range,
+                bearing,
+                ..unit
+            })
+        })
+        .collect();
+    consider(&mut best, round(&grid)?);
     let centre = |best: &Option<(Inflation, Score)>| {
         best.map(|(inflation, _)| inflation)
             .ok_or(TuneError::NoData {
@@ -163,15 +187,15 @@ pub(crate) fn choose_inflation(
         let at = centre(&best)?;
         // A walk of 0 with no other scale noise would freeze the state (the config refuses it).
         let frozen = scale.initial_std == 0.0 && scale.speed_change_walk == 0.0;
-        for walk_std in WALK_STDS.into_iter().filter(|&w| w > 0.0 || !frozen) {
-            consider(
-                &mut best,
-                Inflation {
-                    scale_walk_std: Some(walk_std),
-                    ..at
-                },
-            )?;
-        }
+        let ladder: Vec<Inflation> = WALK_STDS
+            .into_iter()
+            .filter(|&w| w > 0.0 || !frozen)
+            .map(|walk_std| Inflation {
+                scale_walk_std: Some(walk_std),
+                ..at
+            })
+            .collect();
+        consider(&mut best, round(&ladder)?);
     }
     for step in [4.0, 2.0, std::f64::consts::SQRT_2] {
         let at = centre(&best)?;
@@ -183,20 +207,42 @@ pub(crate) fn choose_inflation(
             (1.0, 1.0, step),
             (1.0, 1.0, 1.0 / step),
         ];
-        for (turn_rate, range, bearing) in neighbours {
-            consider(
-                &mut best,
-                Inflation {
-                    turn_rate: at.turn_rate * turn_rate,
-                    range: at.range * range,
-                    bearing: at.bearing * bearing,
-                    ..at
-                },
-            )?;
-        }
+        let around: Vec<Inflation> = neighbours
+            .into_iter()
+            .map(|(turn_rate, range, bearing)| Inflation {
+                turn_rate: at.turn_rate * turn_rate,
+                range: at.range * range,
+                bearing: at.bearing * bearing,
+                ..at
+            })
+            .collect();
+        consider(&mut best, round(&around)?);
     }
     best.ok_or(TuneError::NoData {
         what: "consistent setting",
+    })
+}
+
+/// `f` of every item, in order, the items split into `jobs` runs of consecutive ones, each on
+/// a thread of its own (on this thread when `jobs` is 1). A panic in `f` is raised again here.
+fn in_parallel<T: Sync, R: Send>(items: &[T], jobs: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    if jobs <= 1 || items.len() <= 1 {
+        return items.iter().map(f).collect();
+    }
+    let per_thread = items.len().div_ceil(jobs);
+    std::thread::scope(|scope| {
+        let threads: Vec<_> = items
+            .chunks(per_thread)
+            .map(|run| scope.spawn(|| run.iter().map(&f).collect::<Vec<R>>()))
+            .collect();
+        threads
+            .into_iter()
+            .flat_map(|thread| {
+                thread
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+            .collect()
     })
 }
 

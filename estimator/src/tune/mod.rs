@@ -92,6 +92,9 @@ pub struct TuneOptions {
     pub glitch_threshold_rad: f64,
     /// Outliers are residuals beyond this many robust σ.
     pub outlier_sigmas: f64,
+    /// Replays of step 5 run at once, each on a thread of its own; what is tuned does not
+    /// depend on it.
+    pub jobs: usize,
 }
 
 impl TuneOptions {
@@ -108,7 +111,8 @@ impl TuneOptions {
 
     /// The defaults around `baseline`: holdout 0.5, P0 = diag(1e-4, 1e-4, 1e-4) (the
     /// replays start at the truth), the default gate, lidar at the centre, no scale
-    /// state, 1 s odometry windows, 0.2 rad glitch threshold, outliers beyond 3σ.
+    /// state, 1 s odometry windows, 0.2 rad glitch threshold, outliers beyond 3σ, one replay at
+    /// a time.
     pub fn new(baseline: ResolvedNoise) -> Self {
         Self {
             holdout_fraction: 0.5,
@@ -120,6 +124,7 @@ impl TuneOptions {
             odometry_window_s: 1.0,
             glitch_threshold_rad: 0.2,
             outlier_sigmas: 3.0,
+            jobs: 1,
         }
     }
 }

@@ -2,7 +2,7 @@
 //! data by the estimator's tune engine (`estimator::tune`), printed as a before/after
 //! table and an `[estimator]` section, and optionally written into a scenario file.
 //!
-//! Glue only, as every command: the flags are checked first (`--holdout`, `--write`), then
+//! Glue only, as every command: the flags are checked first (`--jobs`, `--holdout`, `--write`), then
 //! the scenario and every dataset are loaded (a bad one stops the command, exit 2, before
 //! any tuning), then each dataset is tuned on its own. The engine tunes one dataset, so
 //! several files are several reports, not one pooled estimate. A dataset with truth goes
@@ -145,6 +145,9 @@ fn record_before_after(
 /// Runs `bikeloop tune`.
 pub fn run(args: &TuneArgs) -> anyhow::Result<ExitCode> {
     // Flags first, so that a typo costs no loading and no tuning.
+    if args.jobs == Some(0) {
+        bail!("--jobs must be >= 1 (got 0)");
+    }
     if !(0.0..1.0).contains(&args.holdout) {
         bail!(
             "--holdout must be a fraction in [0, 1): the share of each dataset, at its end, \
@@ -248,6 +251,9 @@ fn tune_one(
         let options = TuneOptions {
             holdout_fraction: args.holdout,
             lidar_offset_m,
+            jobs: args.jobs.unwrap_or_else(|| {
+                std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+            }),
             ..TuneOptions::from_config(baseline.clone(), base)
         };
         let report = tune(dataset, &options)?;
