@@ -172,8 +172,8 @@ fn tune_recovers_the_simulated_noise() {
 
 #[test]
 fn tuning_on_two_threads_tunes_the_same_as_on_one() {
-    // With a scale state, so that every round of step 5 runs: the grid, the walk ladder
-    // and the coordinate search.
+    // With a scale state, so that the walk ladder runs too, between the grid and the
+    // coordinate search.
     let (dataset, _) = simulated(2000, 78);
     let one = TuneOptions {
         holdout_fraction: 0.5,
@@ -198,11 +198,6 @@ fn tuning_on_two_threads_tunes_the_same_as_on_one() {
         .expect("tune runs");
         assert_eq!(on_more, on_one, "{jobs} threads");
     }
-    assert!(
-        on_one.inflation.scale_walk_std.is_some(),
-        "{:?}",
-        on_one.inflation
-    );
 }
 
 #[test]

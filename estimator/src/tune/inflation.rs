@@ -223,17 +223,26 @@ pub(crate) fn choose_inflation(
     })
 }
 
-/// `f` of every item, in order, the items split into `jobs` runs of consecutive ones, each on
-/// a thread of its own (on this thread when `jobs` is 1). A panic in `f` is raised again here.
+/// `f` of every item, in order, on at most `jobs` threads that each take the next item not
+/// yet taken (bisections differ in length); on this thread when `jobs` is at most 1 or there
+/// is one item. A panic in `f` is raised again here.
 fn in_parallel<T: Sync, R: Send>(items: &[T], jobs: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     if jobs <= 1 || items.len() <= 1 {
         return items.iter().map(f).collect();
     }
-    let per_thread = items.len().div_ceil(jobs);
-    std::thread::scope(|scope| {
-        let threads: Vec<_> = items
-            .chunks(per_thread)
-            .map(|run| scope.spawn(|| run.iter().map(&f).collect::<Vec<R>>()))
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let take = || next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let mut done: Vec<(usize, R)> = std::thread::scope(|scope| {
+        let threads: Vec<_> = (0..jobs.min(items.len()))
+            .map(|_| {
+                scope.spawn(|| {
+                    std::iter::from_fn(|| {
+                        let index = take();
+                        items.get(index).map(|item| (index, f(item)))
+                    })
+                    .collect::<Vec<_>>()
+                })
+            })
             .collect();
         threads
             .into_iter()
@@ -243,7 +252,9 @@ fn in_parallel<T: Sync, R: Send>(items: &[T], jobs: usize, f: impl Fn(&T) -> R +
                     .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
             })
             .collect()
-    })
+    });
+    done.sort_by_key(|(index, _)| *index);
+    done.into_iter().map(|(_, result)| result).collect()
 }
 
 /// `measured` scaled by `inflation`.

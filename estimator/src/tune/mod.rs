@@ -92,8 +92,8 @@ pub struct TuneOptions {
     pub glitch_threshold_rad: f64,
     /// Outliers are residuals beyond this many robust σ.
     pub outlier_sigmas: f64,
-    /// Replays of step 5 run at once, each on a thread of its own; what is tuned does not
-    /// depend on it.
+    /// Replays of step 5 run at once at most, each on a thread of its own (0 is taken as 1);
+    /// what is tuned does not depend on it.
     pub jobs: usize,
 }
 

@@ -2,9 +2,9 @@
 //! data by the estimator's tune engine (`estimator::tune`), printed as a before/after
 //! table and an `[estimator]` section, and optionally written into a scenario file.
 //!
-//! Glue only, as every command: the flags are checked first (`--jobs`, `--holdout`, `--write`), then
-//! the scenario and every dataset are loaded (a bad one stops the command, exit 2, before
-//! any tuning), then each dataset is tuned on its own. The engine tunes one dataset, so
+//! Glue only, as every command: the flags are checked first (`--jobs`, `--holdout`, `--write`,
+//! `--recording`), then the scenario and every dataset are loaded (a bad one stops the
+//! command, exit 2, before any tuning), then each dataset is tuned on its own. The engine tunes one dataset, so
 //! several files are several reports, not one pooled estimate. A dataset with truth goes
 //! to `estimator::tune`; one without truth to `estimator::estimate_from_innovations`
 //! (covariance matching of R, Q kept), whose caveats are printed with it.
