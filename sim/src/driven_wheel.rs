@@ -33,7 +33,7 @@
 //!
 //! The first bracket it tries is narrow: the last step's change carried forward, ± the larger
 //! of 1e-4 rad/s and half that change. Between steps the root moves smoothly, so it nearly
-//! always holds the root and the solve takes about 3.6 tyre evaluations a step on the seed
+//! always holds the root and the solve takes about 3.4 tyre evaluations a step on the seed
 //! mission; the whole admissible bracket took 8.8. When the narrow bracket misses (a new
 //! command, a kidnap), the solve goes on from its end on the root's side out to the
 //! admissible bound. It stops when the bracket is narrower than 1e-10 rad/s, or when the
