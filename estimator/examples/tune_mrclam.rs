@@ -37,7 +37,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let base = EstimatorConfig::default();
     let options = TuneOptions {
         holdout_fraction: holdout,
-        jobs: std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
         ..TuneOptions::from_config(readme.clone(), &base)
     };
     let report = tune(&dataset, &options)?;

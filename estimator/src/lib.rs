@@ -67,6 +67,7 @@ pub use replay::{
     replay_with_scale,
 };
 pub use tune::{
-    Inflation, InnovationEstimate, InnovationNoise, LandmarkNoise, OdometryNoise, Score, TuneError,
-    TuneOptions, TuneReport, estimate_from_innovations, heading_glitches, tune,
+    Candidate, Inflation, InnovationEstimate, InnovationNoise, LandmarkNoise, OdometryNoise,
+    RoundRunner, Score, TuneError, TuneOptions, TuneReport, estimate_from_innovations,
+    heading_glitches, in_order, tune, tune_with,
 };

@@ -8,8 +8,8 @@ use std::path::PathBuf;
 
 use common::{SimSpec, simulate, to_variables};
 use estimator::{
-    Dataset, EstimatorConfig, Gate, ReplayConfig, ResolvedNoise, TuneOptions,
-    estimate_from_innovations, heading_glitches, tune,
+    Candidate, Dataset, EstimatorConfig, Gate, ReplayConfig, ResolvedNoise, TuneOptions,
+    estimate_from_innovations, heading_glitches, tune, tune_with,
 };
 use nalgebra::{Matrix3, Vector3};
 
@@ -171,11 +171,11 @@ fn tune_recovers_the_simulated_noise() {
 }
 
 #[test]
-fn tuning_on_two_threads_tunes_the_same_as_on_one() {
+fn candidates_run_at_once_and_out_of_order_tune_the_same() {
     // With a scale state, so that the walk ladder runs too, between the grid and the
     // coordinate search.
     let (dataset, _) = simulated(2000, 78);
-    let one = TuneOptions {
+    let options = TuneOptions {
         holdout_fraction: 0.5,
         odometry_scale: Some(estimator::ScaleModel {
             initial_std: 0.02,
@@ -183,21 +183,25 @@ fn tuning_on_two_threads_tunes_the_same_as_on_one() {
             speed_change_walk: 0.0,
             speed_smoothing_s: 1.0,
         }),
-        jobs: 1,
         ..TuneOptions::new(unit_noise())
     };
-    let on_one = tune(&dataset, &one).expect("tune runs");
-    for jobs in [2, 3] {
-        let on_more = tune(
-            &dataset,
-            &TuneOptions {
-                jobs,
-                ..one.clone()
-            },
-        )
-        .expect("tune runs");
-        assert_eq!(on_more, on_one, "{jobs} threads");
-    }
+    let in_order = tune(&dataset, &options).expect("tune runs");
+    // Every candidate of a round on a thread of its own, started last first.
+    let at_once = |count: usize, job: &(dyn Fn(usize) -> Candidate + Sync)| {
+        std::thread::scope(|scope| {
+            let mut threads: Vec<_> = (0..count)
+                .rev()
+                .map(|index| scope.spawn(move || job(index)))
+                .collect();
+            threads.reverse();
+            threads
+                .into_iter()
+                .map(|thread| thread.join().expect("no panic"))
+                .collect()
+        })
+    };
+    let report = tune_with(&dataset, &options, &at_once).expect("tune runs");
+    assert_eq!(report, in_order);
 }
 
 #[test]

@@ -80,6 +80,7 @@ pub(crate) fn choose_inflation(
     glitches: &[bool],
     measured: &ResolvedNoise,
     options: &TuneOptions,
+    run_round: RoundRunner<'_>,
 ) -> Result<(Inflation, Score), TuneError> {
     const TARGET_NEES: f64 = 3.0;
     let score_at = |inflation: Inflation| -> Result<Score, TuneError> {
@@ -102,9 +103,9 @@ pub(crate) fn choose_inflation(
         Ok((at(log_alpha), score_at(at(log_alpha))?))
     };
     // Each shape is bisected once (the grid, the walk ladder and the coordinate search
-    // revisit some), the shapes of one round on `options.jobs` threads at once; the rounds
-    // and the order of comparison are those of the module doc, so the choice does not
-    // depend on the number of threads.
+    // revisit some), the new shapes of one round by `run_round`; the rounds and the order of
+    // comparison are those of the module doc, so the choice does not depend on how
+    // `run_round` runs them.
     let mut found = std::collections::HashMap::new();
     let mut round = |shapes: &[Inflation]| -> Result<Vec<(Inflation, Score)>, TuneError> {
         let key = |shape: &Inflation| {
@@ -122,10 +123,13 @@ pub(crate) fn choose_inflation(
                 new.push(*shape);
             }
         }
-        for (shape, result) in new
-            .iter()
-            .zip(in_parallel(&new, options.jobs, |&shape| consistent(shape)))
-        {
+        let job = |index: usize| match new.get(index) {
+            Some(&shape) => consistent(shape),
+            None => Err(TuneError::NoData {
+                what: "consistent setting",
+            }),
+        };
+        for (shape, result) in new.iter().zip(run_round(new.len(), &job)) {
             found.insert(key(shape), result?);
         }
         shapes
@@ -223,38 +227,19 @@ pub(crate) fn choose_inflation(
     })
 }
 
-/// `f` of every item, in order, on at most `jobs` threads that each take the next item not
-/// yet taken (bisections differ in length); on this thread when `jobs` is at most 1 or there
-/// is one item. A panic in `f` is raised again here.
-fn in_parallel<T: Sync, R: Send>(items: &[T], jobs: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    if jobs <= 1 || items.len() <= 1 {
-        return items.iter().map(f).collect();
-    }
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let take = || next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let mut done: Vec<(usize, R)> = std::thread::scope(|scope| {
-        let threads: Vec<_> = (0..jobs.min(items.len()))
-            .map(|_| {
-                scope.spawn(|| {
-                    std::iter::from_fn(|| {
-                        let index = take();
-                        items.get(index).map(|item| (index, f(item)))
-                    })
-                    .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        threads
-            .into_iter()
-            .flat_map(|thread| {
-                thread
-                    .join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-            })
-            .collect()
-    });
-    done.sort_by_key(|(index, _)| *index);
-    done.into_iter().map(|(_, result)| result).collect()
+/// One candidate of step 5: its consistent inflation with its score, or why there is none.
+pub type Candidate = Result<(Inflation, Score), TuneError>;
+
+/// How step 5 runs a round of independent candidates: `run_round(count, job)` returns
+/// `job(0)`, ..., `job(count - 1)` in that order, however it runs them (one after another:
+/// [`in_order`]; the `bikeloop tune` command runs them on its cores). What is tuned does not
+/// depend on it.
+pub type RoundRunner<'a> =
+    &'a (dyn Fn(usize, &(dyn Fn(usize) -> Candidate + Sync)) -> Vec<Candidate> + Sync);
+
+/// The candidates of a round one after another, on this thread.
+pub fn in_order(count: usize, job: &(dyn Fn(usize) -> Candidate + Sync)) -> Vec<Candidate> {
+    (0..count).map(job).collect()
 }
 
 /// `measured` scaled by `inflation`.

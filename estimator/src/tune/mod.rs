@@ -58,7 +58,7 @@ pub mod robust;
 pub mod score;
 
 pub use glitches::{GLITCH_NEIGHBOURS, heading_glitches};
-pub use inflation::{Inflation, R_SCALES, WALK_STDS};
+pub use inflation::{Candidate, Inflation, R_SCALES, RoundRunner, WALK_STDS, in_order};
 pub use innovations::{InnovationEstimate, InnovationNoise, estimate_from_innovations};
 pub use measurement::{LandmarkNoise, MIN_OBSERVATIONS, SIGMA_QUANTILE};
 pub use odometry::OdometryNoise;
@@ -92,9 +92,6 @@ pub struct TuneOptions {
     pub glitch_threshold_rad: f64,
     /// Outliers are residuals beyond this many robust σ.
     pub outlier_sigmas: f64,
-    /// Replays of step 5 run at once at most, each on a thread of its own (0 is taken as 1);
-    /// what is tuned does not depend on it.
-    pub jobs: usize,
 }
 
 impl TuneOptions {
@@ -111,8 +108,7 @@ impl TuneOptions {
 
     /// The defaults around `baseline`: holdout 0.5, P0 = diag(1e-4, 1e-4, 1e-4) (the
     /// replays start at the truth), the default gate, lidar at the centre, no scale
-    /// state, 1 s odometry windows, 0.2 rad glitch threshold, outliers beyond 3σ, one replay at
-    /// a time.
+    /// state, 1 s odometry windows, 0.2 rad glitch threshold, outliers beyond 3σ.
     pub fn new(baseline: ResolvedNoise) -> Self {
         Self {
             holdout_fraction: 0.5,
@@ -124,7 +120,6 @@ impl TuneOptions {
             odometry_window_s: 1.0,
             glitch_threshold_rad: 0.2,
             outlier_sigmas: 3.0,
-            jobs: 1,
         }
     }
 }
@@ -201,6 +196,16 @@ pub struct TuneReport {
 
 /// Identifies the noise of `dataset` (module doc) and scores it on the held-out part.
 pub fn tune(dataset: &Dataset, options: &TuneOptions) -> Result<TuneReport, TuneError> {
+    tune_with(dataset, options, &in_order)
+}
+
+/// [`tune`], with the candidates of each round of step 5 run by `run_round` (e.g. on
+/// several threads; the report is the same).
+pub fn tune_with(
+    dataset: &Dataset,
+    options: &TuneOptions,
+    run_round: RoundRunner<'_>,
+) -> Result<TuneReport, TuneError> {
     check_options(options)?;
     if !dataset.has_valid_truth() {
         return Err(TuneError::NoTruth);
@@ -240,7 +245,8 @@ pub fn tune(dataset: &Dataset, options: &TuneOptions) -> Result<TuneReport, Tune
         r_var: landmarks.iter().map(|l| l.range_var_m2).collect(),
         b_var: landmarks.iter().map(|l| l.bearing_var_rad2).collect(),
     };
-    let (inflation, tuning) = choose_inflation(dataset, tune_part, &glitches, &measured, options)?;
+    let (inflation, tuning) =
+        choose_inflation(dataset, tune_part, &glitches, &measured, options, run_round)?;
     let tuned = scaled(&measured, inflation);
     let before = score_part(
         dataset,
