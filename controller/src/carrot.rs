@@ -93,15 +93,10 @@ impl CarrotChaser {
     ) -> CarrotCommand {
         let carrot = match *segment {
             Segment::Line { start, end } => line_carrot(start, end, robot, self.carrot_distance_m),
-            Segment::Arc {
-                centre,
-                radius_m,
-                sweep_rad,
-                ..
-            } => orbit_carrot(
-                centre,
-                radius_m,
-                sweep_rad.signum(),
+            Segment::Arc(arc) => orbit_carrot(
+                arc.centre,
+                arc.radius_m,
+                arc.turn(),
                 robot,
                 self.lead_angle_rad,
             ),
@@ -214,12 +209,7 @@ mod tests {
             lead_angle_rad: 1.0,
             gain: 2.0,
         };
-        let arc = Segment::Arc {
-            centre: Point::new(0.0, 0.0),
-            radius_m: 5.0,
-            start_angle_rad: -FRAC_PI_2,
-            sweep_rad: PI,
-        };
+        let arc = Segment::arc(Point::new(0.0, 0.0), 5.0, -FRAC_PI_2, PI);
         let command = chaser.steer(&arc, Point::new(5.0, 0.0), FRAC_PI_2, 5.0);
         // u = κ (λ/2) v = 2 · 0.5 · 5 = 5 = v²/ρ: exactly what the orbit needs.
         assert!(

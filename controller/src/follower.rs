@@ -273,15 +273,13 @@ fn check_segment(segment: &Segment) -> Result<(), &'static str> {
                 Err("line end points must be finite")
             }
         }
-        Segment::Arc {
-            centre,
-            radius_m,
-            start_angle_rad,
-            sweep_rad,
-        } => {
-            if !(centre.is_finite() && start_angle_rad.is_finite() && sweep_rad.is_finite()) {
+        Segment::Arc(arc) => {
+            if !(arc.centre.is_finite()
+                && arc.start_angle_rad.is_finite()
+                && arc.sweep_rad.is_finite())
+            {
                 Err("arc centre and angles must be finite")
-            } else if !(radius_m.is_finite() && radius_m > 0.0) {
+            } else if !(arc.radius_m.is_finite() && arc.radius_m > 0.0) {
                 Err("arc radius must be > 0 and finite")
             } else {
                 Ok(())

@@ -192,10 +192,7 @@ mod tests {
 
     fn line_path() -> Path {
         Path {
-            segments: vec![Segment::Line {
-                start: Point::new(0.0, 0.0),
-                end: Point::new(10.0, 0.0),
-            }],
+            segments: vec![Segment::line(Point::new(0.0, 0.0), Point::new(10.0, 0.0))],
             waypoint_s_m: vec![4.0, 10.0],
         }
     }
@@ -242,10 +239,7 @@ mod tests {
     #[test]
     fn heading_error_wraps_across_pi() {
         let path = Path {
-            segments: vec![Segment::Line {
-                start: Point::new(0.0, 0.0),
-                end: Point::new(-10.0, 0.0),
-            }],
+            segments: vec![Segment::line(Point::new(0.0, 0.0), Point::new(-10.0, 0.0))],
             waypoint_s_m: vec![10.0],
         };
         let mut metrics = TrackingMetrics::new(&path);

@@ -152,12 +152,8 @@ pub(crate) fn forward_cut(
             on_segment(tau_m, length_m, extended)
                 .then(|| start.offset(start.bearing_to(end), tau_m))
         }
-        Segment::Arc {
-            centre,
-            radius_m,
-            start_angle_rad,
-            sweep_rad,
-        } => {
+        Segment::Arc(arc) => {
+            let (centre, radius_m) = (arc.centre, arc.radius_m);
             let range_m = centre.distance_to(robot);
             if range_m <= ZERO_LENGTH_M {
                 return None;
@@ -168,9 +164,9 @@ pub(crate) fn forward_cut(
                 return None;
             }
             let cut_angle_rad = along_m / radius_m + cos_gamma.acos();
-            let turn = sweep_rad.signum();
+            let cut_polar_rad = arc.start_angle_rad + arc.turn() * cut_angle_rad;
             on_segment(cut_angle_rad * radius_m, length_m, extended)
-                .then(|| centre.offset(start_angle_rad + turn * cut_angle_rad, radius_m))
+                .then(|| centre.offset(cut_polar_rad, radius_m))
         }
     }
 }
@@ -187,10 +183,7 @@ mod tests {
 
     #[test]
     fn line_cut_is_l1_from_the_robot_and_ahead() {
-        let line = Segment::Line {
-            start: Point::new(0.0, 0.0),
-            end: Point::new(0.0, -100.0),
-        };
+        let line = Segment::line(Point::new(0.0, 0.0), Point::new(0.0, -100.0));
         // Heading −y; robot at (3, −20): along 20, 3 m off. Cut at along 20 + 4 with L1 = 5.
         let cut = forward_cut(&line, Point::new(3.0, -20.0), 20.0, 5.0, false).unwrap();
         assert!(
@@ -205,12 +198,8 @@ mod tests {
 
     #[test]
     fn arc_cut_is_l1_from_the_robot_on_the_circle_ahead() {
-        let arc = Segment::Arc {
-            centre: Point::new(0.0, 0.0),
-            radius_m: 5.0,
-            start_angle_rad: FRAC_PI_2,
-            sweep_rad: -PI, // right turn, clockwise from the top
-        };
+        // A right turn, clockwise from the top.
+        let arc = Segment::arc(Point::new(0.0, 0.0), 5.0, FRAC_PI_2, -PI);
         // Robot at the top, on the circle: the cut is at polar angle π/2 − γ,
         // where the chord L1 = 5 subtends γ = 2 asin(L1 / 2ρ) = π/3.
         let cut = forward_cut(&arc, Point::new(0.0, 5.0), 0.0, 5.0, false).unwrap();
@@ -224,12 +213,7 @@ mod tests {
         // On the orbit, η = γ/2 with sin η = L1/(2ρ), so u = v²/ρ whatever L1 < 2ρ.
         for lookahead_m in [1.0, 2.5, 5.0, 9.0] {
             let nlgl = Nlgl { lookahead_m };
-            let arc = Segment::Arc {
-                centre: Point::new(0.0, 0.0),
-                radius_m: 5.0,
-                start_angle_rad: -FRAC_PI_2,
-                sweep_rad: PI,
-            };
+            let arc = Segment::arc(Point::new(0.0, 0.0), 5.0, -FRAC_PI_2, PI);
             let robot = Pose::new(0.0, -5.0, 0.0);
             let target = forward_cut(&arc, robot.position(), 0.0, lookahead_m, false).unwrap();
             let u = nlgl.lateral_accel(target, robot.position(), robot.heading, 5.0);
@@ -240,10 +224,7 @@ mod tests {
     #[test]
     fn far_from_the_path_the_target_is_l1_along_from_the_closest_point() {
         let path = Path {
-            segments: vec![Segment::Line {
-                start: Point::new(0.0, 0.0),
-                end: Point::new(100.0, 0.0),
-            }],
+            segments: vec![Segment::line(Point::new(0.0, 0.0), Point::new(100.0, 0.0))],
             waypoint_s_m: vec![100.0],
         };
         let nlgl = Nlgl { lookahead_m: 5.0 };
@@ -264,14 +245,8 @@ mod tests {
     fn near_a_corner_the_target_is_on_the_next_segment() {
         let path = Path {
             segments: vec![
-                Segment::Line {
-                    start: Point::new(0.0, 0.0),
-                    end: Point::new(10.0, 0.0),
-                },
-                Segment::Line {
-                    start: Point::new(10.0, 0.0),
-                    end: Point::new(10.0, 10.0),
-                },
+                Segment::line(Point::new(0.0, 0.0), Point::new(10.0, 0.0)),
+                Segment::line(Point::new(10.0, 0.0), Point::new(10.0, 10.0)),
             ],
             waypoint_s_m: vec![10.0, 20.0],
         };

@@ -50,14 +50,9 @@ pub(crate) fn project(
 ) -> SegmentProjection {
     match *segment {
         Segment::Line { start, end } => project_on_line(start, end, robot),
-        Segment::Arc {
-            centre,
-            radius_m,
-            start_angle_rad,
-            sweep_rad,
-        } => {
-            let turn = sweep_rad.signum();
-            let raw_angle_rad = wrap_angle(turn * (centre.bearing_to(robot) - start_angle_rad));
+        Segment::Arc(arc) => {
+            let (centre, radius_m, turn) = (arc.centre, arc.radius_m, arc.turn());
+            let raw_angle_rad = wrap_angle(turn * (centre.bearing_to(robot) - arc.start_angle_rad));
             let angle_rad = match previous_along_m {
                 Some(previous_m) => {
                     let previous_rad = previous_m / radius_m;
@@ -113,10 +108,7 @@ mod tests {
     #[test]
     fn line_heading_minus_x_measures_along_and_left() {
         // Heading −x, left of travel is −y.
-        let line = Segment::Line {
-            start: Point::new(100.0, 0.0),
-            end: Point::new(50.0, 0.0),
-        };
+        let line = Segment::line(Point::new(100.0, 0.0), Point::new(50.0, 0.0));
         let p = project(&line, Point::new(70.0, -2.0), None);
         assert!((p.along_m - 30.0).abs() < 1e-12);
         assert!((p.cross_track_m - 2.0).abs() < 1e-12);
@@ -128,12 +120,7 @@ mod tests {
 
     #[test]
     fn left_arc_inside_is_left() {
-        let arc = Segment::Arc {
-            centre: Point::new(0.0, 0.0),
-            radius_m: 10.0,
-            start_angle_rad: -FRAC_PI_2,
-            sweep_rad: PI,
-        };
+        let arc = Segment::arc(Point::new(0.0, 0.0), 10.0, -FRAC_PI_2, PI);
         // Polar angle 0 is a quarter turn (5π m) into the arc; 9 m from the centre is 1 m inside.
         let p = project(&arc, Point::new(9.0, 0.0), None);
         assert!((p.along_m - 5.0 * PI).abs() < 1e-12);
@@ -143,12 +130,7 @@ mod tests {
 
     #[test]
     fn right_arc_inside_is_right() {
-        let arc = Segment::Arc {
-            centre: Point::new(0.0, 0.0),
-            radius_m: 10.0,
-            start_angle_rad: FRAC_PI_2,
-            sweep_rad: -PI,
-        };
+        let arc = Segment::arc(Point::new(0.0, 0.0), 10.0, FRAC_PI_2, -PI);
         let p = project(&arc, Point::new(8.0, 0.0), None);
         assert!((p.along_m - 5.0 * PI).abs() < 1e-12);
         assert!((p.cross_track_m + 2.0).abs() < 1e-12);
@@ -157,12 +139,7 @@ mod tests {
     #[test]
     fn long_arc_is_unwrapped_from_the_previous_projection() {
         // A 1.75-turn left arc; the robot at polar angle −π/2 + 1.5π = π, i.e. 1.5π rad in.
-        let arc = Segment::Arc {
-            centre: Point::new(0.0, 0.0),
-            radius_m: 1.0,
-            start_angle_rad: -FRAC_PI_2,
-            sweep_rad: 1.75 * PI,
-        };
+        let arc = Segment::arc(Point::new(0.0, 0.0), 1.0, -FRAC_PI_2, 1.75 * PI);
         let robot = Point::new(-1.0, 1e-9);
         let fresh = project(&arc, robot, None);
         assert!(

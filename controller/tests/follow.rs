@@ -250,12 +250,7 @@ fn regression_line_heading_minus_x_switches_by_progress() {
 
 /// A 270° orbit of radius 10 m, started 1 m off it; converges to < 0.05 m.
 fn orbit_converges(sweep_rad: f64, start_offset_m: f64) {
-    let arc = Segment::Arc {
-        centre: Point::new(30.0, -40.0),
-        radius_m: 10.0,
-        start_angle_rad: 0.3,
-        sweep_rad,
-    };
+    let arc = Segment::arc(Point::new(30.0, -40.0), 10.0, 0.3, sweep_rad);
     let path = single(arc);
     let on_path = arc.start_pose();
     let start = on_path
@@ -320,12 +315,7 @@ fn line_arc_line() -> Path {
     Path {
         segments: vec![
             line(Point::new(0.0, 0.0), Point::new(20.0, 0.0)),
-            Segment::Arc {
-                centre: Point::new(20.0, 10.0),
-                radius_m: 10.0,
-                start_angle_rad: -FRAC_PI_2,
-                sweep_rad: FRAC_PI_2,
-            },
+            Segment::arc(Point::new(20.0, 10.0), 10.0, -FRAC_PI_2, FRAC_PI_2),
             line(Point::new(30.0, 10.0), Point::new(30.0, 10.0)),
             line(Point::new(30.0, 10.0), Point::new(30.0, 40.0)),
         ],
@@ -526,12 +516,7 @@ fn invalid_inputs_are_refused_or_harmless() {
         PathFollower::new(empty, &ControllerConfig::default()).unwrap_err(),
         controller::ConfigError::EmptyPath
     );
-    let bad_arc = single(Segment::Arc {
-        centre: Point::new(0.0, 0.0),
-        radius_m: -1.0,
-        start_angle_rad: 0.0,
-        sweep_rad: 1.0,
-    });
+    let bad_arc = single(Segment::arc(Point::new(0.0, 0.0), -1.0, 0.0, 1.0));
     let err = PathFollower::new(bad_arc, &ControllerConfig::default()).unwrap_err();
     assert!(err.to_string().contains("segment 0"), "{err}");
     let bad_gain = ControllerConfig {

@@ -358,16 +358,13 @@ impl DubinsPath {
         let rho = self.turn_radius_m;
         let steers = self.word.steers();
         std::array::from_fn(|i| match steers[i] {
-            Steer::Straight => Segment::Line {
-                start: poses[i].position(),
-                end: poses[i + 1].position(),
-            },
-            steer => Segment::Arc {
-                centre: circle_centre(poses[i], steer, rho),
-                radius_m: rho,
-                start_angle_rad: wrap_angle(poses[i].heading - steer.sign() * FRAC_PI_2),
-                sweep_rad: steer.sign() * self.segments_m[i] / rho,
-            },
+            Steer::Straight => Segment::line(poses[i].position(), poses[i + 1].position()),
+            steer => Segment::arc(
+                circle_centre(poses[i], steer, rho),
+                rho,
+                wrap_angle(poses[i].heading - steer.sign() * FRAC_PI_2),
+                steer.sign() * self.segments_m[i] / rho,
+            ),
         })
     }
 

@@ -20,4 +20,4 @@ pub use dubins::{DubinsPath, Steer, Word};
 pub use error::{ConfigError, PlanError};
 pub use lateral_margin::{LateralMargin, lateral_accel_margin};
 pub use mission::{MissionConfig, MissionPlan, PlannerConfig, PoseConfig};
-pub use path::{Path, Segment};
+pub use path::{Arc, Path, Segment};

@@ -17,30 +17,71 @@ pub enum Segment {
         /// Last point [m].
         end: Point,
     },
-    /// A circular arc about `centre`.
-    Arc {
-        /// Centre of the turning circle [m].
-        centre: Point,
-        /// Radius [m], > 0.
-        radius_m: f64,
-        /// Polar angle of the arc's first point as seen from `centre` [rad].
-        start_angle_rad: f64,
-        /// Signed swept angle [rad]: positive turns left (counter-clockwise),
-        /// negative turns right. May exceed π in magnitude (up to 2π).
-        sweep_rad: f64,
-    },
+    /// A circular arc.
+    Arc(Arc),
+}
+
+/// A circular arc about `centre`, the turning piece of a path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arc {
+    /// Centre of the turning circle [m].
+    pub centre: Point,
+    /// Radius [m], > 0.
+    pub radius_m: f64,
+    /// Polar angle of the arc's first point as seen from `centre` [rad].
+    pub start_angle_rad: f64,
+    /// Signed swept angle [rad]: positive turns left (counter-clockwise),
+    /// negative turns right. May exceed π in magnitude (up to 2π).
+    pub sweep_rad: f64,
+}
+
+impl Arc {
+    /// The sense of the turn: +1 left (counter-clockwise), −1 right.
+    pub fn turn(&self) -> f64 {
+        self.sweep_rad.signum()
+    }
+
+    /// Length of the arc [m].
+    pub fn length_m(&self) -> f64 {
+        self.radius_m * self.sweep_rad.abs()
+    }
+
+    /// Pose at arc length `s_m` (not clamped) from the arc's first point, heading along
+    /// the direction of travel.
+    fn pose_at(&self, s_m: f64) -> Pose {
+        let turn = self.turn();
+        let angle = self.start_angle_rad + turn * s_m / self.radius_m;
+        let p = self.centre.offset(angle, self.radius_m);
+        Pose::new(
+            p.x,
+            p.y,
+            wrap_angle(angle + turn * std::f64::consts::FRAC_PI_2),
+        )
+    }
 }
 
 impl Segment {
+    /// The line from `start` to `end`.
+    pub fn line(start: Point, end: Point) -> Segment {
+        Segment::Line { start, end }
+    }
+
+    /// The arc about `centre` of `radius_m` that starts at polar angle `start_angle_rad`
+    /// and sweeps `sweep_rad` (positive: a left turn); see [`Arc`].
+    pub fn arc(centre: Point, radius_m: f64, start_angle_rad: f64, sweep_rad: f64) -> Segment {
+        Segment::Arc(Arc {
+            centre,
+            radius_m,
+            start_angle_rad,
+            sweep_rad,
+        })
+    }
+
     /// Length of the segment [m].
     pub fn length_m(&self) -> f64 {
         match *self {
             Segment::Line { start, end } => start.distance_to(end),
-            Segment::Arc {
-                radius_m,
-                sweep_rad,
-                ..
-            } => radius_m * sweep_rad.abs(),
+            Segment::Arc(arc) => arc.length_m(),
         }
     }
 
@@ -54,21 +95,7 @@ impl Segment {
                 let p = start.offset(heading, s_m);
                 Pose::new(p.x, p.y, heading)
             }
-            Segment::Arc {
-                centre,
-                radius_m,
-                start_angle_rad,
-                sweep_rad,
-            } => {
-                let turn = sweep_rad.signum();
-                let angle = start_angle_rad + turn * s_m / radius_m;
-                let p = centre.offset(angle, radius_m);
-                Pose::new(
-                    p.x,
-                    p.y,
-                    wrap_angle(angle + turn * std::f64::consts::FRAC_PI_2),
-                )
-            }
+            Segment::Arc(arc) => arc.pose_at(s_m),
         }
     }
 
@@ -86,11 +113,7 @@ impl Segment {
     pub fn curvature(&self) -> f64 {
         match *self {
             Segment::Line { .. } => 0.0,
-            Segment::Arc {
-                radius_m,
-                sweep_rad,
-                ..
-            } => sweep_rad.signum() / radius_m,
+            Segment::Arc(arc) => arc.turn() / arc.radius_m,
         }
     }
 }
@@ -155,12 +178,7 @@ mod tests {
 
     #[test]
     fn left_arc_heading_is_tangent() {
-        let arc = Segment::Arc {
-            centre: Point::new(0.0, 0.0),
-            radius_m: 2.0,
-            start_angle_rad: -FRAC_PI_2,
-            sweep_rad: PI,
-        };
+        let arc = Segment::arc(Point::new(0.0, 0.0), 2.0, -FRAC_PI_2, PI);
         let start = arc.start_pose();
         assert!((start.x - 0.0).abs() < 1e-12 && (start.y + 2.0).abs() < 1e-12);
         assert!(start.heading.abs() < 1e-12);
@@ -172,12 +190,7 @@ mod tests {
 
     #[test]
     fn right_arc_turns_clockwise() {
-        let arc = Segment::Arc {
-            centre: Point::new(0.0, 0.0),
-            radius_m: 1.0,
-            start_angle_rad: FRAC_PI_2,
-            sweep_rad: -FRAC_PI_2,
-        };
+        let arc = Segment::arc(Point::new(0.0, 0.0), 1.0, FRAC_PI_2, -FRAC_PI_2);
         assert!(arc.start_pose().heading.abs() < 1e-12);
         let end = arc.end_pose();
         assert!((end.x - 1.0).abs() < 1e-12 && end.y.abs() < 1e-12);
@@ -188,10 +201,7 @@ mod tests {
     #[test]
     fn sample_includes_endpoint() {
         let path = Path {
-            segments: vec![Segment::Line {
-                start: Point::new(0.0, 0.0),
-                end: Point::new(1.05, 0.0),
-            }],
+            segments: vec![Segment::line(Point::new(0.0, 0.0), Point::new(1.05, 0.0))],
             waypoint_s_m: vec![1.05],
         };
         let samples = path.sample(0.5);

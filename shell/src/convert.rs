@@ -26,6 +26,22 @@ pub enum ConvertError {
     },
 }
 
+impl ConvertError {
+    /// `Ok` when `got` entries fit an array of `max`, else [`ConvertError::TooMany`].
+    fn check(what: &'static str, got: usize, max: usize, hint: &'static str) -> Result<(), Self> {
+        if got > max {
+            Err(ConvertError::TooMany {
+                what,
+                got,
+                max,
+                hint,
+            })
+        } else {
+            Ok(())
+        }
+    }
+}
+
 fn stamp(tick: u64, time_s: f64) -> bus::Stamp {
     bus::Stamp::new(tick, time_s)
 }
@@ -38,14 +54,12 @@ pub fn frame_to_messages(
     let scan = match &frame.scan {
         None => None,
         Some(observations) => {
-            if observations.len() > bus::MAX_OBSERVATIONS {
-                return Err(ConvertError::TooMany {
-                    what: "landmark observations in one scan",
-                    got: observations.len(),
-                    max: bus::MAX_OBSERVATIONS,
-                    hint: "use fewer [[sim.landmarks]] or run --in-process",
-                });
-            }
+            ConvertError::check(
+                "landmark observations in one scan",
+                observations.len(),
+                bus::MAX_OBSERVATIONS,
+                "use fewer [[sim.landmarks]] or run --in-process",
+            )?;
             let mut scan = bus::LidarScan::zeroed();
             scan.stamp = stamp(frame.tick, frame.time_s);
             scan.n_observations = observations.len() as u32;
@@ -181,22 +195,19 @@ pub fn path_to_message(
     tick: u64,
     time_s: f64,
 ) -> Result<bus::Path, ConvertError> {
-    if path.segments.len() > bus::MAX_SEGMENTS {
-        return Err(ConvertError::TooMany {
-            what: "path segments",
-            got: path.segments.len(),
-            max: bus::MAX_SEGMENTS,
-            hint: "use fewer waypoints or run --in-process",
-        });
-    }
-    if path.waypoint_s_m.len() > bus::MAX_WAYPOINTS {
-        return Err(ConvertError::TooMany {
-            what: "waypoints",
-            got: path.waypoint_s_m.len(),
-            max: bus::MAX_WAYPOINTS,
-            hint: "use fewer waypoints or run --in-process",
-        });
-    }
+    let hint = "use fewer waypoints or run --in-process";
+    ConvertError::check(
+        "path segments",
+        path.segments.len(),
+        bus::MAX_SEGMENTS,
+        hint,
+    )?;
+    ConvertError::check(
+        "waypoints",
+        path.waypoint_s_m.len(),
+        bus::MAX_WAYPOINTS,
+        hint,
+    )?;
     let mut message = bus::Path::zeroed();
     message.stamp = stamp(tick, time_s);
     message.version = version;
@@ -209,20 +220,15 @@ pub fn path_to_message(
                 _pad: 0,
                 a: [start.x, start.y, end.x, end.y, 0.0, 0.0],
             },
-            Segment::Arc {
-                centre,
-                radius_m,
-                start_angle_rad,
-                sweep_rad,
-            } => bus::PathSegment {
+            Segment::Arc(arc) => bus::PathSegment {
                 kind: bus::SEGMENT_ARC,
                 _pad: 0,
                 a: [
-                    centre.x,
-                    centre.y,
-                    radius_m,
-                    start_angle_rad,
-                    sweep_rad,
+                    arc.centre.x,
+                    arc.centre.y,
+                    arc.radius_m,
+                    arc.start_angle_rad,
+                    arc.sweep_rad,
                     0.0,
                 ],
             },
@@ -240,16 +246,8 @@ pub fn path_from_message(message: &bus::Path) -> Path {
         .segments()
         .iter()
         .map(|s| match s.kind {
-            bus::SEGMENT_ARC => Segment::Arc {
-                centre: Point::new(s.a[0], s.a[1]),
-                radius_m: s.a[2],
-                start_angle_rad: s.a[3],
-                sweep_rad: s.a[4],
-            },
-            _ => Segment::Line {
-                start: Point::new(s.a[0], s.a[1]),
-                end: Point::new(s.a[2], s.a[3]),
-            },
+            bus::SEGMENT_ARC => Segment::arc(Point::new(s.a[0], s.a[1]), s.a[2], s.a[3], s.a[4]),
+            _ => Segment::line(Point::new(s.a[0], s.a[1]), Point::new(s.a[2], s.a[3])),
         })
         .collect();
     Path {
@@ -274,6 +272,7 @@ mod tests {
 
     #[test]
     fn frames_estimates_commands_and_requests_cross_the_bus_bit_identical() {
+        use runtime::node::EstimatorStep;
         let scenario = Scenario::seed().expect("seed");
         let mut sim =
             runtime::node::SimNode::new(&scenario, scenario.mission_path().expect("plan"))
@@ -323,10 +322,7 @@ mod tests {
 
     #[test]
     fn too_many_segments_is_an_error_naming_the_limit() {
-        let line = Segment::Line {
-            start: Point::new(0.0, 0.0),
-            end: Point::new(1.0, 0.0),
-        };
+        let line = Segment::line(Point::new(0.0, 0.0), Point::new(1.0, 0.0));
         let path = Path {
             segments: vec![line; bus::MAX_SEGMENTS + 1],
             waypoint_s_m: vec![],
