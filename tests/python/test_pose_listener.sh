@@ -13,30 +13,13 @@
 # attaches to the live services. A binary without --realtime finishes in a few seconds,
 # so the listener starts first and waits for the services to appear.
 set -euo pipefail
-cd "$(dirname "$0")/../.."
-ROOT="$(pwd)"
+source "$(dirname "$0")/common.sh"
 
 COUNT=20
 LISTENER_TIMEOUT=30
 RUN_DEADLINE=120
 
-fail() {
-    echo "test_pose_listener: FAIL: $*" >&2
-    exit 1
-}
-
-BIN="${BIKELOOP_BIN:-${CARGO_TARGET_DIR:-target}/debug/bikeloop}"
-case "$BIN" in /*) ;; *) BIN="$ROOT/$BIN" ;; esac
-[ -x "$BIN" ] || fail "bikeloop binary not found at $BIN (build it, or set BIKELOOP_BIN)"
-
-if [ -z "${PYTHON:-}" ]; then
-    PYTHON="$ROOT/.venv/bin/python"
-    "$PYTHON" -c 'import iceoryx2' >/dev/null 2>&1 || bash scripts/install-python.sh
-fi
-if ! "$PYTHON" -c 'import iceoryx2' >/dev/null 2>&1; then
-    "$PYTHON" -c 'import iceoryx2' >/dev/null 2>&1 \
-        || fail "$PYTHON cannot import iceoryx2 (run scripts/install-python.sh)"
-fi
+use_python "import iceoryx2"
 
 RUN_ID="pytest-$$-$(date +%s)"          # unique: no other run shares its shared memory
 TMP="$(mktemp -d "${TMPDIR:-/tmp}/bikeloop-pytest.XXXXXX")"
@@ -58,19 +41,7 @@ cleanup() {
         kill -KILL "$pid" 2>/dev/null || true
     done
     rm -rf "$TMP"
-    # A killed run leaves its node files behind: creating an iceoryx2 node under the
-    # run's prefix removes the resources of its dead nodes (iceoryx2's default).
-    if compgen -G "/tmp/iceoryx2/nodes/bikeloop_${RUN_ID}_*" >/dev/null; then
-        "$PYTHON" - "$RUN_ID" >/dev/null 2>&1 <<'REAP' || true
-import sys, iceoryx2 as iox2
-iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
-config = iox2.config.default()
-config.global_cfg.prefix = iox2.FileName.new(f"bikeloop_{sys.argv[1]}_")
-iox2.NodeBuilder.new().config(config).create(iox2.ServiceType.Ipc).try_cleanup_dead_nodes()
-REAP
-    fi
-    # Each prefix leaves a small global_mgmt segment behind even after a clean exit.
-    rm -f /dev/shm/bikeloop_"$RUN_ID"_* 2>/dev/null || true
+    reap_run "$RUN_ID"
 }
 trap cleanup EXIT
 trap 'exit 130' INT TERM
@@ -112,27 +83,30 @@ else
 fi
 echo "test_pose_listener: run $RUN_ID, mode: $MODE"
 
+# wait_for NAME PID WHAT: waits for PID and fails, showing the logs, unless it exits 0.
+wait_for() {
+    local rc=0
+    wait "$2" || rc=$?
+    if [ "$rc" -ne 0 ]; then
+        show_logs
+        fail "$1 exited with $rc$3"
+    fi
+}
+
 # Wait for the listener, but fail at once if the run fails first.
 run_rc=""
 while kill -0 "$LISTENER_PID" 2>/dev/null; do
     if [ -z "$run_rc" ] && ! kill -0 "$RUN_PID" 2>/dev/null; then
         run_rc=0
-        wait "$RUN_PID" || run_rc=$?
+        pid="$RUN_PID"
         RUN_PID=""
-        if [ "$run_rc" -ne 0 ]; then
-            show_logs
-            fail "bikeloop run exited with $run_rc before the listener was done"
-        fi
+        wait_for "bikeloop run" "$pid" " before the listener was done"
     fi
     sleep 0.1
 done
-listener_rc=0
-wait "$LISTENER_PID" || listener_rc=$?
+pid="$LISTENER_PID"
 LISTENER_PID=""
-if [ "$listener_rc" -ne 0 ]; then
-    show_logs
-    fail "the listener exited with $listener_rc"
-fi
+wait_for "the listener" "$pid" ""
 
 # 20 lines of the documented format, strictly increasing ticks, finite numbers.
 if ! check="$("$PYTHON" - "$TMP/listener.out" "$COUNT" <<'EOF'
@@ -165,13 +139,9 @@ EOF
 fi
 
 if [ -z "$run_rc" ]; then
-    run_rc=0
-    wait "$RUN_PID" || run_rc=$?
+    pid="$RUN_PID"
     RUN_PID=""
-fi
-if [ "$run_rc" -ne 0 ]; then
-    show_logs
-    fail "bikeloop run exited with $run_rc (124 = killed after ${RUN_DEADLINE} s)"
+    wait_for "bikeloop run" "$pid" " (124 = killed after ${RUN_DEADLINE} s)"
 fi
 [ -f "$OUT/summary.json" ] || { show_logs; fail "the run wrote no $OUT/summary.json"; }
 

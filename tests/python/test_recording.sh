@@ -12,28 +12,12 @@
 # relative to the repo root), PYTHON (default: .venv/bin/python; scripts/install-python.sh
 # creates it when missing, with rerun-sdk==0.36.3).
 set -euo pipefail
-cd "$(dirname "$0")/../.."
-ROOT="$(pwd)"
+source "$(dirname "$0")/common.sh"
 
 RUN_DEADLINE=180
 CHECK_DEADLINE=300
 
-fail() {
-    echo "test_recording: FAIL: $*" >&2
-    exit 1
-}
-
-BIN="${BIKELOOP_BIN:-${CARGO_TARGET_DIR:-target}/debug/bikeloop}"
-case "$BIN" in /*) ;; *) BIN="$ROOT/$BIN" ;; esac
-[ -x "$BIN" ] || fail "bikeloop binary not found at $BIN (build it, or set BIKELOOP_BIN)"
-
-IMPORTS='import rerun, datafusion, iceoryx2'
-if [ -z "${PYTHON:-}" ]; then
-    PYTHON="$ROOT/.venv/bin/python"
-    "$PYTHON" -c "$IMPORTS" >/dev/null 2>&1 || bash scripts/install-python.sh
-fi
-"$PYTHON" -c "$IMPORTS" >/dev/null 2>&1 \
-    || fail "$PYTHON cannot import rerun, datafusion and iceoryx2 (run scripts/install-python.sh)"
+use_python 'import rerun, datafusion, iceoryx2'
 
 RUN_ID="rectest-$$-$(date +%s)"         # unique: no other run shares its shared memory
 TMP="$(mktemp -d "${TMPDIR:-/tmp}/bikeloop-rectest.XXXXXX")"
@@ -42,19 +26,7 @@ TMP="$(mktemp -d "${TMPDIR:-/tmp}/bikeloop-rectest.XXXXXX")"
 # (the run's processes are gone: each `timeout` below kills its run on the deadline).
 cleanup() {
     rm -rf "$TMP"
-    # A killed run leaves its node files behind: creating an iceoryx2 node under the
-    # run's prefix removes the resources of its dead nodes (iceoryx2's default).
-    if compgen -G "/tmp/iceoryx2/nodes/bikeloop_${RUN_ID}_*" >/dev/null; then
-        "$PYTHON" - "$RUN_ID" >/dev/null 2>&1 <<'REAP' || true
-import sys, iceoryx2 as iox2
-iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
-config = iox2.config.default()
-config.global_cfg.prefix = iox2.FileName.new(f"bikeloop_{sys.argv[1]}_")
-iox2.NodeBuilder.new().config(config).create(iox2.ServiceType.Ipc).try_cleanup_dead_nodes()
-REAP
-    fi
-    # Each prefix leaves a small global_mgmt segment behind even after a clean exit.
-    rm -f /dev/shm/bikeloop_"$RUN_ID"_* 2>/dev/null || true
+    reap_run "$RUN_ID"
 }
 trap cleanup EXIT
 trap 'exit 130' INT TERM

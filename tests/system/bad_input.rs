@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 
 use estimator::{MatVariable, write_mat5};
 
-use crate::harness::{bikeloop_bin, bikeloop_in};
+use crate::harness::{SCHEDULER_VARIABLES, bikeloop_bin, bikeloop_in};
 
 /// How long one command may take: a refusal takes milliseconds, but a case the binary
 /// wrongly accepts may start a real run.
@@ -42,15 +42,6 @@ const RUNS_SENTINEL_BYTES: &[u8] = b"{\"sentinel\": \"a previous run's summary\"
 /// The sentinel of the `--out` folder, and its bytes.
 const OUT_SENTINEL: &str = "out/keep.txt";
 const OUT_SENTINEL_BYTES: &[u8] = b"keep me: written before the command\n";
-/// Scheduler variables `sweep --shard auto` reads: removed so that no case depends on them.
-const SCHEDULER_VARIABLES: [&str; 6] = [
-    "SLURM_ARRAY_TASK_ID",
-    "SLURM_ARRAY_TASK_COUNT",
-    "SLURM_ARRAY_TASK_MIN",
-    "SLURM_ARRAY_TASK_MAX",
-    "SLURM_ARRAY_TASK_STEP",
-    "JOB_COMPLETION_INDEX",
-];
 
 /// One bad input and what its refusal must name.
 struct Case {

@@ -20,8 +20,7 @@ fn check_variant(find: &str, replace: &str) -> crate::harness::Run {
 #[test]
 fn check_rejects_an_unknown_key_and_names_it() {
     let run = check_variant("turn_radius = 5.0", "turn_raduis = 5.0");
-    run.expect_code(2);
-    assert!(run.stderr.contains("turn_raduis"), "{}", run.stderr);
+    run.expect_code(2).expect_stderr("turn_raduis");
     assert!(
         run.stderr.contains("turn_radius"),
         "should say what is allowed: {}",
@@ -29,25 +28,34 @@ fn check_rejects_an_unknown_key_and_names_it() {
     );
 }
 
+/// Each edit of the seed scenario is refused with exit 2, naming the key: (find, replace,
+/// key). The coordinate case is a regression: 1e308 passed `check` and broke the planner.
 #[test]
-fn check_rejects_a_negative_radius_and_names_the_key() {
-    let run = check_variant("turn_radius = 5.0", "turn_radius = -5.0");
-    run.expect_code(2);
-    assert!(run.stderr.contains("planner.turn_radius"), "{}", run.stderr);
-}
-
-#[test]
-fn check_rejects_a_wrong_type_and_names_the_key() {
-    let run = check_variant("gain = 2.0", "gain = \"two\"");
-    run.expect_code(2);
-    assert!(run.stderr.contains("gain"), "{}", run.stderr);
-}
-
-#[test]
-fn check_rejects_an_estimator_gate_out_of_range() {
-    let run = check_variant("gate = \"inflate\"", "gate = 1.5");
-    run.expect_code(2);
-    assert!(run.stderr.contains("gate"), "{}", run.stderr);
+fn check_rejects_a_bad_value_and_names_its_key() {
+    let cases = [
+        (
+            "turn_radius = 5.0",
+            "turn_radius = -5.0",
+            "planner.turn_radius",
+        ),
+        ("gain = 2.0", "gain = \"two\"", "gain"),
+        ("gate = \"inflate\"", "gate = 1.5", "gate"),
+        (
+            "{ x = 80.0, y = 120.0",
+            "{ x = 1e308, y = 120.0",
+            "mission.waypoints[1].x",
+        ),
+        (
+            "{ x = 80.0, y = 120.0",
+            "{ x = \"far\", y = 120.0",
+            "mission.waypoints[1].x",
+        ),
+    ];
+    for (find, replace, key) in cases {
+        check_variant(find, replace)
+            .expect_code(2)
+            .expect_stderr(key);
+    }
 }
 
 /// Regression: `check` passed a per-landmark r_var of the wrong length, which `run`
@@ -80,24 +88,19 @@ fn check_and_run_refuse_an_r_var_list_of_the_wrong_length_alike() {
             "{}",
             run.stderr
         );
-        assert!(!run.stderr.contains("error: error:"), "{}", run.stderr);
+        run.expect_stderr_lacks("error: error:");
         assert!(
             !dir.path().join("runs").exists(),
             "{args:?}: nothing may start"
         );
     }
-    assert!(
-        check.stderr.contains("estimator.r_var has 2 values"),
-        "{}",
-        check.stderr
-    );
+    check.expect_stderr("estimator.r_var has 2 values");
 }
 
 #[test]
 fn check_rejects_a_missing_file_with_exit_2() {
     let run = bikeloop(&["check", "does-not-exist.toml"]);
-    run.expect_code(2);
-    assert!(run.stderr.contains("does-not-exist.toml"), "{}", run.stderr);
+    run.expect_code(2).expect_stderr("does-not-exist.toml");
 }
 
 #[test]
@@ -105,31 +108,9 @@ fn plan_with_a_broken_scenario_exits_2_without_panicking() {
     let dir = tempfile::tempdir().expect("tempdir");
     std::fs::write(dir.path().join("bad.toml"), "name = \"x\"\nseed = 1\n").expect("write");
     let run = bikeloop_in(dir.path(), &["plan", "bad.toml"]);
-    run.expect_code(2);
-    assert!(run.stderr.contains("mission"), "{}", run.stderr);
-    assert!(!run.stderr.contains("panicked"), "{}", run.stderr);
-}
-
-#[test]
-fn regression_check_rejects_coordinates_too_large_to_plan() {
-    let run = check_variant("{ x = 80.0, y = 120.0", "{ x = 1e308, y = 120.0");
-    run.expect_code(2);
-    assert!(
-        run.stderr.contains("mission.waypoints[1].x"),
-        "{}",
-        run.stderr
-    );
-}
-
-#[test]
-fn check_names_the_key_path_of_a_type_error() {
-    let run = check_variant("{ x = 80.0, y = 120.0", "{ x = \"far\", y = 120.0");
-    run.expect_code(2);
-    assert!(
-        run.stderr.contains("mission.waypoints[1].x"),
-        "{}",
-        run.stderr
-    );
+    run.expect_code(2)
+        .expect_stderr("mission")
+        .expect_stderr_lacks("panicked");
 }
 
 #[test]
@@ -139,7 +120,7 @@ fn check_reports_every_file_and_fails_if_any_is_bad() {
     std::fs::write(dir.path().join("good.toml"), &printed.stdout).expect("write");
     std::fs::write(dir.path().join("bad.toml"), "name = 1\n").expect("write");
     let run = bikeloop_in(dir.path(), &["check", "good.toml", "bad.toml"]);
-    run.expect_code(2);
-    assert!(run.stdout.contains("ok: good.toml"), "{}", run.stdout);
-    assert!(run.stderr.contains("bad.toml"), "{}", run.stderr);
+    run.expect_code(2)
+        .expect_stdout("ok: good.toml")
+        .expect_stderr("bad.toml");
 }

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use crate::harness::{
-    assert_no_leftovers, bikeloop_bin, bikeloop_in, repo_root, run_id, spawn_run,
+    argv, assert_no_leftovers, bikeloop_bin, bikeloop_in, repo_root, run_id, spawn_run,
     wait_with_deadline,
 };
 
@@ -39,18 +39,9 @@ fn run_with_external(dir: &Path, role: &str, script: &str, tag: &str) -> Value {
     let out_s = out.display().to_string();
     let run = spawn_run(
         dir,
-        &[
-            "run",
-            "--external",
-            role,
-            "--run-id",
-            &id,
-            "--no-record",
-            "--out",
-            &out_s,
-            "--format",
-            "json",
-        ],
+        &argv(&format!(
+            "run --external {role} --run-id {id} --no-record --out {out_s} --format json"
+        )),
     );
     let scenario = out.join("scenario.toml").display().to_string();
     let report = out.join(format!("node-{role}.json")).display().to_string();
@@ -134,15 +125,7 @@ fn the_python_estimator_is_within_twice_the_built_in_rmse() {
     );
     let built_in = bikeloop_in(
         dir.path(),
-        &[
-            "run",
-            "--in-process",
-            "--no-record",
-            "--out",
-            "b",
-            "--format",
-            "json",
-        ],
+        &argv("run --in-process --no-record --out b --format json"),
     );
     built_in.expect_code(0);
     let built_in = built_in.json();
@@ -165,18 +148,9 @@ fn the_planner_can_be_started_by_hand_with_the_same_result() {
     let id = run_id("extplan");
     let run = spawn_run(
         dir.path(),
-        &[
-            "run",
-            "--external",
-            "planner",
-            "--run-id",
-            &id,
-            "--no-record",
-            "--out",
-            "p",
-            "--format",
-            "json",
-        ],
+        &argv(&format!(
+            "run --external planner --run-id {id} --no-record --out p --format json"
+        )),
     );
     let scenario = dir.path().join("p/scenario.toml");
     let deadline = Instant::now() + Duration::from_secs(20);
@@ -210,15 +184,7 @@ fn the_planner_can_be_started_by_hand_with_the_same_result() {
     let summary: Value = serde_json::from_slice(&run.stdout).expect("JSON");
     let in_process = bikeloop_in(
         dir.path(),
-        &[
-            "run",
-            "--in-process",
-            "--no-record",
-            "--out",
-            "i",
-            "--format",
-            "json",
-        ],
+        &argv("run --in-process --no-record --out i --format json"),
     );
     assert_eq!(
         summary["trajectory_hash"],
@@ -235,18 +201,9 @@ fn misbehaving_controller(mode: &str, startup_timeout_s: &str) -> (Option<i32>, 
     let started = Instant::now();
     let run = spawn_run(
         dir.path(),
-        &[
-            "run",
-            "--external",
-            "controller",
-            "--run-id",
-            &id,
-            "--no-record",
-            "--out",
-            "o",
-            "--startup-timeout",
-            startup_timeout_s,
-        ],
+        &argv(&format!(
+            "run --external controller --run-id {id} --no-record --out o --startup-timeout {startup_timeout_s}"
+        )),
     );
     let mut node = spawn_python(
         "tests/python/bad_node.py",

@@ -4,7 +4,7 @@
 
 use serde_json::Value;
 
-use crate::harness::bikeloop_in;
+use crate::harness::{argv, bikeloop_in};
 
 /// Runs the seed mission in process with `faults`, returns (exit code, summary).
 fn run_with(faults: &[&str]) -> (i32, Value) {
@@ -234,17 +234,9 @@ fn a_killed_node_ends_the_run_with_exit_3_naming_it() {
     let dir = tempfile::tempdir().expect("tempdir");
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "run",
-            "--no-record",
-            "--run-id",
-            "faults-kill",
-            "--fault",
-            "kill@10:node=estimator",
-        ],
+        &argv("run --no-record --run-id faults-kill --fault kill@10:node=estimator"),
     );
-    run.expect_code(3);
-    assert!(run.stderr.contains("estimator"), "{}", run.stderr);
+    run.expect_code(3).expect_stderr("estimator");
     assert!(
         run.stderr.contains("signal") || run.stderr.contains("killed"),
         "{}",
@@ -257,18 +249,11 @@ fn a_hung_node_is_caught_by_the_watchdog() {
     let dir = tempfile::tempdir().expect("tempdir");
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "run",
-            "--no-record",
-            "--run-id",
-            "faults-hang",
-            "--fault",
-            "hang@10..20:node=controller",
-        ],
+        &argv("run --no-record --run-id faults-hang --fault hang@10..20:node=controller"),
     );
-    run.expect_code(3);
-    assert!(run.stderr.contains("controller"), "{}", run.stderr);
-    assert!(run.stderr.contains("stopped answering"), "{}", run.stderr);
+    run.expect_code(3)
+        .expect_stderr("controller")
+        .expect_stderr("stopped answering");
 }
 
 #[test]

@@ -15,6 +15,17 @@ pub fn bikeloop_bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_bikeloop"))
 }
 
+/// Every scheduler variable `sweep --shard auto` reads. Tests remove them, so that neither a
+/// CI job that itself runs under Slurm nor any case depends on them.
+pub const SCHEDULER_VARIABLES: [&str; 6] = [
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_COUNT",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_MAX",
+    "SLURM_ARRAY_TASK_STEP",
+    "JOB_COMPLETION_INDEX",
+];
+
 /// The result of one invocation.
 pub struct Run {
     pub code: Option<i32>,
@@ -35,11 +46,72 @@ impl Run {
         self
     }
 
+    /// Panics with stdout when it lacks `needle`.
+    pub fn expect_stdout(&self, needle: &str) -> &Self {
+        expect_in("stdout", &self.stdout, needle, true);
+        self
+    }
+
+    /// Panics with stderr when it lacks `needle`.
+    pub fn expect_stderr(&self, needle: &str) -> &Self {
+        expect_in("stderr", &self.stderr, needle, true);
+        self
+    }
+
+    /// Panics with stderr when it holds `needle`.
+    pub fn expect_stderr_lacks(&self, needle: &str) -> &Self {
+        expect_in("stderr", &self.stderr, needle, false);
+        self
+    }
+
     /// Parses stdout as JSON.
     pub fn json(&self) -> serde_json::Value {
         serde_json::from_str(&self.stdout)
             .unwrap_or_else(|e| panic!("stdout is not JSON ({e}):\n{}", self.stdout))
     }
+}
+
+/// Panics, showing `text` (the stream `stream`), unless it holds `needle` exactly when
+/// `wanted`.
+fn expect_in(stream: &str, text: &str, needle: &str, wanted: bool) {
+    let verb = if wanted { "lacks" } else { "holds" };
+    assert!(
+        text.contains(needle) == wanted,
+        "{stream} {verb} {needle:?}:\n{text}"
+    );
+}
+
+/// The words of a command line, as the arguments of one invocation (`argv("run --in-process")`);
+/// no argument may contain white space.
+pub fn argv(line: &str) -> Vec<&str> {
+    line.split_whitespace().collect()
+}
+
+/// Runs `bash SCRIPT ARGS...` (a path from the repository root) there, with `BIKELOOP_BIN`
+/// the binary under test and `RUST_LOG` unset; panics with `failure` (what it means) and both
+/// streams unless the script succeeds.
+pub fn script(script: &str, args: &[&str], failure: &str) -> Run {
+    let root = repo_root();
+    let output = Command::new("bash")
+        .arg(root.join(script))
+        .args(args)
+        .env("BIKELOOP_BIN", bikeloop_bin())
+        .env_remove("RUST_LOG")
+        .current_dir(&root)
+        .output()
+        .unwrap_or_else(|e| panic!("run {script}: {e}"));
+    let run = Run {
+        code: output.status.code(),
+        stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
+    };
+    assert!(
+        output.status.success(),
+        "{failure}\n--- stdout\n{}\n--- stderr\n{}",
+        run.stdout,
+        run.stderr
+    );
+    run
 }
 
 /// Runs `bikeloop args...` with `dir` as the working directory, killing it after [`DEADLINE`].
@@ -200,16 +272,9 @@ pub fn spawn_run(dir: &std::path::Path, args: &[&str]) -> Child {
 pub fn spawn_realtime_run(dir: &std::path::Path, id: &str, out: &str) -> Child {
     spawn_run(
         dir,
-        &[
-            "run",
-            "--run-id",
-            id,
-            "--out",
-            out,
-            "--realtime",
-            "--speed",
-            "4",
-        ],
+        &argv(&format!(
+            "run --run-id {id} --out {out} --realtime --speed 4"
+        )),
     )
 }
 

@@ -5,7 +5,7 @@
 use std::time::{Duration, Instant};
 
 use crate::harness::{
-    assert_no_leftovers, bikeloop_in, bikeloop_logging, node_pid, run_id, spawn_realtime_run,
+    argv, assert_no_leftovers, bikeloop_in, bikeloop_logging, node_pid, run_id, spawn_realtime_run,
     spawn_run, wait_with_deadline,
 };
 
@@ -156,16 +156,9 @@ fn realtime_run_reports_latency_and_completes() {
     let id = run_id("realtime");
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "run",
-            "--run-id",
-            &id,
-            "--realtime",
-            "--speed",
-            "20",
-            "--format",
-            "json",
-        ],
+        &argv(&format!(
+            "run --run-id {id} --realtime --speed 20 --format json"
+        )),
     );
     run.expect_code(0);
     let json = run.json();
@@ -207,17 +200,9 @@ fn an_external_estimator_started_by_the_user_takes_the_estimators_place() {
     let id = run_id("external");
     let run = spawn_run(
         dir.path(),
-        &[
-            "run",
-            "--run-id",
-            &id,
-            "--out",
-            "ext",
-            "--external",
-            "estimator",
-            "--format",
-            "json",
-        ],
+        &argv(&format!(
+            "run --run-id {id} --out ext --external estimator --format json"
+        )),
     );
     // The launcher writes the scenario it runs and waits; start the node as a user would.
     let scenario = dir.path().join("ext/scenario.toml");
@@ -234,14 +219,9 @@ fn an_external_estimator_started_by_the_user_takes_the_estimators_place() {
     let scenario = scenario.to_string_lossy().into_owned();
     let node = spawn_run(
         dir.path(),
-        &[
-            "node",
-            "estimator",
-            "--run-id",
-            &id,
-            "--scenario",
-            &scenario,
-        ],
+        &argv(&format!(
+            "node estimator --run-id {id} --scenario {scenario}"
+        )),
     );
     let output = wait_with_deadline(run, Duration::from_secs(60));
     let stderr = String::from_utf8_lossy(&output.stderr);
@@ -310,16 +290,9 @@ fn replanning_far_off_the_path_gives_the_same_run_in_both_modes() {
     let id = run_id("replan");
     let multi = bikeloop_logging(
         dir.path(),
-        &[
-            "run",
-            "replan.toml",
-            "--run-id",
-            &id,
-            "--out",
-            "m",
-            "--format",
-            "json",
-        ],
+        &argv(&format!(
+            "run replan.toml --run-id {id} --out m --format json"
+        )),
         Some("info"),
     );
     multi.expect_code(0);
@@ -330,15 +303,7 @@ fn replanning_far_off_the_path_gives_the_same_run_in_both_modes() {
     );
     let single = bikeloop_in(
         dir.path(),
-        &[
-            "run",
-            "replan.toml",
-            "--in-process",
-            "--out",
-            "s",
-            "--format",
-            "json",
-        ],
+        &argv("run replan.toml --in-process --out s --format json"),
     );
     single.expect_code(0);
     let (multi, single) = (multi.json(), single.json());

@@ -38,15 +38,15 @@ fn plan_without_file_prints_the_seed_mission_shorter_than_rsr_only() {
         );
     }
     // The zero lateral-acceleration margin of the seed vehicle is a warning, not a failure.
-    assert!(run.stderr.contains("warning"), "{}", run.stderr);
+    run.expect_stderr("warning");
 }
 
 #[test]
 fn plan_table_shows_every_leg_and_the_total() {
     let run = bikeloop(&["plan"]);
-    run.expect_code(0);
-    assert!(run.stdout.contains("total length"), "{}", run.stdout);
-    assert!(run.stdout.contains("RSR-only"), "{}", run.stdout);
+    run.expect_code(0)
+        .expect_stdout("total length")
+        .expect_stdout("RSR-only");
     let leg_rows = run
         .stdout
         .lines()

@@ -5,32 +5,16 @@
 //! `scripts/install.sh` sets up its virtual environment. This module does not look inside
 //! the recordings itself.
 
-use std::process::Command;
-
 #[test]
 fn recordings_of_both_modes_pass_the_python_checks() {
-    let root = &crate::harness::repo_root();
-    let output = Command::new("bash")
-        .arg(root.join("tests/python/test_recording.sh"))
-        .env("BIKELOOP_BIN", env!("CARGO_BIN_EXE_bikeloop"))
-        .env_remove("RUST_LOG")
-        .current_dir(root)
-        .output()
-        .expect("run tests/python/test_recording.sh");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(
-        output.status.success(),
-        "the recording checks failed\n--- stdout\n{stdout}\n--- stderr\n{stderr}"
+    let script = crate::harness::script(
+        "tests/python/test_recording.sh",
+        &[],
+        "the recording checks failed",
     );
-    for run in ["in-process", "multi-process", "stale-estimate", "killed"] {
-        assert!(
-            stdout.contains(&format!("test_recording: {run}: ")),
-            "the script reports no {run} run:\n{stdout}\n{stderr}"
-        );
+    for mode in ["in-process", "multi-process", "stale-estimate", "killed"] {
+        script.expect_stdout(&format!("test_recording: {mode}: "));
     }
-    assert!(
-        stdout.contains("ok (recording checks: 4 runs)"),
-        "the script reports all four runs checked:\n{stdout}\n{stderr}"
-    );
+    // The script reports all four runs checked.
+    script.expect_stdout("ok (recording checks: 4 runs)");
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use estimator::{MatVariable, write_mat5};
 
-use crate::harness::{bikeloop, bikeloop_in, shared_data};
+use crate::harness::{argv, bikeloop, bikeloop_in, shared_data};
 
 /// A noise-free unicycle drive past three landmarks: `n` samples at 10 Hz.
 /// Measurements are exact, so a replay must track the truth closely.
@@ -77,18 +77,7 @@ fn replay_synthetic_dataset_reports_every_key_and_tracks_the_truth() {
     );
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "replay",
-            "drive.mat",
-            "--r-var",
-            "0.01",
-            "--b-var",
-            "0.01",
-            "--format",
-            "json",
-            "--out",
-            "est.csv",
-        ],
+        &argv("replay drive.mat --r-var 0.01 --b-var 0.01 --format json --out est.csv"),
     );
     run.expect_code(0);
     let json = run.json();
@@ -142,17 +131,7 @@ fn replay_merges_files_like_matlab_load_and_starts_at_the_scenario_without_truth
     write(&dir.path().join("my_measurements.mat"), &measurements);
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "replay",
-            "my_input.mat",
-            "my_measurements.mat",
-            "--r-var",
-            "0.01",
-            "--b-var",
-            "0.25",
-            "--format",
-            "json",
-        ],
+        &argv("replay my_input.mat my_measurements.mat --r-var 0.01 --b-var 0.25 --format json"),
     );
     run.expect_code(0);
     let json = run.json();
@@ -197,9 +176,9 @@ fn replay_missing_variable_exits_2_naming_it() {
         .collect();
     write(&dir.path().join("broken.mat"), &vars);
     let run = bikeloop_in(dir.path(), &["replay", "broken.mat"]);
-    run.expect_code(2);
-    assert!(run.stderr.contains("`om`"), "{}", run.stderr);
-    assert!(!run.stderr.contains("panicked"), "{}", run.stderr);
+    run.expect_code(2)
+        .expect_stderr("`om`")
+        .expect_stderr_lacks("panicked");
 }
 
 #[test]
@@ -243,15 +222,13 @@ fn replay_rejects_bad_flags_with_exit_2() {
 #[test]
 fn replay_missing_file_exits_2_naming_it() {
     let run = bikeloop(&["replay", "nowhere.mat"]);
-    run.expect_code(2);
-    assert!(run.stderr.contains("nowhere.mat"), "{}", run.stderr);
+    run.expect_code(2).expect_stderr("nowhere.mat");
 }
 
 #[test]
 fn replay_help_states_the_noise_precedence() {
     let run = bikeloop(&["replay", "--help"]);
-    run.expect_code(0);
-    assert!(run.stdout.contains("precedence"), "{}", run.stdout);
+    run.expect_code(0).expect_stdout("precedence");
     for flag in [
         "--v-var",
         "--om-var",
@@ -326,12 +303,9 @@ fn replay_real_mrclam_robot_meets_accuracy_and_gating_helps() {
 fn replay_real_mrclam_without_noise_settings_says_how_to_set_them() {
     let data = shared_data("mrclam2_robot1.mat");
     let run = bikeloop(&["replay", &data.to_string_lossy()]);
-    run.expect_code(2);
-    assert!(
-        run.stderr.contains("--r-var") && run.stderr.contains("15"),
-        "{}",
-        run.stderr
-    );
+    run.expect_code(2)
+        .expect_stderr("--r-var")
+        .expect_stderr("15");
 }
 
 /// The replay's recording has its own layout and content: NIS against the band under the
@@ -406,19 +380,9 @@ fn replays_keep_each_others_recordings() {
     let before = std::fs::read(&first).expect("read");
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "replay",
-            "d.mat",
-            "--r-var",
-            "0.01",
-            "--b-var",
-            "0.01",
-            "--recording",
-            "runs/replay-d/1/recording.rrd",
-        ],
+        &argv("replay d.mat --r-var 0.01 --b-var 0.01 --recording runs/replay-d/1/recording.rrd"),
     );
-    run.expect_code(2);
-    assert!(run.stderr.contains("--recording"), "{}", run.stderr);
+    run.expect_code(2).expect_stderr("--recording");
     assert_eq!(
         std::fs::read(&first).expect("read"),
         before,

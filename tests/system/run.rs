@@ -1,6 +1,6 @@
 //! `bikeloop run`: the seed mission closed loop in one process.
 
-use crate::harness::bikeloop_in;
+use crate::harness::{argv, bikeloop_in};
 
 fn run_json(dir: &std::path::Path, extra: &[&str]) -> serde_json::Value {
     let mut args = vec!["run", "--in-process", "--no-record", "--format", "json"];
@@ -97,8 +97,7 @@ fn run_with_a_bad_sim_section_exits_2_naming_the_key() {
     )
     .expect("write");
     let run = bikeloop_in(dir.path(), &["run", "bad.toml"]);
-    run.expect_code(2);
-    assert!(run.stderr.contains("sim.lidar.beams"), "{}", run.stderr);
+    run.expect_code(2).expect_stderr("sim.lidar.beams");
 }
 
 #[test]
@@ -273,11 +272,7 @@ fn the_seed_mission_warns_about_nothing_and_a_second_run_keeps_the_first() {
         first.stderr
     );
     // The lateral-margin note the check found is in the summary instead.
-    assert!(
-        first.stdout.contains("note: planner.turn_radius"),
-        "{}",
-        first.stdout
-    );
+    first.expect_stdout("note: planner.turn_radius");
     let summary = |n: &str| std::fs::read(dir.path().join(format!("runs/seed/{n}/summary.json")));
     let kept = summary("1").expect("first summary");
     bikeloop_in(dir.path(), &["run", "--in-process", "--no-record"]).expect_code(0);
@@ -302,26 +297,17 @@ fn an_out_folder_with_files_is_refused_without_force() {
     std::fs::write(out.join("summary.json"), "keep").expect("write");
     let args = ["run", "--in-process", "--no-record", "--out", "mine"];
     let refused = bikeloop_in(dir.path(), &args);
-    refused.expect_code(2);
-    assert!(
-        refused.stderr.contains("--out") && refused.stderr.contains("--force"),
-        "{}",
-        refused.stderr
-    );
+    refused
+        .expect_code(2)
+        .expect_stderr("--out")
+        .expect_stderr("--force");
     assert_eq!(
         std::fs::read_to_string(out.join("summary.json")).expect("read"),
         "keep"
     );
     let forced = bikeloop_in(
         dir.path(),
-        &[
-            "run",
-            "--in-process",
-            "--no-record",
-            "--out",
-            "mine",
-            "--force",
-        ],
+        &argv("run --in-process --no-record --out mine --force"),
     );
     forced.expect_code(0);
     assert_ne!(
@@ -373,16 +359,7 @@ fn the_summary_counts_the_observations_the_soft_gate_inflated() {
     let in_process = run_json(dir.path(), &["--out", "ip"]);
     let multi = bikeloop_in(
         dir.path(),
-        &[
-            "run",
-            "--no-record",
-            "--format",
-            "json",
-            "--run-id",
-            "inflated-count",
-            "--out",
-            "mp",
-        ],
+        &argv("run --no-record --format json --run-id inflated-count --out mp"),
     );
     multi.expect_code(0);
     let inflated = |summary: &serde_json::Value| {

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::harness::{bikeloop_bin, bikeloop_in};
+use crate::harness::{argv, bikeloop_bin, bikeloop_in};
 
 fn csv_rows(path: &Path) -> Vec<Vec<String>> {
     std::fs::read_to_string(path)
@@ -19,19 +19,9 @@ fn two_by_two_grid_times_three_seeds_writes_csv_json_and_svg() {
     let dir = tempfile::tempdir().expect("tempdir");
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "sweep",
-            "--set",
-            "controller.carrot_distance=2,20",
-            "--set",
-            "controller.gain=1,4",
-            "--seeds",
-            "0..3",
-            "--jobs",
-            "2",
-            "--format",
-            "json",
-        ],
+        &argv(
+            "sweep --set controller.carrot_distance=2,20 --set controller.gain=1,4 --seeds 0..3 --jobs 2 --format json",
+        ),
     );
     run.expect_code(0);
     let out = dir.path().join("runs/sweep-seed");
@@ -109,28 +99,12 @@ fn table_output_names_every_setting_and_the_verdicts() {
     let dir = tempfile::tempdir().expect("tempdir");
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "sweep",
-            "--set",
-            "controller.law=carrot,nlgl",
-            "--seeds",
-            "4",
-            "--out",
-            "study",
-        ],
+        &argv("sweep --set controller.law=carrot,nlgl --seeds 4 --out study"),
     );
-    run.expect_code(0);
-    assert!(
-        run.stdout.contains("controller.law=carrot: 1 runs"),
-        "{}",
-        run.stdout
-    );
-    assert!(
-        run.stdout.contains("controller.law=nlgl: 1 runs"),
-        "{}",
-        run.stdout
-    );
-    assert!(run.stdout.contains("consistency: NEES "), "{}", run.stdout);
+    run.expect_code(0)
+        .expect_stdout("controller.law=carrot: 1 runs")
+        .expect_stdout("controller.law=nlgl: 1 runs")
+        .expect_stdout("consistency: NEES ");
     let rows = csv_rows(&dir.path().join("study/sweep.csv"));
     assert_eq!(rows.len(), 3);
     assert_eq!((rows[1][1].as_str(), rows[2][1].as_str()), ("4", "4"));
@@ -170,8 +144,7 @@ fn unknown_key_and_bad_value_exit_2_naming_the_key_before_anything_runs() {
         assert!(run.stderr.contains(named), "{args:?}: {}", run.stderr);
     }
     let run = bikeloop_in(dir.path(), &["sweep", "--seeds", "5..2"]);
-    run.expect_code(2);
-    assert!(run.stderr.contains("--seeds"), "{}", run.stderr);
+    run.expect_code(2).expect_stderr("--seeds");
     assert!(
         !dir.path().join("runs").exists(),
         "nothing may run or be written"
@@ -183,15 +156,7 @@ fn failed_missions_are_rows_not_errors() {
     let dir = tempfile::tempdir().expect("tempdir");
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "sweep",
-            "--set",
-            "sim.time_limit_s=5",
-            "--seeds",
-            "0..2",
-            "--format",
-            "json",
-        ],
+        &argv("sweep --set sim.time_limit_s=5 --seeds 0..2 --format json"),
     );
     run.expect_code(0);
     let json = run.json();

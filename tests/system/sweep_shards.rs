@@ -7,18 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::harness::{Run, bikeloop_bin, bikeloop_env, bikeloop_in};
-
-/// Every variable `--shard auto` reads: removed, so a CI job that itself runs under Slurm
-/// does not change what these tests see.
-const SCHEDULER_VARIABLES: [&str; 6] = [
-    "SLURM_ARRAY_TASK_ID",
-    "SLURM_ARRAY_TASK_COUNT",
-    "SLURM_ARRAY_TASK_MIN",
-    "SLURM_ARRAY_TASK_MAX",
-    "SLURM_ARRAY_TASK_STEP",
-    "JOB_COMPLETION_INDEX",
-];
+use crate::harness::{Run, SCHEDULER_VARIABLES, argv, bikeloop_bin, bikeloop_env, bikeloop_in};
 
 /// `bikeloop args...` in `dir` with no scheduler variables but `set`.
 fn bikeloop_scheduled(dir: &Path, args: &[&str], set: &[(&str, &str)]) -> Run {
@@ -139,22 +128,9 @@ fn three_shards_of_an_uneven_grid_merge_into_the_unsharded_sweep_byte_for_byte()
     assert_eq!(sizes, vec![4, 3, 3], "run i is in shard i mod 3");
     let merge = bikeloop_in(
         dir.path(),
-        &[
-            "sweep",
-            "merge",
-            "study/shard-2-of-3",
-            "study/shard-0-of-3",
-            "study/shard-1-of-3",
-            "--out",
-            "study",
-        ],
+        &argv("sweep merge study/shard-2-of-3 study/shard-0-of-3 study/shard-1-of-3 --out study"),
     );
-    merge.expect_code(0);
-    assert!(
-        merge.stdout.contains("10 runs from 3 folders"),
-        "{}",
-        merge.stdout
-    );
+    merge.expect_code(0).expect_stdout("10 runs from 3 folders");
 
     let whole = dir.path().join("whole");
     let csv = read(&study.join("sweep.csv"));
@@ -208,8 +184,7 @@ fn a_shard_killed_mid_run_resumes_and_does_no_run_twice() {
     std::fs::write(&rows, &torn).expect("tear the last row");
 
     let resumed = bikeloop_in(dir.path(), &shard_args);
-    resumed.expect_code(0);
-    assert!(resumed.stderr.contains("torn"), "{}", resumed.stderr);
+    resumed.expect_code(0).expect_stderr("torn");
     assert!(
         resumed
             .stderr
@@ -277,16 +252,7 @@ fn sweep_merge_refuses_other_sweeps_missing_and_duplicated_runs_with_exit_2() {
     std::fs::write(dir.path().join("slower.toml"), slower).expect("scenario");
     bikeloop_in(
         dir.path(),
-        &[
-            "sweep",
-            "slower.toml",
-            "--seeds",
-            "0..3",
-            "--shard",
-            "2/3",
-            "--out",
-            "slower",
-        ],
+        &argv("sweep slower.toml --seeds 0..3 --shard 2/3 --out slower"),
     )
     .expect_code(0);
     let copy = dir.path().join("copy-of-1");
@@ -371,22 +337,12 @@ fn sweep_merge_refuses_other_sweeps_missing_and_duplicated_runs_with_exit_2() {
     std::fs::write(&rows, &text).expect("mend");
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "sweep",
-            "merge",
-            s0,
-            s1,
-            s2,
-            "--out",
-            "more-seeds/shard-2-of-3",
-        ],
+        &argv(&format!(
+            "sweep merge {s0} {s1} {s2} --out more-seeds/shard-2-of-3"
+        )),
     );
-    run.expect_code(2);
-    assert!(
-        run.stderr.contains("is the folder of another sweep"),
-        "{}",
-        run.stderr
-    );
+    run.expect_code(2)
+        .expect_stderr("is the folder of another sweep");
     bikeloop_in(
         dir.path(),
         &["sweep", "merge", s0, s1, s2, "--out", "merged"],
@@ -401,15 +357,11 @@ fn sweep_shard_auto_reads_the_scheduler_and_without_it_is_exit_2() {
         "sweep", "--seeds", "0..4", "--shard", "auto", "--out", "study",
     ];
     let run = bikeloop_scheduled(dir.path(), &args, &[]);
-    run.expect_code(2);
-    assert!(
-        run.stderr.contains("SLURM_ARRAY_TASK_ID") && run.stderr.contains("JOB_COMPLETION_INDEX"),
-        "{}",
-        run.stderr
-    );
+    run.expect_code(2)
+        .expect_stderr("SLURM_ARRAY_TASK_ID")
+        .expect_stderr("JOB_COMPLETION_INDEX");
     let run = bikeloop_scheduled(dir.path(), &args, &[("JOB_COMPLETION_INDEX", "1")]);
-    run.expect_code(2);
-    assert!(run.stderr.contains("--shards N"), "{}", run.stderr);
+    run.expect_code(2).expect_stderr("--shards N");
     for (flags, named) in [
         (&["--shard", "3/3"][..], "--shard 3/3"),
         (&["--shard", "1-3"][..], "--shard 1-3"),
@@ -457,13 +409,9 @@ fn sweep_into_a_folder_of_another_sweep_is_refused_and_the_same_sweep_resumes() 
     bikeloop_in(dir.path(), &["sweep", "--seeds", "0..2", "--out", "out"]).expect_code(0);
     let csv = read(&dir.path().join("out/sweep.csv"));
     let run = bikeloop_in(dir.path(), &["sweep", "--seeds", "0..3", "--out", "out"]);
-    run.expect_code(2);
-    assert!(
-        run.stderr.contains("holds the rows of another sweep")
-            && run.stderr.contains("--seeds 0..2 vs --seeds 0..3"),
-        "{}",
-        run.stderr
-    );
+    run.expect_code(2)
+        .expect_stderr("holds the rows of another sweep")
+        .expect_stderr("--seeds 0..2 vs --seeds 0..3");
     assert_eq!(
         read(&dir.path().join("out/sweep.csv")),
         csv,
@@ -473,21 +421,13 @@ fn sweep_into_a_folder_of_another_sweep_is_refused_and_the_same_sweep_resumes() 
     std::fs::create_dir(dir.path().join("old")).expect("old");
     std::fs::write(dir.path().join("old/sweep.json"), "{\"runs\": []}\n").expect("old");
     let run = bikeloop_in(dir.path(), &["sweep", "--seeds", "0..2", "--out", "old"]);
-    run.expect_code(2);
-    assert!(
-        run.stderr.contains("without a fingerprint"),
-        "{}",
-        run.stderr
-    );
+    run.expect_code(2).expect_stderr("without a fingerprint");
     // The same sweep again: every run is done, nothing runs, the same CSV.
     let again = bikeloop_in(dir.path(), &["sweep", "--seeds", "0..2", "--out", "out"]);
-    again.expect_code(0);
-    assert!(
-        again.stderr.contains("2 of its 2 runs are done"),
-        "{}",
-        again.stderr
-    );
-    assert!(again.stdout.contains("(2 done before)"), "{}", again.stdout);
+    again
+        .expect_code(0)
+        .expect_stderr("2 of its 2 runs are done")
+        .expect_stdout("(2 done before)");
     assert_eq!(read(&dir.path().join("out/sweep.csv")), csv);
 }
 
@@ -560,15 +500,10 @@ fn sweep_emit_prints_job_files_bash_accepts() {
             "sweep", "--seeds", "0..3", "--emit", "slurm", "--shards", "4",
         ],
     );
-    run.expect_code(2);
-    assert!(
-        run.stderr.contains("--shards 4: give 1 to 3 shards"),
-        "{}",
-        run.stderr
-    );
+    run.expect_code(2)
+        .expect_stderr("--shards 4: give 1 to 3 shards");
     let run = bikeloop_in(dir.path(), &["sweep", "--seeds", "0..3", "--emit", "slurm"]);
-    run.expect_code(2);
-    assert!(run.stderr.contains("--shards"), "{}", run.stderr);
+    run.expect_code(2).expect_stderr("--shards");
 }
 
 #[test]

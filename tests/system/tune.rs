@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use estimator::{Dataset, PerLandmark, write_mat5};
 use runtime::scenario::Scenario;
 
-use crate::harness::{Run, bikeloop_in, shared_data};
+use crate::harness::{Run, argv, bikeloop_in, shared_data};
 
 fn mrclam() -> PathBuf {
     let data = shared_data("mrclam2_robot1.mat");
@@ -63,16 +63,9 @@ fn tune_real_mrclam_writes_a_scenario_that_replays_the_held_out_half_more_consis
     let data = data.to_str().expect("utf-8 path");
     let run = bikeloop_in(
         dir.path(),
-        &[
-            "tune",
-            data,
-            "--holdout",
-            "0.5",
-            "--write",
-            "tuned.toml",
-            "--recording",
-            "tune.rrd",
-        ],
+        &argv(&format!(
+            "tune {data} --holdout 0.5 --write tuned.toml --recording tune.rrd"
+        )),
     );
     run.expect_code(0);
     // The recording of the held-out half, tuned beside the baseline.
@@ -91,8 +84,7 @@ fn tune_real_mrclam_writes_a_scenario_that_replays_the_held_out_half_more_consis
     );
     // A second run does not overwrite the first one's recording.
     let again = bikeloop_in(dir.path(), &["tune", data, "--recording", "tune.rrd"]);
-    again.expect_code(2);
-    assert!(again.stderr.contains("--recording"), "{}", again.stderr);
+    again.expect_code(2).expect_stderr("--recording");
     for needle in ["rmse_x", "NEES", "3s_x", "gated", "[estimator]"] {
         assert!(
             run.stdout.contains(needle),
@@ -211,8 +203,7 @@ fn tune_refuses_zero_jobs_naming_the_flag() {
     let data = mrclam();
     let data = data.to_str().expect("utf-8 path");
     let run = bikeloop_in(dir.path(), &["tune", data, "--jobs", "0"]);
-    run.expect_code(2);
-    assert!(run.stderr.contains("--jobs"), "{}", run.stderr);
+    run.expect_code(2).expect_stderr("--jobs");
     assert!(run.stdout.is_empty(), "{}", run.stdout);
 }
 
@@ -220,8 +211,7 @@ fn tune_refuses_zero_jobs_naming_the_flag() {
 fn tune_missing_file_exits_2_naming_it() {
     let dir = tempfile::tempdir().expect("tempdir");
     let run = bikeloop_in(dir.path(), &["tune", "no_such_dataset.mat"]);
-    run.expect_code(2);
-    assert!(run.stderr.contains("no_such_dataset.mat"), "{}", run.stderr);
+    run.expect_code(2).expect_stderr("no_such_dataset.mat");
 }
 
 #[test]
@@ -239,12 +229,9 @@ fn tune_refuses_to_write_onto_an_existing_file() {
             "taken.toml",
         ],
     );
-    run.expect_code(2);
-    assert!(
-        run.stderr.contains("taken.toml") && run.stderr.contains("--force"),
-        "{}",
-        run.stderr
-    );
+    run.expect_code(2)
+        .expect_stderr("taken.toml")
+        .expect_stderr("--force");
     assert_eq!(
         std::fs::read_to_string(&taken).expect("read taken.toml"),
         "# mine\n"
