@@ -10,33 +10,8 @@ use estimator::{Dataset, Gate, MatVariable, ReplayConfig, ResolvedNoise, replay}
 use geometry::wrap_angle;
 use nalgebra::{Matrix3, Vector3};
 
-/// One row of the sweep.
-struct Case {
-    name: &'static str,
-    v_var: f64,
-    om_var: f64,
-    r_var: f64,
-    b_var: f64,
-    gate: Gate,
-}
-
-const fn case(
-    name: &'static str,
-    v_var: f64,
-    om_var: f64,
-    r_var: f64,
-    b_var: f64,
-    gate: Gate,
-) -> Case {
-    Case {
-        name,
-        v_var,
-        om_var,
-        r_var,
-        b_var,
-        gate,
-    }
-}
+/// One row of the sweep: name, v_var, om_var, r_var, b_var, gate.
+type Case = (&'static str, f64, f64, f64, f64, Gate);
 
 const G99: Gate = Gate::Probability(0.99);
 const G95: Gate = Gate::Probability(0.95);
@@ -66,11 +41,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .count();
     println!("true-heading jumps > 0.5 rad between consecutive samples: {jumps}");
 
-    let cases = [
-        case("readme", 0.01, 0.25, 0.0225, 0.0025, G99),
-        case("readme gate off", 0.01, 0.25, 0.0225, 0.0025, Gate::Off),
-        case("readme gate 0.95", 0.01, 0.25, 0.0225, 0.0025, G95),
-        case(
+    let cases: &[Case] = &[
+        ("readme", 0.01, 0.25, 0.0225, 0.0025, G99),
+        ("readme gate off", 0.01, 0.25, 0.0225, 0.0025, Gate::Off),
+        ("readme gate 0.95", 0.01, 0.25, 0.0225, 0.0025, G95),
+        (
             "readme gate 0.999",
             0.01,
             0.25,
@@ -78,25 +53,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             0.0025,
             Gate::Probability(0.999),
         ),
-        case("om_var", 0.01, 0.05, 0.0225, 0.0025, G99),
-        case("om_var", 0.01, 0.1, 0.0225, 0.0025, G99),
-        case("om_var", 0.01, 0.5, 0.0225, 0.0025, G99),
-        case("om_var", 0.01, 1.0, 0.0225, 0.0025, G99),
-        case("v_var", 0.0025, 0.25, 0.0225, 0.0025, G99),
-        case("v_var", 0.04, 0.25, 0.0225, 0.0025, G99),
-        case("r_var", 0.01, 0.25, 0.01, 0.0025, G99),
-        case("r_var", 0.01, 0.25, 0.05, 0.0025, G99),
-        case("r_var", 0.01, 0.25, 0.1, 0.0025, G99),
-        case("b_var", 0.01, 0.25, 0.0225, 0.001, G99),
-        case("b_var", 0.01, 0.25, 0.0225, 0.005, G99),
-        case("b_var", 0.01, 0.25, 0.0225, 0.01, G99),
-        case("combo", 0.0025, 0.25, 0.1, 0.001, G95),
-        case("combo", 0.0025, 0.25, 0.1, 0.001, G99),
-        case("combo", 0.01, 0.25, 0.1, 0.001, G95),
-        case("combo", 0.0025, 0.1, 0.1, 0.001, G95),
-        case("combo", 0.0025, 0.25, 0.2, 0.001, G95),
-        case("combo", 0.0025, 0.25, 0.1, 0.0005, G95),
-        case("combo", 0.0025, 0.25, 0.05, 0.001, G95),
+        ("om_var", 0.01, 0.05, 0.0225, 0.0025, G99),
+        ("om_var", 0.01, 0.1, 0.0225, 0.0025, G99),
+        ("om_var", 0.01, 0.5, 0.0225, 0.0025, G99),
+        ("om_var", 0.01, 1.0, 0.0225, 0.0025, G99),
+        ("v_var", 0.0025, 0.25, 0.0225, 0.0025, G99),
+        ("v_var", 0.04, 0.25, 0.0225, 0.0025, G99),
+        ("r_var", 0.01, 0.25, 0.01, 0.0025, G99),
+        ("r_var", 0.01, 0.25, 0.05, 0.0025, G99),
+        ("r_var", 0.01, 0.25, 0.1, 0.0025, G99),
+        ("b_var", 0.01, 0.25, 0.0225, 0.001, G99),
+        ("b_var", 0.01, 0.25, 0.0225, 0.005, G99),
+        ("b_var", 0.01, 0.25, 0.0225, 0.01, G99),
+        ("combo", 0.0025, 0.25, 0.1, 0.001, G95),
+        ("combo", 0.0025, 0.25, 0.1, 0.001, G99),
+        ("combo", 0.01, 0.25, 0.1, 0.001, G95),
+        ("combo", 0.0025, 0.1, 0.1, 0.001, G95),
+        ("combo", 0.0025, 0.25, 0.2, 0.001, G95),
+        ("combo", 0.0025, 0.25, 0.1, 0.0005, G95),
+        ("combo", 0.0025, 0.25, 0.05, 0.001, G95),
     ];
     let small_p0 = Matrix3::from_diagonal(&Vector3::new(1e-4, 1e-4, 1e-4));
     let seed_p0 = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 0.1));
@@ -127,17 +102,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("previous", &previous_row, small_p0),
         ("seedP0", &same_row, seed_p0),
     ] {
-        for c in &cases {
+        for &(name, v_var, om_var, r_var, b_var, gate) in cases {
             let config = ReplayConfig {
                 initial_pose: None,
                 initial_covariance: p0,
                 noise: ResolvedNoise {
-                    v_var: c.v_var,
-                    om_var: c.om_var,
-                    r_var: vec![c.r_var; l],
-                    b_var: vec![c.b_var; l],
+                    v_var,
+                    om_var,
+                    r_var: vec![r_var; l],
+                    b_var: vec![b_var; l],
                 },
-                gate: c.gate,
+                gate,
                 lidar_offset_m: 0.0,
                 max_range_m: None,
             };
@@ -155,17 +130,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         .is_some_and(|t| wrap_angle(e.heading - t.heading).abs() > 1.0)
                 })
                 .count();
-            let gate = c.gate.to_string();
+            let gate = gate.to_string();
             let w = report.within_3sigma;
             let nan = f64::NAN;
             println!(
                 "{:<8} {:<18} {:>7} {:>7} {:>7} {:>7} {:>6} {:>7.3} {:>6.3} {:>6.3} {:>6} {:>6.2} {:>7.2} {:>5.2} {:>5.2} {:>5.2} {:>6} {:>6.1}",
                 label,
-                c.name,
-                c.v_var,
-                c.om_var,
-                c.r_var,
-                c.b_var,
+                name,
+                v_var,
+                om_var,
+                r_var,
+                b_var,
                 gate,
                 report.rmse_x_m.unwrap_or(nan),
                 report.rmse_y_m.unwrap_or(nan),

@@ -6,11 +6,11 @@
 
 mod common;
 
-use common::{SimSpec, landmark_points, p0, simulate};
+use common::{SimSpec, filter_sample, landmarks, p0, simulate};
 use estimator::chi_square;
 use estimator::{
-    CorrectionOutcome, Ekf, EkfParams, Gate, Landmark, LandmarkObservation, Odometry, Verdict,
-    monte_carlo_verdict, nees, nees_verdict, nis_verdict,
+    CorrectionOutcome, Ekf, EkfParams, Gate, Verdict, monte_carlo_verdict, nees, nees_verdict,
+    nis_verdict,
 };
 
 /// Per-run NEES series and per-tick accepted NIS of `runs` simulated logs, filtered with
@@ -20,15 +20,7 @@ fn monte_carlo(q_scale: f64, gate: Gate, runs: u64) -> (Vec<Vec<f64>>, Vec<Vec<f
         steps: 200,
         ..SimSpec::default()
     };
-    let points = landmark_points();
-    let landmarks: Vec<Landmark> = (0..6)
-        .map(|j| Landmark {
-            id: j,
-            position: points[j],
-            range_var: spec.r_var[j],
-            bearing_var: spec.b_var,
-        })
-        .collect();
+    let landmarks = landmarks(&spec);
     let mut nees_by_run = Vec::new();
     let mut nis_by_tick = vec![Vec::new(); spec.steps + 1];
     for run_index in 0..runs {
@@ -42,27 +34,11 @@ fn monte_carlo(q_scale: f64, gate: Gate, runs: u64) -> (Vec<Vec<f64>>, Vec<Vec<f
         let mut ekf = Ekf::new(run.initial_estimate, p0(&spec), params);
         let mut series = Vec::with_capacity(spec.steps + 1);
         for (k, nis_at_tick) in nis_by_tick.iter_mut().enumerate() {
-            if k > 0 {
-                let odometry = Odometry {
-                    v_mps: run.v[k - 1],
-                    omega_radps: run.om[k - 1],
-                };
-                ekf.predict(&odometry, run.t[k] - run.t[k - 1]);
-            }
-            for (j, landmark) in landmarks.iter().enumerate() {
-                if run.r[k][j] > 0.0 {
-                    let observation = LandmarkObservation {
-                        landmark_id: j,
-                        range_m: run.r[k][j],
-                        bearing_rad: run.b[k][j],
-                    };
-                    if let CorrectionOutcome::Accepted { nis, .. } =
-                        ekf.correct(&observation, landmark)
-                    {
-                        nis_at_tick.push(nis);
-                    }
+            filter_sample(&mut ekf, &run, k, &landmarks, |_, outcome| {
+                if let CorrectionOutcome::Accepted { nis, .. } = outcome {
+                    nis_at_tick.push(*nis);
                 }
-            }
+            });
             series.push(nees(ekf.pose(), &ekf.covariance(), run.truth[k]).unwrap_or(f64::NAN));
         }
         nees_by_run.push(series);

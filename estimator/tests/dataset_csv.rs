@@ -8,8 +8,7 @@ use std::path::{Path, PathBuf};
 
 use common::{SimSpec, simulate, to_variables};
 use estimator::{
-    Dataset, DatasetError, Gate, MatVariable, ReplayConfig, ResolvedNoise, read_dataset_csv,
-    replay, write_dataset_csv, write_mat5,
+    Dataset, DatasetError, MatVariable, read_dataset_csv, replay, write_dataset_csv, write_mat5,
 };
 
 /// The simulated run with truth invalid (and NaN) at samples 3 and 4, a lidar offset,
@@ -181,19 +180,7 @@ fn replay_of_the_csv_equals_replay_of_the_mat() {
     let csv = write_file(dir.path(), "run.csv", &csv_text(&from_mat));
     let from_csv = Dataset::load(&[&csv]).unwrap();
 
-    let config = ReplayConfig {
-        initial_pose: Some(run.initial_estimate),
-        initial_covariance: common::p0(&spec),
-        noise: ResolvedNoise {
-            v_var: spec.v_var,
-            om_var: spec.om_var,
-            r_var: spec.r_var.to_vec(),
-            b_var: vec![spec.b_var; 6],
-        },
-        gate: Gate::default(),
-        lidar_offset_m: spec.lidar_offset_m,
-        max_range_m: None,
-    };
+    let config = common::replay_config(&spec, Some(run.initial_estimate));
     let a = replay(&from_mat, &config).unwrap();
     let b = replay(&from_csv, &config).unwrap();
     assert!(a.updates > 500, "the run must exercise the filter: {a:?}");

@@ -42,6 +42,19 @@ fn measurements(n: usize, l: usize) -> Vec<MatVariable> {
     ]
 }
 
+/// The message of `from_variables`'s refusal of `vars`.
+fn refusal(vars: &[MatVariable]) -> String {
+    Dataset::from_variables(vars, "mem")
+        .unwrap_err()
+        .to_string()
+}
+
+/// Panics unless `from_variables` refuses `vars` with a message containing `needle`.
+fn assert_refused(vars: &[MatVariable], needle: &str) {
+    let message = refusal(vars);
+    assert!(message.contains(needle), "{message}");
+}
+
 fn load_err<P: AsRef<Path>>(paths: &[P]) -> String {
     Dataset::load(paths).expect_err("must fail").to_string()
 }
@@ -218,9 +231,7 @@ fn truth_must_come_complete_and_valid_flags_are_zero_or_one() {
     vars.extend(measurements(5, 2));
     vars.push(MatVariable::column("x_true", vec![0.0; 5]));
     vars.push(MatVariable::column("y_true", vec![0.0; 5]));
-    let message = Dataset::from_variables(&vars, "mem")
-        .unwrap_err()
-        .to_string();
+    let message = refusal(&vars);
     assert!(
         message.contains("`th_true` not found") && message.contains("together"),
         "{message}"
@@ -230,13 +241,7 @@ fn truth_must_come_complete_and_valid_flags_are_zero_or_one() {
         "th_true",
         vec![0.0, 0.1, f64::NAN, 0.3, 0.4],
     ));
-    let message = Dataset::from_variables(&vars, "mem")
-        .unwrap_err()
-        .to_string();
-    assert!(
-        message.contains("`th_true` in mem has a non-finite value at sample 3"),
-        "{message}"
-    );
+    assert_refused(&vars, "`th_true` in mem has a non-finite value at sample 3");
 
     // NaN truth is fine where it is marked invalid.
     vars.push(MatVariable::column(
@@ -249,12 +254,9 @@ fn truth_must_come_complete_and_valid_flags_are_zero_or_one() {
 
     let last = vars.len() - 1;
     vars[last].data[0] = 2.0;
-    let message = Dataset::from_variables(&vars, "mem")
-        .unwrap_err()
-        .to_string();
-    assert!(
-        message.contains("`true_valid` in mem must be 0 or 1 (got 2 at sample 1)"),
-        "{message}"
+    assert_refused(
+        &vars,
+        "`true_valid` in mem must be 0 or 1 (got 2 at sample 1)",
     );
 }
 
@@ -263,32 +265,16 @@ fn bad_optional_variables_are_named() {
     let mut vars = inputs(5);
     vars.extend(measurements(5, 3));
     vars.push(MatVariable::column("r_var", vec![0.1, 0.2]));
-    let message = Dataset::from_variables(&vars, "mem")
-        .unwrap_err()
-        .to_string();
-    assert!(
-        message
-            .contains("`r_var` in mem is 2x1 but must be a scalar or one value per landmark (3)"),
-        "{message}"
+    assert_refused(
+        &vars,
+        "`r_var` in mem is 2x1 but must be a scalar or one value per landmark (3)",
     );
     vars.pop();
     vars.push(MatVariable::scalar("om_var", -1.0));
-    let message = Dataset::from_variables(&vars, "mem")
-        .unwrap_err()
-        .to_string();
-    assert!(
-        message.contains("`om_var` in mem must be a variance > 0 (got -1)"),
-        "{message}"
-    );
+    assert_refused(&vars, "`om_var` in mem must be a variance > 0 (got -1)");
     vars.pop();
     vars[3].data[0] = -0.5;
-    let message = Dataset::from_variables(&vars, "mem")
-        .unwrap_err()
-        .to_string();
-    assert!(
-        message.contains("negative range (-0.5) at sample 1, landmark 1"),
-        "{message}"
-    );
+    assert_refused(&vars, "negative range (-0.5) at sample 1, landmark 1");
 }
 
 #[test]

@@ -7,7 +7,7 @@ mod common;
 
 use std::f64::consts::PI;
 
-use common::{LANDMARKS, SimSpec, landmark_points, p0, simulate};
+use common::{LANDMARKS, SimSpec, filter_sample, p0, simulate};
 use estimator::{
     CorrectionOutcome, DivergenceConfig, DivergenceMonitor, Ekf, EkfParams, Gate, Landmark,
     LandmarkObservation, Odometry, measurement_model, motion_model, nees, relocalise,
@@ -26,19 +26,6 @@ use rand_distr::{Distribution, Normal};
 /// by itself (`the_default_soft_gate_recovers_from_a_kidnapping_without_relocalising`).
 fn gate() -> Gate {
     Gate::Probability(0.99)
-}
-
-fn map(spec: &SimSpec) -> Vec<Landmark> {
-    landmark_points()
-        .into_iter()
-        .enumerate()
-        .map(|(j, position)| Landmark {
-            id: j,
-            position,
-            range_var: spec.r_var[j],
-            bearing_var: spec.b_var,
-        })
-        .collect()
 }
 
 /// Noise-free (rng `None`) or noisy observations of `landmarks` from `pose`, lidar `d` ahead.
@@ -81,7 +68,7 @@ fn pose_error(a: Pose, b: Pose) -> (f64, f64) {
 #[test]
 fn relocalise_recovers_noise_free_poses_from_2_3_and_6_landmarks() {
     let spec = SimSpec::default();
-    let all = map(&spec);
+    let all = common::landmarks(&spec);
     let truths = [
         Pose::new(0.5, 2.0, 0.3),
         Pose::new(2.0, -1.0, PI - 1e-3),
@@ -117,7 +104,7 @@ fn relocalise_recovers_noise_free_poses_from_2_3_and_6_landmarks() {
 #[test]
 fn relocalise_returns_none_when_degenerate() {
     let spec = SimSpec::default();
-    let all = map(&spec);
+    let all = common::landmarks(&spec);
     let truth = Pose::new(0.5, 2.0, 0.3);
     // One landmark.
     let one = scan(truth, &all[..1], 0.0, f64::INFINITY, None);
@@ -141,7 +128,7 @@ fn relocalise_returns_none_when_degenerate() {
 #[test]
 fn relocalise_is_accurate_and_consistent_with_noise() {
     let spec = SimSpec::default();
-    let all = map(&spec);
+    let all = common::landmarks(&spec);
     let mut rng = ChaCha8Rng::seed_from_u64(61);
     let trials = 300;
     let (mut nees_sum, mut within_half_m, mut sq_pos, mut sq_head) = (0.0, 0, 0.0, 0.0);
@@ -186,7 +173,7 @@ fn monitor_synthetic_run(steps: usize, seed: u64) -> (u64, u64, Option<f64>) {
         ..SimSpec::default()
     };
     let run = simulate(&spec, seed);
-    let landmarks = map(&spec);
+    let landmarks = common::landmarks(&spec);
     let params = EkfParams {
         v_var: spec.v_var,
         om_var: spec.om_var,
@@ -198,28 +185,13 @@ fn monitor_synthetic_run(steps: usize, seed: u64) -> (u64, u64, Option<f64>) {
         DivergenceMonitor::new(DivergenceConfig::default(), gate().threshold().unwrap());
     let (mut observations, mut error_at_declaration) = (0, None);
     for k in 0..=spec.steps {
-        if k > 0 {
-            let odometry = Odometry {
-                v_mps: run.v[k - 1],
-                omega_radps: run.om[k - 1],
-            };
-            ekf.predict(&odometry, run.t[k] - run.t[k - 1]);
-        }
-        for (j, landmark) in landmarks.iter().enumerate() {
-            if run.r[k][j] > 0.0 {
-                let observation = LandmarkObservation {
-                    landmark_id: j,
-                    range_m: run.r[k][j],
-                    bearing_rad: run.b[k][j],
-                };
-                let outcome = ekf.correct(&observation, landmark);
-                monitor.observe(run.t[k], &outcome);
-                observations += 1;
-                if error_at_declaration.is_none() && monitor.is_diverged() {
-                    error_at_declaration = Some(pose_error(ekf.pose(), run.truth[k]).0);
-                }
+        filter_sample(&mut ekf, &run, k, &landmarks, |ekf, outcome| {
+            monitor.observe(run.t[k], outcome);
+            observations += 1;
+            if error_at_declaration.is_none() && monitor.is_diverged() {
+                error_at_declaration = Some(pose_error(ekf.pose(), run.truth[k]).0);
             }
-        }
+        });
     }
     (observations, monitor.declarations(), error_at_declaration)
 }
@@ -288,7 +260,7 @@ fn kidnap_run_with(
     gate: Gate,
 ) -> KidnapFigures {
     let spec = SimSpec::default();
-    let landmarks = map(&spec);
+    let landmarks = common::landmarks(&spec);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (nv, nom) = (
         Normal::new(0.0, spec.v_var.sqrt()).unwrap(),

@@ -95,17 +95,8 @@ fn sim_dataset(with_truth: bool) -> (Dataset, SimSpec, geometry::Pose) {
 
 fn config_for(spec: &SimSpec, initial_pose: Option<geometry::Pose>) -> ReplayConfig {
     ReplayConfig {
-        initial_pose,
-        initial_covariance: common::p0(spec),
-        noise: ResolvedNoise {
-            v_var: spec.v_var,
-            om_var: spec.om_var,
-            r_var: spec.r_var.to_vec(),
-            b_var: vec![spec.b_var; 6],
-        },
-        gate: Gate::default(),
         lidar_offset_m: 0.0,
-        max_range_m: None,
+        ..common::replay_config(spec, initial_pose)
     }
 }
 

@@ -5,27 +5,15 @@
 
 mod common;
 
-use common::{SimSpec, landmark_points, p0, simulate, to_variables};
+use common::{SimSpec, filter_sample, p0, simulate, to_variables};
 use estimator::{
-    CorrectionOutcome, Dataset, Ekf, EkfParams, Gate, Landmark, LandmarkObservation, MatVariable,
-    Odometry, ReplayConfig, ResolvedNoise, nees, replay, write_mat5,
+    CorrectionOutcome, Dataset, Ekf, EkfParams, Gate, MatVariable, ReplayConfig, nees, replay,
+    write_mat5,
 };
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 fn replay_config(spec: &SimSpec, initial: geometry::Pose) -> ReplayConfig {
-    ReplayConfig {
-        initial_pose: Some(initial),
-        initial_covariance: p0(spec),
-        noise: ResolvedNoise {
-            v_var: spec.v_var,
-            om_var: spec.om_var,
-            r_var: spec.r_var.to_vec(),
-            b_var: vec![spec.b_var; 6],
-        },
-        gate: Gate::default(),
-        lidar_offset_m: spec.lidar_offset_m,
-        max_range_m: None,
-    }
+    common::replay_config(spec, Some(initial))
 }
 
 fn write_and_load(variables: &[MatVariable]) -> Dataset {
@@ -186,15 +174,7 @@ fn monte_carlo(
     let n = spec.steps + 1;
     let mut nees_by_step = vec![Vec::new(); n];
     let mut nis_by_step = vec![Vec::new(); n];
-    let points = landmark_points();
-    let landmarks: Vec<Landmark> = (0..6)
-        .map(|j| Landmark {
-            id: j,
-            position: points[j],
-            range_var: spec.r_var[j],
-            bearing_var: spec.b_var,
-        })
-        .collect();
+    let landmarks = common::landmarks(spec);
     for m in 0..runs {
         let run = simulate(spec, seed_base + m);
         let params = EkfParams {
@@ -205,27 +185,11 @@ fn monte_carlo(
         };
         let mut ekf = Ekf::new(run.initial_estimate, p0(spec), params);
         for k in 0..n {
-            if k > 0 {
-                let odometry = Odometry {
-                    v_mps: run.v[k - 1],
-                    omega_radps: run.om[k - 1],
-                };
-                ekf.predict(&odometry, run.t[k] - run.t[k - 1]);
-            }
-            for (j, landmark) in landmarks.iter().enumerate() {
-                if run.r[k][j] > 0.0 {
-                    let observation = LandmarkObservation {
-                        landmark_id: j,
-                        range_m: run.r[k][j],
-                        bearing_rad: run.b[k][j],
-                    };
-                    if let CorrectionOutcome::Accepted { nis, .. } =
-                        ekf.correct(&observation, landmark)
-                    {
-                        nis_by_step[k].push(nis);
-                    }
+            filter_sample(&mut ekf, &run, k, &landmarks, |_, outcome| {
+                if let CorrectionOutcome::Accepted { nis, .. } = outcome {
+                    nis_by_step[k].push(*nis);
                 }
-            }
+            });
             nees_by_step[k].push(nees(ekf.pose(), &ekf.covariance(), run.truth[k]).unwrap());
         }
     }

@@ -7,7 +7,10 @@
 //! model is exact up to linearisation, which is what a consistency test needs.
 #![allow(dead_code)]
 
-use estimator::{MatVariable, Odometry, measurement_model, motion_model};
+use estimator::{
+    CorrectionOutcome, Ekf, Gate, Landmark, LandmarkObservation, MatVariable, Odometry,
+    ReplayConfig, ResolvedNoise, measurement_model, motion_model,
+};
 use geometry::{Point, Pose, wrap_angle};
 use nalgebra::{Matrix3, Vector3};
 use rand::SeedableRng;
@@ -76,6 +79,68 @@ pub fn p0(spec: &SimSpec) -> Matrix3<f64> {
 
 pub fn landmark_points() -> Vec<Point> {
     LANDMARKS.iter().map(|&(x, y)| Point::new(x, y)).collect()
+}
+
+/// The filter's map: the synthetic landmarks with `spec`'s range and bearing variances.
+pub fn landmarks(spec: &SimSpec) -> Vec<Landmark> {
+    landmark_points()
+        .into_iter()
+        .enumerate()
+        .map(|(j, position)| Landmark {
+            id: j,
+            position,
+            range_var: spec.r_var[j],
+            bearing_var: spec.b_var,
+        })
+        .collect()
+}
+
+/// A replay with exactly the simulated noise, the default gate and `spec`'s lidar offset,
+/// started at `initial_pose` (`None`: the dataset's first true pose).
+pub fn replay_config(spec: &SimSpec, initial_pose: Option<Pose>) -> ReplayConfig {
+    ReplayConfig {
+        initial_pose,
+        initial_covariance: p0(spec),
+        noise: ResolvedNoise {
+            v_var: spec.v_var,
+            om_var: spec.om_var,
+            r_var: spec.r_var.to_vec(),
+            b_var: vec![spec.b_var; LANDMARKS.len()],
+        },
+        gate: Gate::default(),
+        lidar_offset_m: spec.lidar_offset_m,
+        max_range_m: None,
+    }
+}
+
+/// Filters sample `k` of `run` as a replay does: the prediction over the odometry of
+/// sample `k - 1` (none at `k = 0`), then a correction per landmark seen at `k`, each
+/// outcome handed to `outcome` with the filter after it.
+pub fn filter_sample(
+    ekf: &mut Ekf,
+    run: &SimRun,
+    k: usize,
+    landmarks: &[Landmark],
+    mut outcome: impl FnMut(&Ekf, &CorrectionOutcome),
+) {
+    if k > 0 {
+        let odometry = Odometry {
+            v_mps: run.v[k - 1],
+            omega_radps: run.om[k - 1],
+        };
+        ekf.predict(&odometry, run.t[k] - run.t[k - 1]);
+    }
+    for (j, landmark) in landmarks.iter().enumerate() {
+        if run.r[k][j] > 0.0 {
+            let observation = LandmarkObservation {
+                landmark_id: j,
+                range_m: run.r[k][j],
+                bearing_rad: run.b[k][j],
+            };
+            let corrected = ekf.correct(&observation, landmark);
+            outcome(ekf, &corrected);
+        }
+    }
 }
 
 /// True inputs: 1 m/s with a varying turn rate (a meandering loop through the map).
