@@ -41,6 +41,7 @@ pub mod ekf_stats;
 pub mod gate;
 pub mod mat5;
 mod mat_scan;
+mod mat_v5;
 pub mod model;
 pub mod relocalise;
 pub mod replay;

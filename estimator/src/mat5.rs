@@ -13,6 +13,8 @@
 
 use std::io::Write;
 
+use crate::mat_v5::{MI_DOUBLE, MI_INT8, MI_INT32, MI_MATRIX, MI_UINT32, MX_DOUBLE_CLASS};
+
 /// One real double matrix to write.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MatVariable {
@@ -146,12 +148,6 @@ pub fn write_mat5<W: Write>(mut writer: W, variables: &[MatVariable]) -> Result<
     Ok(())
 }
 
-const MI_INT8: u32 = 1;
-const MI_INT32: u32 = 5;
-const MI_UINT32: u32 = 6;
-const MI_DOUBLE: u32 = 9;
-const MI_MATRIX: u32 = 14;
-const MX_DOUBLE_CLASS: u32 = 6;
 const HEADER_TEXT_BYTES: usize = 116;
 
 /// The 128-byte file header.

@@ -19,6 +19,11 @@
 //! sequence of such sub-elements: array flags (`miUINT32`, class in the low byte),
 //! dimensions (`miINT32`), name (`miINT8`), then the data.
 
+use crate::mat_v5::{
+    HEADER_BYTES, MI_COMPRESSED, MI_INT8, MI_INT32, MI_MATRIX, MI_UINT32, MX_SPARSE_CLASS,
+    TAG_BYTES,
+};
+
 /// What is wrong with a file whose header is a valid MAT v5 header.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) enum Problem {
@@ -114,17 +119,9 @@ fn inflate(payload: &[u8]) -> Option<Vec<u8>> {
     Some(inflated)
 }
 
-const HEADER_BYTES: usize = 128;
-const TAG_BYTES: usize = 8;
-const MI_INT8: u32 = 1;
-const MI_INT32: u32 = 5;
-const MI_UINT32: u32 = 6;
-const MI_MATRIX: u32 = 14;
-const MI_COMPRESSED: u32 = 15;
 /// Array classes the reader skips without reading their sub-elements:
 /// cell, struct, object, char.
 const SKIPPED_CLASSES: std::ops::RangeInclusive<u32> = 1..=4;
-const MX_SPARSE_CLASS: u32 = 5;
 
 /// `Some(little_endian)` when `bytes` starts with a MAT v5 header (version 0x0100).
 fn v5_endianness(bytes: &[u8]) -> Option<bool> {
