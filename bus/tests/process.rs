@@ -102,27 +102,56 @@ fn expect_control(sub: &mut Subscriber<RunControl>, kind: ControlKind, node: Nod
     panic!("no {kind:?} from {node:?}");
 }
 
+/// The sim's end of the lockstep tests: run control both ways, odometry out, commands in.
+struct SimSide {
+    _bus: Bus,
+    control_in: Subscriber<RunControl>,
+    control_out: Publisher<RunControl>,
+    odometry_out: Publisher<Odometry>,
+    command_in: Subscriber<Command>,
+}
+
+impl SimSide {
+    fn open(run: &TestRun) -> Self {
+        let bus = Bus::open(&run.id, "sim").unwrap();
+        Self {
+            control_in: bus.subscriber(Topic::RunControl).unwrap(),
+            control_out: bus.publisher(Topic::RunControl).unwrap(),
+            odometry_out: bus.publisher(Topic::Odometry).unwrap(),
+            command_in: bus.subscriber(Topic::Command).unwrap(),
+            _bus: bus,
+        }
+    }
+
+    /// The handshake: the peer has its ports, saw our publisher, attached, then said Ready.
+    fn wait_for_ready_peer(&mut self) {
+        expect_control(&mut self.control_in, ControlKind::Ready, NodeId::Controller);
+        assert!(self.command_in.wait_for_publisher(STEP).unwrap());
+    }
+
+    fn stop(&mut self) {
+        self.control_out
+            .send(RunControl::new(ControlKind::Stop, NodeId::Launcher, 0, 0))
+            .unwrap();
+    }
+}
+
 /// The sim side of the lockstep: odometry out, the command of the same tick back.
 #[test]
 fn lockstep_across_processes_is_lossless_and_bit_identical() {
     let run = TestRun::new("lock");
-    let bus = Bus::open(&run.id, "sim").unwrap();
-    let mut ctl_sub = bus.subscriber::<RunControl>(Topic::RunControl).unwrap();
-    let mut ctl_pub = bus.publisher::<RunControl>(Topic::RunControl).unwrap();
-    let mut odo_pub = bus.publisher::<Odometry>(Topic::Odometry).unwrap();
-    let mut cmd_sub = bus.subscriber::<Command>(Topic::Command).unwrap();
+    let mut sim = SimSide::open(&run);
 
     let mut peer = Peer::spawn("lockstep", &run, LOCKSTEP_TICKS);
-    // Handshake: the peer has its ports, saw our publisher, attached, then said Ready.
-    expect_control(&mut ctl_sub, ControlKind::Ready, NodeId::Controller);
-    assert!(cmd_sub.wait_for_publisher(STEP).unwrap());
-    assert_eq!(odo_pub.subscriber_count(), 1);
+    sim.wait_for_ready_peer();
+    assert_eq!(sim.odometry_out.subscriber_count(), 1);
 
     for k in 0..LOCKSTEP_TICKS {
         let odo = odometry(k);
-        odo_pub.send(odo).unwrap();
+        sim.odometry_out.send(odo).unwrap();
         let cmd = loop {
-            let c = cmd_sub
+            let c = sim
+                .command_in
                 .recv_timeout(STEP)
                 .unwrap()
                 .expect("command in time");
@@ -139,14 +168,12 @@ fn lockstep_across_processes_is_lossless_and_bit_identical() {
         );
         assert_eq!(cmd.stamp.seq, k);
     }
-    ctl_pub
-        .send(RunControl::new(ControlKind::Stop, NodeId::Launcher, 0, 0))
-        .unwrap();
+    sim.stop();
     let peer_counters = peer.expect_line("COUNTERS");
     assert!(peer.wait(STEP).success());
 
     assert_eq!(
-        cmd_sub.counters(),
+        sim.command_in.counters(),
         TopicCounters {
             sent: 0,
             received: LOCKSTEP_TICKS,
@@ -154,7 +181,7 @@ fn lockstep_across_processes_is_lossless_and_bit_identical() {
             rejected: 0
         }
     );
-    assert_eq!(odo_pub.counters().sent, LOCKSTEP_TICKS);
+    assert_eq!(sim.odometry_out.counters().sent, LOCKSTEP_TICKS);
     assert_eq!(
         peer_counters,
         format!("received={LOCKSTEP_TICKS} dropped=0 rejected=0 sent={LOCKSTEP_TICKS}")
@@ -226,30 +253,25 @@ fn perf_lockstep_round_trip() {
     const N: u64 = 10_000;
     for mode in ["recv_timeout", "wait_any"] {
         let run = TestRun::new("perf");
-        let bus = Bus::open(&run.id, "sim").unwrap();
-        let mut ctl_sub = bus.subscriber::<RunControl>(Topic::RunControl).unwrap();
-        let mut ctl_pub = bus.publisher::<RunControl>(Topic::RunControl).unwrap();
-        let mut odo_pub = bus.publisher::<Odometry>(Topic::Odometry).unwrap();
-        let mut cmd_sub = bus.subscriber::<Command>(Topic::Command).unwrap();
+        let mut sim = SimSide::open(&run);
         let mut peer = Peer::spawn("lockstep", &run, WARMUP + N);
-        expect_control(&mut ctl_sub, ControlKind::Ready, NodeId::Controller);
-        assert!(cmd_sub.wait_for_publisher(STEP).unwrap());
+        sim.wait_for_ready_peer();
 
         let mut rtt_us = Vec::with_capacity(N as usize);
         let cpu0 = thread_cpu_ns();
         let t_all = Instant::now();
         for k in 0..WARMUP + N {
             let t0 = Instant::now();
-            odo_pub.send(odometry(k)).unwrap();
+            sim.odometry_out.send(odometry(k)).unwrap();
             let cmd = if mode == "wait_any" {
                 loop {
-                    assert!(wait_any(&[&cmd_sub, &ctl_sub], STEP).unwrap());
-                    if let Some(c) = cmd_sub.try_recv().unwrap() {
+                    assert!(wait_any(&[&sim.command_in, &sim.control_in], STEP).unwrap());
+                    if let Some(c) = sim.command_in.try_recv().unwrap() {
                         break c;
                     }
                 }
             } else {
-                cmd_sub.recv_timeout(STEP).unwrap().expect("command")
+                sim.command_in.recv_timeout(STEP).unwrap().expect("command")
             };
             assert_eq!(cmd.stamp.tick, k);
             if k >= WARMUP {
@@ -258,9 +280,7 @@ fn perf_lockstep_round_trip() {
         }
         let wall = t_all.elapsed();
         let cpu = Duration::from_nanos(thread_cpu_ns() - cpu0);
-        ctl_pub
-            .send(RunControl::new(ControlKind::Stop, NodeId::Launcher, 0, 0))
-            .unwrap();
+        sim.stop();
         peer.expect_line("COUNTERS");
         assert!(peer.wait(STEP).success());
         rtt_us.sort_by(f64::total_cmp);

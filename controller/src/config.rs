@@ -203,49 +203,21 @@ mod tests {
             bad_gain.validate().unwrap_err().to_string(),
             "controller.gain must be > 0 and finite (got -1)"
         );
-        let bad_lead = ControllerConfig {
-            lead_angle_deg: 180.0,
-            ..ControllerConfig::default()
-        };
-        assert!(
-            bad_lead
-                .validate()
-                .unwrap_err()
-                .to_string()
-                .contains("controller.lead_angle_deg")
-        );
-        let bad_l1 = ControllerConfig {
-            lookahead_m: f64::NAN,
-            ..ControllerConfig::default()
-        };
-        assert!(
-            bad_l1
-                .validate()
-                .unwrap_err()
-                .to_string()
-                .contains("controller.lookahead_m")
-        );
-        let bad_delta = ControllerConfig {
-            carrot_distance: 0.0,
-            ..ControllerConfig::default()
-        };
-        assert!(
-            bad_delta
-                .validate()
-                .unwrap_err()
-                .to_string()
-                .contains("controller.carrot_distance")
-        );
-        let bad_umax = ControllerConfig {
-            max_lateral_accel: f64::INFINITY,
-            ..ControllerConfig::default()
-        };
-        assert!(
-            bad_umax
-                .validate()
-                .unwrap_err()
-                .to_string()
-                .contains("controller.max_lateral_accel")
-        );
+        type Spoil = fn(&mut ControllerConfig);
+        let cases: [(Spoil, &str); 4] = [
+            (|c| c.lead_angle_deg = 180.0, "controller.lead_angle_deg"),
+            (|c| c.lookahead_m = f64::NAN, "controller.lookahead_m"),
+            (|c| c.carrot_distance = 0.0, "controller.carrot_distance"),
+            (
+                |c| c.max_lateral_accel = f64::INFINITY,
+                "controller.max_lateral_accel",
+            ),
+        ];
+        for (spoil, key) in cases {
+            let mut bad = ControllerConfig::default();
+            spoil(&mut bad);
+            let message = bad.validate().unwrap_err().to_string();
+            assert!(message.contains(key), "{message}");
+        }
     }
 }

@@ -11,21 +11,15 @@ fn pose(x: f64, y: f64, heading_deg: f64) -> PoseConfig {
     PoseConfig { x, y, heading_deg }
 }
 
-/// The seed report's mission: start (0, 10, 0°), five waypoints, 5 m/s, ρ = 5 m
-/// (waypoint 4's heading is the table's −120°).
+/// The seed report's mission as the built-in scenario states it (`scenarios/seed.toml`):
+/// start (0, 10, 0°), five waypoints, 5 m/s (waypoint 4's heading is the table's −120°).
 fn seed_mission() -> MissionConfig {
-    MissionConfig {
-        start: pose(0.0, 10.0, 0.0),
-        waypoints: vec![
-            pose(60.0, 60.0, 45.0),
-            pose(80.0, 120.0, 30.0),
-            pose(150.0, 70.0, -90.0),
-            pose(100.0, 30.0, -120.0),
-            pose(50.0, 0.0, -180.0),
-        ],
-        speed: 5.0,
-        waypoint_radius: 1.0,
-    }
+    let scenario: toml::Table =
+        toml::from_str(include_str!("../../scenarios/seed.toml")).expect("seed.toml parses");
+    scenario["mission"]
+        .clone()
+        .try_into()
+        .expect("its [mission] section")
 }
 
 fn plan(mission: &MissionConfig, planner: &PlannerConfig) -> MissionPlan {

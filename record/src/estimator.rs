@@ -125,43 +125,33 @@ impl EstimatorRecorder {
                         sensor.y + observation.range_m * angle.sin(),
                     ),
                 ];
-                match outcome {
+                let warning = match outcome {
                     CorrectionOutcome::Accepted { nis, .. } => {
                         nis_accepted.push(*nis);
                         rays[0].push(ray);
+                        None
                     }
                     CorrectionOutcome::Gated { nis } => {
                         rays[1].push(ray);
-                        text(
-                            &self.rec,
-                            "estimator",
-                            tick,
-                            t,
-                            TextLogLevel::WARN,
-                            format!(
-                                "estimator: gated L{} (NIS {nis:.1}; range {:.2} m, bearing {:.1} deg)",
-                                observation.landmark_id,
-                                observation.range_m,
-                                observation.bearing_rad.to_degrees()
-                            ),
-                        )?;
+                        Some(format!(
+                            "estimator: gated L{} (NIS {nis:.1}; range {:.2} m, bearing {:.1} deg)",
+                            observation.landmark_id,
+                            observation.range_m,
+                            observation.bearing_rad.to_degrees()
+                        ))
                     }
                     CorrectionOutcome::Invalid => {
                         rays[2].push(ray);
                         let known = (1..=self.n_landmarks).contains(&observation.landmark_id);
-                        text(
-                            &self.rec,
-                            "estimator",
-                            tick,
-                            t,
-                            TextLogLevel::WARN,
-                            format!(
-                                "estimator: refused an observation of L{}{}",
-                                observation.landmark_id,
-                                if known { "" } else { " (not on the map)" }
-                            ),
-                        )?;
+                        Some(format!(
+                            "estimator: refused an observation of L{}{}",
+                            observation.landmark_id,
+                            if known { "" } else { " (not on the map)" }
+                        ))
                     }
+                };
+                if let Some(warning) = warning {
+                    text(&self.rec, "estimator", tick, t, TextLogLevel::WARN, warning)?;
                 }
             }
             let [accepted, gated, invalid] = rays;

@@ -267,6 +267,14 @@ impl Scenario {
 mod tests {
     use super::*;
 
+    /// Panics unless the seed scenario with `find` replaced by `replace` is refused with a
+    /// message containing `needle`.
+    fn assert_seed_edit_refused(find: &str, replace: &str, needle: &str) {
+        let text = SEED_SCENARIO_TOML.replace(find, replace);
+        let err = Scenario::from_toml(&text, &Source::BuiltIn).expect_err("must fail");
+        assert!(err.to_string().contains(needle), "{err}");
+    }
+
     #[test]
     fn seed_scenario_parses_and_validates() {
         let scenario = Scenario::seed().expect("seed scenario");
@@ -319,22 +327,20 @@ mod tests {
 
     #[test]
     fn out_of_range_value_names_the_key() {
-        let text = SEED_SCENARIO_TOML.replace("speed = 5.0", "speed = -1.0");
-        let err = Scenario::from_toml(&text, &Source::BuiltIn).expect_err("must fail");
-        assert!(err.to_string().contains("mission.speed"), "{err}");
+        assert_seed_edit_refused("speed = 5.0", "speed = -1.0", "mission.speed");
     }
 
     #[test]
     fn wrong_type_names_the_full_key_path() {
-        let text = SEED_SCENARIO_TOML.replace("{ x = 80.0, y = 120.0", "{ x = \"far\", y = 120.0");
-        let err = Scenario::from_toml(&text, &Source::BuiltIn).expect_err("must fail");
-        assert!(err.to_string().contains("mission.waypoints[1].x"), "{err}");
+        assert_seed_edit_refused(
+            "{ x = 80.0, y = 120.0",
+            "{ x = \"far\", y = 120.0",
+            "mission.waypoints[1].x",
+        );
     }
 
     #[test]
     fn bad_name_is_rejected() {
-        let text = SEED_SCENARIO_TOML.replace("name = \"seed\"", "name = \"../x\"");
-        let err = Scenario::from_toml(&text, &Source::BuiltIn).expect_err("must fail");
-        assert!(err.to_string().contains("`name`"), "{err}");
+        assert_seed_edit_refused("name = \"seed\"", "name = \"../x\"", "`name`");
     }
 }

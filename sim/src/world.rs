@@ -339,16 +339,7 @@ impl SimWorld {
                 window.scale,
             ));
         }
-        if !(window.start_s.is_finite()
-            && window.end_s.is_finite()
-            && window.end_s > window.start_s)
-        {
-            return Err(ConfigError::new(
-                "friction_window.end_s",
-                format!("must be finite and > start_s = {}", window.start_s),
-                window.end_s,
-            ));
-        }
+        check_window("friction_window.end_s", window.start_s, window.end_s)?;
         self.friction.add_scale_window(window);
         Ok(())
     }
@@ -369,13 +360,7 @@ impl SimWorld {
                 format!("{:?}", o.effect),
             ));
         }
-        if !(o.start_s.is_finite() && o.end_s.is_finite() && o.end_s > o.start_s) {
-            return Err(ConfigError::new(
-                "friction_override.end_s",
-                format!("must be finite and > start_s = {}", o.start_s),
-                o.end_s,
-            ));
-        }
+        check_window("friction_override.end_s", o.start_s, o.end_s)?;
         self.friction.add_override(o);
         Ok(())
     }
@@ -577,6 +562,20 @@ fn check_pose(key: &str, pose: Pose) -> Result<(), ConfigError> {
             key,
             "must be finite",
             format!("({}, {}, {})", pose.x, pose.y, pose.heading),
+        ))
+    }
+}
+
+/// A fault's time window `[start_s, end_s)`: both finite and `end_s` after `start_s`
+/// (`key` names `end_s` in the error).
+fn check_window(key: &'static str, start_s: f64, end_s: f64) -> Result<(), ConfigError> {
+    if start_s.is_finite() && end_s.is_finite() && end_s > start_s {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            key,
+            format!("must be finite and > start_s = {start_s}"),
+            end_s,
         ))
     }
 }

@@ -238,18 +238,9 @@ mod tests {
 
     fn estimate_at(pose: Pose, time_s: f64) -> Estimate {
         Estimate {
-            tick: 0,
             time_s,
             pose,
-            covariance: [0.0; 9],
-            updates: 0,
-            gated: 0,
-            rejected_invalid: 0,
-            nis_sum: 0.0,
-            nis_count: 0,
-            reinitialisations: 0,
-            divergences: 0,
-            inflated: 0,
+            ..Estimate::default()
         }
     }
 

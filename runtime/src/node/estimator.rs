@@ -23,6 +23,7 @@ use estimator::{
 use geometry::{Pose, wrap_angle};
 use sim::noise::{NoiseSource, gaussian};
 
+use super::EstimatorStep;
 use super::frame::Estimate;
 use crate::fault::BusLink;
 use crate::scenario::Scenario;
@@ -112,27 +113,6 @@ impl EstimatorNode {
             had_scan: false,
             fixes_refused: 0,
         })
-    }
-
-    /// One control tick as it reaches the estimator: the tick's `odometry` and, on scan
-    /// ticks, its `scan`, each through the bus faults on its topic; then [`Self::update`].
-    pub fn step(
-        &mut self,
-        tick: u64,
-        time_s: f64,
-        odometry: Odometry,
-        scan: Option<Vec<LandmarkObservation>>,
-    ) -> Estimate {
-        let scan = scan.and_then(|scan| self.scan_link.pass(tick, time_s, scan));
-        let odometry = self.odometry_link.pass(tick, time_s, odometry);
-        self.update(tick, time_s, odometry.as_ref(), scan.as_deref())
-    }
-
-    /// What the bus faults did at this node's receiving ends, by schedule index.
-    pub fn fault_effects(&self) -> Vec<(usize, faults::FaultEffects)> {
-        let mut effects = self.odometry_link.effects();
-        effects.extend(self.scan_link.effects());
-        effects
     }
 
     /// One control tick: predict over the time since the previous frame with its odometry
@@ -252,12 +232,6 @@ impl EstimatorNode {
         }
     }
 
-    /// What the EKF did with each observation of the last update's scan, in order; `None`
-    /// when that update had no scan. For recording.
-    pub fn corrections(&self) -> Option<&[(LandmarkObservation, CorrectionOutcome)]> {
-        self.had_scan.then_some(self.corrections.as_slice())
-    }
-
     /// Ticks whose odometry was lost and held, divergences declared, and relocalisation
     /// fixes refused as untrustworthy.
     pub fn counters(&self) -> (u64, u64, u64) {
@@ -271,6 +245,35 @@ impl EstimatorNode {
     /// The landmark map the EKF uses.
     pub fn landmarks(&self) -> &[Landmark] {
         &self.landmarks
+    }
+}
+
+impl EstimatorStep for EstimatorNode {
+    /// One control tick as it reaches the estimator: the tick's `odometry` and, on scan
+    /// ticks, its `scan`, each through the bus faults on its topic; then [`Self::update`].
+    fn step(
+        &mut self,
+        tick: u64,
+        time_s: f64,
+        odometry: Odometry,
+        scan: Option<Vec<LandmarkObservation>>,
+    ) -> Estimate {
+        let scan = scan.and_then(|scan| self.scan_link.pass(tick, time_s, scan));
+        let odometry = self.odometry_link.pass(tick, time_s, odometry);
+        self.update(tick, time_s, odometry.as_ref(), scan.as_deref())
+    }
+
+    /// What the EKF did with each observation of the last update's scan, in order; `None`
+    /// when that update had no scan. For recording.
+    fn corrections(&self) -> Option<&[(LandmarkObservation, CorrectionOutcome)]> {
+        self.had_scan.then_some(self.corrections.as_slice())
+    }
+
+    /// What the bus faults did at this node's receiving ends, by schedule index.
+    fn fault_effects(&self) -> Vec<(usize, faults::FaultEffects)> {
+        let mut effects = self.odometry_link.effects();
+        effects.extend(self.scan_link.effects());
+        effects
     }
 }
 

@@ -42,8 +42,9 @@ pub struct SensorFrame {
     pub truth: TruthSample,
 }
 
-/// The estimator's output at one control tick, with its cumulative counters.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The estimator's output at one control tick, with its cumulative counters (`default()`:
+/// tick 0 at the origin, every number zero).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Estimate {
     /// Sim tick of the frame this estimate used.
     pub tick: u64,

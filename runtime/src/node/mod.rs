@@ -89,23 +89,3 @@ pub trait ControllerStep {
         Vec::new()
     }
 }
-
-impl EstimatorStep for EstimatorNode {
-    fn step(
-        &mut self,
-        tick: u64,
-        time_s: f64,
-        odometry: Odometry,
-        scan: Option<Vec<LandmarkObservation>>,
-    ) -> Estimate {
-        EstimatorNode::step(self, tick, time_s, odometry, scan)
-    }
-
-    fn corrections(&self) -> Option<&[(LandmarkObservation, CorrectionOutcome)]> {
-        EstimatorNode::corrections(self)
-    }
-
-    fn fault_effects(&self) -> Vec<(usize, faults::FaultEffects)> {
-        EstimatorNode::fault_effects(self)
-    }
-}

@@ -9,11 +9,10 @@
 
 use std::time::Instant;
 
-use estimator::{CorrectionOutcome, LandmarkObservation};
 use planner::Path;
 use runtime::node::{
-    ControllerNode, ControllerReply, ControllerStep, Estimate, EstimatorNode, PlannerNode,
-    PlannerStep, SensorFrame, Steering,
+    ControllerNode, ControllerReply, ControllerStep, Estimate, EstimatorNode, EstimatorStep,
+    PlannerNode, PlannerStep, SensorFrame, Steering,
 };
 use runtime::observer::Observer;
 use runtime::scenario::Scenario;
@@ -77,14 +76,6 @@ impl Observer for Capture {
     ) -> anyhow::Result<()> {
         self.frames.push(frame.clone());
         self.applied.push(*applied);
-        Ok(())
-    }
-
-    fn estimate(
-        &mut self,
-        _estimate: &Estimate,
-        _corrections: Option<&[(LandmarkObservation, CorrectionOutcome)]>,
-    ) -> anyhow::Result<()> {
         Ok(())
     }
 }
