@@ -15,12 +15,8 @@ use planner::{MissionConfig, MissionPlan, PlannerConfig};
 /// The seed report's mission as the built-in scenario states it (`scenarios/seed.toml`):
 /// start (0, 10, 0°), five waypoints, 5 m/s (waypoint 4's heading is the table's −120°).
 fn seed_mission() -> MissionConfig {
-    let scenario: toml::Table =
-        toml::from_str(include_str!("../../scenarios/seed.toml")).expect("seed.toml parses");
-    scenario["mission"]
-        .clone()
-        .try_into()
-        .expect("its [mission] section")
+    let seed: toml::Table = toml::from_str(include_str!("../../scenarios/seed.toml")).unwrap();
+    seed["mission"].clone().try_into().unwrap()
 }
 
 fn report(law: Law, summary: &TrackingSummary) {

@@ -14,12 +14,8 @@ fn pose(x: f64, y: f64, heading_deg: f64) -> PoseConfig {
 /// The seed report's mission as the built-in scenario states it (`scenarios/seed.toml`):
 /// start (0, 10, 0°), five waypoints, 5 m/s (waypoint 4's heading is the table's −120°).
 fn seed_mission() -> MissionConfig {
-    let scenario: toml::Table =
-        toml::from_str(include_str!("../../scenarios/seed.toml")).expect("seed.toml parses");
-    scenario["mission"]
-        .clone()
-        .try_into()
-        .expect("its [mission] section")
+    let seed: toml::Table = toml::from_str(include_str!("../../scenarios/seed.toml")).unwrap();
+    seed["mission"].clone().try_into().unwrap()
 }
 
 fn plan(mission: &MissionConfig, planner: &PlannerConfig) -> MissionPlan {

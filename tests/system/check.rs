@@ -1,19 +1,10 @@
 //! `bikeloop check`: bad scenarios exit 2 with a message naming the key.
 
-use crate::harness::{bikeloop, bikeloop_in};
+use crate::harness::{bikeloop, bikeloop_in, write_edited_seed};
 
 fn check_variant(find: &str, replace: &str) -> crate::harness::Run {
     let dir = tempfile::tempdir().expect("tempdir");
-    let printed = bikeloop_in(dir.path(), &["scenario", "print"]);
-    assert!(
-        printed.stdout.contains(find),
-        "seed scenario lacks {find:?}"
-    );
-    std::fs::write(
-        dir.path().join("bad.toml"),
-        printed.stdout.replacen(find, replace, 1),
-    )
-    .expect("write");
+    write_edited_seed(dir.path(), "bad.toml", &[(find, replace)]);
     bikeloop_in(dir.path(), &["check", "bad.toml"])
 }
 
@@ -32,24 +23,13 @@ fn check_rejects_an_unknown_key_and_names_it() {
 /// key). The coordinate case is a regression: 1e308 passed `check` and broke the planner.
 #[test]
 fn check_rejects_a_bad_value_and_names_its_key() {
+    let (radius, waypoint_x) = ("planner.turn_radius", "mission.waypoints[1].x");
     let cases = [
-        (
-            "turn_radius = 5.0",
-            "turn_radius = -5.0",
-            "planner.turn_radius",
-        ),
+        ("turn_radius = 5.0", "turn_radius = -5.0", radius),
         ("gain = 2.0", "gain = \"two\"", "gain"),
         ("gate = \"inflate\"", "gate = 1.5", "gate"),
-        (
-            "{ x = 80.0, y = 120.0",
-            "{ x = 1e308, y = 120.0",
-            "mission.waypoints[1].x",
-        ),
-        (
-            "{ x = 80.0, y = 120.0",
-            "{ x = \"far\", y = 120.0",
-            "mission.waypoints[1].x",
-        ),
+        ("x = 80.0", "x = 1e308", waypoint_x),
+        ("x = 80.0", "x = \"far\"", waypoint_x),
     ];
     for (find, replace, key) in cases {
         check_variant(find, replace)
@@ -64,16 +44,8 @@ fn check_rejects_a_bad_value_and_names_its_key() {
 #[test]
 fn check_and_run_refuse_an_r_var_list_of_the_wrong_length_alike() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let printed = bikeloop_in(dir.path(), &["scenario", "print"])
-        .stdout
-        .clone();
     let find = "r_var = [0.01, 0.01, 0.01, 0.09, 0.09, 0.09]";
-    assert!(printed.contains(find), "seed scenario lacks {find:?}");
-    std::fs::write(
-        dir.path().join("bad.toml"),
-        printed.replacen(find, "r_var = [0.01, 0.01]", 1),
-    )
-    .expect("write");
+    write_edited_seed(dir.path(), "bad.toml", &[(find, "r_var = [0.01, 0.01]")]);
     let check = bikeloop_in(dir.path(), &["check", "bad.toml"]);
     check.expect_code(2);
     for args in [

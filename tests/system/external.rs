@@ -12,7 +12,7 @@ use serde_json::Value;
 
 use crate::harness::{
     argv, assert_no_leftovers, bikeloop_bin, bikeloop_in, repo_root, run_id, spawn_run,
-    wait_with_deadline,
+    wait_for_file, wait_with_deadline,
 };
 
 fn python() -> PathBuf {
@@ -153,14 +153,7 @@ fn the_planner_can_be_started_by_hand_with_the_same_result() {
         )),
     );
     let scenario = dir.path().join("p/scenario.toml");
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while !scenario.exists() {
-        assert!(
-            Instant::now() < deadline,
-            "the launcher wrote no scenario.toml"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_file(&scenario, Duration::from_secs(20));
     let planner = Command::new(bikeloop_bin())
         .args(["node", "planner", "--run-id", &id, "--scenario"])
         .arg(&scenario)

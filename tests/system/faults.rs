@@ -4,7 +4,7 @@
 
 use serde_json::Value;
 
-use crate::harness::{argv, bikeloop_in};
+use crate::harness::{argv, bikeloop_in, write_edited_seed};
 
 /// Runs the seed mission in process with `faults`, returns (exit code, summary).
 fn run_with(faults: &[&str]) -> (i32, Value) {
@@ -15,16 +15,8 @@ fn run_with(faults: &[&str]) -> (i32, Value) {
 fn run_edited_with(edit: Option<(&str, &str)>, faults: &[&str]) -> (i32, Value) {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut args = vec!["run", "--in-process", "--no-record", "--format", "json"];
-    if let Some((find, replace)) = edit {
-        let printed = bikeloop_in(dir.path(), &["scenario", "print"])
-            .stdout
-            .clone();
-        assert!(printed.contains(find), "the seed scenario lacks {find:?}");
-        std::fs::write(
-            dir.path().join("edited.toml"),
-            printed.replacen(find, replace, 1),
-        )
-        .expect("write");
+    if let Some(edit) = edit {
+        write_edited_seed(dir.path(), "edited.toml", &[edit]);
         args.push("edited.toml");
     }
     for fault in faults {

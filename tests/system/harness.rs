@@ -81,6 +81,35 @@ fn expect_in(stream: &str, text: &str, needle: &str, wanted: bool) {
     );
 }
 
+/// The seed scenario as `bikeloop scenario print` writes it, with each `(find, replace)` made
+/// once; panics when the seed lacks a `find` (the printed scenario changed: update the test).
+pub fn edited_seed(dir: &Path, edits: &[(&str, &str)]) -> String {
+    let mut text = bikeloop_in(dir, &["scenario", "print"]).stdout;
+    for (find, replace) in edits {
+        assert!(text.contains(find), "the seed scenario lacks {find:?}");
+        text = text.replacen(find, replace, 1);
+    }
+    text
+}
+
+/// [`edited_seed`] written to `dir/file`.
+pub fn write_edited_seed(dir: &Path, file: &str, edits: &[(&str, &str)]) {
+    std::fs::write(dir.join(file), edited_seed(dir, edits)).expect("write the edited seed");
+}
+
+/// Waits up to `limit` for `path` to appear (a file the launcher writes).
+pub fn wait_for_file(path: &Path, limit: Duration) {
+    let deadline = Instant::now() + limit;
+    while !path.exists() {
+        assert!(
+            Instant::now() < deadline,
+            "{} never appeared",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 /// The words of a command line, as the arguments of one invocation (`argv("run --in-process")`);
 /// no argument may contain white space.
 pub fn argv(line: &str) -> Vec<&str> {
@@ -126,22 +155,7 @@ pub fn bikeloop_logging(dir: &Path, args: &[&str], filter: Option<&str>) -> Run 
 
 /// [`bikeloop_in`] with environment variables set (`Some`) or removed (`None`).
 pub fn bikeloop_env(dir: &Path, args: &[&str], env: &[(&str, Option<&str>)]) -> Run {
-    let mut command = Command::new(bikeloop_bin());
-    command.env_remove("RUST_LOG");
-    for (name, value) in env {
-        match value {
-            Some(value) => command.env(name, value),
-            None => command.env_remove(name),
-        };
-    }
-    let mut child = command
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn bikeloop");
+    let mut child = spawn_env(dir, args, env);
     // Drain both pipes on threads so a chatty child cannot block on a full pipe.
     let mut stdout_pipe = child.stdout.take().expect("stdout pipe");
     let mut stderr_pipe = child.stderr.take().expect("stderr pipe");
@@ -257,14 +271,28 @@ fn is_node_of_kind(pid: u32, kind: &str) -> bool {
 }
 
 pub fn spawn_run(dir: &std::path::Path, args: &[&str]) -> Child {
-    Command::new(bikeloop_bin())
+    spawn_env(dir, args, &[])
+}
+
+/// `bikeloop args...` started in `dir` with its output piped, `RUST_LOG` unset and `env` set
+/// (`Some`) or removed (`None`).
+fn spawn_env(dir: &Path, args: &[&str], env: &[(&str, Option<&str>)]) -> Child {
+    let mut command = Command::new(bikeloop_bin());
+    command.env_remove("RUST_LOG");
+    for (name, value) in env {
+        match value {
+            Some(value) => command.env(name, value),
+            None => command.env_remove(name),
+        };
+    }
+    command
         .args(args)
         .current_dir(dir)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("spawn bikeloop run")
+        .expect("spawn bikeloop")
 }
 
 /// `bikeloop run` in real time at 4x, so a 72 s mission lasts 18 s: long enough to

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use crate::harness::{
     argv, assert_no_leftovers, bikeloop_in, bikeloop_logging, node_pid, run_id, spawn_realtime_run,
-    spawn_run, wait_with_deadline,
+    spawn_run, wait_for_file, wait_with_deadline, write_edited_seed,
 };
 
 #[test]
@@ -206,15 +206,7 @@ fn an_external_estimator_started_by_the_user_takes_the_estimators_place() {
     );
     // The launcher writes the scenario it runs and waits; start the node as a user would.
     let scenario = dir.path().join("ext/scenario.toml");
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while !scenario.exists() {
-        assert!(
-            Instant::now() < deadline,
-            "the launcher never wrote {}",
-            scenario.display()
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_file(&scenario, Duration::from_secs(20));
     std::thread::sleep(Duration::from_millis(100));
     let scenario = scenario.to_string_lossy().into_owned();
     let node = spawn_run(
@@ -278,15 +270,11 @@ fn bench_prints_absolute_figures_and_ratios() {
 #[test]
 fn replanning_far_off_the_path_gives_the_same_run_in_both_modes() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let printed = bikeloop_in(dir.path(), &["scenario", "print"])
-        .stdout
-        .clone();
-    let text = printed.replacen("replan_distance_m = 10.0 ", "replan_distance_m = 0.3 ", 1);
-    assert_ne!(
-        text, printed,
-        "the printed scenario changed: update this test"
+    write_edited_seed(
+        dir.path(),
+        "replan.toml",
+        &[("replan_distance_m = 10.0 ", "replan_distance_m = 0.3 ")],
     );
-    std::fs::write(dir.path().join("replan.toml"), text).expect("write");
     let id = run_id("replan");
     let multi = bikeloop_logging(
         dir.path(),

@@ -1,6 +1,6 @@
 //! `bikeloop run`: the seed mission closed loop in one process.
 
-use crate::harness::{argv, bikeloop_in};
+use crate::harness::{argv, bikeloop_in, edited_seed, write_edited_seed};
 
 fn run_json(dir: &std::path::Path, extra: &[&str]) -> serde_json::Value {
     let mut args = vec!["run", "--in-process", "--no-record", "--format", "json"];
@@ -73,12 +73,7 @@ fn run_same_scenario_and_seed_gives_the_same_trajectory_hash() {
     assert_eq!(first["trajectory_hash"], second["trajectory_hash"]);
     assert_eq!(first["estimator"], second["estimator"]);
 
-    let printed = bikeloop_in(dir.path(), &["scenario", "print"]);
-    std::fs::write(
-        dir.path().join("seed2.toml"),
-        printed.stdout.replacen("seed = 1", "seed = 2", 1),
-    )
-    .expect("write");
+    write_edited_seed(dir.path(), "seed2.toml", &[("seed = 1", "seed = 2")]);
     let other = run_json(dir.path(), &["seed2.toml", "--out", "c"]);
     assert_ne!(
         first["trajectory_hash"], other["trajectory_hash"],
@@ -89,13 +84,7 @@ fn run_same_scenario_and_seed_gives_the_same_trajectory_hash() {
 #[test]
 fn run_with_a_bad_sim_section_exits_2_naming_the_key() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let printed = bikeloop_in(dir.path(), &["scenario", "print"]);
-    assert!(printed.stdout.contains("beams = 360"));
-    std::fs::write(
-        dir.path().join("bad.toml"),
-        printed.stdout.replacen("beams = 360", "beams = 0", 1),
-    )
-    .expect("write");
+    write_edited_seed(dir.path(), "bad.toml", &[("beams = 360", "beams = 0")]);
     let run = bikeloop_in(dir.path(), &["run", "bad.toml"]);
     run.expect_code(2).expect_stderr("sim.lidar.beams");
 }
@@ -103,14 +92,8 @@ fn run_with_a_bad_sim_section_exits_2_naming_the_key() {
 #[test]
 fn run_that_runs_out_of_time_exits_1_and_says_so() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let printed = bikeloop_in(dir.path(), &["scenario", "print"]);
-    std::fs::write(
-        dir.path().join("short.toml"),
-        printed
-            .stdout
-            .replacen("time_limit_s = 200.0", "time_limit_s = 20.0", 1),
-    )
-    .expect("write");
+    let short = ("time_limit_s = 200.0", "time_limit_s = 20.0");
+    write_edited_seed(dir.path(), "short.toml", &[short]);
     let run = bikeloop_in(dir.path(), &["run", "short.toml", "--format", "json"]);
     run.expect_code(1);
     let json = run.json();
@@ -171,19 +154,11 @@ fn replaying_the_run_log_repeats_the_runs_ekf() {
 #[test]
 fn with_an_offset_lidar_the_replay_still_repeats_the_runs_ekf() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let printed = bikeloop_in(dir.path(), &["scenario", "print"])
-        .stdout
-        .clone();
-    let text = printed.replacen(
+    let offset = (
         "offset_m = 0.0            # mounted",
         "offset_m = 0.3 # mounted",
-        1,
     );
-    assert_ne!(
-        text, printed,
-        "the printed scenario changed: update this test"
-    );
-    std::fs::write(dir.path().join("offset.toml"), text).expect("write");
+    write_edited_seed(dir.path(), "offset.toml", &[offset]);
     let summary = run_json(dir.path(), &["offset.toml", "--out", "offset"]);
     let run = bikeloop_in(
         dir.path(),
@@ -200,17 +175,12 @@ fn with_an_offset_lidar_the_replay_still_repeats_the_runs_ekf() {
 /// The seed scenario with noise-free odometry (so dead-reckoning error comes from slip
 /// alone) and, optionally, a μ = 0.3 patch over waypoint 1, where two arcs meet.
 fn slip_scenario(dir: &std::path::Path, with_patch: bool) -> serde_json::Value {
-    let printed = bikeloop_in(dir, &["scenario", "print"]).stdout.clone();
-    let mut text = printed
-        .replacen(
-            "v_var = 0.01              # wheel",
-            "v_var = 0.0 # wheel",
-            1,
-        )
-        .replacen("om_var = 0.25             # gyro", "om_var = 0.0 # gyro", 1);
-    assert_ne!(
-        text, printed,
-        "the printed scenario changed: update this test"
+    let mut text = edited_seed(
+        dir,
+        &[
+            ("v_var = 0.01              # wheel", "v_var = 0.0 # wheel"),
+            ("om_var = 0.25             # gyro", "om_var = 0.0 # gyro"),
+        ],
     );
     if with_patch {
         text.push_str("\n[[sim.friction.patches]]\nmu = 0.3\ncentre_m = [60.0, 60.0]\nhalf_extents_m = [8.0, 8.0]\n");
@@ -322,15 +292,11 @@ fn an_out_folder_with_files_is_refused_without_force() {
 #[test]
 fn the_summary_states_the_consistent_nis_under_the_gate() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let printed = bikeloop_in(dir.path(), &["scenario", "print"])
-        .stdout
-        .clone();
-    let hard = printed.replacen("gate = \"inflate\"", "gate = 0.99", 1);
-    assert_ne!(
-        hard, printed,
-        "the printed scenario changed: update this test"
+    write_edited_seed(
+        dir.path(),
+        "hard.toml",
+        &[("gate = \"inflate\"", "gate = 0.99")],
     );
-    std::fs::write(dir.path().join("hard.toml"), hard).expect("write");
     let t = -2.0 * 0.01_f64.ln();
     let truncated = (2.0 - (t + 2.0) * (-t / 2.0).exp()) / 0.99;
     for (file, expected) in [("hard.toml", truncated), ("", 2.0)] {
