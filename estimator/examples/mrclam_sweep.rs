@@ -106,12 +106,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let config = ReplayConfig {
                 initial_pose: None,
                 initial_covariance: p0,
-                noise: ResolvedNoise {
-                    v_var,
-                    om_var,
-                    r_var: vec![r_var; l],
-                    b_var: vec![b_var; l],
-                },
+                noise: ResolvedNoise::uniform(v_var, om_var, r_var, b_var, l),
                 gate,
                 lidar_offset_m: 0.0,
                 max_range_m: None,

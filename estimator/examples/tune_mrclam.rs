@@ -27,12 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .unwrap_or(0.5);
     let dataset = Dataset::load(&[&path])?;
     let l = dataset.n_landmarks();
-    let readme = ResolvedNoise {
-        v_var: 0.01,
-        om_var: 0.25,
-        r_var: vec![0.0225; l],
-        b_var: vec![0.0025; l],
-    };
+    let readme = ResolvedNoise::uniform(0.01, 0.25, 0.0225, 0.0025, l);
     // The default [estimator] section: soft adaptive gate, odometry-scale state on.
     let base = EstimatorConfig::default();
     let options = TuneOptions {

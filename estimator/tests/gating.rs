@@ -73,12 +73,13 @@ fn mrclam_config(l: usize, variance_divisor: f64) -> ReplayConfig {
     ReplayConfig {
         initial_pose: None,
         initial_covariance: Matrix3::from_diagonal(&Vector3::new(1e-4, 1e-4, 1e-4)),
-        noise: ResolvedNoise {
-            v_var: 0.01 / variance_divisor,
-            om_var: 0.25 / variance_divisor,
-            r_var: vec![0.0225 / variance_divisor; l],
-            b_var: vec![0.0025 / variance_divisor; l],
-        },
+        noise: ResolvedNoise::uniform(
+            0.01 / variance_divisor,
+            0.25 / variance_divisor,
+            0.0225 / variance_divisor,
+            0.0025 / variance_divisor,
+            l,
+        ),
         gate: Gate::default(),
         lidar_offset_m: 0.0,
         max_range_m: None,

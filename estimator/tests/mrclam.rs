@@ -35,12 +35,7 @@ fn readme_config(l: usize, gate: Gate) -> ReplayConfig {
     ReplayConfig {
         initial_pose: None,
         initial_covariance: Matrix3::from_diagonal(&Vector3::new(1e-4, 1e-4, 1e-4)),
-        noise: ResolvedNoise {
-            v_var: 0.01,
-            om_var: 0.25,
-            r_var: vec![0.0225; l],
-            b_var: vec![0.0025; l],
-        },
+        noise: ResolvedNoise::uniform(0.01, 0.25, 0.0225, 0.0025, l),
         gate,
         lidar_offset_m: 0.0,
         max_range_m: None,
@@ -131,12 +126,7 @@ fn mrclam_replay_meets_the_readme_target_and_gating_helps() {
 
     // The best setting found by the sweep (examples/mrclam_sweep.rs), reported only.
     let tuned = ReplayConfig {
-        noise: ResolvedNoise {
-            v_var: 0.01,
-            om_var: 0.25,
-            r_var: vec![0.1; l],
-            b_var: vec![0.001; l],
-        },
+        noise: ResolvedNoise::uniform(0.01, 0.25, 0.1, 0.001, l),
         gate: Gate::Probability(0.95),
         ..readme_config(l, hard)
     };

@@ -321,12 +321,7 @@ fn tiny_config() -> ReplayConfig {
     ReplayConfig {
         initial_pose: Some(geometry::Pose::new(0.0, 0.0, 0.0)),
         initial_covariance: Matrix3::identity() * 0.01,
-        noise: ResolvedNoise {
-            v_var: 0.01,
-            om_var: 0.01,
-            r_var: vec![0.01; 2],
-            b_var: vec![0.01; 2],
-        },
+        noise: ResolvedNoise::uniform(0.01, 0.01, 0.01, 0.01, 2),
         gate: Gate::Off,
         lidar_offset_m: 0.0,
         max_range_m: None,

@@ -26,12 +26,7 @@ fn mrclam_holdout_half_meets_the_issue_15_figures() {
     let l = dataset.n_landmarks();
     // "Before": the data README's filter; both run as the default [estimator] section
     // configures it (soft adaptive gate, odometry-scale state).
-    let readme = ResolvedNoise {
-        v_var: 0.01,
-        om_var: 0.25,
-        r_var: vec![0.0225; l],
-        b_var: vec![0.0025; l],
-    };
+    let readme = ResolvedNoise::uniform(0.01, 0.25, 0.0225, 0.0025, l);
     let options = TuneOptions {
         holdout_fraction: 0.5,
         ..TuneOptions::from_config(readme, &EstimatorConfig::default())
@@ -41,12 +36,7 @@ fn mrclam_holdout_half_meets_the_issue_15_figures() {
     // What is tuned depends on the data, not on the baseline it is compared with: the
     // seed scenario's noise (bearings 100 times the README's) tunes to the same filter.
     let seed_like = TuneOptions {
-        baseline: ResolvedNoise {
-            v_var: 0.01,
-            om_var: 0.25,
-            r_var: vec![0.05; l],
-            b_var: vec![0.25; l],
-        },
+        baseline: ResolvedNoise::uniform(0.01, 0.25, 0.05, 0.25, l),
         ..options.clone()
     };
     let again = tune(&dataset, &seed_like).expect("tune runs");
@@ -131,12 +121,7 @@ fn simulated(steps: usize, seed: u64) -> (Dataset, SimSpec) {
 
 /// A baseline of 1 for every variance (the tune does not depend on it).
 fn unit_noise() -> ResolvedNoise {
-    ResolvedNoise {
-        v_var: 1.0,
-        om_var: 1.0,
-        r_var: vec![1.0; 6],
-        b_var: vec![1.0; 6],
-    }
+    ResolvedNoise::uniform(1.0, 1.0, 1.0, 1.0, 6)
 }
 
 #[test]

@@ -1561,14 +1561,10 @@ fn edit_value(
 /// A small valid `.mat` dataset: a noise-free drive from the seed's start past the seed
 /// scenario's six landmarks (so that its six-value `r_var` fits), 10 Hz for 10 s.
 fn valid_dataset() -> Vec<u8> {
-    let landmarks = [
-        (45.0, 25.0),
-        (55.0, 95.0),
-        (105.0, 65.0),
-        (20.0, 50.0),
-        (105.0, 85.0),
-        (90.0, 10.0),
-    ];
+    let landmarks: Vec<(f64, f64)> = sim::seed_scenario::landmarks()
+        .iter()
+        .map(|l| (l.centre().x, l.centre().y))
+        .collect();
     let (dt, v, om) = (0.1, 2.0, 0.01);
     let (mut x, mut y, mut th) = (0.0f64, 10.0f64, 0.0f64);
     let (mut t, mut vs, mut oms, mut r_rows, mut b_rows) =

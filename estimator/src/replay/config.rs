@@ -86,6 +86,17 @@ pub struct NoiseSources {
 }
 
 impl ResolvedNoise {
+    /// The same range variance `r_var` and bearing variance `b_var` for each of
+    /// `n_landmarks` landmarks, with odometry variances `v_var` and `om_var`.
+    pub fn uniform(v_var: f64, om_var: f64, r_var: f64, b_var: f64, n_landmarks: usize) -> Self {
+        Self {
+            v_var,
+            om_var,
+            r_var: vec![r_var; n_landmarks],
+            b_var: vec![b_var; n_landmarks],
+        }
+    }
+
     /// The filter's map: `dataset`'s landmarks with this noise's range and bearing
     /// variances (one per landmark, as [`ResolvedNoise::resolve`] checked).
     pub(crate) fn landmarks(&self, dataset: &Dataset) -> Vec<Landmark> {
