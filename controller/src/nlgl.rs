@@ -221,20 +221,30 @@ mod tests {
         }
     }
 
+    /// The virtual target (L1 = 5 m) for the robot at `robot`, projected on the first
+    /// segment at `(along_m, cross_track_m)`.
+    fn target_of(
+        path: &Path,
+        starts_m: &[f64],
+        (along_m, cross_track_m): (f64, f64),
+        robot: Point,
+    ) -> Point {
+        let position = PathPosition {
+            segment_idx: 0,
+            along_m,
+            progress_m: along_m,
+            cross_track_m,
+        };
+        Nlgl { lookahead_m: 5.0 }.virtual_target(path, starts_m, position, robot)
+    }
+
     #[test]
     fn far_from_the_path_the_target_is_l1_along_from_the_closest_point() {
         let path = Path {
             segments: vec![Segment::line(Point::new(0.0, 0.0), Point::new(100.0, 0.0))],
             waypoint_s_m: vec![100.0],
         };
-        let nlgl = Nlgl { lookahead_m: 5.0 };
-        let position = PathPosition {
-            segment_idx: 0,
-            along_m: 30.0,
-            progress_m: 30.0,
-            cross_track_m: 20.0,
-        };
-        let target = nlgl.virtual_target(&path, &[0.0], position, Point::new(30.0, 20.0));
+        let target = target_of(&path, &[0.0], (30.0, 20.0), Point::new(30.0, 20.0));
         assert!(
             (target.x - 35.0).abs() < 1e-12 && target.y.abs() < 1e-12,
             "{target:?}"
@@ -250,14 +260,7 @@ mod tests {
             ],
             waypoint_s_m: vec![10.0, 20.0],
         };
-        let nlgl = Nlgl { lookahead_m: 5.0 };
-        let position = PathPosition {
-            segment_idx: 0,
-            along_m: 7.0,
-            progress_m: 7.0,
-            cross_track_m: 0.0,
-        };
-        let target = nlgl.virtual_target(&path, &[0.0, 10.0], position, Point::new(7.0, 0.0));
+        let target = target_of(&path, &[0.0, 10.0], (7.0, 0.0), Point::new(7.0, 0.0));
         // Circle of radius 5 about (7, 0) meets x = 10 at y = 4.
         assert!(
             (target.x - 10.0).abs() < 1e-12 && (target.y - 4.0).abs() < 1e-12,

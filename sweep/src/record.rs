@@ -15,37 +15,109 @@ use super::plan::{RunSpec, SweepPlan};
 use runtime::node::EndReason;
 use runtime::scoring::MissionOutcome;
 
-/// The summary figures of a run that finished (completed or not).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RunMetrics {
+/// Declares [`RunMetrics`], [`METRIC_COLUMNS`], [`RunMetrics::values`] and
+/// [`RunMetrics::from_values`] from one list: each figure's doc, name and type once, in
+/// column order (a `u64` or `usize` is a [`MetricValue::Count`], an `f64` a
+/// [`MetricValue::Real`]).
+macro_rules! run_metrics {
+    ($($(#[doc = $doc:literal])* $name:ident: $ty:ty,)*) => {
+        /// The summary figures of a run that finished (completed or not).
+        #[derive(Debug, Clone, PartialEq, Serialize)]
+        pub struct RunMetrics {
+            $($(#[doc = $doc])* pub $name: $ty,)*
+        }
+
+        /// The metric columns of `sweep.csv`, after the keys, seed, completed and end_reason.
+        pub const METRIC_COLUMNS: [&str; [$(stringify!($name)),*].len()] =
+            [$(stringify!($name)),*];
+
+        impl RunMetrics {
+            /// The figures in [`METRIC_COLUMNS`] order.
+            pub fn values(&self) -> [MetricValue; METRIC_COLUMNS.len()] {
+                [$(Metric::value(self.$name)),*]
+            }
+
+            /// The inverse of [`RunMetrics::values`]; `None` when there are not as many
+            /// values as columns or one has the wrong kind.
+            pub fn from_values(values: &[MetricValue]) -> Option<RunMetrics> {
+                (values.len() == METRIC_COLUMNS.len()).then_some(())?;
+                let mut values = values.iter();
+                Some(RunMetrics {
+                    $($name: Metric::from_value(values.next()?)?,)*
+                })
+            }
+        }
+    };
+}
+
+run_metrics! {
     /// Waypoints reached.
-    pub waypoints_reached: usize,
+    waypoints_reached: usize,
     /// Sim time at the end [s].
-    pub sim_time_s: f64,
+    sim_time_s: f64,
     /// RMS of the true cross-track error [m].
-    pub cte_rms_m: f64,
+    cte_rms_m: f64,
     /// Largest |true cross-track error| [m].
-    pub cte_max_m: f64,
+    cte_max_m: f64,
     /// ∫(v ω)² dt [m²/s³].
-    pub control_effort: f64,
+    control_effort: f64,
     /// EKF RMSE of x [m].
-    pub rmse_x_m: f64,
+    rmse_x_m: f64,
     /// EKF RMSE of y [m].
-    pub rmse_y_m: f64,
+    rmse_y_m: f64,
     /// EKF RMSE of the heading [rad].
-    pub rmse_heading_rad: f64,
+    rmse_heading_rad: f64,
     /// Largest EKF position error [m].
-    pub max_position_error_m: f64,
+    max_position_error_m: f64,
     /// Mean NEES (3 if consistent).
-    pub nees_mean: f64,
+    nees_mean: f64,
     /// Mean NIS of accepted observations (2 if consistent).
-    pub nis_mean: f64,
+    nis_mean: f64,
     /// Accepted observations.
-    pub updates: u64,
+    updates: u64,
     /// Observations rejected by the gate.
-    pub gated: u64,
+    gated: u64,
     /// Re-plans.
-    pub replans: u64,
+    replans: u64,
+}
+
+/// A type a figure of [`RunMetrics`] can have.
+trait Metric: Sized {
+    fn value(self) -> MetricValue;
+    fn from_value(value: &MetricValue) -> Option<Self>;
+}
+
+impl Metric for f64 {
+    fn value(self) -> MetricValue {
+        MetricValue::Real(self)
+    }
+    fn from_value(value: &MetricValue) -> Option<Self> {
+        match value {
+            MetricValue::Real(x) => Some(*x),
+            MetricValue::Count(_) => None,
+        }
+    }
+}
+
+impl Metric for u64 {
+    fn value(self) -> MetricValue {
+        MetricValue::Count(self)
+    }
+    fn from_value(value: &MetricValue) -> Option<Self> {
+        match value {
+            MetricValue::Count(n) => Some(*n),
+            MetricValue::Real(_) => None,
+        }
+    }
+}
+
+impl Metric for usize {
+    fn value(self) -> MetricValue {
+        MetricValue::Count(self as u64)
+    }
+    fn from_value(value: &MetricValue) -> Option<Self> {
+        usize::try_from(u64::from_value(value)?).ok()
+    }
 }
 
 /// One row of the sweep.
@@ -81,59 +153,6 @@ pub enum MetricValue {
     Count(u64),
     /// A real number (may be NaN or infinite).
     Real(f64),
-}
-
-impl RunMetrics {
-    /// The figures in [`METRIC_COLUMNS`] order.
-    pub fn values(&self) -> [MetricValue; 14] {
-        use MetricValue::{Count, Real};
-        [
-            Count(self.waypoints_reached as u64),
-            Real(self.sim_time_s),
-            Real(self.cte_rms_m),
-            Real(self.cte_max_m),
-            Real(self.control_effort),
-            Real(self.rmse_x_m),
-            Real(self.rmse_y_m),
-            Real(self.rmse_heading_rad),
-            Real(self.max_position_error_m),
-            Real(self.nees_mean),
-            Real(self.nis_mean),
-            Count(self.updates),
-            Count(self.gated),
-            Count(self.replans),
-        ]
-    }
-
-    /// The inverse of [`RunMetrics::values`]; `None` when there are not 14 values or one
-    /// has the wrong kind.
-    pub fn from_values(values: &[MetricValue]) -> Option<RunMetrics> {
-        let count = |i: usize| match values.get(i) {
-            Some(MetricValue::Count(n)) => Some(*n),
-            _ => None,
-        };
-        let real = |i: usize| match values.get(i) {
-            Some(MetricValue::Real(x)) => Some(*x),
-            _ => None,
-        };
-        (values.len() == METRIC_COLUMNS.len()).then_some(())?;
-        Some(RunMetrics {
-            waypoints_reached: usize::try_from(count(0)?).ok()?,
-            sim_time_s: real(1)?,
-            cte_rms_m: real(2)?,
-            cte_max_m: real(3)?,
-            control_effort: real(4)?,
-            rmse_x_m: real(5)?,
-            rmse_y_m: real(6)?,
-            rmse_heading_rad: real(7)?,
-            max_position_error_m: real(8)?,
-            nees_mean: real(9)?,
-            nis_mean: real(10)?,
-            updates: count(11)?,
-            gated: count(12)?,
-            replans: count(13)?,
-        })
-    }
 }
 
 impl RunRecord {
@@ -184,24 +203,6 @@ impl RunRecord {
         record
     }
 }
-
-/// The metric columns of `sweep.csv`, after the keys, seed, completed and end_reason.
-pub const METRIC_COLUMNS: [&str; 14] = [
-    "waypoints_reached",
-    "sim_time_s",
-    "cte_rms_m",
-    "cte_max_m",
-    "control_effort",
-    "rmse_x_m",
-    "rmse_y_m",
-    "rmse_heading_rad",
-    "max_position_error_m",
-    "nees_mean",
-    "nis_mean",
-    "updates",
-    "gated",
-    "replans",
-];
 
 /// The `--set` values of setting `setting`, key -> value (numbers stay numbers).
 pub fn settings_of(plan: &SweepPlan, setting: usize) -> serde_json::Map<String, serde_json::Value> {
