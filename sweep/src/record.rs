@@ -87,29 +87,25 @@ trait Metric: Sized {
     fn from_value(value: &MetricValue) -> Option<Self>;
 }
 
-impl Metric for f64 {
-    fn value(self) -> MetricValue {
-        MetricValue::Real(self)
-    }
-    fn from_value(value: &MetricValue) -> Option<Self> {
-        match value {
-            MetricValue::Real(x) => Some(*x),
-            MetricValue::Count(_) => None,
+/// `impl Metric` for a type whose figures are the [`MetricValue`] variant `$variant`.
+macro_rules! metric_type {
+    ($ty:ty, $variant:ident) => {
+        impl Metric for $ty {
+            fn value(self) -> MetricValue {
+                MetricValue::$variant(self)
+            }
+            fn from_value(value: &MetricValue) -> Option<Self> {
+                match value {
+                    MetricValue::$variant(x) => Some(*x),
+                    _ => None,
+                }
+            }
         }
-    }
+    };
 }
 
-impl Metric for u64 {
-    fn value(self) -> MetricValue {
-        MetricValue::Count(self)
-    }
-    fn from_value(value: &MetricValue) -> Option<Self> {
-        match value {
-            MetricValue::Count(n) => Some(*n),
-            MetricValue::Real(_) => None,
-        }
-    }
-}
+metric_type!(f64, Real);
+metric_type!(u64, Count);
 
 impl Metric for usize {
     fn value(self) -> MetricValue {
