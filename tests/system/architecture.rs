@@ -214,3 +214,57 @@ fn no_crate_has_an_import_circle_between_its_files() {
     circles.dedup();
     assert!(circles.is_empty(), "files on an import circle: {circles:?}");
 }
+
+/// The Rust files below `dir` that are not tests, examples or benches (by folder).
+fn production_sources(dir: &Path, into: &mut Vec<std::path::PathBuf>) {
+    const SKIPPED: [&str; 7] = [
+        ".git", "target", ".venv", "runs", "tests", "examples", "benches",
+    ];
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            if !SKIPPED
+                .iter()
+                .any(|skipped| entry.file_name() == OsStr::new(skipped))
+            {
+                production_sources(&path, into);
+            }
+        } else if path.extension() == Some(OsStr::new("rs")) {
+            into.push(path);
+        }
+    }
+}
+
+/// Issue 13's rule: no production file over 600 lines, its unit tests (from its
+/// `#[cfg(test)]` on) not counted. Regression: `src/cmd/tune/mod.rs` grew to 601 with
+/// `--jobs` and nothing said so.
+#[test]
+fn no_production_file_is_over_600_lines() {
+    let root = crate::harness::repo_root();
+    let mut files = Vec::new();
+    production_sources(&root, &mut files);
+    assert!(files.len() > 100, "only {} sources found", files.len());
+    let long: Vec<String> = files
+        .iter()
+        .filter_map(|path| {
+            let text = std::fs::read_to_string(path).expect("read a source");
+            let lines: Vec<&str> = text.lines().collect();
+            // The first `#[cfg(test)]` on an inline module (`mod tests {`), not on a
+            // `mod x;` declaration.
+            let lines = (0..lines.len())
+                .find(|&i| {
+                    lines[i].trim() == "#[cfg(test)]"
+                        && lines
+                            .get(i + 1)
+                            .is_some_and(|next| next.trim_end().ends_with('{'))
+                })
+                .unwrap_or(lines.len());
+            let name = path.strip_prefix(&root).unwrap_or(path).display();
+            (lines > 600).then(|| format!("{name}: {lines} lines"))
+        })
+        .collect();
+    assert!(long.is_empty(), "over 600 lines: {long:?}");
+}
