@@ -104,11 +104,12 @@ fn expect_control(sub: &mut Subscriber<RunControl>, kind: ControlKind, node: Nod
 
 /// The sim's end of the lockstep tests: run control both ways, odometry out, commands in.
 struct SimSide {
-    _bus: Bus,
     control_in: Subscriber<RunControl>,
     control_out: Publisher<RunControl>,
     odometry_out: Publisher<Odometry>,
     command_in: Subscriber<Command>,
+    /// Last, so that it is dropped after the ports (as the tests' locals were).
+    _bus: Bus,
 }
 
 impl SimSide {

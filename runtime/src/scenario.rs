@@ -282,6 +282,13 @@ mod tests {
         assert_eq!(scenario.seed, 1);
         assert_eq!(scenario.mission.waypoints.len(), 5);
         assert_eq!(scenario.mission.waypoints[3].heading_deg, -120.0);
+        // The seed report's route, which the planner's and controller's seed-mission tests
+        // read from this file.
+        let route: Vec<(f64, f64, f64)> = std::iter::once(&scenario.mission.start)
+            .chain(&scenario.mission.waypoints)
+            .map(|p| (p.x, p.y, p.heading_deg))
+            .collect();
+        assert_eq!(route, sim::seed_scenario::SEED_ROUTE);
         assert_eq!(scenario.planner.turn_radius, 5.0);
         assert_eq!(scenario.mission.speed, 5.0);
     }

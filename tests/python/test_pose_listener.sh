@@ -98,15 +98,13 @@ run_rc=""
 while kill -0 "$LISTENER_PID" 2>/dev/null; do
     if [ -z "$run_rc" ] && ! kill -0 "$RUN_PID" 2>/dev/null; then
         run_rc=0
-        pid="$RUN_PID"
+        wait_for "bikeloop run" "$RUN_PID" " before the listener was done"
         RUN_PID=""
-        wait_for "bikeloop run" "$pid" " before the listener was done"
     fi
     sleep 0.1
 done
-pid="$LISTENER_PID"
+wait_for "the listener" "$LISTENER_PID" ""
 LISTENER_PID=""
-wait_for "the listener" "$pid" ""
 
 # 20 lines of the documented format, strictly increasing ticks, finite numbers.
 if ! check="$("$PYTHON" - "$TMP/listener.out" "$COUNT" <<'EOF'
@@ -139,9 +137,8 @@ EOF
 fi
 
 if [ -z "$run_rc" ]; then
-    pid="$RUN_PID"
+    wait_for "bikeloop run" "$RUN_PID" " (124 = killed after ${RUN_DEADLINE} s)"
     RUN_PID=""
-    wait_for "bikeloop run" "$pid" " (124 = killed after ${RUN_DEADLINE} s)"
 fi
 [ -f "$OUT/summary.json" ] || { show_logs; fail "the run wrote no $OUT/summary.json"; }
 

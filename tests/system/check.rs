@@ -32,9 +32,13 @@ fn check_rejects_a_bad_value_and_names_its_key() {
         ("x = 80.0", "x = \"far\"", waypoint_x),
     ];
     for (find, replace, key) in cases {
-        check_variant(find, replace)
-            .expect_code(2)
-            .expect_stderr(key);
+        let run = check_variant(find, replace);
+        assert!(
+            run.code == Some(2) && run.stderr.contains(key),
+            "{find:?} -> {replace:?}: exit {:?}, should name {key}:\n{}",
+            run.code,
+            run.stderr
+        );
     }
 }
 

@@ -37,12 +37,10 @@ fn run_with_external(dir: &Path, role: &str, script: &str, tag: &str) -> Value {
     let id = run_id(tag);
     let out = dir.join(tag);
     let out_s = out.display().to_string();
-    let run = spawn_run(
-        dir,
-        &argv(&format!(
-            "run --external {role} --run-id {id} --no-record --out {out_s} --format json"
-        )),
-    );
+    let run_args = format!("run --external {role} --run-id {id} --no-record --format json");
+    let mut args = argv(&run_args);
+    args.extend(["--out", &out_s]);
+    let run = spawn_run(dir, &args);
     let scenario = out.join("scenario.toml").display().to_string();
     let report = out.join(format!("node-{role}.json")).display().to_string();
     let node = spawn_python(

@@ -209,12 +209,10 @@ fn an_external_estimator_started_by_the_user_takes_the_estimators_place() {
     wait_for_file(&scenario, Duration::from_secs(20));
     std::thread::sleep(Duration::from_millis(100));
     let scenario = scenario.to_string_lossy().into_owned();
-    let node = spawn_run(
-        dir.path(),
-        &argv(&format!(
-            "node estimator --run-id {id} --scenario {scenario}"
-        )),
-    );
+    let node_args = format!("node estimator --run-id {id}");
+    let mut args = argv(&node_args);
+    args.extend(["--scenario", &scenario]);
+    let node = spawn_run(dir.path(), &args);
     let output = wait_with_deadline(run, Duration::from_secs(60));
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(0), "{stderr}");

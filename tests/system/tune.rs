@@ -61,12 +61,11 @@ fn tune_real_mrclam_writes_a_scenario_that_replays_the_held_out_half_more_consis
     let dir = tempfile::tempdir().expect("tempdir");
     let data = mrclam();
     let data = data.to_str().expect("utf-8 path");
-    let run = bikeloop_in(
-        dir.path(),
-        &argv(&format!(
-            "tune {data} --holdout 0.5 --write tuned.toml --recording tune.rrd"
-        )),
-    );
+    let mut args = vec!["tune", data];
+    args.extend(argv(
+        "--holdout 0.5 --write tuned.toml --recording tune.rrd",
+    ));
+    let run = bikeloop_in(dir.path(), &args);
     run.expect_code(0);
     // The recording of the held-out half, tuned beside the baseline.
     let root = crate::harness::repo_root();
