@@ -512,6 +512,37 @@ fn regression_radius_not_one_scales_lengths() {
     }
 }
 
+/// The shortest path of a reported wrong-CCC case, checked: the word LRL, its length
+/// ρ(π + 4γ) and middle circle centre `middle` (within `tol`), the brute-force and shooting
+/// minima, and its end on the goal.
+fn checked_lrl(
+    start: Pose,
+    goal: Pose,
+    rho: f64,
+    gamma: f64,
+    middle: Point,
+    tol: f64,
+) -> DubinsPath {
+    let path = shortest(start, goal, rho);
+    assert_eq!(path.word(), Word::Lrl);
+    let length_m = path.length_m();
+    assert!(close(length_m, rho * (PI + 4.0 * gamma), tol), "{length_m}");
+    let found = path.middle_centre().unwrap_or_default();
+    assert!(found.distance_to(middle) < tol, "{found:?}");
+    assert!(close(
+        brute_force_min_length_m(start, goal, rho),
+        length_m,
+        1e-12
+    ));
+    assert!(close(
+        shooting_min_length_m(start, goal, rho),
+        length_m,
+        1e-9
+    ));
+    assert_reaches(path.pose_at(length_m), goal, length_m, "wrong-CCC case");
+    path
+}
+
 /// (0, 0, π/2) → (4, 0, −π/2) with ρ = 3: reported to pick the wrong CCC word.
 ///
 /// By hand: the left circles are Ls = (−3, 0) and Lg = (7, 0), 10 apart (≤ 4ρ =
@@ -531,13 +562,7 @@ fn regression_wrong_ccc_word_rho3() {
         3.0,
     );
     let gamma = (5.0f64 / 6.0).acos();
-    let path = shortest(start, goal, rho);
-    assert_eq!(path.word(), Word::Lrl);
-    assert!(
-        close(path.length_m(), rho * (PI + 4.0 * gamma), 1e-9),
-        "{}",
-        path.length_m()
-    );
+    let path = checked_lrl(start, goal, rho, gamma, Point::new(2.0, 11f64.sqrt()), 1e-9);
     let expected = [rho * gamma, rho * (PI + 2.0 * gamma), rho * gamma];
     assert!(
         path.segments_m()
@@ -545,11 +570,6 @@ fn regression_wrong_ccc_word_rho3() {
             .zip(expected)
             .all(|(a, b)| close(*a, b, 1e-9)),
         "{path:?}"
-    );
-    let middle = path.middle_centre().unwrap_or_default();
-    assert!(
-        middle.distance_to(Point::new(2.0, 11f64.sqrt())) < 1e-9,
-        "{middle:?}"
     );
     let centres = path.circle_centres();
     let expected_centres = [
@@ -561,28 +581,12 @@ fn regression_wrong_ccc_word_rho3() {
     for (c, e) in centres.iter().zip(expected_centres) {
         assert!(c.distance_to(e) < 1e-9, "{centres:?}");
     }
-    assert!(close(
-        brute_force_min_length_m(start, goal, rho),
-        path.length_m(),
-        1e-12
-    ));
-    assert!(close(
-        shooting_min_length_m(start, goal, rho),
-        path.length_m(),
-        1e-9
-    ));
     assert!(DubinsPath::with_word(start, goal, rho, Word::Lsr).is_none());
     assert!(DubinsPath::with_word(start, goal, rho, Word::Rsl).is_none());
     let rsr = DubinsPath::with_word(start, goal, rho, Word::Rsr).map(|p| p.length_m());
     assert!(
         rsr.is_some_and(|l| close(l, rho * (3.0 * PI + 2.0 / 3.0), 1e-9)),
         "{rsr:?}"
-    );
-    assert_reaches(
-        path.pose_at(path.length_m()),
-        goal,
-        path.length_m(),
-        "rho 3 LRL",
     );
 }
 
@@ -601,17 +605,13 @@ fn regression_wrong_ccc_word_rho1() {
         1.0,
     );
     let gamma = 0.75f64.acos();
-    let path = shortest(start, goal, rho);
-    assert_eq!(path.word(), Word::Lrl);
-    assert!(
-        close(path.length_m(), PI + 4.0 * gamma, 1e-12),
-        "{}",
-        path.length_m()
-    );
-    let middle = path.middle_centre().unwrap_or_default();
-    assert!(
-        middle.distance_to(Point::new(0.5, 1.75f64.sqrt())) < 1e-12,
-        "{middle:?}"
+    checked_lrl(
+        start,
+        goal,
+        rho,
+        gamma,
+        Point::new(0.5, 1.75f64.sqrt()),
+        1e-12,
     );
     let rlr = DubinsPath::with_word(start, goal, rho, Word::Rlr).map(|p| p.length_m());
     assert!(
@@ -622,22 +622,6 @@ fn regression_wrong_ccc_word_rho1() {
     assert!(
         rsr.is_some_and(|l| close(l, 3.0 * PI + 1.0, 1e-12)),
         "{rsr:?}"
-    );
-    assert!(close(
-        brute_force_min_length_m(start, goal, rho),
-        path.length_m(),
-        1e-12
-    ));
-    assert!(close(
-        shooting_min_length_m(start, goal, rho),
-        path.length_m(),
-        1e-9
-    ));
-    assert_reaches(
-        path.pose_at(path.length_m()),
-        goal,
-        path.length_m(),
-        "rho 1 LRL",
     );
 }
 

@@ -63,26 +63,26 @@ pub fn raw_round_trips(n: usize) -> anyhow::Result<Vec<f64>> {
 pub fn relay(args: &BenchRelayArgs) -> anyhow::Result<ExitCode> {
     let bus = Bus::open(&args.run_id, &format!("bench-{}", args.hop))?;
     match args.hop.as_str() {
-        "estimator" => {
-            let mut input = bus.subscriber::<bus::Odometry>(Topic::Odometry)?;
-            let mut output = bus.publisher::<bus::PoseEstimate>(Topic::PoseEstimate)?;
-            forward(&mut input, args.count, |m| {
-                let mut out = bus::PoseEstimate::zeroed();
-                out.stamp = bus::Stamp::new(m.stamp.tick, m.stamp.sim_time_s);
-                output.send(out)
-            })
-        }
-        "controller" => {
-            let mut input = bus.subscriber::<bus::PoseEstimate>(Topic::PoseEstimate)?;
-            let mut output = bus.publisher::<bus::Command>(Topic::Command)?;
-            forward(&mut input, args.count, |m| {
-                let mut out = bus::Command::zeroed();
-                out.stamp = bus::Stamp::new(m.stamp.tick, m.stamp.sim_time_s);
-                output.send(out)
-            })
-        }
+        "estimator" => hop::<bus::Odometry, _>(&bus, args.count, bus::PoseEstimate::zeroed()),
+        "controller" => hop::<bus::PoseEstimate, _>(&bus, args.count, bus::Command::zeroed()),
         other => bail!("unknown hop {other:?}"),
     }
+}
+
+/// Forwards `count` messages of type `In` as copies of `blank` with the same tick, each on
+/// its type's topic.
+fn hop<In: bus::Message, Out: bus::Message>(
+    bus: &Bus,
+    count: usize,
+    blank: Out,
+) -> anyhow::Result<ExitCode> {
+    let mut input = bus.subscriber::<In>(In::TOPIC)?;
+    let mut output = bus.publisher::<Out>(Out::TOPIC)?;
+    forward(&mut input, count, |m| {
+        let mut out = blank;
+        *out.stamp_mut() = bus::Stamp::new(m.stamp().tick, m.stamp().sim_time_s);
+        output.send(out)
+    })
 }
 
 fn forward<T: bus::Message>(
