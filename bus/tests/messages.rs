@@ -5,6 +5,14 @@ mod common;
 use bus::*;
 use common::*;
 
+/// The count field a validation refused as out of range, if that is why it failed.
+fn count_out_of_range(result: Result<(), InvalidMessage>) -> Option<&'static str> {
+    match result {
+        Err(InvalidMessage::CountOutOfRange { field, .. }) => Some(field),
+        _ => None,
+    }
+}
+
 #[test]
 fn sample_messages_of_every_type_are_valid() {
     assert_eq!(odometry(3).validate(), Ok(()));
@@ -104,13 +112,7 @@ fn counts_beyond_the_arrays_are_rejected() {
 
     let mut r = replan_request(1);
     r.next_waypoint = MAX_WAYPOINTS as u32;
-    assert!(matches!(
-        r.validate(),
-        Err(InvalidMessage::CountOutOfRange {
-            field: "next_waypoint",
-            ..
-        })
-    ));
+    assert_eq!(count_out_of_range(r.validate()), Some("next_waypoint"));
     r.next_waypoint = MAX_WAYPOINTS as u32 - 1;
     assert_eq!(r.validate(), Ok(()));
     r.heading_rad = f64::NAN;
@@ -118,32 +120,14 @@ fn counts_beyond_the_arrays_are_rejected() {
 
     let mut p = path(1, 1);
     p.n_waypoints = 33;
-    assert!(matches!(
-        p.validate(),
-        Err(InvalidMessage::CountOutOfRange {
-            field: "n_waypoints",
-            ..
-        })
-    ));
+    assert_eq!(count_out_of_range(p.validate()), Some("n_waypoints"));
     let mut p = path(1, 1);
     p.n_segments = 129;
-    assert!(matches!(
-        p.validate(),
-        Err(InvalidMessage::CountOutOfRange {
-            field: "n_segments",
-            ..
-        })
-    ));
+    assert_eq!(count_out_of_range(p.validate()), Some("n_segments"));
 
     let mut c = command(1);
     c.segment_idx = MAX_SEGMENTS as u32;
-    assert!(matches!(
-        c.validate(),
-        Err(InvalidMessage::CountOutOfRange {
-            field: "segment_idx",
-            ..
-        })
-    ));
+    assert_eq!(count_out_of_range(c.validate()), Some("segment_idx"));
     c.segment_idx = MAX_SEGMENTS as u32 - 1;
     assert_eq!(c.validate(), Ok(()));
 }

@@ -252,36 +252,21 @@ fn bad_replay_settings_are_named() {
         err.starts_with("noise.r_var has 5 values but there are 6 landmarks"),
         "{err}"
     );
-    let config = ReplayConfig {
-        gate: Gate::Probability(1.5),
-        ..config_for(&spec, Some(initial))
-    };
-    assert!(
-        replay(&dataset, &config)
-            .unwrap_err()
-            .to_string()
-            .starts_with("gate must be")
-    );
-    let config = ReplayConfig {
-        initial_covariance: -Matrix3::identity(),
-        ..config_for(&spec, Some(initial))
-    };
-    assert!(
-        replay(&dataset, &config)
-            .unwrap_err()
-            .to_string()
-            .starts_with("initial_covariance must be")
-    );
-    let config = ReplayConfig {
-        max_range_m: Some(0.0),
-        ..config_for(&spec, Some(initial))
-    };
-    assert!(
-        replay(&dataset, &config)
-            .unwrap_err()
-            .to_string()
-            .starts_with("max_range_m must be")
-    );
+    type Spoil = fn(&mut ReplayConfig);
+    let cases: [(Spoil, &str); 3] = [
+        (|c| c.gate = Gate::Probability(1.5), "gate must be"),
+        (
+            |c| c.initial_covariance = -Matrix3::identity(),
+            "initial_covariance must be",
+        ),
+        (|c| c.max_range_m = Some(0.0), "max_range_m must be"),
+    ];
+    for (spoil, start) in cases {
+        let mut config = config_for(&spec, Some(initial));
+        spoil(&mut config);
+        let err = replay(&dataset, &config).unwrap_err().to_string();
+        assert!(err.starts_with(start), "{err}");
+    }
 }
 
 /// Five samples, two landmarks at (5, 0) and (0, 5); `v` and some ranges are set by the caller.

@@ -187,36 +187,28 @@ fn validation_names_the_key() {
             "{plan_error:?}"
         );
     }
-    for radius in [0.0, -1.0, f64::NAN] {
-        let planner = PlannerConfig {
-            turn_radius: radius,
-        };
-        let message = planner
+    // Why a turn radius is refused (empty when it is accepted).
+    let radius_refusal = |turn_radius: f64| {
+        PlannerConfig { turn_radius }
             .validate()
             .err()
             .map(|e| e.to_string())
-            .unwrap_or_default();
+            .unwrap_or_default()
+    };
+    for radius in [0.0, -1.0, f64::NAN] {
+        let message = radius_refusal(radius);
         assert!(
             message.starts_with("planner.turn_radius must be finite and > 0 (got"),
             "{message}"
         );
     }
     assert_eq!(
-        PlannerConfig { turn_radius: -1.0 }
-            .validate()
-            .err()
-            .map(|e| e.to_string()),
-        Some("planner.turn_radius must be finite and > 0 (got -1)".to_owned())
+        radius_refusal(-1.0),
+        "planner.turn_radius must be finite and > 0 (got -1)"
     );
     // regression: a subnormal radius passed `check` but failed to plan with a misleading message.
     for radius in [1e-310, 1e9] {
-        let message = PlannerConfig {
-            turn_radius: radius,
-        }
-        .validate()
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+        let message = radius_refusal(radius);
         assert!(
             message.starts_with("planner.turn_radius must be between"),
             "{message}"

@@ -117,6 +117,17 @@ fn tracks_five_metres_per_second_and_one_radian_per_second_on_a_dry_floor() {
     }
 }
 
+/// Steps `world` until sim time `until_s`; the largest true x [m] reached on the way (0 at
+/// the least).
+fn furthest_x_until(world: &mut SimWorld, until_s: f64) -> f64 {
+    let mut furthest_x: f64 = 0.0;
+    while world.time_s() < until_s {
+        world.step();
+        furthest_x = furthest_x.max(world.ground_truth().pose.x);
+    }
+    furthest_x
+}
+
 #[test]
 fn stops_and_holds_when_commanded_to_stop() {
     let mut world = SimWorld::new(&empty_floor(0.9), Pose::default(), 1).unwrap();
@@ -125,11 +136,7 @@ fn stops_and_holds_when_commanded_to_stop() {
         world.step();
     }
     world.set_command(DriveCommand::new(0.0, 0.0));
-    let mut furthest_x: f64 = 0.0;
-    while world.time_s() < 8.0 {
-        world.step();
-        furthest_x = furthest_x.max(world.ground_truth().pose.x);
-    }
+    let furthest_x = furthest_x_until(&mut world, 8.0);
     let truth = world.ground_truth();
     // Braking at the 6 N m limit (≈ 3 m/s²) from 5 m/s takes under 2 s; then it holds.
     assert!(
@@ -237,11 +244,7 @@ fn the_robot_collides_with_a_wall() {
     });
     let mut world = SimWorld::new(&config, Pose::default(), 1).unwrap();
     world.set_command(DriveCommand::new(3.0, 0.0));
-    let mut max_x: f64 = 0.0;
-    while world.time_s() < 8.0 {
-        world.step();
-        max_x = max_x.max(world.ground_truth().pose.x);
-    }
+    let max_x = furthest_x_until(&mut world, 8.0);
     let truth = world.ground_truth();
     // The wall's face is at x = 10; the body's front is 0.35 m ahead of its centre.
     assert!(max_x < 10.0 - 0.35 + 0.02, "penetrated to {max_x}");
