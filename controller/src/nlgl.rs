@@ -164,9 +164,8 @@ pub(crate) fn forward_cut(
                 return None;
             }
             let cut_angle_rad = along_m / radius_m + cos_gamma.acos();
-            let cut_polar_rad = arc.start_angle_rad + arc.turn() * cut_angle_rad;
             on_segment(cut_angle_rad * radius_m, length_m, extended)
-                .then(|| centre.offset(cut_polar_rad, radius_m))
+                .then(|| centre.offset(arc.start_angle_rad + arc.turn() * cut_angle_rad, radius_m))
         }
     }
 }
