@@ -4,6 +4,7 @@
 //! log files, which both run modes write.
 
 use std::io::Write;
+use std::path::{Path, PathBuf};
 
 use crate::exit::Internal;
 
@@ -126,4 +127,19 @@ fn point_latest(parent: &std::path::Path, target: &str) {
             let _ = std::fs::remove_file(&temporary);
         }
     }
+}
+
+/// Writes `path` through a temporary file and a rename, so that no reader sees half of it.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let temporary = temporary_path(path);
+    std::fs::write(&temporary, bytes)
+        .and_then(|()| std::fs::rename(&temporary, path))
+        .map_err(|err| Internal(format!("cannot write {}: {err}", path.display())).into())
+}
+
+/// `FILE.tmp` beside `FILE`: where a file is written before it is renamed into place.
+pub fn temporary_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".tmp");
+    path.with_file_name(name)
 }

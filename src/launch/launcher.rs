@@ -248,11 +248,9 @@ fn launch(
 ) -> anyhow::Result<LaunchOutcome> {
     let run_id = options.run_id.as_str();
     let scenario_path = out_dir.join("scenario.toml");
-    std::fs::write(
-        &scenario_path,
-        toml::to_string(scenario).context("serialising the scenario")?,
-    )
-    .with_context(|| format!("writing {}", scenario_path.display()))?;
+    // Whole or not at all: a script may start its outside node the moment the file appears.
+    let text = toml::to_string(scenario).context("serialising the scenario")?;
+    crate::output::write_atomically(&scenario_path, text.as_bytes())?;
 
     let bus = Bus::open(run_id, "launcher").context("opening the run's bus")?;
     let mut watch = Watch {

@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use crate::harness::{
-    argv, assert_no_leftovers, bikeloop_bin, bikeloop_in, repo_root, run_id, spawn_run,
-    wait_for_file, wait_with_deadline,
+    argv, assert_no_leftovers, bikeloop_in, repo_root, run_id, run_with_outside_node, spawn_node,
+    spawn_run, wait_with_deadline,
 };
 
 fn python() -> PathBuf {
@@ -34,41 +34,20 @@ fn spawn_python(script: &str, args: &[&str]) -> Child {
 
 /// A seed-mission run with `role` external, its node started as `script`; the summary.
 fn run_with_external(dir: &Path, role: &str, script: &str, tag: &str) -> Value {
-    let id = run_id(tag);
-    let out = dir.join(tag);
-    let out_s = out.display().to_string();
-    let run_args = format!("run --external {role} --run-id {id} --no-record --format json");
-    let mut args = argv(&run_args);
-    args.extend(["--out", &out_s]);
-    let run = spawn_run(dir, &args);
-    let scenario = out.join("scenario.toml").display().to_string();
-    let report = out.join(format!("node-{role}.json")).display().to_string();
-    let node = spawn_python(
-        script,
-        &[
-            "--run-id",
-            &id,
-            "--scenario",
-            &scenario,
-            "--report",
-            &report,
-        ],
+    let (run, _) = run_with_outside_node(
+        dir,
+        role,
+        tag,
+        &["--no-record", "--format", "json"],
+        |id, scenario| {
+            let report = scenario.with_file_name(format!("node-{role}.json"));
+            let (scenario, report) = (scenario.display().to_string(), report.display().to_string());
+            spawn_python(
+                script,
+                &["--run-id", id, "--scenario", &scenario, "--report", &report],
+            )
+        },
     );
-    let node = wait_with_deadline(node, Duration::from_secs(120));
-    let run = wait_with_deadline(run, Duration::from_secs(120));
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{script}: {stderr}\n--- node\n{}",
-        String::from_utf8_lossy(&node.stderr)
-    );
-    assert!(
-        node.status.success(),
-        "{}",
-        String::from_utf8_lossy(&node.stderr)
-    );
-    assert_no_leftovers(&id);
     serde_json::from_slice(&run.stdout).expect("summary JSON")
 }
 
@@ -143,34 +122,12 @@ fn the_python_estimator_is_within_twice_the_built_in_rmse() {
 #[test]
 fn the_planner_can_be_started_by_hand_with_the_same_result() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let id = run_id("extplan");
-    let run = spawn_run(
+    let (run, _) = run_with_outside_node(
         dir.path(),
-        &argv(&format!(
-            "run --external planner --run-id {id} --no-record --out p --format json"
-        )),
-    );
-    let scenario = dir.path().join("p/scenario.toml");
-    wait_for_file(&scenario, Duration::from_secs(20));
-    let planner = Command::new(bikeloop_bin())
-        .args(["node", "planner", "--run-id", &id, "--scenario"])
-        .arg(&scenario)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn the planner");
-    let run = wait_with_deadline(run, Duration::from_secs(60));
-    let planner = wait_with_deadline(planner, Duration::from_secs(30));
-    assert!(
-        planner.status.success(),
-        "{}",
-        String::from_utf8_lossy(&planner.stderr)
-    );
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+        "planner",
+        "extplan",
+        &["--no-record", "--format", "json"],
+        |id, scenario| spawn_node(dir.path(), "planner", id, scenario),
     );
     let summary: Value = serde_json::from_slice(&run.stdout).expect("JSON");
     let in_process = bikeloop_in(
@@ -181,7 +138,6 @@ fn the_planner_can_be_started_by_hand_with_the_same_result() {
         summary["trajectory_hash"],
         in_process.json()["trajectory_hash"]
     );
-    assert_no_leftovers(&id);
 }
 
 /// A run whose external controller is `tests/python/bad_node.py --mode MODE`: its exit code,

@@ -4,7 +4,7 @@
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// How long one invocation may take before it counts as hung.
@@ -295,6 +295,47 @@ fn spawn_env(dir: &Path, args: &[&str], env: &[(&str, Option<&str>)]) -> Child {
         .expect("spawn bikeloop")
 }
 
+/// A seed-mission run in `dir` with `role` external and its output in `dir/<tag>`, plus
+/// `extra` arguments. Once the launcher has written the scenario, the node is started by
+/// `start_node(run_id, scenario)`, as a user would start theirs. Both must exit 0 and leave
+/// nothing behind; returns the launcher's output and the node's.
+pub fn run_with_outside_node(
+    dir: &Path,
+    role: &str,
+    tag: &str,
+    extra: &[&str],
+    start_node: impl FnOnce(&str, &Path) -> Child,
+) -> (Output, Output) {
+    let id = run_id(tag);
+    let out = dir.join(tag);
+    let mut args = vec!["run", "--external", role, "--run-id", &id, "--out"];
+    let out_s = out.display().to_string();
+    args.push(&out_s);
+    args.extend(extra);
+    let run = spawn_run(dir, &args);
+    let scenario = out.join("scenario.toml");
+    wait_for_file(&scenario, Duration::from_secs(20));
+    let node = wait_with_deadline(start_node(&id, &scenario), DEADLINE);
+    let run = wait_with_deadline(run, DEADLINE);
+    let streams = |output: &Output| String::from_utf8_lossy(&output.stderr).into_owned();
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}\n--- the {role} node\n{}",
+        streams(&run),
+        streams(&node)
+    );
+    assert!(node.status.success(), "{}", streams(&node));
+    assert_no_leftovers(&id);
+    (run, node)
+}
+
+/// `bikeloop node ROLE` for [`run_with_outside_node`], started in `dir`.
+pub fn spawn_node(dir: &Path, role: &str, id: &str, scenario: &Path) -> Child {
+    let scenario = scenario.to_str().expect("a UTF-8 temp path");
+    spawn_run(dir, &["node", role, "--run-id", id, "--scenario", scenario])
+}
+
 /// `bikeloop run` in real time at 4x, so a 72 s mission lasts 18 s: long enough to
 /// kill or signal something mid-run.
 pub fn spawn_realtime_run(dir: &std::path::Path, id: &str, out: &str) -> Child {
@@ -306,7 +347,7 @@ pub fn spawn_realtime_run(dir: &std::path::Path, id: &str, out: &str) -> Child {
     )
 }
 
-pub fn wait_with_deadline(child: Child, limit: Duration) -> std::process::Output {
+pub fn wait_with_deadline(child: Child, limit: Duration) -> Output {
     let pid = child.id();
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {

@@ -5,8 +5,9 @@
 use std::time::{Duration, Instant};
 
 use crate::harness::{
-    argv, assert_no_leftovers, bikeloop_in, bikeloop_logging, node_pid, run_id, spawn_realtime_run,
-    spawn_run, wait_for_file, wait_with_deadline, write_edited_seed,
+    argv, assert_no_leftovers, bikeloop_in, bikeloop_logging, node_pid, run_id,
+    run_with_outside_node, spawn_node, spawn_realtime_run, spawn_run, wait_with_deadline,
+    write_edited_seed,
 };
 
 #[test]
@@ -197,25 +198,14 @@ fn sigterm_to_the_launcher_stops_the_run_cleanly() {
 #[test]
 fn an_external_estimator_started_by_the_user_takes_the_estimators_place() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let id = run_id("external");
-    let run = spawn_run(
+    let (output, _) = run_with_outside_node(
         dir.path(),
-        &argv(&format!(
-            "run --run-id {id} --out ext --external estimator --format json"
-        )),
+        "estimator",
+        "external",
+        &["--format", "json"],
+        |id, scenario| spawn_node(dir.path(), "estimator", id, scenario),
     );
-    // The launcher writes the scenario it runs and waits; start the node as a user would.
-    let scenario = dir.path().join("ext/scenario.toml");
-    wait_for_file(&scenario, Duration::from_secs(20));
-    std::thread::sleep(Duration::from_millis(100));
-    let scenario = scenario.to_string_lossy().into_owned();
-    let node_args = format!("node estimator --run-id {id}");
-    let mut args = argv(&node_args);
-    args.extend(["--scenario", &scenario]);
-    let node = spawn_run(dir.path(), &args);
-    let output = wait_with_deadline(run, Duration::from_secs(60));
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(0), "{stderr}");
     assert!(
         stderr.contains("bikeloop node estimator --run-id"),
         "the launcher says what to start: {stderr}"
@@ -228,14 +218,6 @@ fn an_external_estimator_started_by_the_user_takes_the_estimators_place() {
         estimator["pid"].is_null() && estimator["exit"].is_null(),
         "not ours: {estimator}"
     );
-    let node = wait_with_deadline(node, Duration::from_secs(20));
-    assert_eq!(
-        node.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&node.stderr)
-    );
-    assert_no_leftovers(&id);
 }
 
 #[test]

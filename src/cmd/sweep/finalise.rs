@@ -18,8 +18,9 @@ use sweep::{
     Aggregator, SettingAggregate, SweepPlan, SweepSummary, csv_header, csv_line, plot_svg,
 };
 
-use super::folder::{SWEEP_JSON, read_row, temporary_path, write_atomically};
+use super::folder::{SWEEP_JSON, read_row};
 use crate::exit::Internal;
+use crate::output::{temporary_path, write_atomically};
 
 /// One rows file to read rows from.
 pub struct RowsSource<'a> {

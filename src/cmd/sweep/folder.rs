@@ -19,6 +19,7 @@ use sweep::row_file::{RowEntry, encode_row};
 use sweep::{ROWS_FILE, RowIndex, RowScanner, SHARD_FILE, ShardMeta, SweepPlan};
 
 use crate::exit::Internal;
+use crate::output::write_atomically;
 
 /// The sweep's `sweep.json`, whose `fingerprint` says which sweep wrote the folder's results.
 pub const SWEEP_JSON: &str = "sweep.json";
@@ -304,14 +305,6 @@ fn lock(file: &File, path: &Path, kind: libc::c_int) -> anyhow::Result<bool> {
     Ok(true)
 }
 
-/// Writes `path` through a temporary file and a rename, so that no reader sees half of it.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let temporary = temporary_path(path);
-    std::fs::write(&temporary, bytes)
-        .and_then(|()| std::fs::rename(&temporary, path))
-        .map_err(|err| Internal(format!("cannot write {}: {err}", path.display())).into())
-}
-
 /// Reads the line of `entry` from a rows file.
 pub fn read_row(file: &File, path: &Path, entry: &RowEntry) -> anyhow::Result<Vec<u8>> {
     use std::os::unix::fs::FileExt;
@@ -319,11 +312,4 @@ pub fn read_row(file: &File, path: &Path, entry: &RowEntry) -> anyhow::Result<Ve
     file.read_exact_at(&mut line, entry.offset)
         .map_err(|err| Internal(format!("cannot read {}: {err}", path.display())))?;
     Ok(line)
-}
-
-/// `FILE.tmp` beside `FILE`: where a file is written before it is renamed into place.
-pub fn temporary_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(".tmp");
-    path.with_file_name(name)
 }
