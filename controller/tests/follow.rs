@@ -12,13 +12,37 @@ use geometry::{Point, Pose, wrap_angle};
 use planner::{Path, Segment};
 
 fn line(start: Point, end: Point) -> Segment {
-    Segment::Line { start, end }
+    Segment::line(start, end)
 }
 
 fn single(segment: Segment) -> Path {
     Path {
         segments: vec![segment],
         waypoint_s_m: vec![segment.length_m()],
+    }
+}
+
+/// Straight lines through `corners`, a waypoint at the end of each.
+fn polyline(corners: &[(f64, f64)]) -> Path {
+    let segments: Vec<Segment> = corners
+        .windows(2)
+        .map(|pair| {
+            line(
+                Point::new(pair[0].0, pair[0].1),
+                Point::new(pair[1].0, pair[1].1),
+            )
+        })
+        .collect();
+    let waypoint_s_m = segments
+        .iter()
+        .scan(0.0, |s_m, segment| {
+            *s_m += segment.length_m();
+            Some(*s_m)
+        })
+        .collect();
+    Path {
+        segments,
+        waypoint_s_m,
     }
 }
 
@@ -213,13 +237,7 @@ fn line_tracking_is_the_same_in_every_direction() {
 #[test]
 fn regression_line_heading_minus_x_switches_by_progress() {
     // The seed switched segments with `x < x_f`, which is wrong for lines heading −x.
-    let path = Path {
-        segments: vec![
-            line(Point::new(100.0, 20.0), Point::new(50.0, 20.0)),
-            line(Point::new(50.0, 20.0), Point::new(0.0, 20.0)),
-        ],
-        waypoint_s_m: vec![50.0, 100.0],
-    };
+    let path = polyline(&[(100.0, 20.0), (50.0, 20.0), (0.0, 20.0)]);
     for law in LAWS {
         let run = drive(&path, &config(law), Pose::new(100.0, 23.0, PI), 5.0, 40.0);
         let switch = run
@@ -371,13 +389,7 @@ fn cutting_a_sharp_corner_switches_to_the_next_line() {
     // A 90° corner, not turnable on the spot. NLGL cuts inside it, never passes the
     // first line's end, and must still switch (by the corner rule); carrot chasing
     // overshoots past the end and switches there.
-    let path = Path {
-        segments: vec![
-            line(Point::new(0.0, 0.0), Point::new(30.0, 0.0)),
-            line(Point::new(30.0, 0.0), Point::new(30.0, 60.0)),
-        ],
-        waypoint_s_m: vec![30.0, 90.0],
-    };
+    let path = polyline(&[(0.0, 0.0), (30.0, 0.0), (30.0, 60.0)]);
     for law in LAWS {
         let run = drive(&path, &config(law), Pose::new(0.0, 0.0, 0.0), 5.0, 40.0);
         assert!(run.last().finished, "{law:?} stuck: {:?}", run.last());

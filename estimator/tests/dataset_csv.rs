@@ -470,42 +470,32 @@ fn non_utf8_is_reported_with_its_line() {
 #[test]
 fn values_are_then_checked_by_the_dataset_validation() {
     let header = format!("{HEAD}t,v,om,r1,b1,r2,b2\n");
-    let (message, file) = csv_error(
-        "log.csv",
-        format!("{header}0,1,0.1,2,0.5,0,0\n1,1,NaN,2,0.5,0,0\n").as_bytes(),
-    );
-    assert_eq!(
-        message,
-        format!("`om` in {file} has a non-finite value at sample 2")
-    );
-    let (message, file) = csv_error(
-        "log.csv",
-        format!("{header}0,1,0.1,2,0.5,0,0\n1,1,0.1,2,0.5,0,0\n1,1,0.1,2,0.5,0,0\n").as_bytes(),
-    );
-    assert_eq!(
-        message,
-        format!("`t` in {file} is not strictly increasing at sample 3 (t=1 after 1)")
-    );
-    let (message, file) = csv_error(
-        "log.csv",
-        format!("{header}0,1,0.1,-2,0.5,0,0\n").as_bytes(),
-    );
-    assert_eq!(
-        message,
-        format!(
-            "`r` in {file} has a negative range (-2) at sample 1, landmark 1; use 0 for \
-             \"not seen\""
-        )
-    );
-    // No landmark lines and nothing else to take `l` from.
-    let (message, file) = csv_error(
-        "log.csv",
-        b"# bikeloop dataset v1\nt,v,om,r1,b1\n0,1,0.1,2,0.5\n",
-    );
-    assert_eq!(
-        message,
-        format!("variable `l` not found in {file}; the replay needs t, v, om, r, b, l")
-    );
+    let row = "0,1,0.1,2,0.5,0,0\n";
+    // (the file, its error with FILE for the file's path)
+    let cases = [
+        (
+            format!("{header}{row}1,1,NaN,2,0.5,0,0\n"),
+            "`om` in FILE has a non-finite value at sample 2",
+        ),
+        (
+            format!("{header}{row}1,1,0.1,2,0.5,0,0\n1,1,0.1,2,0.5,0,0\n"),
+            "`t` in FILE is not strictly increasing at sample 3 (t=1 after 1)",
+        ),
+        (
+            format!("{header}0,1,0.1,-2,0.5,0,0\n"),
+            "`r` in FILE has a negative range (-2) at sample 1, landmark 1; use 0 for \
+             \"not seen\"",
+        ),
+        // No landmark lines and nothing else to take `l` from.
+        (
+            "# bikeloop dataset v1\nt,v,om,r1,b1\n0,1,0.1,2,0.5\n".to_owned(),
+            "variable `l` not found in FILE; the replay needs t, v, om, r, b, l",
+        ),
+    ];
+    for (text, expected) in cases {
+        let (message, file) = csv_error("log.csv", text.as_bytes());
+        assert_eq!(message, expected.replace("FILE", &file), "{text}");
+    }
 }
 
 #[test]
