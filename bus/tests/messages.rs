@@ -2,6 +2,7 @@
 
 mod common;
 
+use bus::wire::Wire;
 use bus::*;
 use common::*;
 
@@ -75,6 +76,65 @@ fn nan_and_infinity_are_rejected_with_the_field_named() {
         path.validate(),
         Err(InvalidMessage::NonFinite { ref field, .. }) if field == "segments[127].a[5]"
     ));
+}
+
+/// Every `f64` of the wire type `type_name` at `base`, as (byte offset, field path as
+/// validation names it): each scalar, and the first element of each array (later entries
+/// may lie past the message's count, and those are not checked).
+fn f64_fields(type_name: &str, base: usize, prefix: &str, out: &mut Vec<(usize, String)>) {
+    let types = schema();
+    let t = types
+        .iter()
+        .find(|t| t.type_name == type_name)
+        .expect("a nested type is in the schema");
+    for f in t.fields {
+        let path = match f.count {
+            1 => format!("{prefix}{}", f.name),
+            _ => format!("{prefix}{}[0]", f.name),
+        };
+        match f.ty {
+            "f64" => out.push((base + f.offset, path)),
+            "u32" | "i32" | "u64" | "f32" => {}
+            nested => f64_fields(nested, base + f.offset, &format!("{path}."), out),
+        }
+    }
+}
+
+/// A NaN in any `f64` the schema declares makes `sample` invalid, naming that field.
+fn assert_every_f64_is_checked<T: Wire + Validate + Copy>(sample: T) {
+    let mut fields = Vec::new();
+    f64_fields(T::SCHEMA.type_name, 0, "", &mut fields);
+    assert!(!fields.is_empty(), "{}", T::SCHEMA.type_name);
+    for (offset, path) in fields {
+        let mut message = sample;
+        // SAFETY: the schema's offsets come from `offset_of!`, so an f64 of `message` lies
+        // at `offset`.
+        unsafe {
+            std::ptr::from_mut(&mut message)
+                .cast::<u8>()
+                .add(offset)
+                .cast::<f64>()
+                .write_unaligned(f64::NAN);
+        }
+        match message.validate() {
+            Err(InvalidMessage::NonFinite { field, .. }) => {
+                assert_eq!(field, path, "{}", T::SCHEMA.type_name)
+            }
+            other => panic!("{}.{path} = NaN gave {other:?}", T::SCHEMA.type_name),
+        }
+    }
+}
+
+#[test]
+fn every_f64_the_schema_declares_is_checked() {
+    assert_every_f64_is_checked(stamp(3));
+    assert_every_f64_is_checked(odometry(3));
+    assert_every_f64_is_checked(lidar_scan(3));
+    assert_every_f64_is_checked(pose_estimate(3));
+    assert_every_f64_is_checked(path(3, 1));
+    assert_every_f64_is_checked(command(3));
+    assert_every_f64_is_checked(replan_request(3));
+    assert_every_f64_is_checked(run_control(ControlKind::Stop, NodeId::Sim));
 }
 
 #[test]
