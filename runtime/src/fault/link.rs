@@ -102,12 +102,24 @@ mod tests {
         )
     }
 
+    /// Messages `0..n` through `link`, message `k` sent at physics tick `k * ticks_apart`
+    /// and `k * seconds_apart` s; what came out at each.
+    fn pass_all(
+        link: &mut BusLink<u64>,
+        n: u64,
+        ticks_apart: u64,
+        seconds_apart: f64,
+    ) -> Vec<Option<u64>> {
+        (0..n)
+            .map(|k| link.pass(k * ticks_apart, k as f64 * seconds_apart, k))
+            .collect()
+    }
+
     #[test]
     fn without_faults_every_message_passes_unchanged() {
         let mut link = BusLink::new(&schedule(&[]), 1, BusTopic::Odometry, 4);
-        for tick in 0..100u64 {
-            assert_eq!(link.pass(tick, tick as f64 * 0.02, tick), Some(tick));
-        }
+        let got = pass_all(&mut link, 100, 4, 0.02);
+        assert_eq!(got, (0..100).map(Some).collect::<Vec<_>>());
         assert_eq!(link.lost(), 0);
     }
 
@@ -139,10 +151,7 @@ mod tests {
         // scan comes out one scan late.
         let s = schedule(&["delay@0..10:topic=lidar,ticks=5"]);
         let mut link = BusLink::new(&s, 3, BusTopic::Lidar, 4);
-        let mut got = Vec::new();
-        for scan in 0..20u64 {
-            got.push(link.pass(20 * scan, scan as f64 * 0.1, scan));
-        }
+        let got = pass_all(&mut link, 20, 20, 0.1);
         assert_eq!(got[0], None, "nothing old enough yet");
         assert_eq!(got[1], Some(0));
         assert_eq!(got[7], Some(6));
@@ -153,10 +162,7 @@ mod tests {
         let s = schedule(&["delay@1..2:topic=estimate,ticks=5"]);
         // 4 physics ticks a control tick: the message of control tick k has tick 4k.
         let mut link = BusLink::new(&s, 3, BusTopic::Estimate, 4);
-        let mut got = Vec::new();
-        for k in 0..150u64 {
-            got.push(link.pass(4 * k, k as f64 * 0.02, k));
-        }
+        let got = pass_all(&mut link, 150, 4, 0.02);
         // Before 1 s: on time; inside: 5 ticks late; after 2 s: on time again.
         assert_eq!(got[49], Some(49));
         assert_eq!(got[50], Some(45));
