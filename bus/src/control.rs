@@ -4,107 +4,52 @@
 use crate::messages::{RunControl, Stamp};
 use crate::validate::InvalidMessage;
 
-/// What a [`RunControl`] message says.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum ControlKind {
-    /// A node has created all its ports and is ready for tick 0.
-    Ready = 1,
-    /// The launcher starts the run (all nodes were ready).
-    Start = 2,
-    /// Stop now and exit cleanly (`code` may carry a reason).
-    Stop = 3,
-    /// Liveness beat (`value` = a counter).
-    Heartbeat = 4,
-    /// The sim ended the run (`code` = the end reason, `value` = the trajectory hash).
-    Finished = 5,
-}
-
-/// Which process a [`RunControl`] message comes from (or is about).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum NodeId {
-    /// The supervising `bikeloop run` process.
-    Launcher = 0,
-    /// The simulator.
-    Sim = 1,
-    /// The estimator.
-    Estimator = 2,
-    /// The planner.
-    Planner = 3,
-    /// The controller.
-    Controller = 4,
-}
-
-impl ControlKind {
-    /// Every kind, in code order.
-    pub const ALL: [ControlKind; 5] = [
-        ControlKind::Ready,
-        ControlKind::Start,
-        ControlKind::Stop,
-        ControlKind::Heartbeat,
-        ControlKind::Finished,
-    ];
-
-    /// The wire code.
-    pub const fn code(self) -> u32 {
-        self as u32
-    }
-
-    /// The kind of a wire code, `None` if unknown.
-    pub fn from_code(code: u32) -> Option<Self> {
-        Self::ALL.into_iter().find(|k| k.code() == code)
+crate::code_enum! {
+    /// What a [`RunControl`] message says.
+    pub enum ControlKind: u32 {
+        /// A node has created all its ports and is ready for tick 0.
+        Ready = 1 "Ready",
+        /// The launcher starts the run (all nodes were ready).
+        Start = 2 "Start",
+        /// Stop now and exit cleanly (`code` may carry a reason).
+        Stop = 3 "Stop",
+        /// Liveness beat (`value` = a counter).
+        Heartbeat = 4 "Heartbeat",
+        /// The sim ended the run (`code` = the end reason, `value` = the trajectory hash).
+        Finished = 5 "Finished",
     }
 }
 
-impl NodeId {
-    /// Every node id, in code order.
-    pub const ALL: [NodeId; 5] = [
-        NodeId::Launcher,
-        NodeId::Sim,
-        NodeId::Estimator,
-        NodeId::Planner,
-        NodeId::Controller,
-    ];
-
-    /// The wire code.
-    pub const fn code(self) -> u32 {
-        self as u32
-    }
-
-    /// The node of a wire code, `None` if unknown.
-    pub fn from_code(code: u32) -> Option<Self> {
-        Self::ALL.into_iter().find(|n| n.code() == code)
-    }
-
-    /// Lower-case name, as used for node names and logs (`"sim"`, `"estimator"`, ...).
-    pub const fn name(self) -> &'static str {
-        match self {
-            NodeId::Launcher => "launcher",
-            NodeId::Sim => "sim",
-            NodeId::Estimator => "estimator",
-            NodeId::Planner => "planner",
-            NodeId::Controller => "controller",
-        }
+crate::code_enum! {
+    /// Which process a [`RunControl`] message comes from (or is about); its name is the
+    /// node's name, as in node names and logs.
+    pub enum NodeId: u32 {
+        /// The supervising `bikeloop run` process.
+        Launcher = 0 "launcher",
+        /// The simulator.
+        Sim = 1 "sim",
+        /// The estimator.
+        Estimator = 2 "estimator",
+        /// The planner.
+        Planner = 3 "planner",
+        /// The controller.
+        Controller = 4 "controller",
     }
 }
 
 impl TryFrom<u32> for ControlKind {
     type Error = InvalidMessage;
     fn try_from(code: u32) -> Result<Self, InvalidMessage> {
-        Self::from_code(code).ok_or_else(|| unknown_code("kind", code, CONTROL_KINDS))
+        Self::from_code(code).ok_or_else(|| unknown_code("kind", code, Self::codes()))
     }
 }
 
 impl TryFrom<u32> for NodeId {
     type Error = InvalidMessage;
     fn try_from(code: u32) -> Result<Self, InvalidMessage> {
-        Self::from_code(code).ok_or_else(|| unknown_code("node", code, NODE_IDS))
+        Self::from_code(code).ok_or_else(|| unknown_code("node", code, Self::codes()))
     }
 }
-
-const CONTROL_KINDS: &str = "1 Ready, 2 Start, 3 Stop, 4 Heartbeat, 5 Finished";
-const NODE_IDS: &str = "0 Launcher, 1 Sim, 2 Estimator, 3 Planner, 4 Controller";
 
 fn unknown_code(field: &str, code: u32, allowed: &'static str) -> InvalidMessage {
     InvalidMessage::UnknownCode {

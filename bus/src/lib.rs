@@ -59,6 +59,7 @@
 
 mod checks;
 mod cleanup;
+mod code_enum;
 mod control;
 mod error;
 mod messages;

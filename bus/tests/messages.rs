@@ -204,6 +204,19 @@ fn unknown_codes_and_flags_are_rejected() {
     assert!(
         matches!(r.validate(), Err(InvalidMessage::UnknownCode { ref field, value: 6, .. }) if field == "node")
     );
+    // The allowed codes as docs/protocol.md lists them.
+    assert_eq!(
+        r.validate().unwrap_err().to_string(),
+        "RunControl.node has unknown code 6 (allowed: 0 launcher, 1 sim, 2 estimator, \
+         3 planner, 4 controller)"
+    );
+    r.kind = 0;
+    assert!(
+        r.validate()
+            .unwrap_err()
+            .to_string()
+            .ends_with("(allowed: 1 Ready, 2 Start, 3 Stop, 4 Heartbeat, 5 Finished)")
+    );
 
     let mut o = odometry(1);
     o.scan_follows = 2;

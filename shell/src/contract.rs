@@ -105,7 +105,7 @@ pub fn contract() -> Contract {
             .collect(),
         control_kinds: bus::ControlKind::ALL
             .iter()
-            .map(|k| code(&format!("{k:?}"), i64::from(k.code())))
+            .map(|k| code(k.name(), i64::from(k.code())))
             .collect(),
         node_ids: bus::NodeId::ALL
             .iter()

@@ -32,53 +32,19 @@ pub const FINISHED_LINGER: Duration = Duration::from_secs(5);
 /// How long one blocking wait of a node's loop lasts before it looks at Stop again.
 pub const WAIT_SLICE: Duration = Duration::from_millis(100);
 
-/// Why the launcher says Stop (`RunControl.code` of a Stop; `value` is the code of the node
-/// it is about, or 0).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum StopReason {
-    /// The sim said Finished: the run is over (whether the mission succeeded is in the
-    /// summary, not here).
-    Finished,
-    /// A node exited, died, stopped answering or broke the protocol (`value` names it).
-    NodeFailed,
-    /// The launcher was interrupted (SIGINT or SIGTERM).
-    Interrupted,
-    /// Not every node became ready in time (`value` names the first missing one).
-    StartupFailed,
-}
-
-impl StopReason {
-    /// Every reason, in code order.
-    pub const ALL: [StopReason; 4] = [
-        StopReason::Finished,
-        StopReason::NodeFailed,
-        StopReason::Interrupted,
-        StopReason::StartupFailed,
-    ];
-
-    /// The wire code.
-    pub const fn code(self) -> i32 {
-        match self {
-            StopReason::Finished => 0,
-            StopReason::NodeFailed => 1,
-            StopReason::Interrupted => 2,
-            StopReason::StartupFailed => 3,
-        }
-    }
-
-    /// The reason of a wire code.
-    pub fn from_code(code: i32) -> Option<Self> {
-        Self::ALL.into_iter().find(|r| r.code() == code)
-    }
-
-    /// Lower-case name, for logs and the schema.
-    pub const fn name(self) -> &'static str {
-        match self {
-            StopReason::Finished => "finished",
-            StopReason::NodeFailed => "node_failed",
-            StopReason::Interrupted => "interrupted",
-            StopReason::StartupFailed => "startup_failed",
-        }
+bus::code_enum! {
+    /// Why the launcher says Stop (`RunControl.code` of a Stop; `value` is the code of the node
+    /// it is about, or 0).
+    pub enum StopReason: i32 {
+        /// The sim said Finished: the run is over (whether the mission succeeded is in the
+        /// summary, not here).
+        Finished = 0 "finished",
+        /// A node exited, died, stopped answering or broke the protocol (`value` names it).
+        NodeFailed = 1 "node_failed",
+        /// The launcher was interrupted (SIGINT or SIGTERM).
+        Interrupted = 2 "interrupted",
+        /// Not every node became ready in time (`value` names the first missing one).
+        StartupFailed = 3 "startup_failed",
     }
 }
 
