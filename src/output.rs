@@ -129,12 +129,16 @@ fn point_latest(parent: &std::path::Path, target: &str) {
     }
 }
 
-/// Writes `path` through a temporary file and a rename, so that no reader sees half of it.
+/// Writes `path` through a temporary file and a rename, so that no reader sees half of it;
+/// on failure the temporary file is removed again.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let temporary = temporary_path(path);
     std::fs::write(&temporary, bytes)
         .and_then(|()| std::fs::rename(&temporary, path))
-        .map_err(|err| Internal(format!("cannot write {}: {err}", path.display())).into())
+        .map_err(|err| {
+            let _ = std::fs::remove_file(&temporary);
+            Internal(format!("cannot write {}: {err}", path.display())).into()
+        })
 }
 
 /// `FILE.tmp` beside `FILE`: where a file is written before it is renamed into place.
@@ -142,4 +146,35 @@ pub fn temporary_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
     name.push(".tmp");
     path.with_file_name(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regression_a_failed_atomic_write_leaves_no_temporary_file() {
+        // A temporary file left behind would make the folder non-empty, and a later `--out`
+        // into it is refused.
+        let dir = tempfile::tempdir().expect("tempdir");
+        let target = dir.path().join("scenario.toml");
+        std::fs::create_dir(&target).expect("a folder where the file should go");
+        std::fs::write(target.join("inside"), "x").expect("make it non-empty");
+        let error = write_atomically(&target, b"text").expect_err("cannot rename over a folder");
+        assert!(error.to_string().contains("cannot write"), "{error}");
+        assert!(
+            !temporary_path(&target).exists(),
+            "the temporary file is gone"
+        );
+    }
+
+    #[test]
+    fn an_atomic_write_replaces_the_file_whole() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let target = dir.path().join("scenario.toml");
+        std::fs::write(&target, "old").expect("write");
+        write_atomically(&target, b"new").expect("write atomically");
+        assert_eq!(std::fs::read_to_string(&target).expect("read"), "new");
+        assert!(!temporary_path(&target).exists());
+    }
 }
