@@ -15,6 +15,7 @@
 //! | `wire.rs` | the `wire!` macro that declares them and describes their layout |
 //! | `schema.rs` | [`schema`] (every wire type in order), [`layout_hash`], [`Topic::message`] |
 //! | `control.rs` | [`ControlKind`] and [`NodeId`], the codes a [`RunControl`] carries |
+//! | `code_enum.rs` | the `code_enum!` macro that declares such a code enum as one table |
 //! | `validate.rs` | [`Validate`], [`InvalidMessage`] |
 //! | `checks.rs` | each message's [`Validate`] rules |
 //! | `topic.rs` | [`Topic`], its [`Qos`] (one function for every process), [`run_prefix`], [`run_config`] |

@@ -100,12 +100,17 @@ fn f64_fields(type_name: &str, base: usize, prefix: &str, out: &mut Vec<(usize, 
     }
 }
 
-/// A NaN in any `f64` the schema declares makes `sample` invalid, naming that field.
-fn assert_every_f64_is_checked<T: Wire + Validate + Copy>(sample: T) {
+/// A NaN in any `f64` the schema declares makes `sample` invalid, naming that field; the
+/// type's name.
+fn assert_every_f64_is_checked<T: Wire + Validate + Copy>(sample: T) -> &'static str {
     let mut fields = Vec::new();
     f64_fields(T::SCHEMA.type_name, 0, "", &mut fields);
     assert!(!fields.is_empty(), "{}", T::SCHEMA.type_name);
     for (offset, path) in fields {
+        assert!(
+            offset + 8 <= std::mem::size_of::<T>(),
+            "{path} lies inside the type"
+        );
         let mut message = sample;
         // SAFETY: the schema's offsets come from `offset_of!`, so an f64 of `message` lies
         // at `offset`.
@@ -123,18 +128,34 @@ fn assert_every_f64_is_checked<T: Wire + Validate + Copy>(sample: T) {
             other => panic!("{}.{path} = NaN gave {other:?}", T::SCHEMA.type_name),
         }
     }
+    T::SCHEMA.type_name
 }
 
 #[test]
 fn every_f64_the_schema_declares_is_checked() {
-    assert_every_f64_is_checked(stamp(3));
-    assert_every_f64_is_checked(odometry(3));
-    assert_every_f64_is_checked(lidar_scan(3));
-    assert_every_f64_is_checked(pose_estimate(3));
-    assert_every_f64_is_checked(path(3, 1));
-    assert_every_f64_is_checked(command(3));
-    assert_every_f64_is_checked(replan_request(3));
-    assert_every_f64_is_checked(run_control(ControlKind::Stop, NodeId::Sim));
+    let checked = [
+        assert_every_f64_is_checked(stamp(3)),
+        assert_every_f64_is_checked(odometry(3)),
+        assert_every_f64_is_checked(lidar_scan(3)),
+        assert_every_f64_is_checked(pose_estimate(3)),
+        assert_every_f64_is_checked(path(3, 1)),
+        assert_every_f64_is_checked(command(3)),
+        assert_every_f64_is_checked(replan_request(3)),
+        assert_every_f64_is_checked(run_control(ControlKind::Stop, NodeId::Sim)),
+    ];
+    // Every type of the schema was walked: on its own, or inside one that was.
+    let nested: Vec<&str> = schema()
+        .iter()
+        .filter(|t| checked.contains(&t.type_name))
+        .flat_map(|t| t.fields.iter().map(|f| f.ty))
+        .collect();
+    for t in schema() {
+        assert!(
+            checked.contains(&t.type_name) || nested.contains(&t.type_name),
+            "{} is not walked",
+            t.type_name
+        );
+    }
 }
 
 #[test]

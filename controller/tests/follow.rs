@@ -11,10 +11,6 @@ use controller::{ControllerConfig, Law, PathFollower};
 use geometry::{Point, Pose, wrap_angle};
 use planner::{Path, Segment};
 
-fn line(start: Point, end: Point) -> Segment {
-    Segment::line(start, end)
-}
-
 fn single(segment: Segment) -> Path {
     Path {
         segments: vec![segment],
@@ -27,7 +23,7 @@ fn polyline(corners: &[(f64, f64)]) -> Path {
     let segments: Vec<Segment> = corners
         .windows(2)
         .map(|pair| {
-            line(
+            Segment::line(
                 Point::new(pair[0].0, pair[0].1),
                 Point::new(pair[1].0, pair[1].1),
             )
@@ -49,7 +45,7 @@ fn polyline(corners: &[(f64, f64)]) -> Path {
 /// Starts 3 m to the left of a 150 m line and checks convergence to < 0.05 m.
 fn converges_from_3m_offset(start: Point, heading_rad: f64) {
     let end = start.offset(heading_rad, 150.0);
-    let path = single(line(start, end));
+    let path = single(Segment::line(start, end));
     let offset = start.offset(heading_rad + FRAC_PI_2, 3.0);
     for law in LAWS {
         let run = drive(
@@ -104,7 +100,7 @@ fn overshoot_m(run: &common::Run) -> f64 {
 #[test]
 fn nlgl_overshoot_in_its_linear_regime() {
     let start = Point::new(10.0, 20.0);
-    let path = single(line(start, start.offset(0.4, 150.0)));
+    let path = single(Segment::line(start, start.offset(0.4, 150.0)));
     let offset = start.offset(0.4 + FRAC_PI_2, 0.5);
     let run = drive(
         &path,
@@ -124,7 +120,7 @@ fn nlgl_overshoot_in_its_linear_regime() {
 fn settled_cte_sliding(config: &ControllerConfig, sideslip_rad: f64) -> f64 {
     let start = Point::new(-40.0, 5.0);
     let heading_rad = -0.7;
-    let path = single(line(start, start.offset(heading_rad, 200.0)));
+    let path = single(Segment::line(start, start.offset(heading_rad, 200.0)));
     let run = common::drive_sliding(
         &path,
         config,
@@ -203,7 +199,7 @@ fn line_tracking_is_the_same_in_every_direction() {
             .into_iter()
             .map(|heading_rad| {
                 let start = Point::new(-7.0, 13.0);
-                let path = single(line(start, start.offset(heading_rad, 60.0)));
+                let path = single(Segment::line(start, start.offset(heading_rad, 60.0)));
                 let offset = start.offset(heading_rad - FRAC_PI_2, 2.0);
                 let run = drive(
                     &path,
@@ -332,10 +328,10 @@ fn orbit_right_converges_from_inside() {
 fn line_arc_line() -> Path {
     Path {
         segments: vec![
-            line(Point::new(0.0, 0.0), Point::new(20.0, 0.0)),
+            Segment::line(Point::new(0.0, 0.0), Point::new(20.0, 0.0)),
             Segment::arc(Point::new(20.0, 10.0), 10.0, -FRAC_PI_2, FRAC_PI_2),
-            line(Point::new(30.0, 10.0), Point::new(30.0, 10.0)),
-            line(Point::new(30.0, 10.0), Point::new(30.0, 40.0)),
+            Segment::line(Point::new(30.0, 10.0), Point::new(30.0, 10.0)),
+            Segment::line(Point::new(30.0, 10.0), Point::new(30.0, 40.0)),
         ],
         waypoint_s_m: vec![20.0 + 5.0 * PI, 50.0 + 5.0 * PI],
     }
@@ -452,7 +448,7 @@ fn segment_index_never_goes_back() {
 #[test]
 fn saturation_is_respected() {
     // 30 m to the right of a +x line, heading the wrong way (−x).
-    let path = single(line(Point::new(0.0, 0.0), Point::new(300.0, 0.0)));
+    let path = single(Segment::line(Point::new(0.0, 0.0), Point::new(300.0, 0.0)));
     for law in LAWS {
         let run = drive(&path, &config(law), Pose::new(0.0, -30.0, PI), 5.0, 80.0);
         assert!(
@@ -475,7 +471,7 @@ fn heading_error_is_wrapped_across_pi() {
     // Line heading −x; robot 0.3 m to its right (y = +0.3) heading 179°. The line of
     // sight to the target points at about −176°: a small LEFT turn (towards −y),
     // not the −355° a plain difference gives (which would saturate to the right).
-    let path = single(line(Point::new(0.0, 0.0), Point::new(-100.0, 0.0)));
+    let path = single(Segment::line(Point::new(0.0, 0.0), Point::new(-100.0, 0.0)));
     let robot = Pose::from_degrees(-10.0, 0.3, 179.0);
 
     let mut carrot = PathFollower::new(path.clone(), &config(Law::Carrot)).unwrap();
@@ -512,7 +508,7 @@ fn heading_error_is_wrapped_across_pi() {
 
 #[test]
 fn finished_keeps_the_heading() {
-    let path = single(line(Point::new(0.0, 0.0), Point::new(10.0, 0.0)));
+    let path = single(Segment::line(Point::new(0.0, 0.0), Point::new(10.0, 0.0)));
     let mut follower = PathFollower::new(path, &ControllerConfig::default()).unwrap();
     let g = follower.update(Pose::new(10.2, 0.5, 0.3), 5.0);
     assert!(g.finished);
@@ -535,7 +531,7 @@ fn invalid_inputs_are_refused_or_harmless() {
         gain: 0.0,
         ..ControllerConfig::default()
     };
-    let path = single(line(Point::new(0.0, 0.0), Point::new(10.0, 0.0)));
+    let path = single(Segment::line(Point::new(0.0, 0.0), Point::new(10.0, 0.0)));
     let err = PathFollower::new(path.clone(), &bad_gain).unwrap_err();
     assert!(err.to_string().contains("controller.gain"), "{err}");
 

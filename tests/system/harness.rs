@@ -97,19 +97,6 @@ pub fn write_edited_seed(dir: &Path, file: &str, edits: &[(&str, &str)]) {
     std::fs::write(dir.join(file), edited_seed(dir, edits)).expect("write the edited seed");
 }
 
-/// Waits up to `limit` for `path` to appear (a file the launcher writes).
-pub fn wait_for_file(path: &Path, limit: Duration) {
-    let deadline = Instant::now() + limit;
-    while !path.exists() {
-        assert!(
-            Instant::now() < deadline,
-            "{} never appeared",
-            path.display()
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
 /// The words of a command line, as the arguments of one invocation (`argv("run --in-process")`);
 /// no argument may contain white space.
 pub fn argv(line: &str) -> Vec<&str> {
@@ -312,11 +299,26 @@ pub fn run_with_outside_node(
     let out_s = out.display().to_string();
     args.push(&out_s);
     args.extend(extra);
-    let run = spawn_run(dir, &args);
+    // Killed if anything below fails, so that a failing test leaves no run behind.
+    let mut run = KillOnDrop(Some(spawn_run(dir, &args)));
     let scenario = out.join("scenario.toml");
-    wait_for_file(&scenario, Duration::from_secs(20));
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !scenario.exists() {
+        let launcher = run.0.as_mut().expect("the launcher");
+        if let Ok(Some(status)) = launcher.try_wait() {
+            let output = run.0.take().expect("the launcher").wait_with_output();
+            let stderr = output.map(|o| String::from_utf8_lossy(&o.stderr).into_owned());
+            panic!("the launcher ended ({status}) before it wrote the scenario: {stderr:?}");
+        }
+        assert!(
+            Instant::now() < deadline,
+            "{} never appeared",
+            scenario.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
     let node = wait_with_deadline(start_node(&id, &scenario), DEADLINE);
-    let run = wait_with_deadline(run, DEADLINE);
+    let run = wait_with_deadline(run.0.take().expect("the launcher"), DEADLINE);
     let streams = |output: &Output| String::from_utf8_lossy(&output.stderr).into_owned();
     assert_eq!(
         run.status.code(),
@@ -328,6 +330,18 @@ pub fn run_with_outside_node(
     assert!(node.status.success(), "{}", streams(&node));
     assert_no_leftovers(&id);
     (run, node)
+}
+
+/// A child process that is killed when this is dropped, unless it was taken out first.
+struct KillOnDrop(Option<Child>);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.0.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
 }
 
 /// `bikeloop node ROLE` for [`run_with_outside_node`], started in `dir`.

@@ -103,15 +103,15 @@ mod tests {
     }
 
     /// Messages `0..n` through `link`, message `k` sent at physics tick `k * ticks_apart`
-    /// and `k * seconds_apart` s; what came out at each.
+    /// and at `k * apart_s` seconds; what came out at each.
     fn pass_all(
         link: &mut BusLink<u64>,
         n: u64,
         ticks_apart: u64,
-        seconds_apart: f64,
+        apart_s: f64,
     ) -> Vec<Option<u64>> {
         (0..n)
-            .map(|k| link.pass(k * ticks_apart, k as f64 * seconds_apart, k))
+            .map(|k| link.pass(k * ticks_apart, k as f64 * apart_s, k))
             .collect()
     }
 
