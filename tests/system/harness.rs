@@ -299,16 +299,17 @@ pub fn run_with_outside_node(
     let out_s = out.display().to_string();
     args.push(&out_s);
     args.extend(extra);
-    // Killed if anything below fails, so that a failing test leaves no run behind.
-    let mut run = KillOnDrop(Some(spawn_run(dir, &args)));
+    // Its output is read from the start, and it is killed if anything below fails.
+    let mut run = Waiting::start(spawn_run(dir, &args));
     let scenario = out.join("scenario.toml");
     let deadline = Instant::now() + Duration::from_secs(20);
     while !scenario.exists() {
-        let launcher = run.0.as_mut().expect("the launcher");
-        if let Ok(Some(status)) = launcher.try_wait() {
-            let output = run.0.take().expect("the launcher").wait_with_output();
-            let stderr = output.map(|o| String::from_utf8_lossy(&o.stderr).into_owned());
-            panic!("the launcher ended ({status}) before it wrote the scenario: {stderr:?}");
+        if let Some(output) = run.ended() {
+            panic!(
+                "the launcher ended ({}) before it wrote the scenario: {}",
+                output.status,
+                String::from_utf8_lossy(&output.stderr)
+            );
         }
         assert!(
             Instant::now() < deadline,
@@ -318,7 +319,7 @@ pub fn run_with_outside_node(
         std::thread::sleep(Duration::from_millis(20));
     }
     let node = wait_with_deadline(start_node(&id, &scenario), DEADLINE);
-    let run = wait_with_deadline(run.0.take().expect("the launcher"), DEADLINE);
+    let run = run.finish(DEADLINE);
     let streams = |output: &Output| String::from_utf8_lossy(&output.stderr).into_owned();
     assert_eq!(
         run.status.code(),
@@ -330,18 +331,6 @@ pub fn run_with_outside_node(
     assert!(node.status.success(), "{}", streams(&node));
     assert_no_leftovers(&id);
     (run, node)
-}
-
-/// A child process that is killed when this is dropped, unless it was taken out first.
-struct KillOnDrop(Option<Child>);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        if let Some(mut child) = self.0.take() {
-            let _ = child.kill();
-            let _ = child.wait();
-        }
-    }
 }
 
 /// `bikeloop node ROLE` for [`run_with_outside_node`], started in `dir`.
@@ -361,17 +350,70 @@ pub fn spawn_realtime_run(dir: &std::path::Path, id: &str, out: &str) -> Child {
     )
 }
 
+/// Waits up to `limit` for `child` and returns its output; kills it and fails after that.
 pub fn wait_with_deadline(child: Child, limit: Duration) -> Output {
-    let pid = child.id();
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let _ = tx.send(child.wait_with_output());
-    });
-    match rx.recv_timeout(limit) {
-        Ok(output) => output.expect("wait for bikeloop"),
-        Err(_) => {
-            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
-            panic!("bikeloop run {pid} did not finish within {limit:?}");
+    Waiting::start(child).finish(limit)
+}
+
+/// A child whose output a thread reads from the start, so that no pipe of it fills up while
+/// the test waits for something else. Dropped before it ended (a failing test), it is killed.
+pub struct Waiting {
+    pid: u32,
+    output: std::sync::mpsc::Receiver<std::io::Result<Output>>,
+    ended: Option<Output>,
+    /// Its output was taken: it has ended and been reaped.
+    done: bool,
+}
+
+impl Waiting {
+    pub fn start(child: Child) -> Waiting {
+        let pid = child.id();
+        let (sender, output) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = sender.send(child.wait_with_output());
+        });
+        Waiting {
+            pid,
+            output,
+            ended: None,
+            done: false,
+        }
+    }
+
+    /// Its output, if it has ended.
+    pub fn ended(&mut self) -> Option<&Output> {
+        if self.ended.is_none()
+            && let Ok(output) = self.output.try_recv()
+        {
+            self.done = true;
+            self.ended = Some(output.expect("wait for the child"));
+        }
+        self.ended.as_ref()
+    }
+
+    /// Waits up to `limit` for it to end; kills it and fails after that.
+    pub fn finish(mut self, limit: Duration) -> Output {
+        if let Some(output) = self.ended.take() {
+            return output;
+        }
+        match self.output.recv_timeout(limit) {
+            Ok(output) => {
+                self.done = true;
+                output.expect("wait for the child")
+            }
+            Err(_) => panic!("process {} did not finish within {limit:?}", self.pid),
+        }
+    }
+}
+
+impl Drop for Waiting {
+    fn drop(&mut self) {
+        let running = matches!(
+            self.output.try_recv(),
+            Err(std::sync::mpsc::TryRecvError::Empty)
+        );
+        if !self.done && running {
+            unsafe { libc::kill(self.pid as i32, libc::SIGKILL) };
         }
     }
 }
