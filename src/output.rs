@@ -1,7 +1,7 @@
 //! Writing results to stdout and files without panicking: `print!` panics when stdout is
 //! closed or full; these helpers return errors instead, and treat a closed pipe
 //! (`bikeloop plan | head`) as the reader's choice, not a failure. Also the run's sensor
-//! log files, which both run modes write.
+//! log files, which both run modes write, and files written whole through a rename.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

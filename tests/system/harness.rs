@@ -361,11 +361,10 @@ pub struct Waiting {
     pid: u32,
     output: std::sync::mpsc::Receiver<std::io::Result<Output>>,
     ended: Option<Output>,
-    /// Its output was taken: it has ended and been reaped.
-    done: bool,
 }
 
 impl Waiting {
+    /// Starts reading `child`'s output.
     pub fn start(child: Child) -> Waiting {
         let pid = child.id();
         let (sender, output) = std::sync::mpsc::channel();
@@ -376,7 +375,6 @@ impl Waiting {
             pid,
             output,
             ended: None,
-            done: false,
         }
     }
 
@@ -385,7 +383,6 @@ impl Waiting {
         if self.ended.is_none()
             && let Ok(output) = self.output.try_recv()
         {
-            self.done = true;
             self.ended = Some(output.expect("wait for the child"));
         }
         self.ended.as_ref()
@@ -397,10 +394,7 @@ impl Waiting {
             return output;
         }
         match self.output.recv_timeout(limit) {
-            Ok(output) => {
-                self.done = true;
-                output.expect("wait for the child")
-            }
+            Ok(output) => output.expect("wait for the child"),
             Err(_) => panic!("process {} did not finish within {limit:?}", self.pid),
         }
     }
@@ -408,11 +402,13 @@ impl Waiting {
 
 impl Drop for Waiting {
     fn drop(&mut self) {
+        // Still running: no output has come, and the reading thread still holds its sender
+        // (once the output is taken, or the thread ended, this is no longer `Empty`).
         let running = matches!(
             self.output.try_recv(),
             Err(std::sync::mpsc::TryRecvError::Empty)
         );
-        if !self.done && running {
+        if running {
             unsafe { libc::kill(self.pid as i32, libc::SIGKILL) };
         }
     }
