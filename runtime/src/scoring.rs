@@ -155,11 +155,18 @@ pub struct Scorer {
     fault_watch: crate::fault::FaultWatch,
 }
 
+/// The most log rows a [`Scorer`] reserves before the run (22 minutes at 50 Hz); a longer
+/// run's log grows as it goes.
+const RESERVED_ROWS: usize = 1 << 16;
+
 impl Scorer {
     /// A scorer for `scenario` following `path`, with the estimator's landmark map.
     pub fn new(scenario: &Scenario, path: Path) -> anyhow::Result<Self> {
-        // One row a control tick, tick 0 and the last included.
-        let rows = (scenario.sim.time_limit_s * scenario.sim.control_rate_hz).ceil() as usize + 2;
+        // One row a control tick, tick 0 and the last included, reserved up to
+        // `RESERVED_ROWS`: the time limit only caps a mission, it may be far beyond its end.
+        let rows = ((scenario.sim.time_limit_s * scenario.sim.control_rate_hz).ceil() as usize)
+            .saturating_add(2)
+            .min(RESERVED_ROWS);
         Ok(Self {
             truth_follower: controller::PathFollower::new(path, &scenario.controller)?,
             controller: scenario.controller.clone(),

@@ -1,6 +1,6 @@
 //! `bikeloop check`: bad scenarios exit 2 with a message naming the key.
 
-use crate::harness::{bikeloop, bikeloop_in, write_edited_seed};
+use crate::harness::{argv, bikeloop, bikeloop_in, write_edited_seed};
 
 fn check_variant(find: &str, replace: &str) -> crate::harness::Run {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -39,6 +39,24 @@ fn check_rejects_a_bad_value_and_names_its_key() {
             run.code,
             run.stderr
         );
+    }
+}
+
+/// Regression: `sim.time_limit_s = 1e8` aborted `check` and `run` (SIGABRT, "memory
+/// allocation of 40000000016 bytes failed"): the scorer reserved a log row for every control
+/// tick up to the limit. The limit only caps the mission, which ends at its last waypoint, so
+/// the scenario is valid and runs in both modes.
+#[test]
+fn regression_a_huge_time_limit_is_accepted_and_runs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let edit = ("time_limit_s = 200.0", "time_limit_s = 1e8");
+    write_edited_seed(dir.path(), "long.toml", &[edit]);
+    bikeloop_in(dir.path(), &["check", "long.toml"]).expect_code(0);
+    for (mode, out) in [("", "multi"), ("--in-process", "in-process")] {
+        let line = format!("run {mode} --no-record --out {out} long.toml");
+        bikeloop_in(dir.path(), &argv(&line))
+            .expect_code(0)
+            .expect_stdout("5 of 5 waypoints");
     }
 }
 
