@@ -120,7 +120,7 @@ fault_kinds! {
         LandmarkMissing = "landmark-missing", Sensor, windowed {
             summary: "one landmark is never observed during the window",
             params: {
-                id: usize ["id"] = required, "landmark id (0-based, as in the scenario)";
+                id: usize ["id"] = required, "landmark id: 1-based position in [[sim.landmarks]], as the lidar reports it";
             },
             scenario: |facts| known_landmark(facts, id),
             example: "landmark-missing@0..60:id=2",

@@ -325,10 +325,10 @@ mod tests {
     #[test]
     fn faults_the_scenario_cannot_apply_are_errors() {
         let facts = seed_facts();
-        let (_, param, message) = invalid(&["landmark-missing@1..2:id=6"], &facts);
+        let (_, param, message) = invalid(&["landmark-missing@1..2:id=0"], &facts);
         assert_eq!(param, "id");
         assert!(
-            message.contains("landmark ids [0, 1, 2, 3, 4, 5] (got 6)"),
+            message.contains("landmark ids [1, 2, 3, 4, 5, 6] (got 0)"),
             "{message}"
         );
 

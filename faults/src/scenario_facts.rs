@@ -6,7 +6,8 @@ use crate::nominal_noise::NominalNoise;
 /// What validation needs to know about the scenario and the run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScenarioFacts {
-    /// Ids of the scenario's landmarks.
+    /// Ids of the scenario's landmarks, as the lidar reports them (1-based positions in
+    /// `[[sim.landmarks]]`).
     pub landmark_ids: Vec<usize>,
     /// The mission's time limit \[s\]; every window must lie in `[0, time_limit_s)`.
     pub time_limit_s: f64,

@@ -13,7 +13,7 @@ use crate::spec::parse_spec;
 /// The seed scenario as validation sees it: six landmarks, 100 s, one process per node.
 pub(crate) fn seed_facts() -> ScenarioFacts {
     ScenarioFacts {
-        landmark_ids: (0..6).collect(),
+        landmark_ids: (1..=6).collect(),
         time_limit_s: 100.0,
         multi_process: true,
         nominal: NominalNoise {

@@ -175,6 +175,30 @@ fn bikeloop_faults_lists_every_kind_with_an_example_that_parses() {
     }
 }
 
+/// Regression: `bikeloop faults` said `landmark-missing`'s id was 0-based, but the ids are the
+/// 1-based ones the lidar reports (`[[sim.landmarks]]` position + 1), so `id=0` was refused
+/// and `id=1` hid the first landmark. The help now says what the run does.
+#[test]
+fn the_landmark_missing_id_is_the_one_based_id_its_help_names() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let kinds = bikeloop_in(dir.path(), &["faults", "--format", "json"]).json();
+    let kinds = kinds.as_array().expect("array");
+    let kind = kinds.iter().find(|k| k["name"] == "landmark-missing");
+    let help = kind.expect("listed")["params"][0]["help"]
+        .as_str()
+        .expect("help");
+    assert!(help.contains("1-based"), "{help}");
+
+    bikeloop_in(
+        dir.path(),
+        &argv("run --in-process --no-record --fault landmark-missing@0..60:id=0"),
+    )
+    .expect_code(2)
+    .expect_stderr("landmark ids [1, 2, 3, 4, 5, 6] (got 0)");
+    let (_, s) = run_with(&["landmark-missing@0..60:id=1"]);
+    assert!(effect(fault(&s, 0), "observations_removed") > 0, "{s}");
+}
+
 /// Runs the seed mission with `faults` in both modes and returns both summaries.
 fn both_modes(faults: &[&str]) -> (Value, Value) {
     let dir = tempfile::tempdir().expect("tempdir");
