@@ -120,15 +120,16 @@ pub struct RunArgs {
     /// sensor-to-command latency and the deadline misses. Multi-process only.
     #[arg(long)]
     pub realtime: bool,
-    /// With --realtime: sim seconds per wall-clock second.
-    #[arg(long, value_name = "X", default_value_t = 1.0, requires = "realtime")]
+    /// With --realtime: sim seconds per wall-clock second, from 0.001 to 1000.
+    #[arg(long, value_name = "X", default_value_t = 1.0, requires = "realtime", value_parser = realtime_speed)]
     pub speed: f64,
     /// Do not spawn this node; wait for one you start yourself with `bikeloop node ...`
     /// (your own estimator or controller). Repeatable.
     #[arg(long, value_enum, value_name = "NODE")]
     pub external: Vec<RoleArg>,
-    /// How long every node (an external one included) has to join and say Ready [s].
-    #[arg(long = "startup-timeout", value_name = "SECONDS", default_value_t = shell::protocol::STARTUP_TIMEOUT.as_secs_f64())]
+    /// How long every node (an external one included) has to join and say Ready [s], at
+    /// most 86400 (a day).
+    #[arg(long = "startup-timeout", value_name = "SECONDS", default_value_t = shell::protocol::STARTUP_TIMEOUT.as_secs_f64(), value_parser = startup_timeout_s)]
     pub startup_timeout_s: f64,
     /// Output folder (summary.json, recording.rrd, log.mat, log.csv). Default: a fresh
     /// runs/<scenario name>/<n>/ per run, with runs/<scenario name>/latest pointing at it.
@@ -143,7 +144,7 @@ pub struct RunArgs {
     pub no_record: bool,
     /// Also stream the recording live to a running Rerun viewer, e.g.
     /// `rerun+http://127.0.0.1:9876/proxy` (start one with `rerun`).
-    #[arg(long, value_name = "URL")]
+    #[arg(long, value_name = "URL", value_parser = viewer_url)]
     pub connect: Option<String>,
     /// Inject a fault, after the scenario's `[[faults]]`: KIND@START..END[:k=v,...] with
     /// times in sim seconds, e.g. `lidar-dropout@20..25`, `ice@30..40:mu=0.2`,
@@ -196,16 +197,16 @@ pub struct NodeArgs {
     /// Write this node's final report (message counters, the sim's verdict) here as JSON.
     #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,
-    /// Sim only: pace to the wall clock at this many sim seconds per second, and do not
-    /// wait for commands (real-time mode).
-    #[arg(long, value_name = "X")]
+    /// Sim only: pace to the wall clock at this many sim seconds per second (0.001 to
+    /// 1000), and do not wait for commands (real-time mode).
+    #[arg(long, value_name = "X", value_parser = realtime_speed)]
     pub realtime_speed: Option<f64>,
     /// Record this node's entities into this Rerun file (its part of the run's recording;
     /// the run id is the recording id).
     #[arg(long, value_name = "FILE")]
     pub record: Option<PathBuf>,
     /// Also stream this node's part to a running Rerun viewer at this URL.
-    #[arg(long, value_name = "URL")]
+    #[arg(long, value_name = "URL", value_parser = viewer_url)]
     pub connect: Option<String>,
 }
 
@@ -339,7 +340,7 @@ pub struct ReplayArgs {
     #[arg(long, conflicts_with = "recording")]
     pub no_record: bool,
     /// Also stream the recording to a running Rerun viewer at this URL.
-    #[arg(long, value_name = "URL")]
+    #[arg(long, value_name = "URL", value_parser = viewer_url)]
     pub connect: Option<String>,
 }
 
@@ -501,4 +502,37 @@ pub enum Scheduler {
     Slurm,
     /// A Kubernetes Indexed Job and a merge Job.
     K8s,
+}
+
+/// A real-time pacing speed, within [`shell::protocol::REALTIME_SPEEDS`].
+fn realtime_speed(text: &str) -> Result<f64, String> {
+    let speeds = shell::protocol::REALTIME_SPEEDS;
+    let speed: f64 = text.parse().map_err(|_| "not a number".to_owned())?;
+    if speeds.contains(&speed) {
+        Ok(speed)
+    } else {
+        Err(format!(
+            "must be from {} to {} sim seconds per wall-clock second",
+            speeds.start(),
+            speeds.end()
+        ))
+    }
+}
+
+/// A startup timeout [s]: more than 0, at most [`shell::protocol::MAX_STARTUP_TIMEOUT`].
+fn startup_timeout_s(text: &str) -> Result<f64, String> {
+    let max_s = shell::protocol::MAX_STARTUP_TIMEOUT.as_secs_f64();
+    let seconds: f64 = text.parse().map_err(|_| "not a number".to_owned())?;
+    if seconds > 0.0 && seconds <= max_s {
+        Ok(seconds)
+    } else {
+        Err(format!("must be more than 0 and at most {max_s} s"))
+    }
+}
+
+/// A running Rerun viewer's URL ([`record::viewer_uri`]).
+fn viewer_url(text: &str) -> Result<String, String> {
+    record::viewer_uri(text)
+        .map(|_| text.to_owned())
+        .map_err(|err| format!("{err:#}"))
 }

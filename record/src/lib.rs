@@ -87,6 +87,12 @@ pub enum Role {
     Tune,
 }
 
+/// `url` as a running viewer's endpoint (`--connect`), or what is wrong with it: checked
+/// before a run starts, so that a typo is refused once instead of by every node.
+pub fn viewer_uri(url: &str) -> anyhow::Result<rerun::external::re_uri::ProxyUri> {
+    url.parse().context("expected rerun+http://HOST:PORT/proxy")
+}
+
 /// Opens a stream to `target` for the recording `recording_id`.
 pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<RecordingStream> {
     // `recording_id` turns properties off; the primary turns them back on (after it).
@@ -111,9 +117,7 @@ pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<R
             .connect_grpc_opts(url.clone())
             .with_context(|| format!("cannot stream to the viewer at {url}"))?,
         (Some(file), Some(url)) => {
-            let uri: rerun::external::re_uri::ProxyUri = url.parse().with_context(|| {
-                format!("--connect {url}: expected rerun+http://HOST:PORT/proxy")
-            })?;
+            let uri = viewer_uri(url).with_context(|| format!("--connect {url}"))?;
             let rec = builder.buffered()?;
             rec.set_sinks((
                 rerun::sink::GrpcSink::new(uri),

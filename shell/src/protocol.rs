@@ -13,6 +13,11 @@ pub const PROTOCOL_VERSION: u32 = 1;
 /// How long the launcher waits, from spawning, for every node's Ready (the default of
 /// `bikeloop run --startup-timeout`). Generous: a Python node's imports can take seconds.
 pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(60);
+/// The longest `--startup-timeout` the launcher takes: a day.
+pub const MAX_STARTUP_TIMEOUT: Duration = Duration::from_secs(86_400);
+/// The real-time pacing speeds (sim seconds per wall-clock second) that `bikeloop run
+/// --realtime --speed` and the sim node's `--realtime-speed` take.
+pub const REALTIME_SPEEDS: std::ops::RangeInclusive<f64> = 0.001..=1000.0;
 /// How often a node repeats Ready until Start.
 pub const READY_PERIOD: Duration = Duration::from_millis(100);
 /// How often every participant (launcher included) sends a Heartbeat after Start.

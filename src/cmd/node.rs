@@ -18,11 +18,6 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<ExitCode> {
     let (scenario, _) = Scenario::load_or_seed(Some(&args.scenario))?;
     let role = args.role.0;
     let name = role.name();
-    if let Some(speed) = args.realtime_speed
-        && !(speed.is_finite() && speed > 0.0)
-    {
-        anyhow::bail!("--realtime-speed must be a finite number > 0 (got {speed})");
-    }
     let target = record::Target {
         file: args.record.clone(),
         connect: args.connect.clone(),

@@ -156,15 +156,6 @@ fn check_flags(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(run_id) = &args.run_id {
         bus::run_prefix(run_id).map_err(|err| anyhow::anyhow!("--run-id: {err}"))?;
     }
-    if args.realtime && !(args.speed.is_finite() && args.speed > 0.0) {
-        anyhow::bail!("--speed must be a finite number > 0 (got {})", args.speed);
-    }
-    if !(args.startup_timeout_s.is_finite() && args.startup_timeout_s > 0.0) {
-        anyhow::bail!(
-            "--startup-timeout must be a finite number of seconds > 0 (got {})",
-            args.startup_timeout_s
-        );
-    }
     Ok(())
 }
 

@@ -1125,6 +1125,30 @@ fn flag_cases() -> Vec<Case> {
             &["--startup-timeout", "nan"],
             "--startup-timeout",
         ),
+        // Regressions: 1e308 seconds panicked converting to a Duration (exit 101); a
+        // speed of 1e-300 passed and the sim node panicked pacing its first tick.
+        run_flags(
+            "run-startup-timeout-too-long",
+            &["--startup-timeout", "1e308"],
+            "--startup-timeout",
+        ),
+        run_flags(
+            "run-speed-too-slow",
+            &["--realtime", "--speed", "1e-300"],
+            "--speed",
+        ),
+        run_flags(
+            "run-speed-too-fast",
+            &["--realtime", "--speed", "1e308"],
+            "--speed",
+        ),
+        // Regression: a URL rerun cannot parse reached every node, which each printed the
+        // error and exited, exit 3 after the start.
+        run_flags(
+            "run-connect-not-a-url",
+            &["--connect", "notaurl"],
+            "--connect",
+        ),
         run_flags(
             "run-startup-timeout-not-a-number",
             &["--startup-timeout", "soon"],
@@ -1309,6 +1333,24 @@ fn flag_cases() -> Vec<Case> {
                 "scenario.toml",
             ],
             "gps",
+        ),
+        Case::new(
+            "node-realtime-speed-too-slow",
+            &[
+                "node",
+                "sim",
+                "--run-id",
+                "x",
+                "--scenario",
+                "scenario.toml",
+                "--realtime-speed",
+                "1e-300",
+            ],
+            "--realtime-speed",
+        )
+        .with(
+            "scenario.toml",
+            Fixture::Seed(Edit::Set("name", "\"seed\"")),
         ),
         Case::new("unknown-subcommand", &["frobnicate"], "frobnicate"),
     ]
