@@ -29,9 +29,9 @@
 use crate::kind_info::{FaultGroup, KindInfo};
 use crate::kind_table::fault_kinds;
 use crate::param_checks::{
-    bearing_bias, delay_ticks, finite, friction_scale, known_landmark, moves_the_robot,
-    multi_process, noise_factor, noisy_sensor, non_zero, positive, speed_scale, two_landmarks,
-    unit_probability,
+    bearing_bias, delay_ticks, finite, friction_scale, kidnap_offset, kidnap_turn, known_landmark,
+    moves_the_robot, multi_process, noise_factor, noisy_sensor, non_zero, positive, speed_scale,
+    two_landmarks, unit_probability,
 };
 use crate::param_words::{Axle, BusTopic, Node, Sensor};
 
@@ -69,10 +69,12 @@ fault_kinds! {
         Kidnap = "kidnap", Slip, instantaneous {
             summary: "at start_s the robot is moved by this offset in the world frame",
             params: {
-                dx_m: f64 ["m"] = "0", "offset along world x", check finite;
-                dy_m: f64 ["m"] = "0", "offset along world y", check finite;
-                dheading_deg: f64 ["deg"] = "0", "heading change, counter-clockwise",
-                    check finite;
+                dx_m: f64 ["m"] = "0", "offset along world x, at most 1e6 either way",
+                    check kidnap_offset;
+                dy_m: f64 ["m"] = "0", "offset along world y, at most 1e6 either way",
+                    check kidnap_offset;
+                dheading_deg: f64 ["deg"] = "0",
+                    "heading change, counter-clockwise, at most 360 either way", check kidnap_turn;
             },
             check_all: moves_the_robot(dx_m, dy_m, dheading_deg),
             example: "kidnap@30:dx_m=5",
@@ -102,7 +104,7 @@ fault_kinds! {
             summary: "extra zero-mean Gaussian noise so that the sensor's total std is factor x nominal",
             params: {
                 sensor: Sensor = required, "which sensor: lidar|odometry";
-                factor: f64 ["-"] = "3", "total std / nominal std, > 1", check noise_factor;
+                factor: f64 ["-"] = "3", "total std / nominal std, > 1 and <= 1000", check noise_factor;
             },
             scenario: |facts| noisy_sensor(facts, sensor),
             example: "noise-scale@10..20:sensor=lidar,factor=3",
@@ -136,7 +138,7 @@ fault_kinds! {
         OdometryScale = "odometry-scale", Sensor, windowed {
             summary: "the encoder speed is multiplied by scale",
             params: {
-                scale: f64 ["-"] = "1.05", "speed multiplier, > 0 and != 1", check speed_scale;
+                scale: f64 ["-"] = "1.05", "speed multiplier, > 0, != 1 and <= 1000", check speed_scale;
             },
             example: "odometry-scale@0..60:scale=1.05",
         },
@@ -369,6 +371,38 @@ mod tests {
             }
         }
         assert_eq!(refused, ["kill", "hang"]);
+    }
+
+    #[test]
+    fn the_kidnap_and_factor_limits_are_what_the_help_lines_say() {
+        use crate::param_checks::{MAX_KIDNAP_OFFSET_M, MAX_SENSOR_FACTOR};
+        let cases = [
+            (
+                "kidnap",
+                "dx_m",
+                format!("at most {MAX_KIDNAP_OFFSET_M:e} either way"),
+            ),
+            (
+                "kidnap",
+                "dy_m",
+                format!("at most {MAX_KIDNAP_OFFSET_M:e} either way"),
+            ),
+            (
+                "kidnap",
+                "dheading_deg",
+                "at most 360 either way".to_owned(),
+            ),
+            ("noise-scale", "factor", format!("<= {MAX_SENSOR_FACTOR}")),
+            ("odometry-scale", "scale", format!("<= {MAX_SENSOR_FACTOR}")),
+        ];
+        for (kind, param, limit) in cases {
+            let info = catalogue().iter().find(|info| info.name == kind);
+            let help = info.and_then(|info| info.param(param)).map(|p| p.help);
+            assert!(
+                help.is_some_and(|help| help.ends_with(&limit)),
+                "{kind}.{param}: {help:?} should end with {limit:?}"
+            );
+        }
     }
 
     #[test]

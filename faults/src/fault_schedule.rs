@@ -205,11 +205,30 @@ mod tests {
                 "must be in (0, 1) (got 1.5)",
             ),
             ("kidnap@1", "dx_m, dy_m and dheading_deg", "are all 0"),
-            ("kidnap@1:dx_m=NaN", "dx_m", "must be finite (got NaN)"),
+            (
+                "kidnap@1:dx_m=NaN",
+                "dx_m",
+                "must be in [-1000000, 1000000] m (got NaN)",
+            ),
+            (
+                "kidnap@1:dy_m=-2e6",
+                "dy_m",
+                "must be in [-1000000, 1000000] m (got -2000000)",
+            ),
             (
                 "kidnap@1:dheading_deg=inf",
                 "dheading_deg",
-                "must be finite (got inf)",
+                "must be in [-360, 360] deg (got inf)",
+            ),
+            (
+                "noise-scale@1..2:sensor=odometry,factor=1001",
+                "factor",
+                "<= 1000 (got 1001)",
+            ),
+            (
+                "odometry-scale@1..2:scale=1e308",
+                "scale",
+                "<= 1000 (got 100000000",
             ),
             ("range-bias@1..2:bias_m=0", "bias_m", "non-zero (got 0)"),
             ("range-bias@1..2:bias_m=NaN", "bias_m", "non-zero (got NaN)"),
@@ -226,12 +245,12 @@ mod tests {
             (
                 "noise-scale@1..2:sensor=lidar,factor=1",
                 "factor",
-                "> 1 (got 1)",
+                "> 1 and <= 1000 (got 1)",
             ),
             (
                 "noise-scale@1..2:sensor=lidar,factor=NaN",
                 "factor",
-                "> 1 (got NaN)",
+                "> 1 and <= 1000 (got NaN)",
             ),
             (
                 "outliers@1..2:probability=0",
@@ -246,7 +265,11 @@ mod tests {
                 "must be in (0, 1] (got -0.1)",
             ),
             ("odometry-scale@1..2:scale=1", "scale", "must not be 1"),
-            ("odometry-scale@1..2:scale=-1", "scale", "> 0 (got -1)"),
+            (
+                "odometry-scale@1..2:scale=-1",
+                "scale",
+                "> 0 and <= 1000 (got -1)",
+            ),
             (
                 "odometry-bias@1..2:v_bias_mps=0",
                 "v_bias_mps",

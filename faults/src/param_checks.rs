@@ -12,6 +12,12 @@ use crate::scenario_facts::ScenarioFacts;
 
 /// Largest accepted `ticks` of `latency` and `delay` (20 s at 50 Hz): bounds the queues.
 pub const MAX_DELAY_TICKS: u64 = 1000;
+/// Largest |offset| of a `kidnap` \[m\]: far beyond any robot's world, and small enough that
+/// the physics stays finite.
+pub const MAX_KIDNAP_OFFSET_M: f64 = 1e6;
+/// Largest `noise-scale` factor and `odometry-scale` scale: beyond them a reading is
+/// noise or speed alone, and at the extremes no longer a finite number.
+pub const MAX_SENSOR_FACTOR: f64 = 1000.0;
 
 /// A parameter that is out of range: which one and why (made a
 /// [`crate::FaultError`] by the caller).
@@ -80,16 +86,32 @@ pub(crate) fn bearing_bias(param: &'static str, bias_deg: f64) -> Result<(), Vio
     })
 }
 
-/// A noise factor: total std over nominal std, finite and > 1.
-pub(crate) fn noise_factor(param: &'static str, factor: f64) -> Result<(), Violation> {
-    require(factor.is_finite() && factor > 1.0, param, || {
-        format!("must be finite and > 1 (got {factor}); 1 would do nothing")
+/// A `kidnap` offset: |value| <= [`MAX_KIDNAP_OFFSET_M`] \[m\].
+pub(crate) fn kidnap_offset(param: &'static str, value_m: f64) -> Result<(), Violation> {
+    require(value_m.abs() <= MAX_KIDNAP_OFFSET_M, param, || {
+        format!("must be in [-{MAX_KIDNAP_OFFSET_M}, {MAX_KIDNAP_OFFSET_M}] m (got {value_m})")
     })
 }
 
-/// A speed multiplier: positive and not 1.
+/// A `kidnap` heading change: at most a turn either way \[deg\].
+pub(crate) fn kidnap_turn(param: &'static str, value_deg: f64) -> Result<(), Violation> {
+    require(value_deg.abs() <= 360.0, param, || {
+        format!("must be in [-360, 360] deg (got {value_deg})")
+    })
+}
+
+/// A noise factor: total std over nominal std, > 1 and <= [`MAX_SENSOR_FACTOR`].
+pub(crate) fn noise_factor(param: &'static str, factor: f64) -> Result<(), Violation> {
+    require(factor > 1.0 && factor <= MAX_SENSOR_FACTOR, param, || {
+        format!("must be > 1 and <= {MAX_SENSOR_FACTOR} (got {factor}); 1 would do nothing")
+    })
+}
+
+/// A speed multiplier: > 0, <= [`MAX_SENSOR_FACTOR`] and not 1.
 pub(crate) fn speed_scale(param: &'static str, scale: f64) -> Result<(), Violation> {
-    positive(param, scale)?;
+    require(scale > 0.0 && scale <= MAX_SENSOR_FACTOR, param, || {
+        format!("must be > 0 and <= {MAX_SENSOR_FACTOR} (got {scale})")
+    })?;
     require(scale != 1.0, param, || {
         "must not be 1 (a scale of 1 would do nothing)".to_owned()
     })

@@ -871,6 +871,33 @@ fn scenario_cases() -> Vec<Case> {
 /// `--fault` SPECs: unknown kinds, bad times, bad parameters, process faults in process.
 fn fault_spec_cases() -> Vec<Case> {
     vec![
+        // Regressions: these passed validation. The kidnaps' 1e308 put NaN into the physics
+        // (a panic, exit 101); the factors made readings infinite, so writing log.mat
+        // failed after the run (exit 4).
+        faults(
+            "fault-kidnap-beyond-the-world",
+            &["kidnap@30:dx_m=1e308"],
+            true,
+            "dx_m",
+        ),
+        faults(
+            "fault-kidnap-heading-beyond-a-turn",
+            &["kidnap@30:dheading_deg=1e50"],
+            true,
+            "dheading_deg",
+        ),
+        faults(
+            "fault-noise-scale-factor-huge",
+            &["noise-scale@10..20:sensor=lidar,factor=1e308"],
+            true,
+            "factor",
+        ),
+        faults(
+            "fault-odometry-scale-huge",
+            &["odometry-scale@0..60:scale=1e308"],
+            true,
+            "scale",
+        ),
         faults(
             "fault-unknown-kind",
             &["teleport@10..20"],
