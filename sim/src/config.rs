@@ -14,7 +14,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::driven_wheel::MotorConfig;
 use crate::error::{
-    ConfigError, check_finite, check_finite_pair, check_non_negative, check_positive,
+    ConfigError, check_finite, check_finite_pair, check_in_range, check_non_negative,
+    check_positive,
 };
 pub use crate::landmark_config::LandmarkConfig;
 use crate::seed_scenario;
@@ -25,7 +26,8 @@ use crate::tyre::TyreModel;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SimConfig {
-    /// Physics (rapier) step rate [Hz]; one [`crate::SimWorld::step`] lasts `1 / physics_rate_hz`.
+    /// Physics (rapier) step rate [Hz], at most [`MAX_PHYSICS_RATE_HZ`]; one
+    /// [`crate::SimWorld::step`] lasts `1 / physics_rate_hz`.
     pub physics_rate_hz: f64,
     /// Control rate [Hz] at which the runner reads odometry and sets commands; must divide
     /// `physics_rate_hz`.
@@ -62,10 +64,20 @@ impl Default for SimConfig {
     }
 }
 
+/// Largest `sim.physics_rate_hz`: a 10 µs step, 500 times the seed's 200 Hz. Far above it a
+/// run does not end in any useful time.
+pub const MAX_PHYSICS_RATE_HZ: f64 = 100_000.0;
+
 impl SimConfig {
     /// Checks every value; the error names the first offending key and says what is allowed.
     pub fn validate(&self) -> Result<(), ConfigError> {
         check_positive("sim.physics_rate_hz", self.physics_rate_hz)?;
+        check_in_range(
+            "sim.physics_rate_hz",
+            self.physics_rate_hz,
+            0.0,
+            MAX_PHYSICS_RATE_HZ,
+        )?;
         check_positive("sim.control_rate_hz", self.control_rate_hz)?;
         check_positive("sim.time_limit_s", self.time_limit_s)?;
         check_whole_ratio(

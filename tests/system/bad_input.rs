@@ -503,6 +503,13 @@ fn scenario_cases() -> Vec<Case> {
             Set("sim.physics_rate_hz", "0.0"),
             "sim.physics_rate_hz",
         ),
+        // Regression: 1e9 Hz passed and the run never ended (5e8 physics steps a tick).
+        scenario(
+            "sim-physics-rate-too-high",
+            Run,
+            Set("sim.physics_rate_hz", "1e9"),
+            "sim.physics_rate_hz",
+        ),
         scenario(
             "sim-control-rate-does-not-divide-physics",
             Run,
