@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::driven_wheel::MotorConfig;
 use crate::error::{
     ConfigError, check_finite, check_finite_pair, check_in_range, check_non_negative,
-    check_positive,
+    check_physical, check_positive,
 };
 pub use crate::landmark_config::LandmarkConfig;
 use crate::seed_scenario;
@@ -125,6 +125,8 @@ impl SimConfig {
 /// The body is a box of `length_m` x `width_m` with its centre of mass at the box centre,
 /// which is also the robot's reference point (the pose the world reports). The rear axle is
 /// `cg_to_rear_axle_m` behind it, the front axle `wheelbase_m - cg_to_rear_axle_m` ahead.
+/// The sizes, the mass, the wheel's inertia and the motor's torque each lie in
+/// [`crate::PHYSICAL_MAGNITUDES`] (1e-6 to 1e6, SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VehicleConfig {
@@ -176,10 +178,10 @@ impl Default for VehicleConfig {
 impl VehicleConfig {
     /// Checks every value of `[sim.vehicle]`.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_positive("sim.vehicle.mass_kg", self.mass_kg)?;
-        check_positive("sim.vehicle.length_m", self.length_m)?;
-        check_positive("sim.vehicle.width_m", self.width_m)?;
-        check_positive("sim.vehicle.wheelbase_m", self.wheelbase_m)?;
+        check_physical("sim.vehicle.mass_kg", self.mass_kg)?;
+        check_physical("sim.vehicle.length_m", self.length_m)?;
+        check_physical("sim.vehicle.width_m", self.width_m)?;
+        check_physical("sim.vehicle.wheelbase_m", self.wheelbase_m)?;
         if !(self.cg_to_rear_axle_m > 0.0 && self.cg_to_rear_axle_m < self.wheelbase_m) {
             return Err(ConfigError::new(
                 "sim.vehicle.cg_to_rear_axle_m",
@@ -190,8 +192,8 @@ impl VehicleConfig {
                 self.cg_to_rear_axle_m,
             ));
         }
-        check_positive("sim.vehicle.wheel_radius_m", self.wheel_radius_m)?;
-        check_positive("sim.vehicle.wheel_inertia_kgm2", self.wheel_inertia_kgm2)?;
+        check_physical("sim.vehicle.wheel_radius_m", self.wheel_radius_m)?;
+        check_physical("sim.vehicle.wheel_inertia_kgm2", self.wheel_inertia_kgm2)?;
         check_positive("sim.vehicle.max_speed_mps", self.max_speed_mps)?;
         check_non_negative("sim.vehicle.contact_friction", self.contact_friction)?;
         self.motor.validate("sim.vehicle.motor")?;

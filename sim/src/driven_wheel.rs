@@ -46,7 +46,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::ConfigError;
-use crate::error::{check_non_negative, check_positive};
+use crate::error::{check_non_negative, check_physical};
 use crate::tyre::TyreForce;
 
 /// The rear motor's speed loop and torque limit (`[sim.vehicle.motor]`).
@@ -74,7 +74,7 @@ impl Default for MotorConfig {
 impl MotorConfig {
     /// Checks the parameters; `key` is the section, e.g. `sim.vehicle.motor`.
     pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
-        check_positive(&format!("{key}.max_torque_nm"), self.max_torque_nm)?;
+        check_physical(&format!("{key}.max_torque_nm"), self.max_torque_nm)?;
         check_non_negative(
             &format!("{key}.speed_kp_nm_per_radps"),
             self.speed_kp_nm_per_radps,

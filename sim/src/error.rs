@@ -72,6 +72,21 @@ pub(crate) fn check_non_negative(key: &str, value: f64) -> Result<(), ConfigErro
     }
 }
 
+/// The magnitudes a vehicle's sizes, mass, inertia and motor torque may take, in SI units.
+/// The physics stays finite well beyond both ends (runs checked from 1e-9 to 1e20); at 1e-300
+/// or 1e50 it does not.
+pub const PHYSICAL_MAGNITUDES: std::ops::RangeInclusive<f64> = 1e-6..=1e6;
+
+/// `value` must lie in [`PHYSICAL_MAGNITUDES`].
+pub(crate) fn check_physical(key: &str, value: f64) -> Result<(), ConfigError> {
+    check_in_range(
+        key,
+        value,
+        *PHYSICAL_MAGNITUDES.start(),
+        *PHYSICAL_MAGNITUDES.end(),
+    )
+}
+
 /// `value` must lie in `[low, high]` (both finite).
 pub(crate) fn check_in_range(
     key: &str,

@@ -44,7 +44,7 @@ pub use config::{
 };
 pub use drive_command::DriveCommand;
 pub use driven_wheel::MotorConfig;
-pub use error::ConfigError;
+pub use error::{ConfigError, PHYSICAL_MAGNITUDES};
 pub use friction_field::{
     FrictionField, FrictionOverride, FrictionPatch, OverrideEffect, ScaleWindow,
 };

@@ -503,6 +503,25 @@ fn scenario_cases() -> Vec<Case> {
             Set("sim.physics_rate_hz", "0.0"),
             "sim.physics_rate_hz",
         ),
+        // Regressions: these passed check, and the physics went NaN and panicked.
+        scenario(
+            "sim-vehicle-mass-tiny",
+            Run,
+            Set("sim.vehicle.mass_kg", "1e-300"),
+            "sim.vehicle.mass_kg",
+        ),
+        scenario(
+            "sim-vehicle-wheel-radius-huge",
+            Run,
+            Set("sim.vehicle.wheel_radius_m", "1e308"),
+            "sim.vehicle.wheel_radius_m",
+        ),
+        scenario(
+            "sim-vehicle-motor-torque-huge",
+            Run,
+            Set("sim.vehicle.motor.max_torque_nm", "1e308"),
+            "sim.vehicle.motor.max_torque_nm",
+        ),
         // Regression: 1e9 Hz passed and the run never ended (5e8 physics steps a tick).
         scenario(
             "sim-physics-rate-too-high",
