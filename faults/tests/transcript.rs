@@ -74,7 +74,7 @@ const VALUES: [&str; 27] = [
     "0x10",
 ];
 
-const IDS: [usize; 6] = [0, 1, 2, 3, 4, 5];
+const IDS: [usize; 6] = [1, 2, 3, 4, 5, 6];
 
 #[test]
 fn the_transcript_is_unchanged() {
