@@ -536,3 +536,38 @@ fn viewer_url(text: &str) -> Result<String, String> {
         .map(|_| text.to_owned())
         .map_err(|err| format!("{err:#}"))
 }
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    use super::Cli;
+
+    /// The help line of `bikeloop SUBCOMMAND --FLAG`.
+    fn help_of(subcommand: &str, flag: &str) -> String {
+        let cli = Cli::command();
+        let sub = cli.find_subcommand(subcommand).expect("subcommand");
+        let arg = sub.get_arguments().find(|a| a.get_long() == Some(flag));
+        arg.and_then(|a| a.get_help()).expect("help").to_string()
+    }
+
+    /// The limits the help lines state are the ones the parsers apply.
+    #[test]
+    fn the_flag_limits_are_what_the_help_lines_say() {
+        let speeds = shell::protocol::REALTIME_SPEEDS;
+        let speeds = format!("{} to {}", speeds.start(), speeds.end());
+        let max_s = shell::protocol::MAX_STARTUP_TIMEOUT.as_secs_f64();
+        let cases = [
+            ("run", "speed", speeds.clone()),
+            ("node", "realtime-speed", speeds),
+            ("run", "startup-timeout", format!("at most {max_s}")),
+        ];
+        for (subcommand, flag, limit) in cases {
+            let help = help_of(subcommand, flag);
+            assert!(
+                help.contains(&limit),
+                "{subcommand} --{flag}: {help:?} lacks {limit:?}"
+            );
+        }
+    }
+}

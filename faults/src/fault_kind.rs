@@ -375,7 +375,7 @@ mod tests {
 
     #[test]
     fn the_kidnap_and_factor_limits_are_what_the_help_lines_say() {
-        use crate::param_checks::{MAX_KIDNAP_OFFSET_M, MAX_SENSOR_FACTOR};
+        use crate::param_checks::{MAX_KIDNAP_OFFSET_M, MAX_KIDNAP_TURN_DEG, MAX_SENSOR_FACTOR};
         let cases = [
             (
                 "kidnap",
@@ -390,7 +390,7 @@ mod tests {
             (
                 "kidnap",
                 "dheading_deg",
-                "at most 360 either way".to_owned(),
+                format!("at most {MAX_KIDNAP_TURN_DEG} either way"),
             ),
             ("noise-scale", "factor", format!("<= {MAX_SENSOR_FACTOR}")),
             ("odometry-scale", "scale", format!("<= {MAX_SENSOR_FACTOR}")),

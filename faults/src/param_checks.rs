@@ -15,6 +15,8 @@ pub const MAX_DELAY_TICKS: u64 = 1000;
 /// Largest |offset| of a `kidnap` \[m\]: far beyond any robot's world, and small enough that
 /// the physics stays finite.
 pub const MAX_KIDNAP_OFFSET_M: f64 = 1e6;
+/// Largest |heading change| of a `kidnap` \[deg\]: a turn either way.
+pub const MAX_KIDNAP_TURN_DEG: f64 = 360.0;
 /// Largest `noise-scale` factor and `odometry-scale` scale: beyond them a reading is
 /// noise or speed alone, and at the extremes no longer a finite number.
 pub const MAX_SENSOR_FACTOR: f64 = 1000.0;
@@ -93,10 +95,10 @@ pub(crate) fn kidnap_offset(param: &'static str, value_m: f64) -> Result<(), Vio
     })
 }
 
-/// A `kidnap` heading change: at most a turn either way \[deg\].
+/// A `kidnap` heading change: |value| <= [`MAX_KIDNAP_TURN_DEG`] \[deg\].
 pub(crate) fn kidnap_turn(param: &'static str, value_deg: f64) -> Result<(), Violation> {
-    require(value_deg.abs() <= 360.0, param, || {
-        format!("must be in [-360, 360] deg (got {value_deg})")
+    require(value_deg.abs() <= MAX_KIDNAP_TURN_DEG, param, || {
+        format!("must be in [-{MAX_KIDNAP_TURN_DEG}, {MAX_KIDNAP_TURN_DEG}] deg (got {value_deg})")
     })
 }
 

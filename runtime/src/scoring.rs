@@ -158,6 +158,9 @@ pub struct Scorer {
 /// The most log rows a [`Scorer`] reserves before the run (22 minutes at 50 Hz); a longer
 /// run's log grows as it goes.
 const RESERVED_ROWS: usize = 1 << 16;
+/// The most values a [`Scorer`] reserves before the run in each per-landmark log column (the
+/// seed's six landmarks for [`RESERVED_ROWS`] rows; the landmark count has no limit).
+const RESERVED_CELLS: usize = 6 << 16;
 
 impl Scorer {
     /// A scorer for `scenario` following `path`, with the estimator's landmark map.
@@ -358,17 +361,18 @@ struct RunLog {
 }
 
 impl RunLog {
-    /// A log of up to `rows` rows (room is made at once: the run does not allocate as it
-    /// goes) of `n_landmarks` landmarks.
+    /// A log of `n_landmarks` landmarks with room for `rows` rows (at most
+    /// [`RESERVED_CELLS`] values in the per-landmark columns); a longer run's log grows.
     fn with_capacity(rows: usize, n_landmarks: usize) -> Self {
         let column = || Vec::with_capacity(rows);
+        let cells = rows.saturating_mul(n_landmarks).min(RESERVED_CELLS);
         Self {
             n_landmarks,
             t: column(),
             v: column(),
             om: column(),
-            r: Vec::with_capacity(rows * n_landmarks),
-            b: Vec::with_capacity(rows * n_landmarks),
+            r: Vec::with_capacity(cells),
+            b: Vec::with_capacity(cells),
             x_true: column(),
             y_true: column(),
             th_true: column(),

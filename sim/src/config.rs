@@ -14,8 +14,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::driven_wheel::MotorConfig;
 use crate::error::{
-    ConfigError, check_finite, check_finite_pair, check_in_range, check_non_negative,
-    check_physical, check_positive,
+    ConfigError, check_finite, check_finite_pair, check_non_negative, check_physical,
+    check_positive,
 };
 pub use crate::landmark_config::LandmarkConfig;
 use crate::seed_scenario;
@@ -71,13 +71,13 @@ pub const MAX_PHYSICS_RATE_HZ: f64 = 100_000.0;
 impl SimConfig {
     /// Checks every value; the error names the first offending key and says what is allowed.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_positive("sim.physics_rate_hz", self.physics_rate_hz)?;
-        check_in_range(
-            "sim.physics_rate_hz",
-            self.physics_rate_hz,
-            0.0,
-            MAX_PHYSICS_RATE_HZ,
-        )?;
+        if !(self.physics_rate_hz > 0.0 && self.physics_rate_hz <= MAX_PHYSICS_RATE_HZ) {
+            return Err(ConfigError::new(
+                "sim.physics_rate_hz",
+                format!("must be > 0 and <= {MAX_PHYSICS_RATE_HZ}"),
+                self.physics_rate_hz,
+            ));
+        }
         check_positive("sim.control_rate_hz", self.control_rate_hz)?;
         check_positive("sim.time_limit_s", self.time_limit_s)?;
         check_whole_ratio(

@@ -39,8 +39,8 @@ pub mod unicycle;
 pub mod world;
 
 pub use config::{
-    FrictionConfig, LandmarkConfig, LidarConfig, OdometryConfig, PatchConfig, SimConfig,
-    VehicleConfig, WallConfig,
+    FrictionConfig, LandmarkConfig, LidarConfig, MAX_PHYSICS_RATE_HZ, OdometryConfig, PatchConfig,
+    SimConfig, VehicleConfig, WallConfig,
 };
 pub use drive_command::DriveCommand;
 pub use driven_wheel::MotorConfig;
