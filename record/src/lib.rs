@@ -93,6 +93,27 @@ pub fn viewer_uri(url: &str) -> anyhow::Result<rerun::external::re_uri::ProxyUri
     url.parse().context("expected rerun+http://HOST:PORT/proxy")
 }
 
+/// How long [`check_viewer_answers`] waits for the viewer to accept a connection.
+pub const VIEWER_CONNECT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// Ok when something accepts a TCP connection at `url`'s host and port (a running viewer):
+/// checked before a run starts, because the SDK only gives up on an absent viewer seconds
+/// into the run, in every node at once.
+pub fn check_viewer_answers(url: &str) -> anyhow::Result<()> {
+    use std::net::{TcpStream, ToSocketAddrs};
+    let origin = viewer_uri(url)?.origin;
+    let place = format!("{}:{}", origin.host, origin.port);
+    let addresses = (origin.host.to_string(), origin.port)
+        .to_socket_addrs()
+        .with_context(|| format!("cannot resolve {place}"))?;
+    for address in addresses {
+        if TcpStream::connect_timeout(&address, VIEWER_CONNECT_TIMEOUT).is_ok() {
+            return Ok(());
+        }
+    }
+    anyhow::bail!("no viewer answers at {place}: start one with `rerun`, or leave out --connect")
+}
+
 /// Opens a stream to `target` for the recording `recording_id`.
 pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<RecordingStream> {
     // `recording_id` turns properties off; the primary turns them back on (after it).

@@ -156,6 +156,9 @@ fn check_flags(args: &RunArgs) -> anyhow::Result<()> {
     if let Some(run_id) = &args.run_id {
         bus::run_prefix(run_id).map_err(|err| anyhow::anyhow!("--run-id: {err}"))?;
     }
+    if let Some(url) = &args.connect {
+        record::check_viewer_answers(url).with_context(|| format!("--connect {url}"))?;
+    }
     Ok(())
 }
 

@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 
 use estimator::{MatVariable, write_mat5};
 
-use crate::harness::{SCHEDULER_VARIABLES, bikeloop_bin, bikeloop_in};
+use crate::harness::{SCHEDULER_VARIABLES, bikeloop_bin, bikeloop_in, kill_group};
 
 /// How long one command may take: a refusal takes milliseconds, but a case the binary
 /// wrongly accepts may start a real run.
@@ -1202,6 +1202,13 @@ fn flag_cases() -> Vec<Case> {
             &["--connect", "notaurl"],
             "--connect",
         ),
+        // Regression: with no viewer at the URL every node retried for 5 s, the sim was
+        // killed, and the run ended "without its report" 16 s after it started.
+        run_flags(
+            "run-connect-no-viewer",
+            &["--connect", "rerun+http://127.0.0.1:1/proxy"],
+            "no viewer answers at 127.0.0.1:1",
+        ),
         run_flags(
             "run-startup-timeout-not-a-number",
             &["--startup-timeout", "soon"],
@@ -1794,15 +1801,6 @@ fn drain(mut pipe: impl Read + Send + 'static) -> std::thread::JoinHandle<String
         let _ = pipe.read_to_end(&mut bytes);
         String::from_utf8_lossy(&bytes).into_owned()
     })
-}
-
-/// SIGKILL to the process group this test created for one command.
-fn kill_group(group: u32) {
-    let group = i32::try_from(group).expect("pid fits i32");
-    // SAFETY: kill(2) with a negative pid signals only that process group.
-    unsafe {
-        libc::kill(-group, libc::SIGKILL);
-    }
 }
 
 /// Live (not zombie) processes of process group `group`.

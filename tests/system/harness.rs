@@ -430,3 +430,12 @@ pub fn assert_no_leftovers(id: &str) {
         "shared memory of run {id} left behind"
     );
 }
+
+/// SIGKILL to a process group a test created (`process_group(0)`), whose leader is `group`.
+pub fn kill_group(group: u32) {
+    let group = i32::try_from(group).expect("pid fits i32");
+    // SAFETY: kill(2) with a negative pid signals only that process group.
+    unsafe {
+        libc::kill(-group, libc::SIGKILL);
+    }
+}
