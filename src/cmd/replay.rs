@@ -30,6 +30,9 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     // Where the recording goes, and the output file, before the replay, so that a bad or
     // taken path fails fast.
     let recording_file = recording_path(args)?;
+    if let Some(url) = &args.connect {
+        record::check_viewer_answers(url).with_context(|| format!("--connect {url}"))?;
+    }
     let estimates_file = args
         .out
         .as_ref()

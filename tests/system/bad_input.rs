@@ -1107,6 +1107,11 @@ fn replay_cases() -> Vec<Case> {
         replay_flags("replay-b-var-zero", &["--b-var", "0"], "--b-var"),
         replay_flags("replay-format-unknown", &["--format", "xml"], "--format"),
         replay_flags(
+            "replay-connect-no-viewer",
+            &["--connect", "rerun+http://127.0.0.1:1/proxy"],
+            "no viewer answers at 127.0.0.1:1",
+        ),
+        replay_flags(
             "replay-recording-and-no-record",
             &["--recording", "x.rrd"],
             "--recording",
