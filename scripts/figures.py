@@ -340,7 +340,10 @@ def main():
     parser.add_argument("--bin", required=True, help="the bikeloop binary")
     parser.add_argument("--check", action="store_true", help="compare instead of writing; exit 1 on a difference")
     parser.add_argument("--readme", default=os.path.join(ROOT, "README.md"))
+    parser.add_argument("--only", help="comma-separated names: only these README blocks "
+                        "(`contract`: only the wire contract's files), the rest kept as they are")
     args = parser.parse_args()
+    only = set(args.only.split(",")) if args.only else None
     binary = os.path.abspath(args.bin)
     with open(args.readme) as f_in:
         text = f_in.read()
@@ -365,6 +368,8 @@ def main():
 
         def replace(match):
             name = match.group("name")
+            if only is not None and name not in only:
+                return match.group(0)
             body = generators[name]()
             if body != match.group("body"):
                 differing.append(name)
@@ -375,7 +380,8 @@ def main():
             return match.group(1) + body + match.group(4)
 
         new_text = BLOCK.sub(replace, text)
-    contract = contract_files(binary, args.check)
+    contract = (contract_files(binary, args.check)
+                if only is None or "contract" in only else [])
     if args.check:
         if contract:
             print(f"figures.py: {', '.join(contract)} differ from `bikeloop bus schema`; "

@@ -53,6 +53,17 @@ pub enum Command {
     /// List every fault kind you can inject (`[[faults]]` or `run --fault SPEC`), with its
     /// parameters and an example.
     Faults(FaultsArgs),
+    /// Remove what dead runs left in shared memory (a killed run or sweep), and list the
+    /// runs that are live.
+    Clean(CleanArgs),
+}
+
+/// `bikeloop clean`.
+#[derive(Debug, Args)]
+pub struct CleanArgs {
+    /// Only list what would be removed.
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 /// `bikeloop bus`.
@@ -127,6 +138,17 @@ pub struct RunArgs {
     /// (your own estimator or controller). Repeatable.
     #[arg(long, value_enum, value_name = "NODE")]
     pub external: Vec<RoleArg>,
+    /// Start a program of your own in a built-in node's place: ROLE=COMMAND, e.g.
+    /// `controller='python3 stanley.py --gain 2.5'` (split like a shell, no expansion; run
+    /// in the current folder), or ROLE=builtin for the built-in node whatever the
+    /// scenario's `[nodes.ROLE]` says. The launcher starts and supervises it like its own
+    /// nodes, with the run's BIKELOOP_* environment (docs/protocol.md); its output goes
+    /// to nodes/ROLE.log in the run folder. Repeatable, once per role.
+    #[arg(long = "node", value_name = "ROLE=COMMAND")]
+    pub nodes: Vec<String>,
+    /// The seed of every noise source of the run, instead of the scenario's `seed`.
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
     /// How long every node (an external one included) has to join and say Ready [s], at
     /// most 86400 (a day).
     #[arg(long = "startup-timeout", value_name = "SECONDS", default_value_t = shell::protocol::STARTUP_TIMEOUT.as_secs_f64(), value_parser = startup_timeout_s)]
@@ -189,13 +211,13 @@ pub struct NodeArgs {
     #[arg(value_enum, value_name = "NODE")]
     pub role: RoleArg,
     /// The run to join (the launcher prints it; letters, digits and '-').
-    #[arg(long)]
+    #[arg(long, env = "BIKELOOP_RUN_ID")]
     pub run_id: String,
     /// The run's scenario file (the launcher writes it into the run's output folder).
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", env = "BIKELOOP_SCENARIO")]
     pub scenario: PathBuf,
     /// Write this node's final report (message counters, the sim's verdict) here as JSON.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", env = "BIKELOOP_REPORT")]
     pub report: Option<PathBuf>,
     /// Sim only: pace to the wall clock at this many sim seconds per second (0.001 to
     /// 1000), and do not wait for commands (real-time mode).
@@ -203,10 +225,10 @@ pub struct NodeArgs {
     pub realtime_speed: Option<f64>,
     /// Record this node's entities into this Rerun file (its part of the run's recording;
     /// the run id is the recording id).
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", env = "BIKELOOP_RECORD")]
     pub record: Option<PathBuf>,
     /// Also stream this node's part to a running Rerun viewer at this URL.
-    #[arg(long, value_name = "URL", value_parser = viewer_url)]
+    #[arg(long, value_name = "URL", value_parser = viewer_url, env = "BIKELOOP_CONNECT")]
     pub connect: Option<String>,
 }
 
@@ -443,8 +465,15 @@ pub struct SweepArgs {
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
     /// Run each mission as one process per node (the launcher) instead of in this process.
+    /// Implied by --node and by a scenario with `[nodes.*]`.
     #[arg(long)]
     pub multi_process: bool,
+    /// A program of your own in a node's place, as for `bikeloop run --node`: ROLE=COMMAND
+    /// or ROLE=builtin. Given more than once for a role, the implementations are an axis
+    /// of the grid (`sweep.csv` names each in its `nodes.ROLE` column), e.g.
+    /// `--node controller=builtin --node controller='python3 stanley.py'`.
+    #[arg(long = "node", value_name = "ROLE=COMMAND")]
+    pub nodes: Vec<String>,
     /// Output folder. Default: runs/sweep-<scenario name>/.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,

@@ -40,13 +40,18 @@ pub struct Internal(pub String);
 
 /// Every error is bad input unless it is marked [`Internal`] or [`NodeDied`].
 pub fn classify(err: &anyhow::Error) -> ExitCode {
+    ExitCode::from(code_of(err))
+}
+
+/// The exit code of `err` as a number (see [`classify`]).
+pub fn code_of(err: &anyhow::Error) -> u8 {
     if err.chain().any(|cause| cause.is::<Interrupted>()) {
-        ExitCode::from(INTERRUPTED)
+        INTERRUPTED
     } else if err.chain().any(|cause| cause.is::<NodeDied>()) {
-        ExitCode::from(NODE_DIED)
+        NODE_DIED
     } else if err.chain().any(|cause| cause.is::<Internal>()) {
-        ExitCode::from(INTERNAL)
+        INTERNAL
     } else {
-        ExitCode::from(BAD_INPUT)
+        BAD_INPUT
     }
 }

@@ -56,5 +56,6 @@ fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Tune(args) => cmd::tune::run(&args),
         cli::Command::Faults(args) => cmd::faults::run(&args),
         cli::Command::Bus(args) => cmd::bus::run(&args),
+        cli::Command::Clean(args) => cmd::clean::run(&args),
     }
 }

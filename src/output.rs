@@ -37,24 +37,45 @@ pub fn copy_to_stdout(path: &std::path::Path) -> anyhow::Result<()> {
     }
 }
 
-/// Writes the run's sensor log as `log.mat` and `log.csv` into `out_dir`.
+/// Writes the run's sensor log as `log.mat` and `log.csv` into `out_dir`, each whole or
+/// not at all (see [`write_through`]).
 pub fn write_logs(
     out_dir: &std::path::Path,
     outcome: &runtime::scoring::MissionOutcome,
 ) -> anyhow::Result<()> {
-    let log_path = out_dir.join("log.mat");
-    let log_file = std::fs::File::create(&log_path)
-        .map_err(|err| Internal(format!("cannot create {}: {err}", log_path.display())))?;
-    estimator::write_mat5(std::io::BufWriter::new(log_file), &outcome.log)
-        .map_err(|err| Internal(format!("cannot write {}: {err}", log_path.display())))?;
+    write_through(&out_dir.join("log.mat"), |file| {
+        let mut buffered = std::io::BufWriter::new(file);
+        estimator::write_mat5(&mut buffered, &outcome.log)
+            .map_err(|err| std::io::Error::other(err.to_string()))?;
+        buffered.flush()
+    })?;
     let log_dataset = estimator::Dataset::from_variables(&outcome.log, "log")
         .map_err(|err| Internal(format!("the run log is not a valid dataset: {err}")))?;
-    let csv_path = out_dir.join("log.csv");
-    let csv_file = std::fs::File::create(&csv_path)
-        .map_err(|err| Internal(format!("cannot create {}: {err}", csv_path.display())))?;
-    estimator::write_dataset_csv(csv_file, &log_dataset)
-        .map_err(|err| Internal(format!("cannot write {}: {err}", csv_path.display())))?;
-    Ok(())
+    write_through(&out_dir.join("log.csv"), |file| {
+        let mut buffered = std::io::BufWriter::new(file);
+        estimator::write_dataset_csv(&mut buffered, &log_dataset)?;
+        buffered.flush()
+    })
+}
+
+/// Writes `path` with `write` into a temporary file beside it, flushed to disk, then
+/// renamed into place: a full disk or any other error leaves no file under `path` (and
+/// removes the temporary one) and is [`Internal`] (exit 4), naming the file.
+pub fn write_through(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> anyhow::Result<()> {
+    let temporary = temporary_path(path);
+    let result = std::fs::File::create(&temporary).and_then(|mut file| {
+        write(&mut file)?;
+        file.sync_all()?;
+        drop(file);
+        std::fs::rename(&temporary, path)
+    });
+    result.map_err(|err| {
+        let _ = std::fs::remove_file(&temporary);
+        Internal(format!("cannot write {}: {err}", path.display())).into()
+    })
 }
 
 /// The folder a run writes into, made before the run starts; no run overwrites another.
@@ -132,13 +153,7 @@ fn point_latest(parent: &std::path::Path, target: &str) {
 /// Writes `path` through a temporary file and a rename, so that no reader sees half of it;
 /// on failure the temporary file is removed again.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let temporary = temporary_path(path);
-    std::fs::write(&temporary, bytes)
-        .and_then(|()| std::fs::rename(&temporary, path))
-        .map_err(|err| {
-            let _ = std::fs::remove_file(&temporary);
-            Internal(format!("cannot write {}: {err}", path.display())).into()
-        })
+    write_through(path, |file| file.write_all(bytes))
 }
 
 /// `FILE.tmp` beside `FILE`: where a file is written before it is renamed into place.

@@ -106,6 +106,19 @@ impl Validate for ReplanRequest {
     }
 }
 
+impl Validate for MissionStatus {
+    fn validate(&self) -> Result<(), InvalidMessage> {
+        let c = Check("MissionStatus");
+        c.stamp(&self.stamp)?;
+        c.count("waypoints_total", self.waypoints_total, MAX_WAYPOINTS)?;
+        c.count(
+            "waypoints_passed",
+            self.waypoints_passed,
+            self.waypoints_total as usize,
+        )
+    }
+}
+
 impl Validate for RunControl {
     fn validate(&self) -> Result<(), InvalidMessage> {
         Check("RunControl").stamp(&self.stamp)?;

@@ -1,5 +1,6 @@
-//! Removing what a run leaves behind: [`remove_run_resources`] and [`leftover_files`];
-//! and [`alive_nodes`], the processes still in a run.
+//! Removing what a run leaves behind: [`remove_run_resources`] and [`leftover_files`],
+//! [`remove_stale_runs`] for the leftovers of every dead run; and [`alive_nodes`], the
+//! processes still in a run.
 //!
 //! A node that exits normally removes its own resources, but a `kill -9` leaves its node
 //! files, ports and shared memory in place, and every prefix leaves one small
@@ -71,6 +72,58 @@ pub fn remove_run_resources(run_id: &str) -> Result<CleanupReport, BusError> {
         }
     }
     Ok(report)
+}
+
+/// Removes what dead runs of any id left behind: every run id that has files in
+/// `/dev/shm` or under iceoryx2's root and whose [`crate::RunLock`] nobody holds goes
+/// through [`remove_run_resources`] (which deletes nothing while a node of the run is
+/// alive, e.g. one started by hand). Returns each id that was looked at with what was done.
+/// A killed sweep or run leaves files under ids that are never used again; the next run or
+/// sweep, or `bikeloop clean`, calls this.
+pub fn remove_stale_runs() -> Result<Vec<(String, CleanupReport)>, BusError> {
+    let mut done = Vec::new();
+    for run_id in run_ids_with_files() {
+        if crate::run_lock::is_live(&run_id) {
+            continue;
+        }
+        let report = remove_run_resources(&run_id)?;
+        done.push((run_id, report));
+    }
+    Ok(done)
+}
+
+/// Every run id that has a file in `/dev/shm` or under iceoryx2's root directory, sorted.
+pub fn run_ids_with_files() -> Vec<String> {
+    let marker = format!("{}_", crate::APPLICATION);
+    let Ok(config) = run_config("x") else {
+        return Vec::new();
+    };
+    let root = PathBuf::from(config.global.root_path().to_string());
+    let mut found = Vec::new();
+    collect_prefixed(Path::new(SHM_DIR), &marker, false, &mut found);
+    collect_prefixed(&root, &marker, true, &mut found);
+    let id_of = |name: &str| -> Option<String> {
+        // Run ids have no '_': the id ends at the next one.
+        let id = name.strip_prefix(&marker)?.split('_').next()?;
+        run_prefix(id).is_ok().then(|| id.to_owned())
+    };
+    let mut ids: Vec<String> = Vec::new();
+    for path in &found {
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        if let Some(id) = name.as_deref().and_then(id_of) {
+            ids.push(id);
+        } else if let Ok(entries) = std::fs::read_dir(path) {
+            // A node's own directory, named by its bare id: its entries carry the prefix.
+            ids.extend(
+                entries
+                    .flatten()
+                    .filter_map(|e| id_of(&e.file_name().to_string_lossy())),
+            );
+        }
+    }
+    ids.sort();
+    ids.dedup();
+    ids
 }
 
 /// The alive iceoryx2 nodes of run `run_id`: their names and process ids (the launcher

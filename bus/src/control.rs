@@ -17,6 +17,10 @@ crate::code_enum! {
         Heartbeat = 4 "Heartbeat",
         /// The sim ended the run (`code` = the end reason, `value` = the trajectory hash).
         Finished = 5 "Finished",
+        /// A node is about to exit (`code` = the exit code it exits with: 0 after Stop,
+        /// 130 on SIGINT, 143 on SIGTERM, else its failure), so that the launcher can say
+        /// how it left instead of waiting for its heartbeats to stop.
+        Leaving = 6 "Leaving",
     }
 }
 

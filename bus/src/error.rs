@@ -38,6 +38,25 @@ pub enum BusError {
         /// iceoryx2's error, debug-formatted.
         detail: String,
     },
+    /// A service of the run could not be created: it exists already.
+    #[error("the run's service {topic:?} exists already ({detail})")]
+    ServiceExists {
+        /// The topic's service name.
+        topic: &'static str,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// Another process holds the run id.
+    #[error(
+        "run id {run_id:?} is in use by {holder}; choose another --run-id, or end that run \
+         first (`bikeloop clean` lists and removes what dead runs left)"
+    )]
+    RunInUse {
+        /// The run id.
+        run_id: String,
+        /// Who holds it: process id and command line, as far as known.
+        holder: String,
+    },
     /// Removing or listing leftover files failed.
     #[error("{action} {}: {source}", path.display())]
     Io {

@@ -20,8 +20,10 @@
 //! | `checks.rs` | each message's [`Validate`] rules |
 //! | `topic.rs` | [`Topic`], its [`Qos`] (one function for every process), [`run_prefix`], [`run_config`] |
 //! | `service.rs` | opening a topic's iceoryx2 services with its QoS |
+//! | `run_services.rs` | [`RunServices`]: the launcher creates all of a run's services, with its limits |
 //! | `transport.rs` | [`Bus`], [`Publisher`], [`Subscriber`], [`wait_any`], [`TopicCounters`] |
-//! | `cleanup.rs` | [`remove_run_resources`], [`leftover_files`], [`alive_nodes`] |
+//! | `cleanup.rs` | [`remove_run_resources`], [`remove_stale_runs`], [`leftover_files`], [`alive_nodes`] |
+//! | `run_lock.rs` | [`RunLock`]: one run per id, and the [`live_runs`] |
 //! | `error.rs` | [`BusError`] |
 //!
 //! # Using it
@@ -64,6 +66,8 @@ mod code_enum;
 mod control;
 mod error;
 mod messages;
+mod run_lock;
+mod run_services;
 mod schema;
 mod service;
 mod topic;
@@ -71,14 +75,19 @@ mod transport;
 mod validate;
 pub mod wire;
 
-pub use cleanup::{CleanupReport, alive_nodes, leftover_files, remove_run_resources};
+pub use cleanup::{
+    CleanupReport, alive_nodes, leftover_files, remove_run_resources, remove_stale_runs,
+    run_ids_with_files,
+};
 pub use control::{ControlKind, NodeId};
 pub use error::BusError;
 pub use messages::{
-    Command, LidarScan, MAX_OBSERVATIONS, MAX_SEGMENTS, MAX_WAYPOINTS, Message, Observation,
-    Odometry, Path, PathSegment, PoseEstimate, ReplanRequest, RunControl, SEGMENT_ARC,
+    Command, LidarScan, MAX_OBSERVATIONS, MAX_SEGMENTS, MAX_WAYPOINTS, Message, MissionStatus,
+    Observation, Odometry, Path, PathSegment, PoseEstimate, ReplanRequest, RunControl, SEGMENT_ARC,
     SEGMENT_LINE, Stamp,
 };
+pub use run_lock::{RunLock, is_live, live_runs, lock_dir, lock_path};
+pub use run_services::RunServices;
 pub use schema::{layout_hash, schema};
 pub use topic::{MAX_RUN_ID_LEN, Qos, Topic, run_config, run_prefix};
 pub use transport::{Bus, Publisher, Rejection, Subscriber, TopicCounters, Wakeable, wait_any};

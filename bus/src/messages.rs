@@ -245,6 +245,23 @@ wire! {
 }
 
 wire! {
+    /// What the sim's referee has counted so far (latched: a late subscriber receives the
+    /// last one). The sim publishes it once before tick 0's sensors and again at the tick
+    /// at which a waypoint's passage is judged, before that tick's sensors, so a
+    /// controller that drains it whenever a pose estimate arrives knows, deterministically,
+    /// the waypoints passed up to that estimate's tick.
+    MissionStatus = "bikeloop::MissionStatus/v1" {
+        /// Header: the tick at which the referee judged the last passage (0 at the start).
+        stamp: Stamp,
+        /// Waypoints passed so far, in mission order: the next one to pass has this
+        /// 0-based index (what a `ReplanRequest.next_waypoint` wants).
+        waypoints_passed: u32,
+        /// Waypoints in the mission.
+        waypoints_total: u32,
+    }
+}
+
+wire! {
     /// Run supervision: ready/start/stop handshakes, heartbeats, the end of the run.
     RunControl = "bikeloop::RunControl/v2" {
         /// Header.
@@ -254,7 +271,8 @@ wire! {
         /// A [`crate::NodeId`] code: the sender. An outside node sends the id of the role
         /// it takes.
         node: u32,
-        /// Ready: the protocol version; Stop: its reason; Finished: the end reason; else 0.
+        /// Ready: the protocol version; Stop: its reason; Finished: the end reason;
+        /// Leaving: why the node leaves (the exit code it is about to exit with); else 0.
         code: i32,
         /// Padding, write 0.
         _pad: u32,
@@ -379,6 +397,17 @@ impl Command {
     }
 }
 
+impl MissionStatus {
+    /// `waypoints_passed` of `waypoints_total`, stamped with `stamp`.
+    pub const fn new(stamp: Stamp, waypoints_passed: u32, waypoints_total: u32) -> Self {
+        Self {
+            stamp,
+            waypoints_passed,
+            waypoints_total,
+        }
+    }
+}
+
 impl ReplanRequest {
     /// All fields zero.
     pub const fn zeroed() -> Self {
@@ -418,6 +447,7 @@ impl_message! {
     Path => Path,
     Command => Command,
     ReplanRequest => ReplanRequest,
+    MissionStatus => MissionStatus,
     RunControl => RunControl,
 }
 

@@ -18,6 +18,7 @@ impl Topic {
             Topic::Path => Path::SCHEMA.type_name,
             Topic::Command => Command::SCHEMA.type_name,
             Topic::ReplanRequest => ReplanRequest::SCHEMA.type_name,
+            Topic::MissionStatus => MissionStatus::SCHEMA.type_name,
             Topic::RunControl => RunControl::SCHEMA.type_name,
         }
     }
@@ -35,6 +36,7 @@ pub fn schema() -> Vec<TypeSchema> {
         Path::SCHEMA,
         Command::SCHEMA,
         ReplanRequest::SCHEMA,
+        MissionStatus::SCHEMA,
         RunControl::SCHEMA,
     ]
 }

@@ -35,13 +35,17 @@ pub(crate) fn open_publish_subscribe<T: Message>(
         })
 }
 
-/// Opens (or creates) the event service paired with `topic` (iceoryx2 defaults).
+/// Opens (or creates) the event service paired with `topic`: one notifier per publisher,
+/// one listener per subscriber of its [`Topic::qos`].
 pub(crate) fn open_event(
     node: &Node<ipc::Service>,
     topic: Topic,
 ) -> Result<event::PortFactory<ipc::Service>, BusError> {
+    let q = topic.qos();
     node.service_builder(&service_name(topic)?)
         .event()
+        .max_notifiers(q.max_publishers)
+        .max_listeners(q.max_subscribers)
         .open_or_create()
         .map_err(|e| {
             BusError::iceoryx(
@@ -51,7 +55,7 @@ pub(crate) fn open_event(
         })
 }
 
-fn service_name(topic: Topic) -> Result<ServiceName, BusError> {
+pub(crate) fn service_name(topic: Topic) -> Result<ServiceName, BusError> {
     ServiceName::new(topic.service_name())
         .map_err(|e| BusError::iceoryx(format!("service name {:?}", topic.service_name()), e))
 }

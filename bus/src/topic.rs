@@ -46,6 +46,8 @@ pub enum Topic {
     Command,
     /// [`crate::ReplanRequest`] from the controller to the planner.
     ReplanRequest,
+    /// [`crate::MissionStatus`] from the sim (latched): the waypoints its referee counted.
+    MissionStatus,
     /// [`crate::RunControl`] from every node and the launcher.
     RunControl,
 }
@@ -61,60 +63,127 @@ pub struct Qos {
     pub enable_safe_overflow: bool,
     /// Samples one subscriber may hold at once.
     pub subscriber_max_borrowed_samples: usize,
-    /// Publishers the service admits.
+    /// Publishers the service admits: exactly one per publishing process of a run
+    /// ([`Topic::publishers`]), so that once a run's nodes have opened their ports, no
+    /// other process can publish on its bus.
     pub max_publishers: usize,
-    /// Subscribers the service admits.
+    /// Subscribers the service admits (readers cannot write, so there is room for
+    /// listeners such as `examples/python/pose_listener.py`).
     pub max_subscribers: usize,
 }
 
+/// What one row of [`TOPICS`] says about a topic.
+struct TopicInfo {
+    topic: Topic,
+    name: &'static str,
+    publishers: &'static [&'static str],
+    subscribers: &'static [&'static str],
+    kind: QosKind,
+}
+
+/// The three kinds of service a topic can be.
+#[derive(Clone, Copy)]
+enum QosKind {
+    /// Per-tick data: no history, a queue of 16.
+    Stream,
+    /// The last sample reaches late subscribers: history 1, a queue of 4.
+    Latched,
+    /// Run control: a queue of 64.
+    Control,
+}
+
+/// Every topic, once: name, publishers, subscribers and the kind of its QoS. Everything
+/// [`Topic`] says about a topic is read from here.
+const TOPICS: [TopicInfo; 8] = [
+    TopicInfo {
+        topic: Topic::Odometry,
+        name: "odometry",
+        publishers: &["sim"],
+        subscribers: &["estimator"],
+        kind: QosKind::Stream,
+    },
+    TopicInfo {
+        topic: Topic::LidarScan,
+        name: "lidar_scan",
+        publishers: &["sim"],
+        subscribers: &["estimator"],
+        kind: QosKind::Stream,
+    },
+    TopicInfo {
+        topic: Topic::PoseEstimate,
+        name: "pose_estimate",
+        publishers: &["estimator"],
+        subscribers: &["controller", "sim"],
+        kind: QosKind::Stream,
+    },
+    TopicInfo {
+        topic: Topic::Path,
+        name: "path",
+        publishers: &["planner"],
+        subscribers: &["controller", "sim"],
+        kind: QosKind::Latched,
+    },
+    TopicInfo {
+        topic: Topic::Command,
+        name: "command",
+        publishers: &["controller"],
+        subscribers: &["sim"],
+        kind: QosKind::Stream,
+    },
+    TopicInfo {
+        topic: Topic::ReplanRequest,
+        name: "replan_request",
+        publishers: &["controller"],
+        subscribers: &["planner"],
+        kind: QosKind::Stream,
+    },
+    TopicInfo {
+        topic: Topic::MissionStatus,
+        name: "mission_status",
+        publishers: &["sim"],
+        subscribers: &["controller"],
+        kind: QosKind::Latched,
+    },
+    TopicInfo {
+        topic: Topic::RunControl,
+        name: "run_control",
+        publishers: &["launcher", "sim", "estimator", "planner", "controller"],
+        subscribers: &["launcher", "sim", "estimator", "planner", "controller"],
+        kind: QosKind::Control,
+    },
+];
+
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 7] = [
-        Topic::Odometry,
-        Topic::LidarScan,
-        Topic::PoseEstimate,
-        Topic::Path,
-        Topic::Command,
-        Topic::ReplanRequest,
-        Topic::RunControl,
-    ];
+    pub const ALL: [Topic; 8] = {
+        let mut all = [Topic::Odometry; 8];
+        let mut i = 0;
+        while i < TOPICS.len() {
+            all[i] = TOPICS[i].topic;
+            i += 1;
+        }
+        all
+    };
+
+    const fn info(self) -> &'static TopicInfo {
+        // The table is in declaration order (a test checks it).
+        &TOPICS[self as usize]
+    }
 
     /// The iceoryx2 service name (the same for the publish-subscribe and the event service).
     pub const fn service_name(self) -> &'static str {
-        match self {
-            Topic::Odometry => "odometry",
-            Topic::LidarScan => "lidar_scan",
-            Topic::PoseEstimate => "pose_estimate",
-            Topic::Path => "path",
-            Topic::Command => "command",
-            Topic::ReplanRequest => "replan_request",
-            Topic::RunControl => "run_control",
-        }
+        self.info().name
     }
 
-    /// Who publishes on this topic (node names) in a run.
+    /// Who publishes on this topic (node names) in a run: one publisher port each.
     pub const fn publishers(self) -> &'static [&'static str] {
-        match self {
-            Topic::Odometry | Topic::LidarScan => &["sim"],
-            Topic::PoseEstimate => &["estimator"],
-            Topic::Path => &["planner"],
-            Topic::Command | Topic::ReplanRequest => &["controller"],
-            Topic::RunControl => &["launcher", "sim", "estimator", "planner", "controller"],
-        }
+        self.info().publishers
     }
 
     /// Who subscribes to this topic in a run (the planner reads the odometry only when a
     /// process fault targets it, for the sim's clock).
     pub const fn subscribers(self) -> &'static [&'static str] {
-        match self {
-            Topic::Odometry => &["estimator"],
-            Topic::LidarScan => &["estimator"],
-            Topic::PoseEstimate => &["controller", "sim"],
-            Topic::Path => &["controller", "sim"],
-            Topic::Command => &["sim"],
-            Topic::ReplanRequest => &["planner"],
-            Topic::RunControl => &["launcher", "sim", "estimator", "planner", "controller"],
-        }
+        self.info().subscribers
     }
 
     /// The QoS of this topic; the one place it is decided.
@@ -126,31 +195,32 @@ impl Topic {
     ///   Lockstep has at most one sample per topic in flight, so nothing is overwritten
     ///   there. Every overwritten sample is a `seq` gap that the subscriber counts in
     ///   `dropped`.
-    /// - Path: history 1 (latched), so a late subscriber gets the current plan as soon as
-    ///   the planner next sends or calls `update_connections`.
-    /// - RunControl: a queue of 64 (ready/stop/heartbeat of all nodes), up to 16
-    ///   publishers (the launcher, and each node's loop and heartbeat thread).
+    /// - Latched (path, mission status): history 1, so a late subscriber gets the current
+    ///   value as soon as the publisher next sends or calls `update_connections`.
+    /// - RunControl: a queue of 64 (ready/stop/heartbeat of all nodes).
+    /// - Publishers: exactly one per process that [`Topic::publishers`] names (each node
+    ///   sends its run control from one port), so a stray process cannot open another.
     pub const fn qos(self) -> Qos {
+        let info = self.info();
         let stream = Qos {
             history_size: 0,
             subscriber_max_buffer_size: 16,
             enable_safe_overflow: true,
             subscriber_max_borrowed_samples: 2,
-            max_publishers: 2,
+            max_publishers: info.publishers.len(),
             max_subscribers: 8,
         };
-        match self {
-            Topic::Path => Qos {
+        match info.kind {
+            QosKind::Stream => stream,
+            QosKind::Latched => Qos {
                 history_size: 1,
                 subscriber_max_buffer_size: 4,
                 ..stream
             },
-            Topic::RunControl => Qos {
+            QosKind::Control => Qos {
                 subscriber_max_buffer_size: 64,
-                max_publishers: 16,
                 ..stream
             },
-            _ => stream,
         }
     }
 }
@@ -186,4 +256,26 @@ pub fn run_config(run_id: &str) -> Result<Config, BusError> {
     config.global.prefix = FileName::new(prefix.as_bytes())
         .map_err(|e| BusError::iceoryx(format!("prefix {prefix:?} of run {run_id:?}"), e))?;
     Ok(config)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_topic_table_is_in_declaration_order() {
+        for (i, row) in TOPICS.iter().enumerate() {
+            assert_eq!(row.topic as usize, i, "{}", row.name);
+        }
+        assert_eq!(Topic::ALL.len(), TOPICS.len());
+    }
+
+    #[test]
+    fn each_publisher_has_exactly_one_port() {
+        for topic in Topic::ALL {
+            assert_eq!(topic.qos().max_publishers, topic.publishers().len());
+        }
+        assert_eq!(Topic::Command.qos().max_publishers, 1);
+        assert_eq!(Topic::RunControl.qos().max_publishers, 5);
+    }
 }

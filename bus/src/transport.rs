@@ -125,12 +125,19 @@ impl Bus {
             port,
             service,
             _events: events,
-            latched: topic.qos().history_size > 0,
+            // Latched topics replay their last sample, and run control is spoken before
+            // everyone has joined: there, what came before a subscriber is not a loss.
+            baseline_on_first: topic.qos().history_size > 0 || topic == Topic::RunControl,
             next_seq: Vec::new(),
             counters: TopicCounters::default(),
             first_rejection: None,
             rejection_taken: false,
         })
+    }
+
+    /// The iceoryx2 node (for `service.rs`).
+    pub(crate) fn node(&self) -> &Node<ipc::Service> {
+        &self.node
     }
 
     /// The run id this bus was opened with.
@@ -156,15 +163,15 @@ impl Bus {
     }
 }
 
-/// Message counts of one publisher or subscriber.
+/// Message counts of one publisher or subscriber. Counters saturate instead of wrapping.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct TopicCounters {
     /// Messages sent (publisher).
     pub sent: u64,
     /// Valid messages returned to the caller (subscriber).
     pub received: u64,
-    /// Messages missing according to `seq` gaps (subscriber). On latched topics the
-    /// first sample of each publisher sets the baseline; elsewhere `seq` counts from 0, so
+    /// Messages missing according to `seq` gaps (subscriber). On latched topics and on
+    /// run control the first sample of each publisher sets the baseline; elsewhere `seq` counts from 0, so
     /// a subscriber that joins late counts what it missed.
     pub dropped: u64,
     /// Messages that failed validation and were discarded (subscriber).
@@ -218,7 +225,7 @@ impl<T: Message> Publisher<T> {
         self.port
             .send_copy(msg)
             .map_err(|e| self.error("sending", e))?;
-        self.counters.sent += 1;
+        self.counters.sent = self.counters.sent.saturating_add(1);
         self.notifier
             .notify()
             .map_err(|e| self.error("notifying", e))?;
@@ -294,7 +301,8 @@ pub struct Subscriber<T: Message> {
     port: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
     service: publish_subscribe::PortFactory<ipc::Service, T, ()>,
     _events: event::PortFactory<ipc::Service>,
-    latched: bool,
+    /// The first `seq` seen of each publisher is the baseline (no drops counted before).
+    baseline_on_first: bool,
     /// Next expected `seq` per publisher.
     next_seq: Vec<(UniquePublisherId, u64)>,
     counters: TopicCounters,
@@ -320,7 +328,7 @@ impl<T: Message> Subscriber<T> {
             self.track_seq(origin, msg.stamp().seq);
             match msg.validate() {
                 Ok(()) => {
-                    self.counters.received += 1;
+                    self.counters.received = self.counters.received.saturating_add(1);
                     return Ok(Some(msg));
                 }
                 Err(error) => self.reject(&msg, error),
@@ -408,12 +416,15 @@ impl<T: Message> Subscriber<T> {
     fn track_seq(&mut self, origin: UniquePublisherId, seq: u64) {
         if let Some((_, next)) = self.next_seq.iter_mut().find(|(id, _)| *id == origin) {
             // seq below the expectation: the publisher restarted or replays; resync.
-            self.counters.dropped += seq.saturating_sub(*next);
+            self.counters.dropped = self
+                .counters
+                .dropped
+                .saturating_add(seq.saturating_sub(*next));
             *next = seq.saturating_add(1);
             return;
         }
-        if !self.latched {
-            self.counters.dropped += seq;
+        if !self.baseline_on_first {
+            self.counters.dropped = self.counters.dropped.saturating_add(seq);
         }
         if self.next_seq.len() == MAX_TRACKED_PUBLISHERS {
             self.next_seq.remove(0);
@@ -421,8 +432,20 @@ impl<T: Message> Subscriber<T> {
         self.next_seq.push((origin, seq.saturating_add(1)));
     }
 
+    /// Counts `msg`, which passed validation but is not what the receiver expects (a
+    /// stamp out of place: see `shell`'s stamp checks), as rejected, like an invalid one.
+    pub fn reject_unexpected(&mut self, msg: &T, why: String) {
+        let error = InvalidMessage::Unexpected {
+            message: self.topic.message(),
+            tick: msg.stamp().tick,
+            why,
+        };
+        self.counters.received = self.counters.received.saturating_sub(1);
+        self.reject(msg, error);
+    }
+
     fn reject(&mut self, msg: &T, error: InvalidMessage) {
-        self.counters.rejected += 1;
+        self.counters.rejected = self.counters.rejected.saturating_add(1);
         if self.first_rejection.is_none() && !self.rejection_taken {
             self.first_rejection = Some(Rejection {
                 topic: self.topic,

@@ -38,6 +38,18 @@ pub enum InvalidMessage {
         /// The array capacity.
         max: u64,
     },
+    /// A valid message the receiver did not expect: a stamp out of place (not the tick a
+    /// lockstep receiver waits for, ahead of the sim, far too old, its sim time not its
+    /// tick's), or a control message from a sender that may not send it.
+    #[error("{message} stamped tick {tick}: {why}")]
+    Unexpected {
+        /// The message type.
+        message: &'static str,
+        /// Its `stamp.tick`.
+        tick: u64,
+        /// What the receiver expected.
+        why: String,
+    },
     /// An enum code or flag has a value outside its known set.
     #[error("{message}.{field} has unknown code {value} (allowed: {allowed})")]
     UnknownCode {

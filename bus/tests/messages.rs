@@ -22,6 +22,7 @@ fn sample_messages_of_every_type_are_valid() {
     assert_eq!(path(3, 1).validate(), Ok(()));
     assert_eq!(command(3).validate(), Ok(()));
     assert_eq!(replan_request(3).validate(), Ok(()));
+    assert_eq!(mission_status(3).validate(), Ok(()));
     assert_eq!(
         run_control(ControlKind::Stop, NodeId::Sim).validate(),
         Ok(())
@@ -141,6 +142,7 @@ fn every_f64_the_schema_declares_is_checked() {
         assert_every_f64_is_checked(path(3, 1)),
         assert_every_f64_is_checked(command(3)),
         assert_every_f64_is_checked(replan_request(3)),
+        assert_every_f64_is_checked(mission_status(3)),
         assert_every_f64_is_checked(run_control(ControlKind::Stop, NodeId::Sim)),
     ];
     // Every type of the schema was walked: on its own, or inside one that was.
@@ -236,7 +238,7 @@ fn unknown_codes_and_flags_are_rejected() {
         r.validate()
             .unwrap_err()
             .to_string()
-            .ends_with("(allowed: 1 Ready, 2 Start, 3 Stop, 4 Heartbeat, 5 Finished)")
+            .ends_with("(allowed: 1 Ready, 2 Start, 3 Stop, 4 Heartbeat, 5 Finished, 6 Leaving)")
     );
 
     let mut o = odometry(1);
@@ -260,6 +262,7 @@ fn control_codes_round_trip_and_match_the_documented_numbers() {
         (ControlKind::Stop, 3),
         (ControlKind::Heartbeat, 4),
         (ControlKind::Finished, 5),
+        (ControlKind::Leaving, 6),
     ];
     for (k, code) in expected_kinds {
         assert_eq!(k.code(), code);
@@ -273,11 +276,7 @@ fn control_codes_round_trip_and_match_the_documented_numbers() {
     // v1 had 5 External; an outside node sends the id of the role it takes.
     assert_eq!(NodeId::from_code(5), None);
     assert_eq!(NodeId::Estimator.name(), "estimator");
-    assert_eq!(
-        ControlKind::from_code(6),
-        None,
-        "v1's ReplanRequest is a topic now"
-    );
+    assert_eq!(ControlKind::from_code(7), None);
 
     let r = RunControl::new(ControlKind::Finished, NodeId::Sim, 2, 9);
     assert_eq!(r.control_kind(), Ok(ControlKind::Finished));
@@ -296,6 +295,7 @@ fn sizes_match_the_documented_layouts() {
         (size_of::<Path>(), 7464),
         (size_of::<Command>(), 80),
         (size_of::<ReplanRequest>(), 56),
+        (size_of::<MissionStatus>(), 32),
         (size_of::<RunControl>(), 48),
     ];
     for (got, want) in sizes {
@@ -311,6 +311,7 @@ fn topics_have_distinct_service_names_and_the_documented_qos() {
     assert_eq!(names.len(), Topic::ALL.len());
     assert_eq!(Topic::LidarScan.service_name(), "lidar_scan");
     assert_eq!(Topic::Path.qos().history_size, 1);
+    assert_eq!(Topic::MissionStatus.qos().history_size, 1);
     assert!(Topic::RunControl.qos().subscriber_max_buffer_size >= 5 * 8);
     for t in Topic::ALL {
         let q = t.qos();
@@ -319,7 +320,7 @@ fn topics_have_distinct_service_names_and_the_documented_qos() {
             q.enable_safe_overflow,
             "{t:?}: the publisher must never block"
         );
-        if t != Topic::Path {
+        if q.history_size == 0 {
             assert!(q.subscriber_max_buffer_size >= 16, "{t:?}");
         }
     }
@@ -347,4 +348,21 @@ fn run_ids_map_to_prefixes_and_bad_ids_are_rejected() {
     assert!(e.contains("'_'") && e.contains("\"x_y\""), "{e}");
     let cfg = run_config("abc").unwrap();
     assert_eq!(cfg.global.prefix.to_string(), "bikeloop_abc_");
+}
+
+#[test]
+fn a_mission_status_counts_no_more_waypoints_than_the_mission_has() {
+    let mut status = mission_status(4);
+    status.waypoints_passed = status.waypoints_total;
+    assert_eq!(status.validate(), Ok(()));
+    status.waypoints_passed = status.waypoints_total + 1;
+    assert_eq!(
+        count_out_of_range(status.validate()),
+        Some("waypoints_passed")
+    );
+    status.waypoints_total = MAX_WAYPOINTS as u32 + 1;
+    assert_eq!(
+        count_out_of_range(status.validate()),
+        Some("waypoints_total")
+    );
 }

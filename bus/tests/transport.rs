@@ -156,7 +156,8 @@ fn seq_gaps_are_counted_as_drops() {
     assert_eq!(sub.counters().received, 5);
 
     // Overflowing the queue (16) overwrites the oldest samples: the subscriber sees the
-    // gap. The publisher never blocks.
+    // gap. The publisher never blocks. (One publisher per topic: the first goes first.)
+    drop(publisher);
     let mut sub2 = b.subscriber::<Command>(Topic::Command).unwrap();
     let mut p2 = a.publisher::<Command>(Topic::Command).unwrap();
     for k in 0..40 {
@@ -169,6 +170,35 @@ fn seq_gaps_are_counted_as_drops() {
     let q = Topic::Command.qos().subscriber_max_buffer_size as u64;
     assert_eq!(got, q);
     assert_eq!(sub2.counters().dropped, 40 - q);
+}
+
+#[test]
+fn a_topic_admits_one_publisher_per_node_that_publishes_on_it() {
+    // The run's services are created by its launcher with these limits; a stray process
+    // that opens them cannot add a publisher once the run's own are there.
+    let run = TestRun::new("limits");
+    let launcher = Bus::open(&run.id, "launcher").unwrap();
+    let services = launcher.create_run_services().unwrap();
+    let controller = Bus::open(&run.id, "controller").unwrap();
+    let _command = controller.publisher::<Command>(Topic::Command).unwrap();
+    assert_eq!(services.publisher_count(Topic::Command), 1);
+    let stray = Bus::open(&run.id, "stray").unwrap();
+    let refused = stray.publisher::<Command>(Topic::Command).unwrap_err();
+    assert!(
+        refused
+            .to_string()
+            .contains("ExceedsMaxSupportedPublishers"),
+        "{refused}"
+    );
+    let _control: Vec<_> = (0..Topic::RunControl.publishers().len())
+        .map(|_| stray.publisher::<RunControl>(Topic::RunControl).unwrap())
+        .collect();
+    assert!(stray.publisher::<RunControl>(Topic::RunControl).is_err());
+    // A second launcher of the run finds its services taken.
+    assert!(matches!(
+        stray.create_run_services(),
+        Err(BusError::ServiceExists { .. })
+    ));
 }
 
 #[test]

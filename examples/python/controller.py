@@ -1,6 +1,10 @@
 #!/usr/bin/env python3
 """A pure-pursuit controller in place of bikeloop's built-in one.
 
+    bikeloop run --node controller='.venv/bin/python examples/python/controller.py'
+
+or, started by hand (for a debugger):
+
     bikeloop run --external controller          # prints the run id; then, in another shell:
     .venv/bin/python examples/python/controller.py --run-id ID
 
@@ -12,6 +16,7 @@ limited to the vehicle's lateral acceleration.
 
 import argparse
 import math
+import sys
 
 import bikeloop
 
@@ -41,11 +46,18 @@ class PurePursuit:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--run-id", required=True)
+    parser.add_argument("--run-id", help="the run to join (default: $BIKELOOP_RUN_ID, set "
+                        "when the launcher starts this program)")
     parser.add_argument("--report", help="where the launcher reads this node's counters")
     args, _ = parser.parse_known_args()  # the rest of the printed `bikeloop node` line
-    node = bikeloop.Node(args.run_id, "controller", report=args.report)
-    reason = node.run(PurePursuit().on_tick)
+    try:
+        if args.run_id:
+            node = bikeloop.Node(args.run_id, "controller", report=args.report)
+        else:
+            node = bikeloop.Node.from_env("controller")
+        reason = node.run(PurePursuit().on_tick)
+    except bikeloop.BikeloopError as e:
+        sys.exit(f"controller: {e}")
     print(f"controller: stopped ({reason})")
 
 

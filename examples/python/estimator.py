@@ -19,6 +19,7 @@ Correct, per observation of landmark (lx, ly) seen from the lidar d ahead of (x,
 """
 
 import argparse
+import sys
 import math
 import tomllib
 
@@ -98,13 +99,26 @@ class Ekf:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--run-id", required=True)
-    parser.add_argument("--scenario", required=True, help="the run's scenario.toml")
+    parser.add_argument("--run-id", help="the run to join (default: $BIKELOOP_RUN_ID, set "
+                        "when the launcher starts this program)")
+    parser.add_argument("--scenario", help="the run's scenario.toml (default: "
+                        "$BIKELOOP_SCENARIO)")
     parser.add_argument("--report", help="where the launcher reads this node's counters")
     args, _ = parser.parse_known_args()  # the rest of the printed `bikeloop node` line
-    with open(args.scenario, "rb") as f:
-        ekf = Ekf(tomllib.load(f))
-    reason = bikeloop.Node(args.run_id, "estimator", report=args.report).run(ekf.on_tick)
+    try:
+        if args.run_id:
+            node = bikeloop.Node(args.run_id, "estimator", report=args.report,
+                                 scenario=args.scenario)
+        else:
+            node = bikeloop.Node.from_env("estimator")
+        scenario = args.scenario or bikeloop.node.env("BIKELOOP_SCENARIO")
+        if scenario is None:
+            sys.exit("estimator: give --scenario (the run's scenario.toml)")
+        with open(scenario, "rb") as f:
+            ekf = Ekf(tomllib.load(f))
+        reason = node.run(ekf.on_tick)
+    except bikeloop.BikeloopError as e:
+        sys.exit(f"estimator: {e}")
     print(f"estimator: stopped ({reason}); {ekf.updates} updates, {ekf.gated} gated")
 
 

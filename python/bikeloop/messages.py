@@ -96,6 +96,12 @@ class ReplanRequest(ctypes.Structure):
                 ("_pad", ctypes.c_uint32)]
 
 
+@_named("bikeloop::MissionStatus/v1")
+class MissionStatus(ctypes.Structure):
+    _fields_ = [("stamp", Stamp), ("waypoints_passed", ctypes.c_uint32),
+                ("waypoints_total", ctypes.c_uint32)]
+
+
 @_named("bikeloop::RunControl/v2")
 class RunControl(ctypes.Structure):
     _fields_ = [("stamp", Stamp), ("kind", ctypes.c_uint32), ("node", ctypes.c_uint32),
@@ -105,7 +111,7 @@ class RunControl(ctypes.Structure):
 #: Every wire type, by its iceoryx2 type name.
 TYPES = {cls.type_name(): cls for cls in (Stamp, Observation, PathSegment, Odometry, LidarScan,
                                           PoseEstimate, PathMessage, Command, ReplanRequest,
-                                          RunControl)}
+                                          MissionStatus, RunControl)}
 
 _PRIMITIVES = {"u32": ctypes.c_uint32, "i32": ctypes.c_int32, "u64": ctypes.c_uint64,
                "f32": ctypes.c_float, "f64": ctypes.c_double}

@@ -18,6 +18,7 @@ pub mod fault;
 pub mod mission;
 pub mod node;
 pub mod observer;
+pub mod outside_nodes;
 pub mod preflight;
 pub mod scenario;
 pub mod scoring;

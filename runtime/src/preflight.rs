@@ -35,6 +35,17 @@ pub fn preflight(scenario: &Scenario, mode: RunMode) -> anyhow::Result<Preflight
             };
             anyhow::anyhow!("faults: {message}{hint}")
         })?;
+    if mode == RunMode::InProcess
+        && let Some(role) = crate::outside_nodes::REPLACEABLE
+            .into_iter()
+            .find(|role| scenario.nodes.get(*role).is_some())
+    {
+        anyhow::bail!(
+            "[nodes.{0}]: a program of your own runs in its own process, so this needs a \
+             multi-process run: drop --in-process (or give --node {0}=builtin)",
+            role.name()
+        );
+    }
     let mut planner = PlannerNode::new(scenario)?;
     let path = planner.mission_path()?;
     EstimatorNode::new(scenario)?;

@@ -36,6 +36,13 @@ pub struct Scenario {
     /// Default: the seed world (six landmarks around the seed route).
     #[serde(default)]
     pub sim: sim::SimConfig,
+    /// Programs of your own in built-in nodes' places (`[nodes.<role>]`, see
+    /// `crate::outside_nodes`); none by default.
+    #[serde(
+        default,
+        skip_serializing_if = "crate::outside_nodes::NodesConfig::is_empty"
+    )]
+    pub nodes: crate::outside_nodes::NodesConfig,
     /// Faults to inject (`[[faults]]` tables, see `bikeloop faults`); none by default.
     #[serde(default, skip_serializing_if = "faults::FaultSchedule::is_empty")]
     pub faults: faults::FaultSchedule,
@@ -103,7 +110,12 @@ impl Scenario {
                     source,
                 })?;
                 let source = Source::File(path.to_path_buf());
-                Ok((Self::from_toml(&text, &source)?, source))
+                let mut scenario = Self::from_toml(&text, &source)?;
+                // `[nodes.*]` folders are relative to the file.
+                let folder = path.parent().unwrap_or(Path::new("."));
+                let folder = std::path::absolute(folder).unwrap_or_else(|_| folder.to_owned());
+                scenario.nodes.resolve(&folder);
+                Ok((scenario, source))
             }
             None => Ok((Self::seed()?, Source::BuiltIn)),
         }
@@ -179,6 +191,7 @@ impl Scenario {
         self.controller.validate().map_err(|e| e.to_string())?;
         self.estimator.validate().map_err(|e| e.to_string())?;
         self.sim.validate().map_err(|e| e.to_string())?;
+        self.nodes.validate()?;
         // Process faults need a multi-process run; `bikeloop run --in-process` checks again.
         self.validate_faults(true)
     }

@@ -9,8 +9,8 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use crate::protocol::{
-    FINISH_GRACE, FINISHED_LINGER, HEARTBEAT_PERIOD, HUNG_AFTER, LOCKSTEP_TIMEOUT,
-    PROTOCOL_VERSION, READY_PERIOD, STARTUP_TIMEOUT, STOP_GRACE, StopReason, WAIT_SLICE,
+    ENVIRONMENT, FINISH_GRACE, FINISHED_LINGER, HEARTBEAT_PERIOD, HUNG_AFTER, LOCKSTEP_TIMEOUT,
+    PROTOCOL_VERSION, READY_PERIOD, RUN_LOCK, STARTUP_TIMEOUT, STOP_GRACE, StopReason, WAIT_SLICE,
 };
 
 /// The node protocol, as `bikeloop bus schema --format json` prints it.
@@ -38,6 +38,19 @@ pub struct Contract {
     pub end_reasons: Vec<Code>,
     /// Every timeout and period of the protocol, in milliseconds.
     pub timeouts_ms: Vec<Timeout>,
+    /// The environment the launcher gives the nodes it starts.
+    pub environment: Vec<EnvVar>,
+    /// Where a run's launcher holds its lock (`<uid>`, `<run_id>` to fill in).
+    pub run_lock: &'static str,
+}
+
+/// One environment variable a started node gets.
+#[derive(Debug, Clone, Serialize)]
+pub struct EnvVar {
+    /// Its name.
+    pub name: &'static str,
+    /// What it holds.
+    pub meaning: &'static str,
 }
 
 /// One topic.
@@ -166,6 +179,11 @@ pub fn contract() -> Contract {
                 "one blocking wait of a node's loop before it looks at Stop again",
             ),
         ],
+        environment: ENVIRONMENT
+            .iter()
+            .map(|(name, meaning)| EnvVar { name, meaning })
+            .collect(),
+        run_lock: RUN_LOCK,
     }
 }
 
@@ -178,24 +196,30 @@ impl Contract {
             "Protocol version **{}**, layout hash `{}`.\n",
             self.protocol_version, self.layout_hash
         );
+        let _ = writeln!(out, "| environment variable | what it holds |\n|---|---|");
+        for v in &self.environment {
+            let _ = writeln!(out, "| `{}` | {} |", v.name, v.meaning);
+        }
+        let _ = writeln!(out, "\nThe run's lock: `{}`.\n", self.run_lock);
         let _ = writeln!(out, "| timeout | ms | what it bounds |\n|---|---|---|");
         for t in &self.timeouts_ms {
             let _ = writeln!(out, "| `{}` | {} | {} |", t.name, t.ms, t.meaning);
         }
         let _ = writeln!(
             out,
-            "\n| topic | type | published by | read by | history | queue |\n|---|---|---|---|---|---|"
+            "\n| topic | type | published by | read by | history | queue | publishers at most |\n|---|---|---|---|---|---|---|"
         );
         for t in &self.topics {
             let _ = writeln!(
                 out,
-                "| `{}` | `{}` | {} | {} | {} | {} |",
+                "| `{}` | `{}` | {} | {} | {} | {} | {} |",
                 t.name,
                 t.message,
                 t.publishers.join(", "),
                 t.subscribers.join(", "),
                 t.qos.history_size,
-                t.qos.subscriber_max_buffer_size
+                t.qos.subscriber_max_buffer_size,
+                t.qos.max_publishers
             );
         }
         for (title, codes) in [

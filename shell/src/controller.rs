@@ -9,6 +9,7 @@ use runtime::observer::Observer;
 use crate::convert;
 use crate::report::NodeReport;
 use crate::session::{Session, Waited};
+use crate::stamps::StampRules;
 
 /// Serves the controller that `make` builds from the mission path, until Stop: for each
 /// PoseEstimate of tick k one Command stamped with tick k. When the controller asks for a
@@ -17,6 +18,7 @@ use crate::session::{Session, Waited};
 /// re-plan alike).
 pub fn serve_controller<C: ControllerStep>(
     session: &mut Session,
+    rules: StampRules,
     make: impl FnOnce(Path) -> anyhow::Result<C>,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<NodeReport> {
@@ -33,19 +35,24 @@ pub fn serve_controller<C: ControllerStep>(
             break 'serve None;
         }
         // The mission path is latched: it may come before or after Start.
-        let mission =
-            match session.wait_for(&mut path_in, "mission path", "planner", |p| p.version == 0)? {
-                Waited::Got(path) => convert::path_from_message(&path),
-                Waited::Stopped => break 'serve None,
-            };
+        let mission = match session.wait_for(&mut path_in, "mission path", "planner", |p| {
+            Ok(p.version == 0)
+        })? {
+            Waited::Got(path) => convert::path_from_message(&path),
+            Waited::Stopped => break 'serve None,
+        };
         let mut controller = make(mission)?;
         let mut version = 0u64;
+        let mut last_tick = None;
         loop {
             let message =
-                match session.wait_for(&mut estimate_in, "pose estimate", "estimator", |_| true)? {
+                match session.wait_for(&mut estimate_in, "pose estimate", "estimator", |e| {
+                    rules.after(&e.stamp, last_tick).map(|()| true)
+                })? {
                     Waited::Got(estimate) => estimate,
                     Waited::Stopped => break,
                 };
+            last_tick = Some(message.stamp.tick);
             let (tick, time_s) = (message.stamp.tick, message.stamp.sim_time_s);
             session.advance(time_s, observer);
             let estimate = convert::estimate_from_message(&message);
@@ -56,7 +63,11 @@ pub fn serve_controller<C: ControllerStep>(
                     let wanted = version + 1;
                     let path =
                         match session.wait_for(&mut path_in, "re-planned path", "planner", |p| {
-                            p.version == wanted
+                            if p.version == wanted {
+                                rules.exactly(&p.stamp, tick).map(|()| true)
+                            } else {
+                                Ok(false)
+                            }
                         })? {
                             Waited::Got(path) => convert::path_from_message(&path),
                             Waited::Stopped => break,
@@ -78,6 +89,7 @@ pub fn serve_controller<C: ControllerStep>(
             .unwrap_or_default(),
         ..NodeReport::default()
     }
+    .with_control(session)
     .with_input(&path_in)
     .with_input(&estimate_in)
     .with_output(&command_out)

@@ -7,12 +7,14 @@ use runtime::observer::Observer;
 use crate::convert;
 use crate::report::NodeReport;
 use crate::session::{Session, Waited};
+use crate::stamps::StampRules;
 
 /// Serves `estimator` over the bus until Stop: for each Odometry of tick k (and, when
 /// `scan_follows`, the LidarScan of tick k, published just before it), one PoseEstimate
-/// stamped with tick k.
+/// stamped with tick k. Inputs whose stamps break `rules` are rejected and counted.
 pub fn serve_estimator(
     session: &mut Session,
+    rules: StampRules,
     estimator: &mut dyn EstimatorStep,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<NodeReport> {
@@ -23,17 +25,21 @@ pub fn serve_estimator(
     if let Waited::Got(()) =
         session.handshake(&mut [&mut odometry_in, &mut scan_in], &mut || Ok(()))?
     {
+        let mut last_tick = None;
         loop {
-            let odometry = match session.wait_for(&mut odometry_in, "odometry", "sim", |_| true)? {
+            let odometry = match session.wait_for(&mut odometry_in, "odometry", "sim", |o| {
+                rules.after(&o.stamp, last_tick).map(|()| true)
+            })? {
                 Waited::Got(odometry) => odometry,
                 Waited::Stopped => break,
             };
+            last_tick = Some(odometry.stamp.tick);
             let (tick, time_s) = (odometry.stamp.tick, odometry.stamp.sim_time_s);
             session.advance(time_s, observer);
             let scan = if odometry.scan_follows != 0 {
-                match session
-                    .wait_for(&mut scan_in, "lidar scan", "sim", |s| s.stamp.tick == tick)?
-                {
+                match session.wait_for(&mut scan_in, "lidar scan", "sim", |s| {
+                    rules.exactly(&s.stamp, tick).map(|()| true)
+                })? {
                     Waited::Got(scan) => Some(convert::observations_from_message(&scan)),
                     Waited::Stopped => break,
                 }
@@ -54,6 +60,7 @@ pub fn serve_estimator(
         fault_effects: estimator.fault_effects(),
         ..NodeReport::default()
     }
+    .with_control(session)
     .with_input(&odometry_in)
     .with_input(&scan_in)
     .with_output(&estimate_out))

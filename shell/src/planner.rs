@@ -8,13 +8,15 @@ use runtime::observer::Observer;
 
 use crate::convert;
 use crate::report::NodeReport;
-use crate::session::{Session, Waited};
+use crate::session::{Session, Waited, warn_first_rejection};
+use crate::stamps::StampRules;
 
 /// Serves `planner` until Stop: publishes the mission path (version 0, latched, kept
 /// available to late subscribers), then answers each ReplanRequest with the Path of the
 /// next version, stamped with the request's tick and time.
 pub fn serve_planner(
     session: &mut Session,
+    rules: StampRules,
     planner: &mut dyn PlannerStep,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<NodeReport> {
@@ -47,6 +49,10 @@ pub fn serve_planner(
             }
         }
         while let Some(message) = request_in.try_recv()? {
+            if let Err(why) = rules.control_tick(&message.stamp) {
+                request_in.reject_unexpected(&message, why);
+                continue;
+            }
             let request = convert::replan_from_message(&message);
             session.advance(request.time_s, observer);
             let path = planner.replan(&request)?;
@@ -67,7 +73,9 @@ pub fn serve_planner(
             )?)?;
         }
     }
+    warn_first_rejection(session.id(), "re-plan request", &mut request_in);
     let mut report = NodeReport::default()
+        .with_control(session)
         .with_input(&request_in)
         .with_output(&path_out);
     if let Some(clock) = &clock_in {

@@ -8,7 +8,7 @@ use std::time::Duration;
 /// The node protocol's version, sent in every Ready (`RunControl.code`). Bump it whenever
 /// the handshake, the lockstep contract or the meaning of a field changes; the launcher
 /// refuses a node that speaks another version.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// How long the launcher waits, from spawning, for every node's Ready (the default of
 /// `bikeloop run --startup-timeout`). Generous: a Python node's imports can take seconds.
@@ -35,7 +35,54 @@ pub const FINISH_GRACE: Duration = Duration::from_secs(10);
 /// How long the sim stays after Finished for the launcher's Stop before it exits anyway.
 pub const FINISHED_LINGER: Duration = Duration::from_secs(5);
 /// How long one blocking wait of a node's loop lasts before it looks at Stop again.
-pub const WAIT_SLICE: Duration = Duration::from_millis(100);
+pub const WAIT_SLICE: Duration = Duration::from_millis(10);
+
+/// The environment the launcher gives every node process it starts (its own nodes and
+/// your programs, `[nodes.ROLE]` / `--node`): name and meaning. `bikeloop.Node.from_env()`
+/// and `bikeloop node` read it; an `--external` node gets the same values printed.
+pub const ENVIRONMENT: [(&str, &str); 8] = [
+    (
+        "BIKELOOP_RUN_ID",
+        "the run id: join the run's bus under the prefix bikeloop_<run id>_",
+    ),
+    (
+        "BIKELOOP_ROLE",
+        "the role to take: sim, estimator, planner or controller",
+    ),
+    (
+        "BIKELOOP_SCENARIO",
+        "the run's scenario file (TOML), as the launcher wrote it into the run folder",
+    ),
+    (
+        "BIKELOOP_REPORT",
+        "where to write the node's report (JSON) after Stop, before exiting",
+    ),
+    ("BIKELOOP_RUN_DIR", "the run's output folder"),
+    (
+        "BIKELOOP_RECORD",
+        "where to write the node's part of the run's Rerun recording (.rrd, recording id = \
+         run id); unset: the run is not recorded",
+    ),
+    (
+        "BIKELOOP_CONNECT",
+        "a live Rerun viewer to stream the part to as well (best effort); unset: none",
+    ),
+    (
+        "BIKELOOP_PROTOCOL_VERSION",
+        "the protocol version the launcher speaks (say it in Ready)",
+    ),
+];
+
+/// Where the launcher of run `<run_id>` holds its lock (`bus::RunLock`): a node can tell
+/// from it whether its run is live.
+pub const RUN_LOCK: &str = "/tmp/bikeloop-<uid>/runs/<run_id>.lock";
+
+/// The environment variable named `name` in [`ENVIRONMENT`] (a typo is a test failure,
+/// not a silent miss).
+pub fn env_name(name: &'static str) -> &'static str {
+    debug_assert!(ENVIRONMENT.iter().any(|(n, _)| *n == name), "{name}");
+    name
+}
 
 bus::code_enum! {
     /// Why the launcher says Stop (`RunControl.code` of a Stop; `value` is the code of the node

@@ -60,6 +60,15 @@ impl NodeReport {
         self
     }
 
+    /// Counts the node's `run_control` port (its control thread's) as `"run_control (in)"`.
+    pub fn with_control(mut self, session: &crate::Session) -> Self {
+        self.topics.insert(
+            format!("{} (in)", bus::Topic::RunControl.service_name()),
+            session.control_counters().into(),
+        );
+        self
+    }
+
     /// Counts the port `publisher` as `"<topic> (out)"`.
     pub fn with_output<T: bus::Message>(mut self, publisher: &Publisher<T>) -> Self {
         self.topics.insert(
@@ -69,10 +78,20 @@ impl NodeReport {
         self
     }
 
-    /// Writes the report as JSON to `path`.
+    /// Writes the report as JSON to `path`, whole or not at all: into a temporary file
+    /// beside it, then renamed (a launcher never reads half a report).
     pub fn write(&self, path: &Path) -> anyhow::Result<()> {
         let json = serde_json::to_string_pretty(self)?;
-        std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))
+        let mut temporary = path.as_os_str().to_owned();
+        temporary.push(".tmp");
+        let temporary = std::path::PathBuf::from(temporary);
+        std::fs::write(&temporary, json)
+            .and_then(|()| std::fs::rename(&temporary, path))
+            .map_err(|err| {
+                let _ = std::fs::remove_file(&temporary);
+                err
+            })
+            .with_context(|| format!("writing {}", path.display()))
     }
 
     /// Reads a report; `None` when the file is missing or not a report.

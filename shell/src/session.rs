@@ -2,24 +2,28 @@
 //! ready handshake, Start, the lockstep waits, heartbeats, Stop, and the process faults it
 //! carries out on itself.
 //!
-//! Control traffic runs on a thread of its own with its own bus node: it says Ready until
-//! Start, then a Heartbeat every [`HEARTBEAT_PERIOD`], and watches the launcher's messages
-//! (Start, Stop, its heartbeats). The node's loop never touches `run_control` on its hot
+//! Control traffic runs on a thread of its own with its own bus node and the node's one
+//! `run_control` publisher (the topic admits one per node): it says Ready until Start,
+//! then a Heartbeat every [`HEARTBEAT_PERIOD`], sends what the loop hands it (the sim's
+//! Finished, Leaving), and watches the launcher's messages (Start, Stop, its heartbeats).
+//! Start and Stop count only from the launcher; one claiming another sender is dropped
+//! and counted. The node's loop never touches `run_control` on its hot
 //! path: it only waits on its input topic and looks at the flags the thread sets. A
 //! heartbeat means "the loop is alive": the thread beats only while the loop has made
 //! progress since the last beat or is blocked waiting for input, so a loop stuck in its own
 //! code (a hang fault, or a bug in an outside node) falls silent and the launcher names it.
 
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use bus::{Bus, ControlKind, Message, NodeId, Publisher, RunControl, Subscriber, Topic};
+use bus::{Bus, ControlKind, Message, NodeId, RunControl, Subscriber, Topic, TopicCounters};
 use runtime::fault::{FaultClock, ProcessFault};
 use runtime::observer::Observer;
 
+use crate::join::{wait_until, wait_until_live};
 use crate::protocol::{
     HEARTBEAT_PERIOD, HUNG_AFTER, LOCKSTEP_TIMEOUT, PROTOCOL_VERSION, READY_PERIOD,
     STARTUP_TIMEOUT, StopReason, WAIT_SLICE, node_id,
@@ -62,8 +66,16 @@ struct Shared {
     waiting: AtomicBool,
     /// A hang fault: never beat again.
     hung: AtomicBool,
-    /// The session is closing: the thread ends.
+    /// The session is closing: the thread sends what is in `outbox`, then ends.
     shutdown: AtomicBool,
+    /// Messages for the thread to send (the sim's Finished, Leaving).
+    outbox: Mutex<Vec<RunControl>>,
+    /// Messages in `outbox` the thread has sent.
+    sent_from_outbox: AtomicU64,
+    /// Set by the process when SIGINT or SIGTERM arrived (see [`Session::with_interrupt`]).
+    interrupt: Mutex<Option<fn() -> Option<i32>>>,
+    /// The thread's `run_control` counters, at its last look.
+    control_counters: Mutex<TopicCounters>,
 }
 
 /// One node's session in a run.
@@ -72,18 +84,24 @@ pub struct Session {
     id: NodeId,
     shared: Arc<Shared>,
     control: Option<JoinHandle<anyhow::Result<()>>>,
-    control_out: Publisher<RunControl>,
     clock: Option<FaultClock>,
+    queued: u64,
 }
 
 impl Session {
-    /// Joins run `run_id` as `role`: opens the run's bus and starts the control thread
+    /// Joins run `run_id` as `role`: waits until the run is live (a node started by hand
+    /// may come before its launcher), opens the run's bus and starts the control thread
     /// (which says nothing until [`Session::handshake`] has attached the inputs).
     pub fn join(run_id: &str, role: faults::Node) -> anyhow::Result<Self> {
         let id = node_id(role);
+        wait_until_live(run_id, id)?;
         let bus = Bus::open(run_id, id.name())
             .with_context(|| format!("opening the bus of run {run_id}"))?;
-        let control_out = bus.publisher::<RunControl>(Topic::RunControl)?;
+        wait_until(STARTUP_TIMEOUT, || bus.run_services_exist())
+            .then_some(())
+            .with_context(|| {
+                format!("run {run_id} is live but its launcher created no services")
+            })?;
         let shared = Arc::new(Shared {
             ready: AtomicBool::new(false),
             started: AtomicBool::new(false),
@@ -93,6 +111,10 @@ impl Session {
             waiting: AtomicBool::new(false),
             hung: AtomicBool::new(false),
             shutdown: AtomicBool::new(false),
+            outbox: Mutex::new(Vec::new()),
+            sent_from_outbox: AtomicU64::new(0),
+            interrupt: Mutex::new(None),
+            control_counters: Mutex::new(TopicCounters::default()),
         });
         let control = {
             let (run_id, shared) = (run_id.to_owned(), Arc::clone(&shared));
@@ -106,9 +128,19 @@ impl Session {
             id,
             shared,
             control: Some(control),
-            control_out,
             clock: None,
+            queued: 0,
         })
+    }
+
+    /// Treats SIGINT/SIGTERM as a local Stop: `interrupted` returns the signal's exit code
+    /// (130, 143) once one arrived (the process's own flag; this crate installs no
+    /// handler). The node's loop then ends as on Stop, writes its report and leaves.
+    pub fn with_interrupt(self, interrupted: fn() -> Option<i32>) -> Self {
+        if let Ok(mut slot) = self.shared.interrupt.lock() {
+            *slot = Some(interrupted);
+        }
+        self
     }
 
     /// Carries out the process faults of `scenario` for this node (`kill`, `hang`) as its
@@ -162,14 +194,17 @@ impl Session {
         }
     }
 
-    /// The next message on `input` that `accept`s (others are skipped), while watching for
-    /// Stop. Fails after [`LOCKSTEP_TIMEOUT`] without one, naming `what` and `from`.
+    /// The next message on `input` that `accept`s, while watching for Stop. `accept` says
+    /// `Ok(true)` to take a message, `Ok(false)` to pass over it (e.g. a latched path of
+    /// another version), `Err(why)` to reject it as unexpected (a stamp out of place): it
+    /// is counted as rejected and the first one is logged. Fails after
+    /// [`LOCKSTEP_TIMEOUT`] without one, naming `what` and `from`.
     pub fn wait_for<T: Message>(
         &self,
         input: &mut Subscriber<T>,
         what: &str,
         from: &str,
-        mut accept: impl FnMut(&T) -> bool,
+        mut accept: impl FnMut(&T) -> Result<bool, String>,
     ) -> anyhow::Result<Waited<T>> {
         // The lockstep's common case: it is already there, no clock read, no syscall.
         if let Some(message) = take(input, &mut accept)? {
@@ -200,7 +235,7 @@ impl Session {
         input: &mut Subscriber<T>,
         what: &str,
         from: &str,
-        accept: &mut impl FnMut(&T) -> bool,
+        accept: &mut impl FnMut(&T) -> Result<bool, String>,
     ) -> anyhow::Result<Waited<T>> {
         let deadline = Instant::now() + LOCKSTEP_TIMEOUT;
         loop {
@@ -211,13 +246,7 @@ impl Session {
             if let Some(message) = take(input, accept)? {
                 return Ok(Waited::Got(message));
             }
-            if let Some(rejection) = input.take_first_rejection() {
-                tracing::warn!(
-                    node = self.id.name(),
-                    "rejected an invalid {what}: {} (further ones are counted)",
-                    rejection.error
-                );
-            }
+            warn_first_rejection(self.id, what, input);
             if Instant::now() > deadline {
                 bail!(
                     "no {what} from the {from} for {LOCKSTEP_TIMEOUT:?} (the {from} stopped \
@@ -268,8 +297,19 @@ impl Session {
         self.shared.progress.fetch_add(1, Ordering::Relaxed);
     }
 
-    /// The launcher said Stop (or the launcher is gone: an error).
+    /// The launcher said Stop, or the process was interrupted (or the launcher is gone:
+    /// an error).
     pub fn check(&self) -> anyhow::Result<Waited<()>> {
+        if let Some(code) = self.interrupted() {
+            let _ = self.shared.stop.compare_exchange(
+                NO_STOP,
+                StopReason::Interrupted.code(),
+                Ordering::SeqCst,
+                Ordering::SeqCst,
+            );
+            tracing::debug!(node = self.id.name(), code, "interrupted");
+            return Ok(Waited::Stopped);
+        }
         if self.shared.launcher_gone.load(Ordering::SeqCst) {
             bail!(
                 "the launcher fell silent (nothing from it for {HUNG_AFTER:?}, or none within \
@@ -282,9 +322,41 @@ impl Session {
         Ok(Waited::Got(()))
     }
 
-    /// Why the launcher said Stop, once it did.
+    /// Why the launcher said Stop, once it did (`Interrupted` also after SIGINT/SIGTERM).
     pub fn stop_reason(&self) -> Option<StopReason> {
         StopReason::from_code(self.shared.stop.load(Ordering::SeqCst))
+    }
+
+    /// The exit code of the signal that interrupted this process (130 SIGINT, 143
+    /// SIGTERM), if one did.
+    pub fn interrupted(&self) -> Option<i32> {
+        let check = self.shared.interrupt.lock().ok().and_then(|slot| *slot);
+        check.and_then(|interrupted| interrupted())
+    }
+
+    /// The `run_control` counters of this node (its control thread's port): what it
+    /// received, and what it rejected (invalid, or Start/Stop not from the launcher).
+    pub fn control_counters(&self) -> TopicCounters {
+        self.shared
+            .control_counters
+            .lock()
+            .map(|c| *c)
+            .unwrap_or_default()
+    }
+
+    /// Says Leaving with `code` (the exit code this process is about to exit with), so
+    /// the launcher can say how the node ended; sent when the session is dropped.
+    pub fn leave(&mut self, code: i32) {
+        self.post(RunControl::new(ControlKind::Leaving, self.id, code, 0));
+    }
+
+    /// Hands `message` to the control thread; returns how many messages were posted.
+    fn post(&mut self, message: RunControl) -> u64 {
+        if let Ok(mut outbox) = self.shared.outbox.lock() {
+            outbox.push(message);
+        }
+        self.queued += 1;
+        self.queued
     }
 
     /// The sim ends the run: says Finished (the end reason's code, the trajectory hash),
@@ -300,8 +372,14 @@ impl Session {
         let mut message =
             RunControl::new(ControlKind::Finished, self.id, end_code, trajectory_hash);
         message.stamp = stamp;
-        self.control_out.send(message)?;
+        let posted = self.post(message);
         let deadline = Instant::now() + linger;
+        while self.shared.sent_from_outbox.load(Ordering::SeqCst) < posted
+            && Instant::now() < deadline
+            && self.control.as_ref().is_some_and(|c| !c.is_finished())
+        {
+            std::thread::sleep(Duration::from_micros(200));
+        }
         self.shared.waiting.store(true, Ordering::SeqCst);
         while Instant::now() < deadline {
             if let Waited::Stopped = self.check()? {
@@ -361,17 +439,31 @@ impl Drop for Session {
     }
 }
 
-/// The next message on `input` that `accept`s, without waiting.
+/// The next message on `input` that `accept`s, without waiting; rejected ones are
+/// counted on `input`.
 fn take<T: Message>(
     input: &mut Subscriber<T>,
-    accept: &mut impl FnMut(&T) -> bool,
+    accept: &mut impl FnMut(&T) -> Result<bool, String>,
 ) -> anyhow::Result<Option<T>> {
     while let Some(message) = input.try_recv()? {
-        if accept(&message) {
-            return Ok(Some(message));
+        match accept(&message) {
+            Ok(true) => return Ok(Some(message)),
+            Ok(false) => {}
+            Err(why) => input.reject_unexpected(&message, why),
         }
     }
     Ok(None)
+}
+
+/// Logs the first message `input` rejected (invalid, or unexpected), once.
+pub(crate) fn warn_first_rejection<T: Message>(id: NodeId, what: &str, input: &mut Subscriber<T>) {
+    if let Some(rejection) = input.take_first_rejection() {
+        tracing::warn!(
+            node = id.name(),
+            "rejected a {what}: {} (further ones are counted)",
+            rejection.error
+        );
+    }
 }
 
 /// The control thread: Ready until Start, heartbeats while the loop lives, and the
@@ -384,17 +476,52 @@ fn control_thread(run_id: &str, id: NodeId, shared: &Shared) -> anyhow::Result<(
     let mut launcher_heard: Option<Instant> = None;
     let (mut next_ready, mut next_beat) = (Instant::now(), Instant::now());
     let mut last_progress = u64::MAX;
-    while !shared.shutdown.load(Ordering::SeqCst) {
+    let mut sent = 0u64;
+    loop {
+        // What the loop handed over goes out first, also in the last round.
+        let pending: Vec<RunControl> = shared
+            .outbox
+            .lock()
+            .map(|mut outbox| std::mem::take(&mut *outbox))
+            .unwrap_or_default();
+        for message in pending {
+            control_out.send(message)?;
+            sent += 1;
+            shared.sent_from_outbox.store(sent, Ordering::SeqCst);
+        }
+        if shared.shutdown.load(Ordering::SeqCst) {
+            break;
+        }
         while let Some(message) = control_in.try_recv()? {
-            if message.node_id() != Ok(NodeId::Launcher) {
+            let kind = message.control_kind();
+            let from_launcher = message.node_id() == Ok(NodeId::Launcher);
+            if matches!(kind, Ok(ControlKind::Start | ControlKind::Stop)) && !from_launcher {
+                control_in.reject_unexpected(
+                    &message,
+                    "only the launcher says Start and Stop".to_owned(),
+                );
+                continue;
+            }
+            if !from_launcher {
                 continue;
             }
             launcher_heard = Some(Instant::now());
-            match message.control_kind() {
+            match kind {
                 Ok(ControlKind::Start) => shared.started.store(true, Ordering::SeqCst),
-                Ok(ControlKind::Stop) => shared.stop.store(message.code, Ordering::SeqCst),
+                Ok(ControlKind::Stop) => {
+                    let _ = shared.stop.compare_exchange(
+                        NO_STOP,
+                        message.code,
+                        Ordering::SeqCst,
+                        Ordering::SeqCst,
+                    );
+                }
                 _ => {}
             }
+        }
+        warn_first_rejection(id, "run_control message", &mut control_in);
+        if let Ok(mut counters) = shared.control_counters.lock() {
+            *counters = control_in.counters();
         }
         let silent = match launcher_heard {
             Some(heard) => heard.elapsed() > HUNG_AFTER,
@@ -425,10 +552,13 @@ fn control_thread(run_id: &str, id: NodeId, shared: &Shared) -> anyhow::Result<(
                 next_beat = now + HEARTBEAT_PERIOD;
             }
         }
-        bus::wait_any(&[&control_in], Duration::from_millis(20))?;
+        bus::wait_any(&[&control_in], CONTROL_POLL)?;
     }
     Ok(())
 }
+
+/// How long the control thread sleeps between looks at its flags and its input.
+const CONTROL_POLL: Duration = Duration::from_millis(5);
 
 /// The startup side of a subscriber, type-erased for the handshake.
 pub trait Attach {

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod bus;
 pub mod check;
+pub mod clean;
 pub mod faults;
 pub mod node;
 pub mod plan;

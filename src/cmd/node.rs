@@ -9,7 +9,7 @@ use anyhow::Context;
 use runtime::node::{ControllerNode, EstimatorNode, PlannerNode};
 use runtime::observer::Observer;
 use runtime::scenario::Scenario;
-use shell::{NodeReport, Session};
+use shell::{NodeReport, Session, StampRules};
 
 use crate::cli::NodeArgs;
 
@@ -33,19 +33,33 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<ExitCode> {
             &scenario,
         )?)
     };
-    let mut session = Session::join(&args.run_id, role)?.with_faults(&scenario);
+    // SIGINT/SIGTERM end the node as a Stop would: report written, Leaving said.
+    crate::interrupt::install();
+    let mut session = Session::join(&args.run_id, role)?
+        .with_faults(&scenario)
+        .with_interrupt(crate::interrupt::exit_code);
     let observer: &mut dyn Observer = match &mut recorder {
         Some(recorder) => recorder,
         None => &mut (),
     };
     let result = serve(&mut session, &scenario, args, observer);
+    let closed = match recorder {
+        Some(recorder) => recorder.close().with_context(|| format!("node {name}")),
+        None => Ok(()),
+    };
+    let done = result
+        .with_context(|| format!("node {name}"))
+        .and_then(|report| closed.and_then(|()| write_files(args, &report)));
+    let code = match (&done, session.interrupted()) {
+        (_, Some(code)) => code,
+        (Ok(()), None) => 0,
+        (Err(err), None) => i32::from(crate::exit::code_of(err)),
+    };
+    // Tells the launcher how this node ends (sent as the session closes).
+    session.leave(code);
     drop(session);
-    if let Some(recorder) = recorder {
-        recorder.close().with_context(|| format!("node {name}"))?;
-    }
-    let report = result.with_context(|| format!("node {name}"))?;
-    write_files(args, &report)?;
-    Ok(ExitCode::SUCCESS)
+    done?;
+    Ok(ExitCode::from(u8::try_from(code).unwrap_or(1)))
 }
 
 /// The role's loop with the built-in node.
@@ -60,14 +74,21 @@ fn serve(
             None => shell::serve_sim(session, scenario, observer),
             Some(speed) => shell::serve_sim_realtime(session, scenario, speed, observer),
         },
-        faults::Node::Estimator => {
-            shell::serve_estimator(session, &mut EstimatorNode::new(scenario)?, observer)
-        }
-        faults::Node::Planner => {
-            shell::serve_planner(session, &mut PlannerNode::new(scenario)?, observer)
-        }
+        faults::Node::Estimator => shell::serve_estimator(
+            session,
+            StampRules::new(scenario),
+            &mut EstimatorNode::new(scenario)?,
+            observer,
+        ),
+        faults::Node::Planner => shell::serve_planner(
+            session,
+            StampRules::new(scenario),
+            &mut PlannerNode::new(scenario)?,
+            observer,
+        ),
         faults::Node::Controller => shell::serve_controller(
             session,
+            StampRules::new(scenario),
             |path| ControllerNode::new(scenario, path),
             observer,
         ),

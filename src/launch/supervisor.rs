@@ -1,11 +1,14 @@
 //! Child processes of a multi-process run: spawned so that they die with the launcher
-//! (`PR_SET_PDEATHSIG`), watched without blocking, and stopped with a grace period.
+//! (`PR_SET_PDEATHSIG`) and in a process group of their own (so a Ctrl-C in the terminal
+//! reaches the launcher alone, which then stops the run in order), reaped by one thread
+//! each, which notes the moment the child ended, and stopped with a grace period.
 //!
 //! Nothing here knows the bus; the launcher tells the nodes to stop over the bus first and
 //! uses [`Supervisor::stop_all`] as the last resort.
 
 use std::os::unix::process::{CommandExt, ExitStatusExt};
-use std::process::{Child, Command, ExitStatus};
+use std::process::{Command, ExitStatus};
+use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
@@ -54,15 +57,23 @@ fn signal_name(signal: i32) -> &'static str {
     }
 }
 
-/// Which of the children that ended since the last poll the run's failure is blamed on: the
-/// first killed by a signal, else the first. A node killed from outside (or crashed) dies at
-/// once; a peer that exits in reaction can end before the launcher's next poll, and then both
-/// are seen at once, in spawn order, which named the wrong node.
-pub fn culprit(ended: &[(String, ChildExit)]) -> Option<&(String, ChildExit)> {
-    ended
-        .iter()
-        .find(|(_, exit)| matches!(exit, ChildExit::Signal(_)))
-        .or_else(|| ended.first())
+/// A child that ended: its name, how, and when (as its reaper saw it).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Ended {
+    /// The node's name.
+    pub name: String,
+    /// How it ended.
+    pub exit: ChildExit,
+    /// When its reaper saw it end.
+    pub at: Instant,
+}
+
+/// Which of the children that ended since the last poll the run's failure is blamed on:
+/// the first to end, by the time its reaper saw it. A node killed from outside (or
+/// crashed) dies at once; a peer that exits in reaction ends later, even when the
+/// launcher sees both in one poll.
+pub fn culprit(ended: &[Ended]) -> Option<&Ended> {
+    ended.iter().min_by_key(|e| e.at)
 }
 
 /// One supervised child.
@@ -70,14 +81,14 @@ pub fn culprit(ended: &[(String, ChildExit)]) -> Option<&(String, ChildExit)> {
 pub struct Supervised {
     /// The node's name (`sim`, `estimator`, ...).
     pub name: String,
-    child: Child,
+    pid: u32,
     exit: ChildExit,
 }
 
 impl Supervised {
-    /// The child's process id.
+    /// The child's process id (also its process group's id).
     pub fn pid(&self) -> u32 {
-        self.child.id()
+        self.pid
     }
 
     /// How it ended (or `Running`).
@@ -87,20 +98,38 @@ impl Supervised {
 }
 
 /// The children of one run.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Supervisor {
     children: Vec<Supervised>,
+    reaped_tx: Sender<(usize, ChildExit, Instant)>,
+    reaped_rx: Receiver<(usize, ChildExit, Instant)>,
+}
+
+impl Default for Supervisor {
+    fn default() -> Self {
+        let (reaped_tx, reaped_rx) = channel();
+        Self {
+            children: Vec::new(),
+            reaped_tx,
+            reaped_rx,
+        }
+    }
 }
 
 impl Supervisor {
-    /// Spawns `command` as the node `name`. The child gets SIGKILL if the launcher dies, so
-    /// a `kill -9` of the launcher leaves no orphans.
+    /// Spawns `command` as the node `name`, in a process group of its own. The child gets
+    /// SIGKILL if the launcher dies, so a `kill -9` of the launcher leaves no orphans (a
+    /// program that forks keeps its own children in the group: [`Supervisor::stop_all`]
+    /// kills the group; wrapper scripts should `exec` their program).
     pub fn spawn(&mut self, name: &str, mut command: Command) -> std::io::Result<u32> {
         let launcher_pid = std::process::id();
         // SAFETY: the closure runs in the forked child before exec and only calls
-        // async-signal-safe functions (prctl, getppid, _exit).
+        // async-signal-safe functions (setpgid, prctl, getppid, _exit).
         unsafe {
             command.pre_exec(move || {
+                if libc::setpgid(0, 0) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL, 0, 0, 0) != 0 {
                     return Err(std::io::Error::last_os_error());
                 }
@@ -111,29 +140,42 @@ impl Supervisor {
                 Ok(())
             });
         }
-        let child = command.spawn()?;
+        let mut child = command.spawn()?;
         let pid = child.id();
+        let index = self.children.len();
+        let reaped = self.reaped_tx.clone();
+        std::thread::Builder::new()
+            .name(format!("reap-{name}"))
+            .spawn(move || {
+                let exit = match child.wait() {
+                    Ok(status) => ChildExit::from_status(status),
+                    Err(_) => ChildExit::Code(-1),
+                };
+                let _ = reaped.send((index, exit, Instant::now()));
+            })?;
         self.children.push(Supervised {
             name: name.to_owned(),
-            child,
+            pid,
             exit: ChildExit::Running,
         });
         Ok(pid)
     }
 
-    /// Checks every running child without blocking; returns the ones that ended since the
-    /// last call.
-    pub fn poll(&mut self) -> Vec<(String, ChildExit)> {
+    /// The children that ended since the last call, in the order they ended; never
+    /// blocks.
+    pub fn poll(&mut self) -> Vec<Ended> {
         let mut ended = Vec::new();
-        for supervised in &mut self.children {
-            if supervised.exit != ChildExit::Running {
-                continue;
-            }
-            if let Ok(Some(status)) = supervised.child.try_wait() {
-                supervised.exit = ChildExit::from_status(status);
-                ended.push((supervised.name.clone(), supervised.exit));
+        while let Ok((index, exit, at)) = self.reaped_rx.try_recv() {
+            if let Some(child) = self.children.get_mut(index) {
+                child.exit = exit;
+                ended.push(Ended {
+                    name: child.name.clone(),
+                    exit,
+                    at,
+                });
             }
         }
+        ended.sort_by_key(|e| e.at);
         ended
     }
 
@@ -143,24 +185,37 @@ impl Supervisor {
         self.children.iter().all(|c| c.exit != ChildExit::Running)
     }
 
-    /// Waits up to `grace` for every child to exit on its own, then kills the rest with
-    /// SIGKILL and reaps them. Returns the names of the children that had to be killed.
+    /// Waits up to `grace` for every child to exit on its own, then kills the process
+    /// groups of the rest with SIGKILL and waits for their reapers. Returns the names of
+    /// the children that had to be killed.
     pub fn stop_all(&mut self, grace: Duration) -> Vec<String> {
         let deadline = Instant::now() + grace;
         while !self.all_ended() && Instant::now() < deadline {
-            std::thread::sleep(Duration::from_millis(5));
+            let _ = self
+                .reaped_rx
+                .recv_timeout(Duration::from_millis(5))
+                .map(|(index, exit, at)| self.note(index, exit, at));
         }
-        let mut killed = Vec::new();
-        for supervised in &mut self.children {
-            if supervised.exit == ChildExit::Running {
-                let _ = supervised.child.kill();
-                if let Ok(status) = supervised.child.wait() {
-                    supervised.exit = ChildExit::from_status(status);
-                }
-                killed.push(supervised.name.clone());
-            }
+        let killed: Vec<String> = self
+            .children
+            .iter()
+            .filter(|c| c.exit == ChildExit::Running)
+            .map(|c| {
+                kill_group(c.pid);
+                c.name.clone()
+            })
+            .collect();
+        let reap_deadline = Instant::now() + Duration::from_secs(2);
+        while !self.all_ended() && Instant::now() < reap_deadline {
+            std::thread::sleep(Duration::from_millis(2));
         }
         killed
+    }
+
+    fn note(&mut self, index: usize, exit: ChildExit, _at: Instant) {
+        if let Some(child) = self.children.get_mut(index) {
+            child.exit = exit;
+        }
     }
 
     /// The children, in spawn order.
@@ -169,13 +224,21 @@ impl Supervisor {
     }
 }
 
+/// SIGKILL to the process group `pid` leads (the child and whatever it forked).
+fn kill_group(pid: u32) {
+    // SAFETY: kill has no memory-safety preconditions; a negative pid names the group.
+    unsafe {
+        libc::kill(-(pid as libc::pid_t), libc::SIGKILL);
+    }
+}
+
 impl Drop for Supervisor {
     fn drop(&mut self) {
-        // No orphans, even on an early return: kill and reap whatever still runs.
-        for supervised in &mut self.children {
-            if supervised.exit == ChildExit::Running {
-                let _ = supervised.child.kill();
-                let _ = supervised.child.wait();
+        // No orphans, even on an early return: kill whatever still runs.
+        self.poll();
+        for child in &self.children {
+            if child.exit == ChildExit::Running {
+                kill_group(child.pid);
             }
         }
     }
@@ -191,19 +254,56 @@ mod tests {
         command
     }
 
+    fn wait_all(supervisor: &mut Supervisor) -> Vec<Ended> {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        let mut ended = Vec::new();
+        while !supervisor
+            .children()
+            .iter()
+            .all(|c| c.exit() != ChildExit::Running)
+            && Instant::now() < deadline
+        {
+            ended.extend(supervisor.poll());
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        ended
+    }
+
     #[test]
-    fn the_culprit_is_the_child_a_signal_ended() {
+    fn the_culprit_is_the_child_that_ended_first() {
+        let t0 = Instant::now();
+        let later = t0 + Duration::from_millis(3);
         let ended = vec![
-            ("estimator".to_owned(), ChildExit::Code(1)),
-            ("planner".to_owned(), ChildExit::Signal(libc::SIGKILL)),
+            Ended {
+                name: "estimator".to_owned(),
+                exit: ChildExit::Code(1),
+                at: later,
+            },
+            Ended {
+                name: "planner".to_owned(),
+                exit: ChildExit::Signal(libc::SIGKILL),
+                at: t0,
+            },
         ];
-        assert_eq!(culprit(&ended).map(|(n, _)| n.as_str()), Some("planner"));
-        let codes = vec![
-            ("sim".to_owned(), ChildExit::Code(2)),
-            ("controller".to_owned(), ChildExit::Code(1)),
-        ];
-        assert_eq!(culprit(&codes).map(|(n, _)| n.as_str()), Some("sim"));
+        assert_eq!(culprit(&ended).map(|e| e.name.as_str()), Some("planner"));
         assert_eq!(culprit(&[]), None);
+    }
+
+    #[test]
+    fn regression_two_children_ending_between_polls_blame_the_first_to_end() {
+        // The peer exits in reaction, some milliseconds later; the launcher polls only
+        // after both ended. Spawn order (peer first) must not decide.
+        let mut supervisor = Supervisor::default();
+        supervisor
+            .spawn("peer", sh("sleep 0.15; exit 1"))
+            .expect("spawn");
+        supervisor
+            .spawn("killed", sh("sleep 0.05; kill -9 $$"))
+            .expect("spawn");
+        std::thread::sleep(Duration::from_millis(400));
+        let ended = supervisor.poll();
+        assert_eq!(ended.len(), 2, "{ended:?}");
+        assert_eq!(culprit(&ended).map(|e| e.name.as_str()), Some("killed"));
     }
 
     #[test]
@@ -212,10 +312,7 @@ mod tests {
         supervisor.spawn("ok", sh("exit 0")).expect("spawn");
         supervisor.spawn("fails", sh("exit 3")).expect("spawn");
         supervisor.spawn("killed", sh("kill -9 $$")).expect("spawn");
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while !supervisor.all_ended() && Instant::now() < deadline {
-            std::thread::sleep(Duration::from_millis(5));
-        }
+        wait_all(&mut supervisor);
         let exits: Vec<ChildExit> = supervisor.children().iter().map(Supervised::exit).collect();
         assert_eq!(
             exits,
@@ -229,10 +326,14 @@ mod tests {
     }
 
     #[test]
-    fn stop_all_kills_what_does_not_exit_in_time() {
+    fn stop_all_kills_what_does_not_exit_in_time_and_what_it_forked() {
         let mut supervisor = Supervisor::default();
         supervisor.spawn("quick", sh("sleep 0.05")).expect("spawn");
-        supervisor.spawn("stubborn", sh("sleep 30")).expect("spawn");
+        // A wrapper that forks and waits: its child is in its process group.
+        let marker = format!("sleep 31.{}", std::process::id());
+        supervisor
+            .spawn("stubborn", sh(&format!("{marker} & wait")))
+            .expect("spawn");
         let started = Instant::now();
         let killed = supervisor.stop_all(Duration::from_millis(300));
         assert_eq!(killed, vec!["stubborn".to_owned()]);
@@ -241,6 +342,16 @@ mod tests {
         assert_eq!(
             supervisor.children()[1].exit(),
             ChildExit::Signal(libc::SIGKILL)
+        );
+        std::thread::sleep(Duration::from_millis(100));
+        let survivors = std::process::Command::new("pgrep")
+            .args(["-f", &marker])
+            .output()
+            .expect("pgrep");
+        assert!(
+            survivors.stdout.is_empty(),
+            "the forked sleep survived: {:?}",
+            String::from_utf8_lossy(&survivors.stdout)
         );
     }
 }

@@ -182,32 +182,44 @@ fn an_outside_node_that_never_says_ready_is_named_after_the_startup_timeout() {
 }
 
 #[test]
-fn an_outside_node_with_a_wrong_node_id_is_refused() {
-    let (code, stderr, took) = misbehaving_controller("wrong-id", "20");
+fn an_outside_node_with_a_wrong_node_id_is_counted_and_named_at_the_startup_timeout() {
+    // Its messages are invalid: dropped and counted, never fatal by themselves (a stray
+    // process could send them too), so the run ends at the startup timeout, naming the
+    // node that never became ready and what the launcher dropped.
+    let (code, stderr, took) = misbehaving_controller("wrong-id", "3");
     assert_eq!(code, Some(3), "{stderr}");
     assert!(
         stderr.contains("external controller") && stderr.contains("unknown code 5"),
         "{stderr}"
     );
-    assert!(
-        took < Duration::from_secs(15),
-        "refused at its first Ready, not at the timeout: {took:?}"
-    );
+    let bound = Duration::from_secs(3) + shell::protocol::STOP_GRACE + Duration::from_secs(3);
+    assert!(took < bound, "{took:?}");
 }
 
 #[test]
-fn an_outside_node_that_stops_heartbeating_or_dies_is_named_within_the_hang_time() {
-    for mode in ["silent", "die"] {
-        let (code, stderr, took) = misbehaving_controller(mode, "20");
-        assert_eq!(code, Some(3), "{mode}: {stderr}");
-        assert!(
-            stderr.contains("external controller") && stderr.contains("stopped answering"),
-            "{mode}: {stderr}"
-        );
-        let bound =
-            shell::protocol::HUNG_AFTER + shell::protocol::STOP_GRACE + Duration::from_secs(8);
-        assert!(took < bound, "{mode}: {took:?}");
-    }
+fn an_outside_node_that_stops_heartbeating_is_named_within_the_hang_time() {
+    let (code, stderr, took) = misbehaving_controller("silent", "20");
+    assert_eq!(code, Some(3), "{stderr}");
+    assert!(
+        stderr.contains("external controller") && stderr.contains("stopped answering"),
+        "{stderr}"
+    );
+    let bound = shell::protocol::HUNG_AFTER + shell::protocol::STOP_GRACE + Duration::from_secs(8);
+    assert!(took < bound, "{took:?}");
+}
+
+#[test]
+fn regression_an_outside_node_that_exits_is_reported_as_exited_not_as_hung() {
+    // It exits without a word: its bus node goes, which the launcher notices long before
+    // the hang window (it said "stopped answering (no heartbeat for 3s)" 3 s later).
+    let (code, stderr, took) = misbehaving_controller("die", "20");
+    assert_eq!(code, Some(3), "{stderr}");
+    assert!(
+        stderr.contains("external controller exited") && !stderr.contains("stopped answering"),
+        "{stderr}"
+    );
+    let bound = shell::protocol::HUNG_AFTER + shell::protocol::STOP_GRACE + Duration::from_secs(4);
+    assert!(took < bound, "{took:?}");
 }
 
 #[test]

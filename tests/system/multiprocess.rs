@@ -40,8 +40,11 @@ fn multi_process_seed_mission_completes_with_the_in_process_trajectory_hash() {
         .iter()
         .map(|n| n["name"].as_str().expect("name"))
         .collect();
-    assert_eq!(names, ["planner", "controller", "estimator", "sim"]);
-    for node in nodes {
+    assert_eq!(
+        names,
+        ["planner", "controller", "estimator", "sim", "launcher"]
+    );
+    for node in nodes.iter().filter(|n| n["name"] != "launcher") {
         assert_eq!(
             node["exit"],
             serde_json::json!({"kind": "code", "value": 0}),

@@ -130,6 +130,10 @@ pub fn replan_request(tick: u64) -> ReplanRequest {
     }
 }
 
+pub fn mission_status(tick: u64) -> MissionStatus {
+    MissionStatus::new(stamp(tick), 2, 5)
+}
+
 pub fn run_control(kind: ControlKind, node: NodeId) -> RunControl {
     let mut r = RunControl::new(kind, node, -7, u64::MAX - 1);
     r.stamp = stamp(99);

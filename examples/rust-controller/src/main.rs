@@ -83,17 +83,28 @@ impl ControllerStep for PurePursuit {
     }
 }
 
-/// The value after `flag` in the arguments (the launcher prints the whole command line).
-fn arg(flag: &str) -> Option<String> {
+/// The value after `flag` in the arguments (the launcher prints the whole command line),
+/// else the environment variable `env` (what the launcher gives the programs it starts:
+/// `[nodes.controller] command = ["pure-pursuit"]`).
+fn arg(flag: &str, env: &str) -> Option<String> {
     let args: Vec<String> = std::env::args().collect();
     args.iter()
         .position(|a| a == flag)
         .and_then(|i| args.get(i + 1).cloned())
+        .or_else(|| std::env::var(env).ok())
 }
 
 fn main() -> anyhow::Result<()> {
-    let run_id = arg("--run-id")
-        .ok_or_else(|| anyhow::anyhow!("usage: pure-pursuit --run-id ID [--report FILE]"))?;
+    let run_id = arg("--run-id", "BIKELOOP_RUN_ID").ok_or_else(|| {
+        anyhow::anyhow!(
+            "usage: pure-pursuit --run-id ID [--scenario FILE] [--report FILE] (or the \
+             BIKELOOP_* environment the launcher gives)"
+        )
+    })?;
+    // The stamp rules need the run's rates: its scenario, else the seed's.
+    let scenario_path = arg("--scenario", "BIKELOOP_SCENARIO").map(std::path::PathBuf::from);
+    let (scenario, _) = runtime::scenario::Scenario::load_or_seed(scenario_path.as_deref())?;
+    let rules = shell::StampRules::new(&scenario);
     let mut session = shell::Session::join(&run_id, faults::Node::Controller)?;
     let make = |path| {
         Ok(PurePursuit {
@@ -101,8 +112,8 @@ fn main() -> anyhow::Result<()> {
             progress_m: 0.0,
         })
     };
-    let report = shell::serve_controller(&mut session, make, &mut ())?;
-    if let Some(path) = arg("--report") {
+    let report = shell::serve_controller(&mut session, rules, make, &mut ())?;
+    if let Some(path) = arg("--report", "BIKELOOP_REPORT") {
         report.write(std::path::Path::new(&path))?;
     }
     println!("pure-pursuit: stopped ({:?})", session.stop_reason());

@@ -24,15 +24,20 @@ pub enum EndReason {
     TimeLimit,
     /// The robot stood still for too long.
     Stuck,
+    /// The launcher stopped the run before its end (a node died, hung or left, or the
+    /// run was interrupted); the figures are those up to the last scored tick. Never the
+    /// code of a Finished: only the sim's report and the summary carry it.
+    Stopped,
 }
 
 impl EndReason {
     /// Every end reason, in code order.
-    pub const ALL: [EndReason; 4] = [
+    pub const ALL: [EndReason; 5] = [
         EndReason::Completed,
         EndReason::PathEnded,
         EndReason::TimeLimit,
         EndReason::Stuck,
+        EndReason::Stopped,
     ];
 
     /// The snake-case name (as in `summary.json`).
@@ -42,6 +47,7 @@ impl EndReason {
             EndReason::PathEnded => "path_ended",
             EndReason::TimeLimit => "time_limit",
             EndReason::Stuck => "stuck",
+            EndReason::Stopped => "stopped",
         }
     }
 
@@ -52,6 +58,7 @@ impl EndReason {
             EndReason::PathEnded => 1,
             EndReason::TimeLimit => 2,
             EndReason::Stuck => 3,
+            EndReason::Stopped => 4,
         }
     }
 
@@ -144,6 +151,11 @@ impl Referee {
     /// Passages so far.
     pub fn reached(&self) -> &[WaypointReached] {
         &self.reached
+    }
+
+    /// Waypoints passed so far: the next one to pass has this 0-based index.
+    pub fn passed(&self) -> usize {
+        self.next
     }
 
     /// Number of waypoints in the mission.

@@ -208,6 +208,11 @@ impl SimNode {
         self.scorer.record(frame, estimate, steering)
     }
 
+    /// Waypoints the referee has counted as passed so far, and the mission's total.
+    pub fn waypoints_passed(&self) -> (usize, usize) {
+        (self.referee.passed(), self.referee.total())
+    }
+
     /// Scores the true cross-track error against `path` from now on (after a re-plan).
     pub fn set_path(&mut self, path: Path) -> anyhow::Result<()> {
         self.scorer.set_path(path)

@@ -41,6 +41,7 @@ use sweep::{
 
 use crate::cli::{Format, SweepAction, SweepArgs};
 use crate::exit;
+use crate::launch::launcher::RunEnd;
 use crate::output::{copy_to_stdout, print_stdout};
 use finalise::{Results, RowsSource, write_results};
 use folder::SweepFolder;
@@ -409,16 +410,17 @@ fn run_multi_process(plan: &SweepPlan, spec: &RunSpec, runs_dir: &Path) -> Optio
             cpu_placement: Default::default(),
         };
         match crate::launch::launcher::run_multi_process(scenario, &run_dir, &options) {
-            Ok(launched) => Ok(launched.outcome),
-            Err(err) => {
-                if matches!(
-                    err.downcast_ref::<crate::launch::launcher::LaunchError>(),
-                    Some(crate::launch::launcher::LaunchError::Interrupted)
-                ) {
+            Ok(launched) => match launched.ended {
+                RunEnd::Finished => launched
+                    .outcome
+                    .ok_or_else(|| "the sim node left no report".to_owned()),
+                RunEnd::Interrupted => {
                     stopped = true;
+                    Err(RunEnd::Interrupted.message())
                 }
-                Err(format!("{err:#}"))
-            }
+                ended => Err(ended.message()),
+            },
+            Err(err) => Err(format!("{err:#}")),
         }
     });
     if stopped {

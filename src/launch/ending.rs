@@ -1,0 +1,214 @@
+//! The end of a multi-process run, however it ends ([`RunEnd`]): Stop to every node with
+//! its reason, a grace to exit (long after the normal end: the sim scores and writes its
+//! logs; short after a failure), then SIGKILL to what is left; the reports the nodes wrote
+//! are read back into the run's figures. After a failure the sim still scores what ran,
+//! so the summary has the figures up to the last scored tick unless the sim itself died.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use runtime::scoring::MissionOutcome;
+use shell::protocol::{FINISH_GRACE, HEARTBEAT_PERIOD, STOP_GRACE, StopReason, role_of};
+use shell::{NodeReport, PortCounters, RealtimeStats};
+
+use super::outcome::{NodeSummary, RunEnd};
+use super::spawn::{NodePlan, Taker};
+use super::supervisor::{ChildExit, Supervisor};
+use super::watch::{Failure, Watch};
+
+/// The end of a run stopped for `failure`.
+pub(super) fn run_end_of(failure: &Failure) -> RunEnd {
+    match failure.reason {
+        StopReason::Interrupted => RunEnd::Interrupted,
+        StopReason::StartupFailed => RunEnd::StartupFailed {
+            node: failure.node.clone(),
+            what: failure.what.clone(),
+        },
+        StopReason::Finished | StopReason::NodeFailed => RunEnd::NodeFailed {
+            node: failure.node.clone(),
+            what: failure.what.clone(),
+        },
+    }
+}
+
+/// What the nodes left at the end.
+pub(super) struct Collected {
+    pub(super) outcome: Option<MissionOutcome>,
+    pub(super) realtime: Option<RealtimeStats>,
+    pub(super) loop_wall_time_s: f64,
+    pub(super) nodes: Vec<NodeSummary>,
+    /// A node that exited with code 4 (it could not write its output), and how.
+    pub(super) output_failed: Option<String>,
+}
+
+/// Says Stop (`failure`'s reason, or `finished`), gives the nodes their grace, kills the
+/// rest, and reads what they reported.
+pub(super) fn stop_and_collect(
+    watch: &mut Watch,
+    supervisor: &mut Supervisor,
+    failure: Option<&Failure>,
+) -> Collected {
+    let grace = match failure {
+        None => {
+            watch.stop(StopReason::Finished, None);
+            FINISH_GRACE
+        }
+        Some(f) => {
+            watch.stop(f.reason, f.role);
+            STOP_GRACE
+        }
+    };
+    let killed = supervisor.stop_all(grace);
+    if !killed.is_empty() {
+        tracing::warn!(
+            "node(s) {} did not exit within {grace:?} of Stop and were killed",
+            killed.join(", ")
+        );
+    }
+    await_external_reports(watch, grace);
+    let reports: BTreeMap<&str, NodeReport> = watch
+        .plans
+        .iter()
+        .filter_map(|p| NodeReport::read(&p.report).map(|r| (p.role.name(), r)))
+        .collect();
+    let sim = reports.get("sim");
+    let mut outcome = sim.and_then(|r| r.outcome.clone());
+    // The bus faults act at the receivers: add what they did there.
+    if let Some(outcome) = &mut outcome {
+        for (name, report) in &reports {
+            if *name != "sim" {
+                runtime::fault::add_effects(&mut outcome.faults, &report.fault_effects);
+            }
+        }
+    }
+    let verdict = sim.and_then(|r| r.sim.as_ref());
+    let output_failed = supervisor
+        .children()
+        .iter()
+        .find(|c| c.exit() == ChildExit::Code(crate::exit::INTERNAL.into()))
+        .map(|c| {
+            format!(
+                "node {} could not write its output (exit code {}; its message is above)",
+                c.name,
+                crate::exit::INTERNAL
+            )
+        });
+    Collected {
+        outcome,
+        realtime: verdict.and_then(|v| v.realtime.clone()),
+        loop_wall_time_s: verdict.map_or(f64::NAN, |v| v.loop_wall_time_s),
+        nodes: summarise(watch, supervisor, &reports),
+        output_failed,
+    }
+}
+
+/// After Stop: gives each external node until it has written its report (the path the
+/// launcher printed) or fallen silent (it exited without one), within `grace`.
+fn await_external_reports(watch: &mut Watch, grace: Duration) {
+    let deadline = Instant::now() + grace;
+    let externals: Vec<&NodePlan> = watch
+        .plans
+        .iter()
+        .filter(|p| p.taker == Taker::External)
+        .collect();
+    if externals.is_empty() {
+        return;
+    }
+    let mut heard = watch.last_heard.clone();
+    let pending = |heard: &[(faults::Node, Instant)]| {
+        externals.iter().any(|plan| {
+            let alive = heard
+                .iter()
+                .any(|(r, t)| *r == plan.role && t.elapsed() < 3 * HEARTBEAT_PERIOD);
+            !plan.report.exists() && alive
+        })
+    };
+    while pending(&heard) && Instant::now() < deadline {
+        while let Ok(Some(message)) = watch.control_in.try_recv() {
+            if let Some(role) = message.node_id().ok().and_then(role_of)
+                && let Some((_, t)) = heard.iter_mut().find(|(r, _)| *r == role)
+            {
+                *t = Instant::now();
+            }
+        }
+        let _ = bus::wait_any(&[&watch.control_in], Duration::from_millis(20));
+    }
+}
+
+/// One line per node for `summary.json`, and the launcher's own run-control counters.
+fn summarise(
+    watch: &Watch,
+    supervisor: &Supervisor,
+    reports: &BTreeMap<&str, NodeReport>,
+) -> Vec<NodeSummary> {
+    let mut nodes: Vec<NodeSummary> = watch
+        .plans
+        .iter()
+        .map(|plan| {
+            let name = plan.role.name();
+            let child = supervisor.children().iter().find(|c| c.name == name);
+            NodeSummary {
+                name: name.to_owned(),
+                taken_by: match &plan.taker {
+                    Taker::Builtin => "builtin".to_owned(),
+                    Taker::Program(program) => program.display(),
+                    Taker::External => "external".to_owned(),
+                },
+                pid: child.map(|c| c.pid()),
+                exit: child.map(|c| c.exit()),
+                topics: reports
+                    .get(name)
+                    .map(|r| r.topics.clone())
+                    .unwrap_or_default(),
+            }
+        })
+        .collect();
+    nodes.push(NodeSummary {
+        name: "launcher".to_owned(),
+        taken_by: "builtin".to_owned(),
+        pid: Some(std::process::id()),
+        exit: None,
+        topics: BTreeMap::from([(
+            format!("{} (in)", bus::Topic::RunControl.service_name()),
+            PortCounters::from(watch.control_in.counters()),
+        )]),
+    });
+    nodes
+}
+
+/// Merges the nodes' parts into `recording.rrd`; a failure costs the run nothing but the
+/// merged file (a warning says why; the parts stay).
+pub(super) fn merge_recording(out_dir: &Path, plans: &[NodePlan]) -> bool {
+    let parts: Vec<std::path::PathBuf> = plans.iter().filter_map(|p| p.part.clone()).collect();
+    let out = out_dir.join("recording.rrd");
+    match record::merge_parts(&parts, &out) {
+        Ok(report) => {
+            for (part, why) in &report.truncated {
+                tracing::warn!(
+                    "the recording part {} ends early ({why}); {} keeps what it holds",
+                    part.display(),
+                    out.display()
+                );
+            }
+            for part in &report.missing {
+                tracing::warn!(
+                    "no recording part {} (its node never recorded)",
+                    part.display()
+                );
+            }
+            if report.truncated.is_empty() {
+                let _ = std::fs::remove_dir_all(out_dir.join("parts"));
+            }
+            true
+        }
+        Err(err) => {
+            tracing::warn!(
+                "could not merge the nodes' recordings into {}: {err:#} (the parts stay in {})",
+                out.display(),
+                out_dir.join("parts").display()
+            );
+            false
+        }
+    }
+}
