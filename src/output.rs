@@ -58,9 +58,12 @@ pub fn write_logs(
     })
 }
 
-/// Writes `path` with `write` into a temporary file beside it, flushed to disk, then
-/// renamed into place: a full disk or any other error leaves no file under `path` (and
-/// removes the temporary one) and is [`Internal`] (exit 4), naming the file.
+/// Writes `path` with `write` into a temporary file beside it, then renames it into
+/// place: a full disk or any other error leaves no file under `path` (and removes the
+/// temporary one) and is [`Internal`] (exit 4), naming the file. (No `fsync`: the threat
+/// is a failed write or a killed process, which the rename covers, not a power cut; ext4
+/// and tmpfs report a full disk at `write` already, and an fsync costs 3-4 ms a file on
+/// this project's VM disk.)
 pub fn write_through(
     path: &Path,
     write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
@@ -68,7 +71,6 @@ pub fn write_through(
     let temporary = temporary_path(path);
     let result = std::fs::File::create(&temporary).and_then(|mut file| {
         write(&mut file)?;
-        file.sync_all()?;
         drop(file);
         std::fs::rename(&temporary, path)
     });

@@ -9,7 +9,8 @@
 //! run's dead nodes (`Node::list` + `DeadNodeView::blocking_remove_stale_resources`), then,
 //! if no node of the run is alive any more, deletes every remaining file whose name starts
 //! with the run's prefix in `/dev/shm` and anywhere under iceoryx2's root directory
-//! (`/tmp/iceoryx2/` by default; `services/`, `nodes/` and the event sockets).
+//! (`bus::runs_root`, `/dev/shm/bikeloop-<uid>/`: `services/`, `nodes/` and the event
+//! sockets).
 //! Prefixes are never prefixes of each other (see `topic.rs`), so another run's files are
 //! never touched.
 //!

@@ -89,7 +89,7 @@ pub use messages::{
 pub use run_lock::{RunLock, is_live, live_runs, lock_dir, lock_path};
 pub use run_services::RunServices;
 pub use schema::{layout_hash, schema};
-pub use topic::{MAX_RUN_ID_LEN, Qos, Topic, run_config, run_prefix};
+pub use topic::{MAX_RUN_ID_LEN, Qos, Topic, run_config, run_prefix, runs_root};
 pub use transport::{Bus, Publisher, Rejection, Subscriber, TopicCounters, Wakeable, wait_any};
 pub use validate::{InvalidMessage, Validate};
 

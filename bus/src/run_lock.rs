@@ -1,7 +1,7 @@
 //! [`RunLock`]: one run per run id on this machine, and the list of the runs that are live.
 //!
 //! A launcher holds an exclusive `flock(2)` on `<lock dir>/<run id>.lock` for its run's
-//! whole life ([`lock_dir`]: `/tmp/bikeloop-<uid>/runs`, mode 0700), taken before it
+//! whole life ([`lock_dir`]: `/dev/shm/bikeloop-<uid>/runs`, mode 0700), taken before it
 //! creates any of the run's iceoryx2 resources. The kernel releases the lock when the
 //! process dies, however it dies, so:
 //! - a second launcher with the same id fails at once, naming the process in the file
@@ -26,11 +26,9 @@ use std::path::{Path, PathBuf};
 use crate::error::BusError;
 use crate::topic::run_prefix;
 
-/// Where the run locks are: `/tmp/bikeloop-<uid>/runs`.
+/// Where the run locks are: `runs/` in [`crate::runs_root`] (`/dev/shm/bikeloop-<uid>/runs`).
 pub fn lock_dir() -> PathBuf {
-    // SAFETY: getuid has no preconditions and cannot fail.
-    let uid = unsafe { libc::getuid() };
-    PathBuf::from(format!("/tmp/bikeloop-{uid}/runs"))
+    crate::topic::runs_root().join("runs")
 }
 
 /// The lock file of run `run_id`.
@@ -50,11 +48,13 @@ impl RunLock {
     pub fn acquire(run_id: &str) -> Result<RunLock, BusError> {
         run_prefix(run_id)?;
         let dir = lock_dir();
-        std::fs::DirBuilder::new()
-            .recursive(true)
-            .mode(0o700)
-            .create(&dir)
-            .map_err(|source| io("creating", &dir, source))?;
+        for folder in [crate::topic::runs_root(), dir.clone()] {
+            std::fs::DirBuilder::new()
+                .recursive(true)
+                .mode(0o700)
+                .create(&folder)
+                .map_err(|source| io("creating", &folder, source))?;
+        }
         let path = lock_path(run_id);
         // A file removed by its holder between our open and our lock is not the lock:
         // try again with the new file (a few times at most; each try is one syscall).

@@ -248,13 +248,32 @@ pub fn run_prefix(run_id: &str) -> Result<String, BusError> {
     Ok(format!("{}_{run_id}_", crate::APPLICATION))
 }
 
+/// The folder of this user's bikeloop runs on this machine: `/dev/shm/bikeloop-<uid>/`,
+/// on tmpfs like the runs' shared memory itself. It holds iceoryx2's files (its
+/// `global.root_path`: node and service files, event sockets) and the run locks (`runs/`).
+///
+/// Not iceoryx2's default `/tmp/iceoryx2/`: iceoryx2 `fsync`s every node and service
+/// file it creates, which costs 3-4 ms each on this project's VM disk, 70 ms of a run's
+/// start-up; on tmpfs it costs nothing. One folder per user keeps other users' runs apart.
+pub fn runs_root() -> std::path::PathBuf {
+    // SAFETY: getuid has no preconditions and cannot fail.
+    let uid = unsafe { libc::getuid() };
+    std::path::PathBuf::from(format!("/dev/shm/{}-{uid}/", crate::APPLICATION))
+}
+
 /// The iceoryx2 configuration of a run: built-in defaults with `global.prefix` set to
-/// [`run_prefix`]. Every process of the run must use it.
+/// [`run_prefix`] and `global.root_path` to [`runs_root`]. Every process of the run must
+/// use it.
 pub fn run_config(run_id: &str) -> Result<Config, BusError> {
     let prefix = run_prefix(run_id)?;
     let mut config = Config::default();
     config.global.prefix = FileName::new(prefix.as_bytes())
         .map_err(|e| BusError::iceoryx(format!("prefix {prefix:?} of run {run_id:?}"), e))?;
+    let root = runs_root();
+    let root_text = root.to_string_lossy().into_owned();
+    let path = iceoryx2::prelude::Path::new(root_text.as_bytes())
+        .map_err(|e| BusError::iceoryx(format!("root path {root_text:?}"), e))?;
+    config.global.set_root_path(&path);
     Ok(config)
 }
 

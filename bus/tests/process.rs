@@ -200,7 +200,7 @@ fn resources_of_a_killed_process_are_removed_and_the_run_id_is_reusable() {
         "{before:?}"
     );
     assert!(
-        before.iter().any(|p| p.starts_with("/tmp/iceoryx2")),
+        before.iter().any(|p| p.starts_with(bus::runs_root())),
         "{before:?}"
     );
 

@@ -8,7 +8,8 @@ package iceoryx2==0.10.0 (the exact version the Rust side links; another version
 open the services). It
 
 1. builds the run's iceoryx2 config: built-in defaults with `global.prefix` =
-   `bikeloop_<run_id>_` (bus/src/topic.rs, `run_prefix`/`run_config`);
+   `bikeloop_<run_id>_` and `global.root_path` = `/dev/shm/bikeloop-<uid>/`
+   (bus/src/topic.rs, `run_prefix`/`run_config`/`runs_root`);
 2. waits until the run has created the publish-subscribe service and the event service
    `pose_estimate`, *opening* them (never creating: a service created here with other
    settings would make the Rust nodes fail to open it, see topic.rs);
@@ -29,6 +30,7 @@ start-up.
 import argparse
 import ctypes
 import math
+import os
 import re
 import signal
 import sys
@@ -146,9 +148,11 @@ def run_prefix(run_id: str) -> str:
 
 
 def run_config(iox2, run_id: str):
-    """Built-in defaults (like Rust `Config::default()`, no iceoryx2.toml) plus the prefix."""
+    """Built-in defaults (like Rust `Config::default()`, no iceoryx2.toml) plus the prefix and
+    the root path of this user's runs."""
     config = iox2.config.default()
     config.global_cfg.prefix = iox2.FileName.new(run_prefix(run_id))
+    config.global_cfg.root_path = iox2.Path.new(f"/dev/shm/bikeloop-{os.getuid()}/")
     return config
 
 

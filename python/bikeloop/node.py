@@ -123,6 +123,8 @@ def live_runs():
 def _config(iox2, run_id):
     config = iox2.config.default()
     config.global_cfg.prefix = iox2.FileName.new(f"bikeloop_{run_id}_")
+    root = schema.raw()["iceoryx2_root"].replace("<uid>", str(os.getuid()))
+    config.global_cfg.root_path = iox2.Path.new(root)
     return config
 
 

@@ -7,6 +7,9 @@
 //! command = ["python3", "stanley.py", "--gain", "2.5"]   # run in `cwd`
 //! cwd = "."                   # default: the scenario file's folder
 //! env = { STANLEY_LOG = "1" } # added to the environment the launcher gives it
+//!
+//! [nodes]
+//! estimator = "builtin"       # the built-in node (the same as no entry)
 //! ```
 //!
 //! The launcher starts the program with the run's environment (`BIKELOOP_RUN_ID`, ...:
@@ -30,15 +33,54 @@ pub const REPLACEABLE: [faults::Node; 3] = [
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NodesConfig {
-    /// `[nodes.estimator]`: your estimator.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// `[nodes.estimator]`: your estimator (`"builtin"` or absent: the built-in one).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "program_or_builtin"
+    )]
     pub estimator: Option<NodeCommand>,
     /// `[nodes.planner]`: your planner.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "program_or_builtin"
+    )]
     pub planner: Option<NodeCommand>,
     /// `[nodes.controller]`: your controller.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "program_or_builtin"
+    )]
     pub controller: Option<NodeCommand>,
+}
+
+/// A role's entry: a `[nodes.ROLE]` table, or the word `"builtin"`.
+fn program_or_builtin<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Option<NodeCommand>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Entry {
+        Word(String),
+        Program(NodeCommand),
+    }
+    match Entry::deserialize(deserializer).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "expected \"{}\" or a table with `command` (and optionally `cwd`, `env`), e.g. \
+             {{ command = [\"python3\", \"my_node.py\"] }}",
+            NodeChoice::BUILTIN
+        ))
+    })? {
+        Entry::Word(word) if word == NodeChoice::BUILTIN => Ok(None),
+        Entry::Word(word) => Err(serde::de::Error::custom(format!(
+            "{word:?}: expected \"{}\" or a table with `command`, e.g. {{ command = \
+             [\"python3\", \"my_node.py\"] }}",
+            NodeChoice::BUILTIN
+        ))),
+        Entry::Program(program) => Ok(Some(program)),
+    }
 }
 
 /// One program of your own.
@@ -101,6 +143,16 @@ impl NodeChoice {
         match self {
             NodeChoice::Builtin => Self::BUILTIN.to_owned(),
             NodeChoice::Program(program) => program.display(),
+        }
+    }
+
+    /// This choice as the value of a scenario's `nodes.ROLE` key (`"builtin"`, or the
+    /// program's table).
+    pub fn to_toml(&self) -> toml::Value {
+        match self {
+            NodeChoice::Builtin => toml::Value::String(Self::BUILTIN.to_owned()),
+            NodeChoice::Program(program) => toml::Value::try_from(program)
+                .unwrap_or_else(|_| toml::Value::String(program.display())),
         }
     }
 }
@@ -292,6 +344,27 @@ mod tests {
             (faults::Node::Estimator, NodeChoice::Builtin),
         ]);
         assert!(nodes.is_empty());
+    }
+
+    #[test]
+    fn a_role_is_a_program_table_or_the_word_builtin() {
+        let nodes: NodesConfig = toml::from_str(
+            "estimator = \"builtin\"\n[controller]\ncommand = [\"python3\", \"c.py\"]\n",
+        )
+        .expect("parses");
+        assert_eq!(nodes.estimator, None);
+        assert_eq!(
+            nodes.controller.as_ref().map(|c| c.command.clone()),
+            Some(vec!["python3".to_owned(), "c.py".to_owned()])
+        );
+        let err = toml::from_str::<NodesConfig>("controller = \"python3 c.py\"\n")
+            .expect_err("a command line is not a table");
+        assert!(err.to_string().contains("expected \"builtin\""), "{err}");
+        let (_, choice) =
+            NodeChoice::parse("controller=python3 c.py", Path::new("/w")).expect("parses");
+        let table = toml::Table::from_iter([("controller".to_owned(), choice.to_toml())]);
+        let back: NodesConfig = table.try_into().expect("round trip");
+        assert_eq!(back.controller.map(|c| c.command.len()), Some(2));
     }
 
     #[test]

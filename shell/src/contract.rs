@@ -9,8 +9,9 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use crate::protocol::{
-    ENVIRONMENT, FINISH_GRACE, FINISHED_LINGER, HEARTBEAT_PERIOD, HUNG_AFTER, LOCKSTEP_TIMEOUT,
-    PROTOCOL_VERSION, READY_PERIOD, RUN_LOCK, STARTUP_TIMEOUT, STOP_GRACE, StopReason, WAIT_SLICE,
+    ENVIRONMENT, FINISH_GRACE, FINISHED_LINGER, HEARTBEAT_PERIOD, HUNG_AFTER, ICEORYX2_ROOT,
+    LOCKSTEP_TIMEOUT, PROTOCOL_VERSION, READY_PERIOD, RUN_LOCK, STARTUP_TIMEOUT, STOP_GRACE,
+    StopReason, WAIT_SLICE,
 };
 
 /// The node protocol, as `bikeloop bus schema --format json` prints it.
@@ -42,6 +43,8 @@ pub struct Contract {
     pub environment: Vec<EnvVar>,
     /// Where a run's launcher holds its lock (`<uid>`, `<run_id>` to fill in).
     pub run_lock: &'static str,
+    /// iceoryx2's `global.root_path` (`<uid>` to fill in).
+    pub iceoryx2_root: &'static str,
 }
 
 /// One environment variable a started node gets.
@@ -184,6 +187,7 @@ pub fn contract() -> Contract {
             .map(|(name, meaning)| EnvVar { name, meaning })
             .collect(),
         run_lock: RUN_LOCK,
+        iceoryx2_root: ICEORYX2_ROOT,
     }
 }
 
@@ -200,7 +204,11 @@ impl Contract {
         for v in &self.environment {
             let _ = writeln!(out, "| `{}` | {} |", v.name, v.meaning);
         }
-        let _ = writeln!(out, "\nThe run's lock: `{}`.\n", self.run_lock);
+        let _ = writeln!(
+            out,
+            "\niceoryx2's `global.root_path`: `{}`; the run's lock: `{}`.\n",
+            self.iceoryx2_root, self.run_lock
+        );
         let _ = writeln!(out, "| timeout | ms | what it bounds |\n|---|---|---|");
         for t in &self.timeouts_ms {
             let _ = writeln!(out, "| `{}` | {} | {} |", t.name, t.ms, t.meaning);

@@ -75,7 +75,11 @@ pub const ENVIRONMENT: [(&str, &str); 8] = [
 
 /// Where the launcher of run `<run_id>` holds its lock (`bus::RunLock`): a node can tell
 /// from it whether its run is live.
-pub const RUN_LOCK: &str = "/tmp/bikeloop-<uid>/runs/<run_id>.lock";
+pub const RUN_LOCK: &str = "/dev/shm/bikeloop-<uid>/runs/<run_id>.lock";
+
+/// iceoryx2's `global.root_path` for every run (`bus::runs_root`): every participant sets
+/// it, with the run's prefix, on iceoryx2's built-in default configuration.
+pub const ICEORYX2_ROOT: &str = "/dev/shm/bikeloop-<uid>/";
 
 /// The environment variable named `name` in [`ENVIRONMENT`] (a typo is a test failure,
 /// not a silent miss).

@@ -15,7 +15,10 @@ use crate::cli::NodeArgs;
 
 /// Runs one node process.
 pub fn run(args: &NodeArgs) -> anyhow::Result<ExitCode> {
+    let started = std::time::Instant::now();
+    let ms = || started.elapsed().as_secs_f64() * 1e3;
     let (scenario, _) = Scenario::load_or_seed(Some(&args.scenario))?;
+    tracing::debug!(node = args.role.0.name(), ms = ms(), "scenario read");
     let role = args.role.0;
     let name = role.name();
     let target = record::Target {
@@ -42,7 +45,9 @@ pub fn run(args: &NodeArgs) -> anyhow::Result<ExitCode> {
         Some(recorder) => recorder,
         None => &mut (),
     };
+    tracing::debug!(node = name, ms = ms(), "joined");
     let result = serve(&mut session, &scenario, args, observer);
+    tracing::debug!(node = name, ms = ms(), "served");
     let closed = match recorder {
         Some(recorder) => recorder.close().with_context(|| format!("node {name}")),
         None => Ok(()),

@@ -50,7 +50,9 @@ pub fn run_multi_process(
     runtime::preflight::preflight(scenario, runtime::preflight::RunMode::MultiProcess)?;
     super::spawn::check_programs(scenario)?;
     crate::interrupt::install();
+    tracing::debug!(ms = ms(started), "checked");
     let lock = bus::RunLock::acquire(run_id)?;
+    tracing::debug!(ms = ms(started), "locked");
     // What killed runs left, of any id (their locks are free), and of this one.
     if let Ok(removed) = bus::remove_stale_runs() {
         let ids: Vec<&str> = removed
@@ -62,10 +64,14 @@ pub fn run_multi_process(
             tracing::info!("removed what dead runs left: {}", ids.join(", "));
         }
     }
+    tracing::debug!(ms = ms(started), "stale runs removed");
     bus::remove_run_resources(run_id).context("removing leftovers of an earlier run")?;
+    tracing::debug!(ms = ms(started), "own leftovers removed");
     let result = {
         let bus = Bus::open(run_id, "launcher").context("opening the run's bus")?;
+        tracing::debug!(ms = ms(started), "bus open");
         let services = claim_services(&bus, run_id)?;
+        tracing::debug!(ms = ms(started), "services created");
         launch(scenario, out_dir, options, &bus, &services, started)
     };
     if !options.external.is_empty() {
@@ -78,6 +84,11 @@ pub fn run_multi_process(
     outcome.timings.cleanup_s = cleaning.elapsed().as_secs_f64();
     cleanup.context("removing the run's shared memory")?;
     Ok(outcome)
+}
+
+/// Milliseconds since `since` (for the debug log of the phases).
+fn ms(since: Instant) -> f64 {
+    since.elapsed().as_secs_f64() * 1e3
 }
 
 /// Creates every service of the run (see [`Bus::create_run_services`]); a service that

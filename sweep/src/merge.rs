@@ -196,6 +196,8 @@ mod tests {
             sets: vec!["controller.gain=1,2".to_owned()],
             seeds: SeedRange::parse(seeds).expect("seeds"),
             plot_x: None,
+            nodes: Vec::new(),
+            nodes_cwd: std::path::PathBuf::new(),
         }
     }
 

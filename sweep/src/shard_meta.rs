@@ -45,18 +45,58 @@ pub struct SweepInputs {
     pub seeds: SeedRange,
     /// `--plot-x`.
     pub plot_x: Option<String>,
+    /// The `--node ROLE=COMMAND` flags as typed: a role given more than once is an axis of
+    /// the grid (`nodes.ROLE`), after the `--set` keys.
+    pub nodes: Vec<String>,
+    /// The folder the `--node` commands run in (the sweep's working folder).
+    pub nodes_cwd: std::path::PathBuf,
 }
 
 impl SweepInputs {
     /// Parses the flags and builds and validates every scenario of the sweep.
     pub fn plan(&self) -> Result<SweepPlan, SweepError> {
-        let sets = self
+        let mut sets = self
             .sets
             .iter()
             .map(|arg| SetArg::parse(arg))
             .collect::<Result<Vec<_>, _>>()?;
+        sets.extend(node_axes(&self.nodes, &self.nodes_cwd)?);
         SweepPlan::new(&self.scenario_toml, &self.source, &sets, &self.seeds)
     }
+}
+
+/// The `--node` flags as grid axes: one `nodes.ROLE` key per role, in the order the roles
+/// first appear, with the implementations in the order given (named `builtin` or by their
+/// command line in labels and `sweep.csv`).
+fn node_axes(flags: &[String], cwd: &std::path::Path) -> Result<Vec<SetArg>, SweepError> {
+    use runtime::outside_nodes::NodeChoice;
+    let mut axes: Vec<SetArg> = Vec::new();
+    for flag in flags {
+        let (role, choice) =
+            NodeChoice::parse(flag, cwd).map_err(|message| SweepError::SetSyntax {
+                arg: format!("--node {flag}"),
+                message,
+            })?;
+        let key = format!("nodes.{}", role.name());
+        let value = super::set_arg::SetValue {
+            text: choice.label(),
+            value: choice.to_toml(),
+        };
+        match axes.iter_mut().find(|axis| axis.key == key) {
+            Some(axis) if axis.values.iter().any(|v| v.text == value.text) => {
+                return Err(SweepError::SetSyntax {
+                    arg: format!("--node {flag}"),
+                    message: "this implementation is given twice".to_owned(),
+                });
+            }
+            Some(axis) => axis.values.push(value),
+            None => axes.push(SetArg {
+                key,
+                values: vec![value],
+            }),
+        }
+    }
+    Ok(axes)
 }
 
 /// `shard.json`.
@@ -88,6 +128,9 @@ pub struct ShardMeta {
     pub seeds: [u64; 2],
     /// `--plot-x`.
     pub plot_x: Option<String>,
+    /// The `--node` flags.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub nodes: Vec<String>,
     /// The base scenario's text.
     pub scenario_toml: String,
 }
@@ -131,6 +174,7 @@ impl ShardMeta {
             sets: inputs.sets.clone(),
             seeds: [inputs.seeds.0.start, inputs.seeds.0.end],
             plot_x: inputs.plot_x.clone(),
+            nodes: inputs.nodes.clone(),
             scenario_toml: inputs.scenario_toml.clone(),
         }
     }
@@ -148,6 +192,9 @@ impl ShardMeta {
             sets: self.sets.clone(),
             seeds: SeedRange(self.seeds[0]..self.seeds[1]),
             plot_x: self.plot_x.clone(),
+            nodes: self.nodes.clone(),
+            // Merging rebuilds the plan only to check and label rows: it starts no node.
+            nodes_cwd: std::path::PathBuf::from("."),
         }
     }
 
@@ -278,7 +325,58 @@ mod tests {
             sets: sets.iter().map(|s| (*s).to_owned()).collect(),
             seeds: SeedRange::parse(seeds).expect("seeds"),
             plot_x: None,
+            nodes: Vec::new(),
+            nodes_cwd: std::path::PathBuf::new(),
         }
+    }
+
+    #[test]
+    fn each_role_given_more_than_once_is_an_axis_named_by_its_command_lines() {
+        let mut sweep = inputs(&["controller.gain=1,2"], "0..2", SEED_SCENARIO_TOML);
+        sweep.nodes = vec![
+            "controller=builtin".to_owned(),
+            "controller=python3 'my c.py'".to_owned(),
+            "estimator=python3 e.py".to_owned(),
+        ];
+        sweep.nodes_cwd = "/work".into();
+        let plan = sweep.plan().expect("plan");
+        assert_eq!(
+            plan.keys,
+            ["controller.gain", "nodes.controller", "nodes.estimator"]
+        );
+        assert_eq!(plan.settings.len(), 2 * 2);
+        let labels: Vec<&str> = plan
+            .settings
+            .iter()
+            .map(|s| s.values[1].text.as_str())
+            .collect();
+        assert_eq!(
+            labels,
+            [
+                "builtin",
+                "python3 'my c.py'",
+                "builtin",
+                "python3 'my c.py'"
+            ]
+        );
+        let program = plan.settings[1]
+            .scenario
+            .nodes
+            .controller
+            .as_ref()
+            .expect("program");
+        assert_eq!(program.command, ["python3", "my c.py"]);
+        assert_eq!(program.cwd.as_deref(), Some(std::path::Path::new("/work")));
+        assert_eq!(plan.settings[0].scenario.nodes.controller, None);
+        // The grid's fingerprint names the commands, not the folder they run in.
+        let mut elsewhere = sweep.clone();
+        elsewhere.nodes_cwd = "/other".into();
+        assert_eq!(
+            meta(&sweep, "v").grid_fingerprint,
+            meta(&elsewhere, "v").grid_fingerprint
+        );
+        sweep.nodes.push("controller=builtin".to_owned());
+        assert!(sweep.plan().is_err(), "an implementation given twice");
     }
 
     fn meta(inputs: &SweepInputs, version: &str) -> ShardMeta {

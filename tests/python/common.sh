@@ -35,12 +35,13 @@ reap_run() {
     local run_id="$1"
     # A killed run leaves its node files behind: creating an iceoryx2 node under the
     # run's prefix removes the resources of its dead nodes (iceoryx2's default).
-    if compgen -G "/tmp/iceoryx2/nodes/bikeloop_${run_id}_*" >/dev/null; then
+    if compgen -G "/dev/shm/bikeloop-$(id -u)/nodes/bikeloop_${run_id}_*" >/dev/null; then
         "$PYTHON" - "$run_id" >/dev/null 2>&1 <<'REAP' || true
 import sys, iceoryx2 as iox2
 iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
 config = iox2.config.default()
 config.global_cfg.prefix = iox2.FileName.new(f"bikeloop_{sys.argv[1]}_")
+config.global_cfg.root_path = iox2.Path.new(f"/dev/shm/bikeloop-{__import__('os').getuid()}/")
 iox2.NodeBuilder.new().config(config).create(iox2.ServiceType.Ipc).try_cleanup_dead_nodes()
 REAP
     fi

@@ -42,6 +42,9 @@ pub fn run(
     for set in &args.set {
         flags.extend(["--set".to_owned(), set.clone()]);
     }
+    for node in &args.nodes {
+        flags.extend(["--node".to_owned(), node.clone()]);
+    }
     flags.extend([
         "--seeds".to_owned(),
         format!("{}..{}", inputs.seeds.0.start, inputs.seeds.0.end),

@@ -60,13 +60,24 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     }
     let inputs = read_inputs(args)?;
     let plan = inputs.plan()?;
-    let mode = if args.multi_process {
+    // A program of your own runs in its own process: such a sweep is multi-process.
+    let multi_process = args.multi_process
+        || plan
+            .settings
+            .iter()
+            .any(|setting| !setting.scenario.nodes.is_empty());
+    let mode = if multi_process {
         RunMode::MultiProcess
     } else {
         RunMode::InProcess
     };
+    let scenario_folder = scenario_folder(args)?;
     for (index, setting) in plan.settings.iter().enumerate() {
         preflight(&setting.scenario, mode)
+            .with_context(|| format!("setting {}", plan.label(index)))?;
+        let mut scenario = setting.scenario.clone();
+        scenario.nodes.resolve(&scenario_folder);
+        crate::launch::launcher::check_programs(&scenario)
             .with_context(|| format!("setting {}", plan.label(index)))?;
     }
     let plot_index = plot_key(&plan, args.plot_x.as_deref())?;
@@ -125,13 +136,13 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     progress.set_position(resumed as u64);
     progress.reset_eta();
     let started = Instant::now();
-    let executed = if args.multi_process {
+    let executed = if multi_process {
         let runs_dir = folder_dir.join("runs");
         execute(
             &to_do,
             jobs,
             &progress,
-            |spec| run_multi_process(&plan, spec, &runs_dir),
+            |spec| run_multi_process(&plan, spec, &runs_dir, &scenario_folder),
             |record| folder.append(&record),
         )
     } else {
@@ -154,7 +165,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     let runs_done = order.len();
     let was_interrupted = interrupted() || runs_done < shard_runs.len();
 
-    let mode = if args.multi_process {
+    let mode = if multi_process {
         "multi-process"
     } else {
         "in-process"
@@ -238,7 +249,20 @@ fn read_inputs(args: &SweepArgs) -> anyhow::Result<SweepInputs> {
         sets: args.set.clone(),
         seeds: SeedRange::parse(seeds)?,
         plot_x: args.plot_x.clone(),
+        nodes: args.nodes.clone(),
+        nodes_cwd: std::env::current_dir().context("reading the current folder")?,
     })
+}
+
+/// The folder `[nodes.*]` commands of the scenario file are relative to (the current
+/// folder for the built-in scenario).
+fn scenario_folder(args: &SweepArgs) -> anyhow::Result<PathBuf> {
+    let folder = match &args.scenario {
+        Some(path) => path.parent().unwrap_or(Path::new(".")).to_path_buf(),
+        None => PathBuf::from("."),
+    };
+    std::path::absolute(&folder)
+        .with_context(|| format!("cannot make {} absolute", folder.display()))
 }
 
 fn scenario_name(plan: &SweepPlan) -> String {
@@ -392,12 +416,21 @@ where
     RunRecord::new(plan, spec, result, started.elapsed().as_secs_f64())
 }
 
-/// One run through the launcher, with its own run id and folder. `None` when an interrupt
-/// stopped it (it is then not a row, and dispatching stops).
-fn run_multi_process(plan: &SweepPlan, spec: &RunSpec, runs_dir: &Path) -> Option<RunRecord> {
+/// One run through the launcher, with its own run id and folder (`[nodes.*]` commands of
+/// the scenario file run relative to `scenario_folder`). `None` when an interrupt stopped
+/// it (it is then not a row, and dispatching stops).
+fn run_multi_process(
+    plan: &SweepPlan,
+    spec: &RunSpec,
+    runs_dir: &Path,
+    scenario_folder: &Path,
+) -> Option<RunRecord> {
     let run_dir = runs_dir.join(format!("{:04}-seed{}", spec.index, spec.seed));
     let mut stopped = false;
     let record = guarded(plan, spec, |scenario| {
+        let mut scenario = scenario.clone();
+        scenario.nodes.resolve(scenario_folder);
+        let scenario = &scenario;
         std::fs::create_dir_all(&run_dir)
             .map_err(|err| format!("cannot create {}: {err}", run_dir.display()))?;
         let options = crate::launch::launcher::LaunchOptions {
