@@ -351,6 +351,33 @@ impl WallConfig {
         check_positive(&format!("{key}.half_extents_m[1]"), self.half_extents_m[1])?;
         check_finite(&format!("{key}.angle_deg"), self.angle_deg)
     }
+
+    /// The wall's corners in the world frame, anticlockwise [m].
+    pub fn corners(&self) -> [Point; 4] {
+        box_corners(
+            Point::new(self.centre_m[0], self.centre_m[1]),
+            self.half_extents_m,
+            self.angle_deg.to_radians(),
+        )
+    }
+
+    /// Distance from `point` to the wall [m]: to its nearest face or corner, 0 on or inside it.
+    pub fn distance_to(&self, point: Point) -> f64 {
+        let (sin, cos) = self.angle_deg.to_radians().sin_cos();
+        let (dx, dy) = (point.x - self.centre_m[0], point.y - self.centre_m[1]);
+        let along = (cos * dx + sin * dy).abs() - self.half_extents_m[0];
+        let across = (-sin * dx + cos * dy).abs() - self.half_extents_m[1];
+        along.max(0.0).hypot(across.max(0.0))
+    }
+}
+
+/// The corners of a box centred at `centre` with half extents `[along, across]` [m], turned
+/// `angle_rad` counter-clockwise, anticlockwise from the (+along, +across) corner.
+pub fn box_corners(centre: Point, half_extents_m: [f64; 2], angle_rad: f64) -> [Point; 4] {
+    let (sin, cos) = angle_rad.sin_cos();
+    let [hx, hy] = half_extents_m;
+    [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)]
+        .map(|(x, y)| Point::new(centre.x + cos * x - sin * y, centre.y + sin * x + cos * y))
 }
 
 /// `[sim.lidar]`: a planar scanning lidar mounted on the robot's centre line.
@@ -616,6 +643,29 @@ mod tests {
         assert_eq!(landmark, LandmarkConfig::new(3.0, 4.0, 0.01, 0.25));
         let error = from_pairs::<LandmarkConfig, _>(vec![("x", 3.0)]).unwrap_err();
         assert!(error.contains("missing field `y`"), "{error}");
+    }
+
+    #[test]
+    fn a_wall_knows_its_corners_and_its_distance() {
+        let wall = WallConfig {
+            centre_m: [10.0, 5.0],
+            half_extents_m: [2.0, 1.0],
+            angle_deg: 90.0,
+        };
+        // Turned a quarter: 2 m half length along world y, 1 m half width along world x.
+        let corners = wall.corners();
+        let expected = [(9.0, 7.0), (9.0, 3.0), (11.0, 3.0), (11.0, 7.0)];
+        for (corner, (x, y)) in corners.iter().zip(expected) {
+            assert!(
+                (corner.x - x).abs() < 1e-12 && (corner.y - y).abs() < 1e-12,
+                "{corner:?}"
+            );
+        }
+        assert_eq!(wall.distance_to(Point::new(10.0, 5.0)), 0.0);
+        assert!((wall.distance_to(Point::new(14.0, 5.0)) - 3.0).abs() < 1e-12);
+        assert!((wall.distance_to(Point::new(10.0, 10.0)) - 3.0).abs() < 1e-12);
+        // Off a corner: the distance to the corner (11, 7).
+        assert!((wall.distance_to(Point::new(14.0, 11.0)) - 5.0).abs() < 1e-12);
     }
 
     #[test]

@@ -18,7 +18,7 @@
 
 use geometry::Point;
 
-use crate::config::{FrictionConfig, PatchConfig};
+use crate::config::{FrictionConfig, PatchConfig, box_corners};
 
 /// A region of the floor with its own friction coefficient.
 #[derive(Debug, Clone, PartialEq)]
@@ -68,6 +68,19 @@ impl FrictionPatch {
     pub fn mu(&self) -> f64 {
         match self {
             FrictionPatch::Rectangle { mu, .. } | FrictionPatch::Polygon { mu, .. } => *mu,
+        }
+    }
+
+    /// The patch's outline in the world frame (a rectangle's four corners, anticlockwise).
+    pub fn outline(&self) -> Vec<Point> {
+        match self {
+            FrictionPatch::Rectangle {
+                centre,
+                half_extents_m,
+                angle_rad,
+                ..
+            } => box_corners(*centre, *half_extents_m, *angle_rad).to_vec(),
+            FrictionPatch::Polygon { vertices, .. } => vertices.clone(),
         }
     }
 
@@ -332,6 +345,26 @@ mod tests {
             Point::new(1.0, 2.0),
             Point::new(0.0, 2.0),
         ]
+    }
+
+    #[test]
+    fn an_outline_holds_exactly_the_points_the_patch_contains() {
+        let turned = FrictionPatch::from_config(&PatchConfig::rectangle(
+            0.3,
+            Point::new(5.0, 5.0),
+            [3.0, 1.0],
+            30.0,
+        ));
+        let corners = turned.outline();
+        assert_eq!(corners.len(), 4);
+        for corner in &corners {
+            // Each corner is on the boundary: a hair towards the centre is inside, beyond it not.
+            let towards =
+                |f: f64| Point::new(5.0 + f * (corner.x - 5.0), 5.0 + f * (corner.y - 5.0));
+            assert!(turned.contains(towards(0.999)) && !turned.contains(towards(1.001)));
+        }
+        let polygon = FrictionPatch::from_config(&PatchConfig::polygon(0.5, &l_shape()));
+        assert_eq!(polygon.outline(), l_shape());
     }
 
     #[test]
