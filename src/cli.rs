@@ -12,7 +12,8 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 #[command(name = "bikeloop", version, propagate_version = true)]
 #[command(
     after_help = "Exit codes: 0 success, 1 mission failed, 2 bad input (scenario, dataset, flags).\n\
-Start with `bikeloop plan` (the built-in seed mission) or `bikeloop scenario print > my.toml`."
+Start with `bikeloop plan` (the built-in seed mission) or `bikeloop scenario print > my.toml`;\n\
+`bikeloop scenario list` names the other shipped worlds."
 )]
 pub struct Cli {
     /// The subcommand to run.
@@ -36,7 +37,8 @@ pub enum Command {
     BenchRelay(BenchRelayArgs),
     /// Validate scenario files: every key, type and range; exit 2 naming the first bad key.
     Check(CheckArgs),
-    /// Work with scenario files (`bikeloop scenario print` writes the built-in seed mission).
+    /// Work with scenario files: `scenario list` names the shipped worlds, `scenario print
+    /// [NAME]` writes one (default: the built-in seed mission).
     Scenario(ScenarioArgs),
     /// Run the EKF offline over recorded .mat datasets and score it against the truth.
     #[command(after_help = REPLAY_AFTER_HELP)]
@@ -275,6 +277,14 @@ pub struct PlanArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
+    /// Also draw the world as an SVG picture into FILE: friction patches, walls, posts,
+    /// waypoints with their headings and the planned path, coloured by how many posts the
+    /// lidar sees from it. An existing FILE is refused unless --force.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+    /// With --svg: write over an existing FILE.
+    #[arg(long, requires = "svg")]
+    pub force: bool,
 }
 
 /// `bikeloop check`.
@@ -296,8 +306,19 @@ pub struct ScenarioArgs {
 /// `bikeloop scenario ...` actions.
 #[derive(Debug, Subcommand)]
 pub enum ScenarioAction {
-    /// Write the built-in seed scenario to stdout, to copy and edit.
-    Print,
+    /// Write a shipped scenario (default: the built-in seed mission) to stdout, to copy and
+    /// edit: `bikeloop scenario print warehouse > my.toml`.
+    Print {
+        /// Which one (`bikeloop scenario list` names them all). Default: seed.
+        #[arg(value_name = "NAME", default_value = "seed")]
+        name: String,
+    },
+    /// Name every shipped scenario (the gallery), with what it exercises and its size.
+    List {
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Table)]
+        format: Format,
+    },
 }
 
 const REPLAY_AFTER_HELP: &str = "\
