@@ -10,6 +10,7 @@ mod bad_input;
 mod check;
 mod external;
 mod faults;
+mod gallery;
 mod multiprocess;
 mod output;
 mod plan;
