@@ -11,8 +11,10 @@ in process with no recording. `scripts/figures.sh` writes the tables into README
 carrot study's plot into docs/); `scripts/figures.sh --check` exits 1 with a diff when a
 table differs from what the binary prints now (a system test runs it). It also writes (or
 checks) the wire contract's generated files, python/bikeloop/schema.json and the reference
-section of docs/protocol.md, from `bikeloop bus schema`. Timings are never
-generated: they depend on the machine and are measured by `bikeloop bench`.
+section of docs/protocol.md, from `bikeloop bus schema`, and the gallery's pictures,
+docs/gallery/NAME.svg, from `bikeloop plan scenarios/NAME.toml --svg`. Timings and memory are
+never generated: they depend on the machine and are measured by `bikeloop bench` (memory
+with /usr/bin/time -v).
 
 Usage: figures.py --bin PATH/TO/bikeloop [--check] [--readme README.md]
 """
@@ -83,8 +85,8 @@ class Bikeloop:
     def tune(self, *args):
         return json.loads(self._call(["tune", "--format", "json", *args]).stdout)
 
-    def plan(self):
-        return json.loads(self._call(["plan", "--format", "json"]).stdout)
+    def plan(self, *args):
+        return json.loads(self._call(["plan", "--format", "json", *args]).stdout)
 
     def sweep(self, *args):
         self.count += 1
@@ -228,6 +230,60 @@ def fault_table(bl):
     return "\n".join(lines)
 
 
+GALLERY = ["warehouse", "sparse", "long-loop", "grip", "dense-grid"]
+GALLERY_DIR = os.path.join(ROOT, "docs", "gallery")
+
+
+def gallery(bl, pictures):
+    """The gallery's table: each world run in process next to the seed, with the share of its
+    planned path by posts in view; then each world's picture (`plan --svg`), whose SVG text
+    goes into `pictures` by file name, for the caller to write into docs/gallery/ or check."""
+    lines = [
+        "`bikeloop run --in-process scenarios/NAME.toml` and `bikeloop plan scenarios/NAME.toml` "
+        "for each world (`bikeloop scenario list` names them), the seed first:",
+        "",
+        "| world | waypoints, planned path | sim time | completed | EKF RMSE x / y [m] | max position error [m] "
+        "| true cross-track RMS / max [m] | re-initialisations | path with no / one / two or more posts in view |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name in ["seed", *GALLERY]:
+        scenario = os.path.join(ROOT, "scenarios", f"{name}.toml")
+        svg = os.path.join(bl.scratch, f"{name}.svg")
+        p = bl.plan(scenario, "--svg", svg)
+        s = bl.run(scenario)
+        e, c, v = s["estimator"], s["controller"], p["lidar_view"]
+        lines.append(
+            f"| `{name}` | {s['waypoints_total']}, {f(p['total_length_m'], 0)} m | {f(s['sim_time_s'], 0)} s | "
+            f"{'yes' if s['completed'] else 'no'} | "
+            f"{f(e['rmse_x_m'], 3)} / {f(e['rmse_y_m'], 3)} | {f(e['max_position_error_m'], 2)} | "
+            f"{f(c['cte_rms_m'], 2)} / {f(c['cte_max_m'], 2)} | {s['reinitialisations']} | "
+            f"{100 * v['none']:.0f}% / {100 * v['one']:.0f}% / {100 * v['two_or_more']:.0f}% |")
+        if name != "seed":
+            with open(svg) as f_in:
+                pictures[f"{name}.svg"] = f_in.read()
+    lines.append("")
+    for name in GALLERY:
+        lines += [f"![{name}: the world and its planned path, coloured by the posts in view](docs/gallery/{name}.svg)", ""]
+    return "\n".join(lines).rstrip("\n")
+
+
+def gallery_pictures(pictures, check):
+    """Writes the pictures into docs/gallery/ (or, with `check`, names the stale ones)."""
+    stale = []
+    for file, text in sorted(pictures.items()):
+        path = os.path.join(GALLERY_DIR, file)
+        if os.path.exists(path):
+            with open(path) as f_in:
+                if f_in.read() == text:
+                    continue
+        stale.append(os.path.relpath(path, ROOT))
+        if not check:
+            os.makedirs(GALLERY_DIR, exist_ok=True)
+            with open(path, "w") as f_out:
+                f_out.write(text)
+    return stale
+
+
 def by_label(sweep):
     return {a["label"]: a for a in sweep["aggregates"]}
 
@@ -347,6 +403,7 @@ def main():
     binary = os.path.abspath(args.bin)
     with open(args.readme) as f_in:
         text = f_in.read()
+    pictures = {}
     with tempfile.TemporaryDirectory() as scratch:
         bl = Bikeloop(binary, scratch)
         generators = {
@@ -358,6 +415,7 @@ def main():
             "consistency": lambda: consistency(bl),
             "controller-comparison": lambda: controller_comparison(bl),
             "slip-trace": lambda: slip_trace(bl),
+            "gallery": lambda: gallery(bl, pictures),
         }
         found = [m.group("name") for m in BLOCK.finditer(text)]
         missing = sorted(set(generators) - set(found))
@@ -382,18 +440,20 @@ def main():
         new_text = BLOCK.sub(replace, text)
     contract = (contract_files(binary, args.check)
                 if only is None or "contract" in only else [])
+    # The pictures of the blocks that ran (none when --only leaves the gallery out).
+    contract += gallery_pictures(pictures, args.check)
     if args.check:
         if contract:
-            print(f"figures.py: {', '.join(contract)} differ from `bikeloop bus schema`; "
-                  "run scripts/figures.sh to regenerate them")
+            print(f"figures.py: {', '.join(contract)} differ from what the binary writes "
+                  "(`bikeloop bus schema`, `bikeloop plan --svg`); run scripts/figures.sh to regenerate them")
         if differing:
             print(f"figures.py: {len(differing)} README table(s) differ from what the binary prints: "
                   f"{', '.join(differing)}; run scripts/figures.sh to regenerate them")
             sys.exit(1)
         if contract:
             sys.exit(1)
-        print(f"figures.py: the {len(found)} generated README tables and the contract files "
-              "match the binary")
+        print(f"figures.py: the {len(found)} generated README tables, the contract files and the "
+              "gallery's pictures match the binary")
     else:
         for path in contract:
             print(f"figures.py: regenerated {path}")
