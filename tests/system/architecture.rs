@@ -268,3 +268,27 @@ fn no_production_file_is_over_600_lines() {
         .collect();
     assert!(long.is_empty(), "over 600 lines: {long:?}");
 }
+
+/// Regression (issue 30): ARCHITECTURE.md still counted 21 fault kinds after `wheel-spin` was
+/// removed. The number both pages give is the length of `bikeloop faults`' list.
+#[test]
+fn the_docs_count_the_fault_kinds_that_bikeloop_faults_lists() {
+    let run = crate::harness::bikeloop(&["faults", "--format", "json"]);
+    run.expect_code(0);
+    let kinds = run.json().as_array().expect("a list of kinds").len();
+    let root = crate::harness::repo_root();
+    for (file, before) in [
+        ("ARCHITECTURE.md", "is the kind table ("),
+        ("README.md", "`bikeloop faults` lists the "),
+    ] {
+        let text = std::fs::read_to_string(root.join(file)).expect("read the page");
+        let at = text
+            .find(before)
+            .unwrap_or_else(|| panic!("{file} no longer says {before:?}"));
+        let stated: String = text[at + before.len()..]
+            .chars()
+            .take_while(char::is_ascii_digit)
+            .collect();
+        assert_eq!(stated, kinds.to_string(), "{file} counts the fault kinds");
+    }
+}

@@ -3,6 +3,7 @@
 //! `--svg FILE` also draws the world and the path ([`picture`]).
 
 mod picture;
+mod svg;
 mod view;
 
 use std::process::ExitCode;

@@ -7,10 +7,9 @@
 //!
 //! World x runs right and y up; one scale for both axes, so angles and distances look true.
 
-use std::fmt::Write as _;
-
 use geometry::{Point, Pose};
 
+use super::svg::{Svg, TextStyle};
 use super::view::PathView;
 use runtime::scenario::Scenario;
 
@@ -522,144 +521,6 @@ fn metres(value: f64) -> String {
     format!("{rounded}")
 }
 
-/// An SVG document being written.
-struct Svg {
-    body: String,
-}
-
-impl Svg {
-    fn new(width: f64, height: f64) -> Self {
-        let mut body = String::new();
-        let _ = writeln!(
-            body,
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width:.0}\" height=\"{height:.0}\" \
-             viewBox=\"0 0 {width:.0} {height:.0}\" font-family=\"DejaVu Sans, Helvetica, Arial, sans-serif\">"
-        );
-        let _ = writeln!(
-            body,
-            "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>"
-        );
-        Self { body }
-    }
-
-    fn finish(mut self) -> String {
-        self.body.push_str("</svg>\n");
-        self.body
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn line(
-        &mut self,
-        x1: f64,
-        y1: f64,
-        x2: f64,
-        y2: f64,
-        stroke: &str,
-        width: f64,
-        dash: Option<&str>,
-    ) {
-        let dash = dash.map_or(String::new(), |d| format!(" stroke-dasharray=\"{d}\""));
-        let _ = writeln!(
-            self.body,
-            "<line x1=\"{x1:.1}\" y1=\"{y1:.1}\" x2=\"{x2:.1}\" y2=\"{y2:.1}\" stroke=\"{stroke}\" stroke-width=\"{width}\"{dash}/>"
-        );
-    }
-
-    fn polyline(&mut self, points: &[(f64, f64)], stroke: &str, width: f64) {
-        let _ = writeln!(
-            self.body,
-            "<polyline points=\"{}\" fill=\"none\" stroke=\"{stroke}\" stroke-width=\"{width}\" \
-             stroke-linejoin=\"round\" stroke-linecap=\"round\"/>",
-            points_attr(points)
-        );
-    }
-
-    fn polygon(&mut self, points: &[(f64, f64)], fill: &str, stroke: &str, width: f64) {
-        let _ = writeln!(
-            self.body,
-            "<polygon points=\"{}\" fill=\"{fill}\" stroke=\"{stroke}\" stroke-width=\"{width}\"/>",
-            points_attr(points)
-        );
-    }
-
-    fn rect(&mut self, x: f64, y: f64, w: f64, h: f64, fill: &str, stroke: &str) {
-        let _ = writeln!(
-            self.body,
-            "<rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{w:.1}\" height=\"{h:.1}\" fill=\"{fill}\" stroke=\"{stroke}\"/>"
-        );
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn circle(
-        &mut self,
-        cx: f64,
-        cy: f64,
-        r: f64,
-        fill: &str,
-        stroke: &str,
-        width: f64,
-        dash: Option<&str>,
-    ) {
-        let dash = dash.map_or(String::new(), |d| format!(" stroke-dasharray=\"{d}\""));
-        let _ = writeln!(
-            self.body,
-            "<circle cx=\"{cx:.1}\" cy=\"{cy:.1}\" r=\"{r:.1}\" fill=\"{fill}\" stroke=\"{stroke}\" stroke-width=\"{width}\"{dash}/>"
-        );
-    }
-
-    fn text(&mut self, x: f64, y: f64, style: TextStyle, anchor: &str, text: &str) {
-        let weight = if style.bold {
-            " font-weight=\"bold\""
-        } else {
-            ""
-        };
-        let halo = if style.halo {
-            " stroke=\"#ffffff\" stroke-width=\"2\" stroke-opacity=\"0.85\" stroke-linejoin=\"round\" paint-order=\"stroke\""
-        } else {
-            ""
-        };
-        let _ = writeln!(
-            self.body,
-            "<text x=\"{x:.1}\" y=\"{y:.1}\" font-size=\"{}\" fill=\"{}\" text-anchor=\"{anchor}\"{weight}{halo}>{}</text>",
-            style.size,
-            style.fill,
-            escape(text)
-        );
-    }
-
-    /// Starts a group clipped to the plot rectangle.
-    fn begin_clip(&mut self, x: f64, y: f64, w: f64, h: f64) {
-        let _ = writeln!(
-            self.body,
-            "<defs><clipPath id=\"plot\"><rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{w:.1}\" height=\"{h:.1}\"/></clipPath></defs>\n<g clip-path=\"url(#plot)\">"
-        );
-    }
-
-    fn end_clip(&mut self) {
-        self.body.push_str("</g>\n");
-    }
-}
-
-/// How a text is drawn.
-#[derive(Debug, Clone, Copy)]
-struct TextStyle {
-    size: f64,
-    fill: &'static str,
-    bold: bool,
-    /// A white outline, to stay readable over the drawing.
-    halo: bool,
-}
-
-impl TextStyle {
-    const fn sized(self, size: f64) -> Self {
-        Self { size, ..self }
-    }
-
-    const fn bold(self) -> Self {
-        Self { bold: true, ..self }
-    }
-}
-
 const LABEL: TextStyle = TextStyle {
     size: 11.0,
     fill: "#222222",
@@ -688,21 +549,6 @@ const PATCH_LABEL: TextStyle = TextStyle {
     halo: true,
     ..LABEL
 };
-
-fn points_attr(points: &[(f64, f64)]) -> String {
-    points
-        .iter()
-        .map(|(x, y)| format!("{x:.1},{y:.1}"))
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// Text for an SVG element: `&`, `<` and `>` escaped.
-fn escape(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
 
 #[cfg(test)]
 mod tests {
@@ -761,6 +607,5 @@ mod tests {
         };
         assert_eq!((drawn(0), drawn(1)), (0, 1));
         assert!(drawn(2) > 0 && drawn(3) > 0);
-        assert_eq!(escape("a<b & c>"), "a&lt;b &amp; c&gt;");
     }
 }
