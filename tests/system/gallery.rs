@@ -24,12 +24,14 @@ fn edited(name: &str, edit: impl FnOnce(&mut toml::Table)) -> String {
     toml::to_string(&table).expect("serialise")
 }
 
-/// The `[sim]` table of a scenario document.
-fn sim(table: &mut toml::Table) -> &mut toml::Table {
-    table
-        .get_mut("sim")
-        .and_then(toml::Value::as_table_mut)
-        .expect("[sim]")
+/// The table at `path` (`["sim", "lidar"]` is `[sim.lidar]`) of a scenario document.
+fn table<'a>(document: &'a mut toml::Table, path: &[&str]) -> &'a mut toml::Table {
+    path.iter().fold(document, |table, key| {
+        table
+            .get_mut(*key)
+            .and_then(toml::Value::as_table_mut)
+            .unwrap_or_else(|| panic!("no [{}]", path.join(".")))
+    })
 }
 
 /// Runs `text` in process (no recording) in `dir` as `tag.toml`; exit 0 (completed) expected.
@@ -168,7 +170,7 @@ fn warehouse_racks_hide_posts_and_the_robot_keeps_to_the_aisles() {
         dir.path(),
         "open-hall",
         &edited("warehouse", |t| {
-            sim(t).remove("walls").expect("the walls");
+            table(t, &["sim"]).remove("walls").expect("the walls");
         }),
     );
     expect_completed(&open, 8);
@@ -193,10 +195,7 @@ fn sparse_dead_reckons_between_clusters_and_completes() {
         dir.path(),
         "sparse-50m",
         &edited("sparse", |t| {
-            let lidar = sim(t)
-                .get_mut("lidar")
-                .and_then(toml::Value::as_table_mut)
-                .expect("[sim.lidar]");
+            let lidar = table(t, &["sim", "lidar"]);
             lidar.insert("max_range_m".into(), toml::Value::Float(50.0));
         }),
     );
@@ -243,10 +242,7 @@ fn grip_slides_on_the_ice_band_and_recovers() {
         dir.path(),
         "dry",
         &edited("grip", |t| {
-            let friction = sim(t)
-                .get_mut("friction")
-                .and_then(toml::Value::as_table_mut)
-                .expect("[sim.friction]");
+            let friction = table(t, &["sim", "friction"]);
             friction.remove("patches").expect("the patches");
         }),
     );
@@ -280,10 +276,7 @@ fn dense_grid_ghosts_barely_move_the_estimate() {
         dir.path(),
         "hard-gate",
         &edited("dense-grid", |t| {
-            let estimator = t
-                .get_mut("estimator")
-                .and_then(toml::Value::as_table_mut)
-                .expect("[estimator]");
+            let estimator = table(t, &["estimator"]);
             estimator.insert("gate".into(), toml::Value::Float(0.99));
         }),
     );

@@ -43,7 +43,7 @@ impl Svg {
         width: f64,
         dash: Option<&str>,
     ) {
-        let dash = dash.map_or(String::new(), |d| format!(" stroke-dasharray=\"{d}\""));
+        let dash = dash_attr(dash);
         let _ = writeln!(
             self.body,
             "<line x1=\"{x1:.1}\" y1=\"{y1:.1}\" x2=\"{x2:.1}\" y2=\"{y2:.1}\" stroke=\"{stroke}\" stroke-width=\"{width}\"{dash}/>"
@@ -89,7 +89,7 @@ impl Svg {
         width: f64,
         dash: Option<&str>,
     ) {
-        let dash = dash.map_or(String::new(), |d| format!(" stroke-dasharray=\"{d}\""));
+        let dash = dash_attr(dash);
         let _ = writeln!(
             self.body,
             "<circle cx=\"{cx:.1}\" cy=\"{cy:.1}\" r=\"{r:.1}\" fill=\"{fill}\" stroke=\"{stroke}\" stroke-width=\"{width}\"{dash}/>"
@@ -161,6 +161,11 @@ fn points_attr(points: &[(f64, f64)]) -> String {
         .map(|(x, y)| format!("{x:.1},{y:.1}"))
         .collect::<Vec<_>>()
         .join(" ")
+}
+
+/// The `stroke-dasharray` attribute for `dash` (none for a solid stroke).
+fn dash_attr(dash: Option<&str>) -> String {
+    dash.map_or(String::new(), |d| format!(" stroke-dasharray=\"{d}\""))
 }
 
 /// Text for an SVG element: `&`, `<` and `>` escaped.
