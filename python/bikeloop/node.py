@@ -571,7 +571,7 @@ class Node:
         After SIGINT or SIGTERM it exits the process (130, 143) once the report is
         written."""
         previous = self._catch_signals()
-        failed = True
+        exit_code = 1  # what Leaving says if the loop ends any other way than by Stop
         try:
             self.handshake()
             last = None
@@ -595,10 +595,13 @@ class Node:
                     estimate.stamp.tick, estimate.stamp.sim_time_s = tick, odometry.stamp.sim_time_s
                     self.ports["pose_estimate"].send(estimate)
         except Stopped:
-            failed = False
+            exit_code = 0
+        except SystemExit as e:  # on_tick ended the program: say with which code
+            exit_code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+            raise
         finally:
             self._restore_signals(previous)
-            code = (128 + self._signal) if self._signal is not None else (1 if failed else 0)
+            code = (128 + self._signal) if self._signal is not None else exit_code
             try:
                 self.write_report()
             finally:

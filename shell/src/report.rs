@@ -48,6 +48,34 @@ pub struct NodeReport {
     /// What the bus faults did at this node's receiving ends, by schedule index.
     #[serde(default)]
     pub fault_effects: Vec<(usize, faults::FaultEffects)>,
+    /// The sim's NEES at each control tick (`null` where undefined): the outcome does not
+    /// carry it in JSON, and a sweep's Monte-Carlo NEES test needs it (sim only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub nees_series: Vec<Option<f64>>,
+}
+
+impl NodeReport {
+    /// The sim's report of `outcome`: with its NEES series.
+    pub fn with_outcome(mut self, outcome: runtime::scoring::MissionOutcome) -> Self {
+        self.nees_series = outcome
+            .nees_series
+            .iter()
+            .map(|nees| nees.is_finite().then_some(*nees))
+            .collect();
+        self.outcome = Some(outcome);
+        self
+    }
+
+    /// The outcome with its NEES series back in place (NaN where undefined).
+    pub fn full_outcome(&self) -> Option<runtime::scoring::MissionOutcome> {
+        let mut outcome = self.outcome.clone()?;
+        outcome.nees_series = self
+            .nees_series
+            .iter()
+            .map(|nees| nees.unwrap_or(f64::NAN))
+            .collect();
+        Some(outcome)
+    }
 }
 
 impl NodeReport {

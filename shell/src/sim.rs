@@ -331,7 +331,6 @@ fn stopped(
     let outcome = node.finish(end)?;
     observer.finish(&outcome)?;
     Ok(NodeReport {
-        outcome: Some(outcome),
         sim: Some(SimVerdict {
             loop_wall_time_s: started.elapsed().as_secs_f64(),
             realtime,
@@ -341,7 +340,8 @@ fn stopped(
             trajectory_hash: report.trajectory_hash,
         }),
         ..ports.report(session)
-    })
+    }
+    .with_outcome(outcome))
 }
 
 /// Says Finished, waits for Stop, scores, and reports.
@@ -360,7 +360,6 @@ fn finish(
     let outcome = node.finish(end)?;
     observer.finish(&outcome)?;
     Ok(NodeReport {
-        outcome: Some(outcome),
         sim: Some(SimVerdict {
             loop_wall_time_s,
             realtime,
@@ -370,5 +369,6 @@ fn finish(
             trajectory_hash: report.trajectory_hash,
         }),
         ..ports.report(session)
-    })
+    }
+    .with_outcome(outcome))
 }

@@ -100,13 +100,17 @@ fn serve(
     }
 }
 
-/// The node's report (and, from the sim, the run's sensor log beside it).
+/// The node's report, then (from the sim) the run's sensor log beside it: the small
+/// report first, so that a full disk costs the logs, not the run's figures.
 fn write_files(args: &NodeArgs, report: &NodeReport) -> anyhow::Result<()> {
     let Some(path) = &args.report else {
         return Ok(());
     };
+    report
+        .write(path)
+        .map_err(|err| crate::exit::Internal(format!("{err:#}")))?;
     if let (Some(outcome), Some(dir)) = (&report.outcome, path.parent()) {
         crate::output::write_logs(dir, outcome)?;
     }
-    report.write(path)
+    Ok(())
 }

@@ -73,7 +73,7 @@ pub(super) fn stop_and_collect(
         .filter_map(|p| NodeReport::read(&p.report).map(|r| (p.role.name(), r)))
         .collect();
     let sim = reports.get("sim");
-    let mut outcome = sim.and_then(|r| r.outcome.clone());
+    let mut outcome = sim.and_then(NodeReport::full_outcome);
     // The bus faults act at the receivers: add what they did there.
     if let Some(outcome) = &mut outcome {
         for (name, report) in &reports {

@@ -292,18 +292,19 @@ mod tests {
     #[test]
     fn regression_two_children_ending_between_polls_blame_the_first_to_end() {
         // The peer exits in reaction, some milliseconds later; the launcher polls only
-        // after both ended. Spawn order (peer first) must not decide.
+        // after both ended. Neither spawn order (peer first) nor the names
+        // (which sort the other way round too) may decide.
         let mut supervisor = Supervisor::default();
         supervisor
-            .spawn("peer", sh("sleep 0.15; exit 1"))
+            .spawn("estimator", sh("sleep 0.15; exit 1"))
             .expect("spawn");
         supervisor
-            .spawn("killed", sh("sleep 0.05; kill -9 $$"))
+            .spawn("planner", sh("sleep 0.05; kill -9 $$"))
             .expect("spawn");
         std::thread::sleep(Duration::from_millis(400));
         let ended = supervisor.poll();
         assert_eq!(ended.len(), 2, "{ended:?}");
-        assert_eq!(culprit(&ended).map(|e| e.name.as_str()), Some("killed"));
+        assert_eq!(culprit(&ended).map(|e| e.name.as_str()), Some("planner"));
     }
 
     #[test]

@@ -13,6 +13,7 @@ mod faults;
 mod gallery;
 mod multiprocess;
 mod output;
+mod own_node;
 mod plan;
 mod python;
 mod readme;
