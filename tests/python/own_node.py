@@ -9,7 +9,7 @@
 - stamps: the same, but before each command it sends one with an impossible stamp (tick
   2^64-1, sim time -1e300), which the sim must reject and count;
 - early-exit: answers 20 ticks, then exits 0 before the run's end;
-- slow: answers every tick 50 ms late (to keep a lockstep run alive for a while).
+- slow: answers the first 40 ticks 50 ms late (to keep a lockstep run alive for 2 s).
 """
 
 import importlib.util
@@ -51,7 +51,7 @@ def main():
             node.ports["command"].send(forged)
         if mode == "early-exit" and ticks > 20:
             sys.exit(0)
-        if mode == "slow":
+        if mode == "slow" and ticks <= 40:
             time.sleep(0.05)
         return command
 

@@ -12,6 +12,7 @@ mod external;
 mod faults;
 mod gallery;
 mod multiprocess;
+mod nothing_lost;
 mod output;
 mod own_node;
 mod plan;
