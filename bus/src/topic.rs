@@ -262,8 +262,8 @@ pub fn runs_root() -> std::path::PathBuf {
 }
 
 /// The iceoryx2 configuration of a run: built-in defaults with `global.prefix` set to
-/// [`run_prefix`] and `global.root_path` to [`runs_root`]. Every process of the run must
-/// use it.
+/// [`run_prefix`] and `global.root_path` to [`runs_root`], without iceoryx2's own
+/// dead-node cleanup. Every process of the run must use the same prefix and root.
 pub fn run_config(run_id: &str) -> Result<Config, BusError> {
     let prefix = run_prefix(run_id)?;
     let mut config = Config::default();
@@ -274,6 +274,12 @@ pub fn run_config(run_id: &str) -> Result<Config, BusError> {
     let path = iceoryx2::prelude::Path::new(root_text.as_bytes())
         .map_err(|e| BusError::iceoryx(format!("root path {root_text:?}"), e))?;
     config.global.set_root_path(&path);
+    // iceoryx2 looks for dead nodes at every node creation and service open, which
+    // cost the four nodes' start-up some 10-20 ms; the launcher removes a run's dead
+    // nodes itself, before and after the run (`cleanup.rs`).
+    config.global.service.cleanup_dead_nodes_on_open = false;
+    config.global.node.cleanup_dead_nodes_on_creation = false;
+    config.global.node.cleanup_dead_nodes_on_destruction = false;
     Ok(config)
 }
 

@@ -169,6 +169,10 @@ impl Session {
         inputs: &mut [&mut dyn Attach],
         serve: &mut dyn FnMut() -> anyhow::Result<()>,
     ) -> anyhow::Result<Waited<()>> {
+        tracing::debug!(
+            node = self.id.name(),
+            "handshake: waiting for the inputs' publishers"
+        );
         for input in inputs.iter_mut() {
             loop {
                 if let Waited::Stopped = self.check()? {
@@ -180,6 +184,7 @@ impl Session {
                 }
             }
         }
+        tracing::debug!(node = self.id.name(), "handshake: inputs attached, Ready");
         self.shared.ready.store(true, Ordering::SeqCst);
         loop {
             if let Waited::Stopped = self.check()? {

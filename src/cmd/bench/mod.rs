@@ -9,6 +9,7 @@
 //! (`relay.rs`), and how many runs a second one and two threads get through (a sweep's
 //! scaling).
 
+mod multi;
 mod relay;
 mod stages;
 
@@ -165,15 +166,13 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     // Multi-process, lockstep, without and with every node recording its part (merged at
     // the end), interleaved the same way.
     let out_dir = tempfile_dir("plain")?;
-    let multi = multi_process_medians(&scenario, &out_dir, &record_dir, args.runs)?;
+    let multi = multi::medians(&scenario, &out_dir, &record_dir, args.runs)?;
     let _ = std::fs::remove_dir_all(&out_dir);
     let _ = std::fs::remove_dir_all(&record_dir);
-    let [
-        multi_total_s,
-        multi_loop_s,
-        multi_total_recorded_s,
-        multi_loop_recorded_s,
-    ] = multi;
+    let multi_total_s = multi.total_s;
+    let multi_loop_s = multi.loop_s;
+    let multi_total_recorded_s = multi.total_recorded_s;
+    let multi_loop_recorded_s = multi.loop_recorded_s;
 
     // The raw bus: three hops, same messages.
     let mut round_trips_us = relay::raw_round_trips(args.round_trips)?;
@@ -192,6 +191,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
         "{} (the whole run: process start-up and handshake too)",
         timing.line("  multi-process total", multi_total_s)
     );
+    let _ = writeln!(report, "{}", multi.overhead_line());
     let _ = writeln!(
         report,
         "  raw bus round trip (3 hops, {} trips): p50 {rt_p50:.1} us, p99 {rt_p99:.1} us",
@@ -289,37 +289,6 @@ fn placement_medians(scenario: &Scenario, runs: usize) -> anyhow::Result<Vec<(&'
         .collect())
 }
 
-/// Median wall times of `runs` multi-process runs, each without recording (in `plain_dir`)
-/// and then with (in `recorded_dir`): [whole run, the lockstep loop alone, the same two
-/// recorded] [s].
-fn multi_process_medians(
-    scenario: &Scenario,
-    plain_dir: &std::path::Path,
-    recorded_dir: &std::path::Path,
-    runs: usize,
-) -> anyhow::Result<[f64; 4]> {
-    let mut times: [Vec<f64>; 4] = Default::default();
-    for _ in 0..runs {
-        for (record, out_dir) in [(false, plain_dir), (true, recorded_dir)] {
-            let options = LaunchOptions {
-                run_id: new_run_id(),
-                external: Vec::new(),
-                startup_timeout: shell::protocol::STARTUP_TIMEOUT,
-                realtime_speed: None,
-                record,
-                connect: None,
-                cpu_placement: Default::default(),
-            };
-            let started = Instant::now();
-            let launched = run_multi_process(scenario, out_dir, &options)?;
-            let k = if record { 2 } else { 0 };
-            times[k].push(started.elapsed().as_secs_f64());
-            times[k + 1].push(launched.loop_wall_time_s);
-        }
-    }
-    Ok(times.map(|mut t| median(&mut t)))
-}
-
 /// Missions in each batch of the sweep-scaling figure for `--runs runs`: an even number, so
 /// that the two threads get as many each, and at least 8.
 fn scaling_runs(runs: usize) -> usize {
@@ -361,7 +330,7 @@ fn sweep_scaling(scenario: &Scenario, runs: usize) -> anyhow::Result<(f64, f64)>
     Ok((one, two))
 }
 
-fn median(values: &mut [f64]) -> f64 {
+pub(super) fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     percentile(values, 0.5)
 }
