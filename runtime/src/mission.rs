@@ -28,15 +28,27 @@ pub fn run_in_process_observed(
     scenario: &Scenario,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<MissionOutcome> {
+    run_in_process_until(scenario, observer, &|| false)
+}
+
+/// Like [`run_in_process_observed`], but `stop` is asked before each control tick: once it
+/// says so, the run ends there with [`crate::node::EndReason::Stopped`], scored up to the
+/// last tick (the caller's Ctrl-C; the core reads no signal itself).
+pub fn run_in_process_until(
+    scenario: &Scenario,
+    observer: &mut dyn Observer,
+    stop: &dyn Fn() -> bool,
+) -> anyhow::Result<MissionOutcome> {
     let mut planner = PlannerNode::new(scenario)?;
     let mut estimator = EstimatorNode::new(scenario)?;
     let mut controller = ControllerNode::new(scenario, planner.mission_path()?)?;
-    run_with(
+    run_with_until(
         scenario,
         &mut estimator,
         &mut planner,
         &mut controller,
         observer,
+        stop,
     )
 }
 
@@ -49,11 +61,29 @@ pub fn run_with(
     controller: &mut dyn ControllerStep,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<MissionOutcome> {
+    run_with_until(scenario, estimator, planner, controller, observer, &|| {
+        false
+    })
+}
+
+/// [`run_with`], ending early (`Stopped`) once `stop` says so (see
+/// [`run_in_process_until`]).
+pub fn run_with_until(
+    scenario: &Scenario,
+    estimator: &mut dyn EstimatorStep,
+    planner: &mut dyn PlannerStep,
+    controller: &mut dyn ControllerStep,
+    observer: &mut dyn Observer,
+    stop: &dyn Fn() -> bool,
+) -> anyhow::Result<MissionOutcome> {
     let mission_path = planner.mission_path()?;
     observer.path(&mission_path, 0, 0, 0.0)?;
     let mut sim = SimNode::new(scenario, mission_path)?;
     let mut path_version = 0;
     let end = loop {
+        if stop() {
+            break crate::node::EndReason::Stopped;
+        }
         let frame: SensorFrame = sim.sense();
         let (tick, time_s) = (frame.tick, frame.time_s);
         let estimate = estimator.step(tick, time_s, frame.odometry, frame.scan.clone());

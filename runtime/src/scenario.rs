@@ -112,7 +112,10 @@ impl Scenario {
                 let source = Source::File(path.to_path_buf());
                 let mut scenario = Self::from_toml(&text, &source)?;
                 // `[nodes.*]` folders are relative to the file.
-                let folder = path.parent().unwrap_or(Path::new("."));
+                let folder = match path.parent() {
+                    Some(parent) if !parent.as_os_str().is_empty() => parent,
+                    _ => Path::new("."),
+                };
                 let folder = std::path::absolute(folder).unwrap_or_else(|_| folder.to_owned());
                 scenario.nodes.resolve(&folder);
                 Ok((scenario, source))

@@ -333,3 +333,37 @@ fn ours(ids: Vec<String>, pid: u32) -> Vec<String> {
         .filter(|id| id.starts_with(&format!("sw{pid}-")))
         .collect()
 }
+
+#[test]
+fn ctrl_c_in_process_ends_the_run_at_the_next_tick_with_its_summary() {
+    // The long loop (636 s of sim time) lasts some seconds in process: long enough to
+    // interrupt.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scenario = repo_root().join("scenarios/long-loop.toml");
+    let child = Command::new(bikeloop_bin())
+        .arg("run")
+        .arg(&scenario)
+        .args(argv("--in-process --no-record --out o"))
+        .current_dir(dir.path())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let pid = child.id();
+    std::thread::sleep(Duration::from_millis(700));
+    unsafe { libc::kill(pid as i32, libc::SIGINT) };
+    let output = wait_with_deadline(child, Duration::from_secs(30));
+    assert_eq!(
+        output.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let s = summary(&dir.path().join("o"));
+    assert_eq!(s["ended"]["how"], "interrupted", "{s}");
+    assert_eq!(s["end_reason"], "stopped");
+    let sim_time_s = s["sim_time_s"].as_f64().expect("figures");
+    assert!(sim_time_s > 1.0 && sim_time_s < 600.0, "{sim_time_s}");
+    assert!(dir.path().join("o/log.mat").exists());
+}

@@ -452,3 +452,44 @@ fn cmdline(pid: u32) -> String {
         .map(|b| String::from_utf8_lossy(&b).replace('\0', " "))
         .unwrap_or_default()
 }
+
+#[test]
+fn regression_a_scenario_names_its_program_relative_to_its_own_folder() {
+    // `[nodes.controller]` in `sub/mine.toml` starts `ctl.py` from `sub/`, whether the file
+    // is named as `sub/mine.toml` or, from inside `sub/`, as `mine.toml` (whose folder is
+    // the empty path: it was refused as "the folder  does not exist").
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sub = dir.path().join("sub");
+    std::fs::create_dir(&sub).expect("mkdir");
+    std::fs::copy(
+        repo_root().join("examples/python/controller.py"),
+        sub.join("ctl.py"),
+    )
+    .expect("copy the example");
+    let seed = std::fs::read_to_string(repo_root().join("scenarios/seed.toml")).expect("seed");
+    std::fs::write(
+        sub.join("mine.toml"),
+        format!(
+            "{seed}\n[nodes.controller]\ncommand = [\"{}\", \"ctl.py\"]\n",
+            repo_root().join(".venv/bin/python").display()
+        ),
+    )
+    .expect("write");
+    for (cwd, file, out) in [
+        (dir.path().to_path_buf(), "sub/mine.toml", "a"),
+        (sub.clone(), "mine.toml", "b"),
+    ] {
+        let run = bikeloop_in(
+            &cwd,
+            &["run", file, "--no-record", "--out", out, "--format", "json"],
+        );
+        run.expect_code(0);
+        let s = run.json();
+        assert_eq!(s["completed"], true, "{file}: {s}");
+        let taken_by = node(&s, "controller")["taken_by"]
+            .as_str()
+            .unwrap_or_default()
+            .to_owned();
+        assert!(taken_by.contains("ctl.py"), "{file}: {taken_by}");
+    }
+}

@@ -18,7 +18,7 @@ use crate::cli::{Format, RunArgs};
 use crate::exit::{self, Internal};
 use crate::launch::launcher::{LaunchOptions, RunEnd, new_run_id, run_multi_process};
 use crate::output::print_stdout;
-use runtime::mission::{run_in_process, run_in_process_observed};
+use runtime::mission::run_in_process_until;
 use runtime::node::EndReason;
 use runtime::outside_nodes::NodeChoice;
 use runtime::preflight::{RunMode, preflight};
@@ -49,6 +49,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
 
     let started = Instant::now();
     let launched = if args.in_process {
+        // Ctrl-C ends the run at the next tick, scored so far (the summary says so).
+        crate::interrupt::install();
         let outcome = run_one_in_process(&scenario, args, &out_dir)
             .with_context(|| format!("running {source}"))?;
         Launched::in_process(outcome)
@@ -149,7 +151,11 @@ struct Launched {
 impl Launched {
     fn in_process(outcome: MissionOutcome) -> Self {
         Self {
-            ended: RunEnd::Finished,
+            ended: if outcome.end_reason == EndReason::Stopped {
+                RunEnd::Interrupted
+            } else {
+                RunEnd::Finished
+            },
             outcome: Some(outcome),
             processes: None,
             log_tail: None,
@@ -185,15 +191,16 @@ fn run_one_in_process(
     args: &RunArgs,
     out_dir: &std::path::Path,
 ) -> anyhow::Result<MissionOutcome> {
+    let interrupted = || crate::interrupt::requested();
     if args.no_record && args.connect.is_none() {
-        return run_in_process(scenario);
+        return run_in_process_until(scenario, &mut (), &interrupted);
     }
     let target = record::Target {
         file: (!args.no_record).then(|| out_dir.join("recording.rrd")),
         connect: args.connect.clone(),
     };
     let mut recorder = record::MissionRecorder::open(scenario, &target, &in_process_id(scenario))?;
-    let outcome = run_in_process_observed(scenario, &mut recorder);
+    let outcome = run_in_process_until(scenario, &mut recorder, &interrupted);
     // The run's own error first: a recorder error ends the run too, and closing then
     // reports it again.
     let closed = recorder.close();

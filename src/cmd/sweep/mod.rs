@@ -257,9 +257,9 @@ fn read_inputs(args: &SweepArgs) -> anyhow::Result<SweepInputs> {
 /// The folder `[nodes.*]` commands of the scenario file are relative to (the current
 /// folder for the built-in scenario).
 fn scenario_folder(args: &SweepArgs) -> anyhow::Result<PathBuf> {
-    let folder = match &args.scenario {
-        Some(path) => path.parent().unwrap_or(Path::new(".")).to_path_buf(),
-        None => PathBuf::from("."),
+    let folder = match args.scenario.as_ref().and_then(|path| path.parent()) {
+        Some(parent) if !parent.as_os_str().is_empty() => parent.to_path_buf(),
+        _ => PathBuf::from("."),
     };
     std::path::absolute(&folder)
         .with_context(|| format!("cannot make {} absolute", folder.display()))
