@@ -1,6 +1,10 @@
 #!/usr/bin/env python3
 """An EKF in numpy in place of bikeloop's built-in estimator.
 
+    bikeloop run --node estimator='.venv/bin/python examples/python/estimator.py'
+
+or, started by hand (for a debugger):
+
     bikeloop run --external estimator           # prints the command line; then:
     .venv/bin/python examples/python/estimator.py --run-id ID --scenario RUN/scenario.toml
 
