@@ -31,6 +31,8 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::config_error::ConfigError;
 use crate::ekf::{EkfParams, Gate};
+use crate::model_config::validate_models;
+pub use crate::model_config::{CorrelatedNoiseConfig, OdometryModelConfig, RangeConfig};
 
 /// The `[estimator]` section of a scenario. Names of the variances mirror the
 /// seed's `.mat` variables (`v_var`, `om_var`, `r_var`, `b_var`) on purpose.
@@ -59,6 +61,13 @@ pub struct EstimatorConfig {
     pub divergence: crate::divergence::DivergenceConfig,
     /// Whether to estimate an odometry scale factor as a fourth state.
     pub odometry_scale: OdometryScaleConfig,
+    /// What the sensor's range is: the Euclidean distance (default) or a camera's depth,
+    /// with a scale and an offset ([`crate::model_config`]).
+    pub range: RangeConfig,
+    /// How the robot follows its odometry: a delay and a turn-rate scale (none by default).
+    pub odometry: OdometryModelConfig,
+    /// Measurement errors that persist over seconds, as considered states (none by default).
+    pub correlated_noise: CorrelatedNoiseConfig,
 }
 
 /// `estimator.initial_error`: how far from the true start a simulated run's filter begins.
@@ -140,6 +149,9 @@ impl Default for EstimatorConfig {
             lidar_offset_m: 0.0,
             divergence: crate::divergence::DivergenceConfig::default(),
             odometry_scale: OdometryScaleConfig::default(),
+            range: RangeConfig::default(),
+            odometry: OdometryModelConfig::default(),
+            correlated_noise: CorrelatedNoiseConfig::default(),
         }
     }
 }
@@ -199,7 +211,7 @@ impl EstimatorConfig {
                 got: "all 0".to_owned(),
             });
         }
-        Ok(())
+        validate_models(&self.range, &self.odometry, &self.correlated_noise)
     }
 
     /// `(range_var, bearing_var)` of each of `n_landmarks` landmarks.

@@ -80,12 +80,17 @@
 use geometry::{Pose, wrap_angle};
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 
+mod considered;
+
+use self::considered::Considered;
+pub use self::considered::ConsideredModel;
+
 pub use crate::ekf_stats::{CorrectionOutcome, EkfStats, LandmarkCounts};
 use crate::gate::RecentNis;
 pub use crate::gate::{Gate, GateDecision};
 pub use crate::model::{
-    Landmark, LandmarkObservation, Odometry, jacobian_g, jacobian_h, jacobian_v, measurement_model,
-    motion_model,
+    Landmark, LandmarkObservation, Odometry, RangeKind, RangeModel, jacobian_g, jacobian_h,
+    jacobian_v, measurement_model, motion_model,
 };
 
 /// Fixed parameters of the filter.
@@ -122,6 +127,12 @@ pub struct Ekf {
     stats: EkfStats,
     scale: Option<ScaleState>,
     recent_nis: RecentNis,
+    /// What the range measures ([`crate::model::RangeModel`]; the Euclidean range by default).
+    range_model: RangeModel,
+    /// The turn rate the robot makes per unit of odometry turn rate (1 by default).
+    turn_rate_scale: f64,
+    /// Correlated measurement errors as considered states ([`ConsideredModel`]), if any.
+    considered: Option<Considered>,
 }
 
 /// How the optional odometry scale state starts and wanders.
@@ -162,7 +173,29 @@ impl Ekf {
             stats: EkfStats::default(),
             scale: None,
             recent_nis: RecentNis::default(),
+            range_model: RangeModel::default(),
+            turn_rate_scale: 1.0,
+            considered: None,
         }
+    }
+
+    /// Measures range with `model` ([`crate::model::RangeModel`]); the default is the
+    /// Euclidean range. A model with a non-finite or non-positive scale or a non-finite
+    /// offset leaves the default.
+    pub fn with_range_model(mut self, model: RangeModel) -> Self {
+        if model.scale.is_finite() && model.scale > 0.0 && model.offset_m.is_finite() {
+            self.range_model = model;
+        }
+        self
+    }
+
+    /// Predicts with the odometry turn rate times `scale` (the robot turns `scale` rad per
+    /// rad of odometry turn). A non-finite or non-positive scale leaves 1.
+    pub fn with_turn_rate_scale(mut self, scale: f64) -> Self {
+        if scale.is_finite() && scale > 0.0 {
+            self.turn_rate_scale = scale;
+        }
+        self
     }
 
     /// Estimates an odometry scale factor as a fourth state (module doc). A model with a
@@ -227,10 +260,34 @@ impl Ekf {
             self.stats.invalid_predictions += 1;
             return;
         }
-        if let Some(scale) = self.scale {
-            self.predict_with_scale(odometry, dt_s, scale, q_scale);
-            return;
+        let turned;
+        let odometry = if self.turn_rate_scale == 1.0 {
+            odometry
+        } else {
+            turned = Odometry {
+                omega_radps: self.turn_rate_scale * odometry.omega_radps,
+                ..*odometry
+            };
+            &turned
+        };
+        let g4 = self
+            .considered
+            .as_ref()
+            .map(|_| self.jacobian_g4(odometry.v_mps, odometry.omega_radps, dt_s));
+        let predictions = self.stats.predictions;
+        match self.scale {
+            Some(scale) => self.predict_with_scale(odometry, dt_s, scale, q_scale),
+            None => self.predict_pose(odometry, dt_s, q_scale),
         }
+        if let (Some(considered), Some(g4)) = (&mut self.considered, g4)
+            && self.stats.predictions > predictions
+        {
+            considered.predict(&g4, dt_s);
+        }
+    }
+
+    /// [`Self::predict`] of the three-state filter.
+    fn predict_pose(&mut self, odometry: &Odometry, dt_s: f64, q_scale: f64) {
         let g = jacobian_g(&self.state, odometry, dt_s);
         let v = jacobian_v(&self.state, dt_s);
         let q = self.input_noise(q_scale);
@@ -349,6 +406,9 @@ impl Ekf {
         if let Some(scale) = &mut self.scale {
             scale.cross = Vector3::zeros();
         }
+        if let Some(considered) = &mut self.considered {
+            considered.clear();
+        }
         // The recent innovations judged the old estimate.
         self.recent_nis = RecentNis::default();
         self.stats.reinitialisations += 1;
@@ -393,14 +453,28 @@ impl Ekf {
             return None;
         }
         let d = self.params.lidar_offset_m;
-        let h = jacobian_h(&self.state, landmark.position, d)?;
-        let predicted = measurement_model(&self.state, landmark.position, d);
+        let (predicted, h) = if self.range_model.is_identity() {
+            (
+                measurement_model(&self.state, landmark.position, d),
+                jacobian_h(&self.state, landmark.position, d)?,
+            )
+        } else {
+            self.range_model
+                .measure(&self.state, landmark.position, d)?
+        };
         let nu = Vector2::new(
             observation.range_m - predicted[0],
             wrap_angle(observation.bearing_rad - predicted[1]),
         );
         let r = Matrix2::new(landmark.range_var, 0.0, 0.0, landmark.bearing_var);
-        let s = symmetrise2(&(h * self.covariance * h.transpose() + r));
+        let s = match &self.considered {
+            None => symmetrise2(&(h * self.covariance * h.transpose() + r)),
+            Some(considered) => symmetrise2(
+                &(h * self.covariance * h.transpose()
+                    + r
+                    + considered.innovation_terms(landmark.id, &h)),
+            ),
+        };
         let s_inv = s.cholesky()?.inverse();
         let nis = (nu.transpose() * s_inv * nu)[0];
         if !nis.is_finite() || !is_finite_matrix2(&s_inv) {
@@ -410,8 +484,10 @@ impl Ekf {
             nu,
             h,
             r,
+            s,
             s_inv,
             nis,
+            landmark_id: landmark.id,
         })
     }
 
@@ -424,6 +500,9 @@ impl Ekf {
             GateDecision::Accept => 1.0,
             GateDecision::Inflate(factor) => factor,
         };
+        if self.considered.is_some() {
+            return self.apply_considered(innovation, factor, decision);
+        }
         let Innovation {
             nu, h, r, s_inv, ..
         } = innovation;
@@ -496,12 +575,15 @@ pub fn nees(estimate: Pose, covariance: &Matrix3<f64>, truth: Pose) -> Option<f6
 }
 
 /// What [`Ekf::innovate`] hands to [`Ekf::apply`].
+#[derive(Debug, Clone, Copy)]
 struct Innovation {
     nu: Vector2<f64>,
     h: Matrix2x3<f64>,
     r: Matrix2<f64>,
+    s: Matrix2<f64>,
     s_inv: Matrix2<f64>,
     nis: f64,
+    landmark_id: usize,
 }
 
 fn symmetrise(m: &Matrix3<f64>) -> Matrix3<f64> {

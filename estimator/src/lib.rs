@@ -17,7 +17,11 @@
 //!   spin-out);
 //! - [`relocalise`](mod@relocalise): the pose from one scan of known landmarks, to
 //!   re-initialise a diverged filter;
-//! - [`config`]: the scenario's `[estimator]` section;
+//! - [`localiser`]: one step of the estimator as a run and a replay take it (the EKF,
+//!   the divergence monitor, re-initialisation from one scan, held odometry);
+//! - [`config`]: the scenario's `[estimator]` section, and [`model_config`] its parts
+//!   beyond white noise (the range model, the odometry's delay and turn-rate scale, the
+//!   correlated measurement errors);
 //! - [`dataset`]: recorded runs in the seed's `.mat` layout (`t, v, om, r, b, l`, …);
 //! - [`dataset_csv`]: the same runs as CSV (`bikeloop dataset v1`, e.g. the simulator's
 //!   `log.csv`), written and read back bit-exactly, mergeable with `.mat` files;
@@ -39,10 +43,12 @@ pub mod divergence;
 pub mod ekf;
 pub mod ekf_stats;
 pub mod gate;
+pub mod localiser;
 pub mod mat5;
 mod mat_scan;
 mod mat_v5;
 pub mod model;
+pub mod model_config;
 pub mod relocalise;
 pub mod replay;
 pub mod tune;
@@ -56,11 +62,13 @@ pub use dataset::{Dataset, DatasetError, DatasetNoise};
 pub use dataset_csv::{read_dataset_csv, variables_from_csv, write_dataset_csv};
 pub use divergence::{DivergenceConfig, DivergenceMonitor, DivergenceStatus};
 pub use ekf::{
-    CorrectionOutcome, Ekf, EkfParams, EkfStats, Gate, GateDecision, Landmark, LandmarkCounts,
-    LandmarkObservation, Odometry, ScaleModel, jacobian_g, jacobian_h, jacobian_v,
-    measurement_model, motion_model, nees,
+    ConsideredModel, CorrectionOutcome, Ekf, EkfParams, EkfStats, Gate, GateDecision, Landmark,
+    LandmarkCounts, LandmarkObservation, Odometry, RangeKind, RangeModel, ScaleModel, jacobian_g,
+    jacobian_h, jacobian_v, measurement_model, motion_model, nees,
 };
+pub use localiser::{Localiser, StepEvents};
 pub use mat5::{Mat5Error, MatVariable, write_mat5};
+pub use model_config::{CorrelatedNoiseConfig, OdometryModelConfig, RangeConfig};
 pub use relocalise::{Relocalisation, relocalise};
 pub use replay::{
     EstimateRecord, NoiseOverrides, NoiseSource, NoiseSources, ObservationFate, ObservationRecord,

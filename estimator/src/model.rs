@@ -38,6 +38,22 @@
 //!
 //! With `d = 0` the last column is `[0, -1]ᵀ`. `H` is undefined when the sensor sits
 //! on the landmark (`q = 0`); [`jacobian_h`] then returns `None`.
+//!
+//! # Range model ([`RangeModel`])
+//!
+//! A lidar measures the Euclidean range `r`. A camera that reads range from a landmark's
+//! apparent size (a pinhole: size in the image = focal length × size / depth) measures
+//! the *depth*, the distance along its axis, `z = Δx cos θ + Δy sin θ = r cos(bearing)`.
+//! Either is calibrated by a scale and an offset:
+//!
+//! ```text
+//! h_r(x) = s r + o        (euclidean)       ∂h_r/∂x = s [-Δx/r, -Δy/r, d (Δx sin θ - Δy cos θ)/r]
+//! h_r(x) = s z + o        (depth)           ∂h_r/∂x = s [-cos θ, -sin θ, Δy cos θ - Δx sin θ]
+//! ```
+//!
+//! (the sensor offset `d` drops out of the depth's heading derivative: turning moves the
+//! sensor along the axis's normal). The default, euclidean with `s = 1`, `o = 0`, is the
+//! model above unchanged.
 
 use geometry::{Point, wrap_angle};
 use nalgebra::{Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
@@ -73,6 +89,78 @@ pub struct Landmark {
     pub range_var: f64,
     /// Bearing noise variance \[rad²\].
     pub bearing_var: f64,
+}
+
+/// What a range measurement is the distance along (module doc, "Range model").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RangeKind {
+    /// The straight-line distance from the sensor to the landmark (a lidar).
+    #[default]
+    Euclidean,
+    /// The distance along the sensor's forward axis (a camera's range from apparent size).
+    Depth,
+}
+
+/// The range a sensor reports: `scale × distance + offset_m`, the distance of `kind`
+/// (module doc, "Range model").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RangeModel {
+    /// Which distance.
+    pub kind: RangeKind,
+    /// Multiplies the distance \[-\].
+    pub scale: f64,
+    /// Added to it \[m\].
+    pub offset_m: f64,
+}
+
+impl Default for RangeModel {
+    /// The Euclidean range as it is.
+    fn default() -> Self {
+        Self {
+            kind: RangeKind::Euclidean,
+            scale: 1.0,
+            offset_m: 0.0,
+        }
+    }
+}
+
+impl RangeModel {
+    /// Whether this is the Euclidean range itself (the filter then uses [`measurement_model`]
+    /// and [`jacobian_h`] unchanged).
+    pub fn is_identity(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// `h(x)` and `H` of [`measurement_model`] and [`jacobian_h`] with the range of this model.
+    pub fn measure(
+        &self,
+        state: &Vector3<f64>,
+        landmark: Point,
+        lidar_offset_m: f64,
+    ) -> Option<(Vector2<f64>, Matrix2x3<f64>)> {
+        let mut h = jacobian_h(state, landmark, lidar_offset_m)?;
+        let mut z = measurement_model(state, landmark, lidar_offset_m);
+        if self.is_identity() {
+            return Some((z, h));
+        }
+        let distance = match self.kind {
+            RangeKind::Euclidean => z[0],
+            RangeKind::Depth => {
+                let (dx, dy) = sensor_to_landmark(state, landmark, lidar_offset_m);
+                let (sin, cos) = state[2].sin_cos();
+                h[(0, 0)] = -cos;
+                h[(0, 1)] = -sin;
+                h[(0, 2)] = dy * cos - dx * sin;
+                dx * cos + dy * sin
+            }
+        };
+        z[0] = self.scale * distance + self.offset_m;
+        for column in 0..3 {
+            h[(0, column)] *= self.scale;
+        }
+        Some((z, h))
+    }
 }
 
 /// The Euler unicycle step `f(x, u)`: see the module doc. Heading wrapped.
@@ -154,6 +242,42 @@ mod tests {
         let z = measurement_model(&state, Point::new(1.0, 1.0), 1.0);
         assert!((z[0] - 1.0).abs() < 1e-12);
         assert!((z[1] + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    /// The depth model's range row against central differences, and its value against
+    /// `r cos(bearing)`.
+    #[test]
+    fn depth_range_and_its_jacobian() {
+        let model = RangeModel {
+            kind: RangeKind::Depth,
+            scale: 1.02,
+            offset_m: 0.05,
+        };
+        let landmark = Point::new(3.0, 2.0);
+        let state = Vector3::new(0.4, -0.3, 0.35);
+        let d = 0.2;
+        let (z, h) = model.measure(&state, landmark, d).unwrap();
+        let plain = measurement_model(&state, landmark, d);
+        let depth = plain[0] * plain[1].cos();
+        assert!((z[0] - (1.02 * depth + 0.05)).abs() < 1e-12);
+        assert_eq!(z[1], plain[1]);
+        let eps = 1e-6;
+        for column in 0..3 {
+            let mut up = state;
+            let mut down = state;
+            up[column] += eps;
+            down[column] -= eps;
+            let numeric = (model.measure(&up, landmark, d).unwrap().0[0]
+                - model.measure(&down, landmark, d).unwrap().0[0])
+                / (2.0 * eps);
+            assert!(
+                (numeric - h[(0, column)]).abs() < 1e-7,
+                "column {column}: {numeric} vs {}",
+                h[(0, column)]
+            );
+        }
+        assert!(RangeModel::default().is_identity());
+        assert!(!model.is_identity());
     }
 
     #[test]

@@ -1,24 +1,14 @@
-//! The estimator node's logic: the EKF fed with [`SensorFrame`]s (never the truth in them),
-//! giving an [`Estimate`] per control tick.
+//! The estimator node's logic: the estimator of the scenario's `[estimator]` section
+//! ([`estimator::Localiser`]: the EKF, its divergence monitor and its re-initialisation
+//! from one scan) fed with [`SensorFrame`](super::SensorFrame)s (never the truth in them)
+//! through the bus faults of its inputs, giving an [`Estimate`] per control tick.
 //!
-//! It also watches itself: every correction's outcome goes to a
-//! [`estimator::DivergenceMonitor`] (NIS persistently out of bounds). Once divergence is
-//! declared, every scan is tried for a re-initialisation from the lidar alone
-//! ([`estimator::relocalise`]); a fix is taken only when it rests on at least
-//! `estimator.divergence.relocalise_min_landmarks` distinct landmarks of the map (default
-//! 2) and its residual cost is plausible (below the 99 % quantile of χ²(2n − 3) for n
-//! observations: 2n residuals, 3 pose unknowns). Then the filter restarts from it with the
-//! fix's covariance. When the filter finds its way back by itself (most observations pass
-//! the gate again), the divergence is withdrawn instead.
-//!
-//! When the odometry of a tick is lost (a bus fault), the filter predicts with the last
-//! odometry it has (zero-order hold). The held sample's noise is then one draw used several
-//! times, so each held tick adds more process noise than a fresh sample would
-//! ([`Ekf::predict_repeated`]): the covariance grows as for a fully correlated error.
+//! The step itself is the estimator crate's, so that `bikeloop replay` of the run's log
+//! takes the very same steps: this node adds the bus faults at its receiving ends (a lost
+//! odometry message is held, see [`estimator::Localiser`]) and the [`Estimate`] it answers.
 
 use estimator::{
-    CorrectionOutcome, DivergenceMonitor, Ekf, InitialError, Landmark, LandmarkObservation,
-    Odometry,
+    CorrectionOutcome, InitialError, Landmark, LandmarkObservation, Localiser, Odometry,
 };
 use geometry::{Pose, wrap_angle};
 use sim::noise::{NoiseSource, gaussian};
@@ -27,9 +17,6 @@ use super::EstimatorStep;
 use super::frame::Estimate;
 use crate::fault::BusLink;
 use crate::scenario::Scenario;
-
-/// Probability under which a relocalisation's residual cost must lie.
-const FIX_COST_PROBABILITY: f64 = 0.99;
 
 /// Where the filter starts: the true start, plus one draw from N(0, P0) per axis (x, y,
 /// heading, from the scenario seed's own stream) unless `estimator.initial_error = "zero"`.
@@ -48,76 +35,33 @@ pub fn initial_estimate(scenario: &Scenario) -> Pose {
     }
 }
 
-/// The estimator node: EKF plus the landmark map, behind the bus faults on its inputs.
+/// The estimator node: the scenario's [`Localiser`], behind the bus faults on its inputs.
 pub struct EstimatorNode {
-    ekf: Ekf,
+    localiser: Localiser,
     odometry_link: BusLink<Odometry>,
     scan_link: BusLink<Vec<LandmarkObservation>>,
-    landmarks: Vec<Landmark>,
-    lidar_offset_m: f64,
-    monitor: DivergenceMonitor,
-    min_fix_landmarks: usize,
-    min_window_observations: usize,
-    last_time_s: Option<f64>,
-    last_odometry: Odometry,
-    odometry_held: u64,
-    /// Ticks in a row the last odometry has been held for (0 when this tick's arrived).
-    held_in_a_row: u64,
-    nis_sum: f64,
-    nis_count: u64,
-    corrections: Vec<(LandmarkObservation, CorrectionOutcome)>,
-    had_scan: bool,
-    fixes_refused: u64,
 }
 
 impl EstimatorNode {
-    /// The EKF of `scenario`, started at the mission start (plus the drawn initial error,
-    /// [`initial_estimate`]), with the scenario's landmark map.
+    /// The estimator of `scenario`, started at the mission start (plus the drawn initial
+    /// error, [`initial_estimate`]), with the scenario's landmark map.
     pub fn new(scenario: &Scenario) -> anyhow::Result<Self> {
-        let landmarks = scenario.landmarks()?;
-        let params = scenario.estimator.ekf_params();
-        let mut ekf = Ekf::new(
-            initial_estimate(scenario),
-            scenario.estimator.initial_covariance_matrix(),
-            params,
-        );
-        if let Some(model) = scenario.estimator.odometry_scale.model() {
-            ekf = ekf.with_odometry_scale(model);
-        }
-        // Without a gate there is no "out of bounds": use the 99 % χ²(2) point.
-        let nis_threshold = params
-            .gate
-            .threshold()
-            .or_else(|| estimator::chi_square::quantile(2.0, 0.99))
-            .unwrap_or(f64::INFINITY);
-        let divergence = scenario.estimator.divergence.clone();
+        let map: Vec<geometry::Point> = scenario
+            .sim
+            .landmarks
+            .iter()
+            .map(|l| geometry::Point::new(l.x, l.y))
+            .collect();
+        let localiser = Localiser::new(&scenario.estimator, initial_estimate(scenario), &map)?;
         Ok(Self {
-            ekf,
+            localiser,
             odometry_link: crate::fault::bus_link(scenario, faults::BusTopic::Odometry),
             scan_link: crate::fault::bus_link(scenario, faults::BusTopic::Lidar),
-            landmarks,
-            lidar_offset_m: params.lidar_offset_m,
-            min_fix_landmarks: divergence.relocalise_min_landmarks,
-            min_window_observations: divergence.min_observations,
-            monitor: DivergenceMonitor::new(divergence, nis_threshold),
-            last_time_s: None,
-            last_odometry: Odometry {
-                v_mps: 0.0,
-                omega_radps: 0.0,
-            },
-            odometry_held: 0,
-            held_in_a_row: 0,
-            nis_sum: 0.0,
-            nis_count: 0,
-            corrections: Vec::new(),
-            had_scan: false,
-            fixes_refused: 0,
         })
     }
 
-    /// One control tick: predict over the time since the previous frame with its odometry
-    /// (`None`: lost, hold the last), correct with each observation of the scan (in order),
-    /// re-initialise from the scan when diverged, and return the estimate.
+    /// One control tick: [`Localiser::update`] with the odometry of the period just ended
+    /// (`None`: lost) and the scan, if any; the estimate of the tick.
     pub fn update(
         &mut self,
         tick: u64,
@@ -125,91 +69,19 @@ impl EstimatorNode {
         odometry: Option<&Odometry>,
         scan: Option<&[LandmarkObservation]>,
     ) -> Estimate {
-        match odometry {
-            Some(odometry) => {
-                self.last_odometry = *odometry;
-                self.held_in_a_row = 0;
-            }
-            None => {
-                self.odometry_held += 1;
-                self.held_in_a_row += 1;
-            }
-        }
-        if let Some(last) = self.last_time_s {
-            self.ekf
-                .predict_repeated(&self.last_odometry, time_s - last, self.held_in_a_row);
-        }
-        self.last_time_s = Some(time_s);
-        self.corrections.clear();
-        self.had_scan = scan.is_some();
-        for observation in scan.unwrap_or(&[]) {
-            // Landmark ids are 1-based; an unknown id is refused by the EKF's counters.
-            let Some(landmark) = self.landmarks.get(observation.landmark_id.wrapping_sub(1)) else {
-                self.corrections
-                    .push((*observation, CorrectionOutcome::Invalid));
-                continue;
-            };
-            let outcome = self.ekf.correct(observation, landmark);
-            if let CorrectionOutcome::Accepted { nis, .. } = outcome {
-                self.nis_sum += nis;
-                self.nis_count += 1;
-            }
-            self.monitor.observe(time_s, &outcome);
-            self.corrections.push((*observation, outcome));
-        }
-        if self.monitor.is_diverged()
-            && let Some(scan) = scan
-        {
-            self.try_reinitialise(scan);
-        }
-        // Diverged, but the filter found its way back without a fix (its observations pass
-        // the gate again): stand down rather than re-initialise a good estimate later.
-        if self.monitor.is_diverged() {
-            let (n, out_of_bounds) = self.monitor.window_counts();
-            if n >= self.min_window_observations && 2 * out_of_bounds < n {
-                self.monitor.reset();
-            }
-        }
+        self.localiser.update(time_s, odometry, scan);
         self.estimate(tick, time_s)
     }
 
-    /// Re-initialises the filter from `scan` when the fix is trustworthy (module doc).
-    fn try_reinitialise(&mut self, scan: &[LandmarkObservation]) {
-        // Only landmarks on the map count: the fix cannot use the others.
-        let mut ids: Vec<usize> = scan
-            .iter()
-            .map(|o| o.landmark_id)
-            .filter(|id| self.landmarks.iter().any(|l| l.id == *id))
-            .collect();
-        ids.sort_unstable();
-        ids.dedup();
-        if ids.len() < self.min_fix_landmarks {
-            return;
-        }
-        let Some(fix) = estimator::relocalise(scan, &self.landmarks, self.lidar_offset_m) else {
-            self.fixes_refused += 1;
-            return;
-        };
-        if !fix.is_plausible(FIX_COST_PROBABILITY) {
-            self.fixes_refused += 1;
-            return;
-        }
-        let before = self.ekf.stats().reinitialisations;
-        self.ekf.reinitialise(fix.pose, fix.covariance);
-        if self.ekf.stats().reinitialisations > before {
-            self.monitor.reset();
-        } else {
-            self.fixes_refused += 1;
-        }
-    }
-
     fn estimate(&self, tick: u64, time_s: f64) -> Estimate {
-        let covariance = self.ekf.covariance();
-        let stats = self.ekf.stats();
+        let ekf = self.localiser.ekf();
+        let covariance = ekf.covariance();
+        let stats = ekf.stats();
+        let (nis_sum, nis_count) = self.localiser.nis_sums();
         Estimate {
             tick,
             time_s,
-            pose: self.ekf.pose(),
+            pose: ekf.pose(),
             covariance: [
                 covariance[(0, 0)],
                 covariance[(0, 1)],
@@ -224,10 +96,10 @@ impl EstimatorNode {
             updates: stats.updates,
             gated: stats.gated,
             rejected_invalid: stats.rejected_invalid,
-            nis_sum: self.nis_sum,
-            nis_count: self.nis_count,
+            nis_sum,
+            nis_count,
             reinitialisations: stats.reinitialisations,
-            divergences: self.monitor.declarations(),
+            divergences: self.localiser.divergences(),
             inflated: stats.inflated,
         }
     }
@@ -236,15 +108,15 @@ impl EstimatorNode {
     /// fixes refused as untrustworthy.
     pub fn counters(&self) -> (u64, u64, u64) {
         (
-            self.odometry_held,
-            self.monitor.declarations(),
-            self.fixes_refused,
+            self.localiser.odometry_held(),
+            self.localiser.divergences(),
+            self.localiser.fixes_refused(),
         )
     }
 
     /// The landmark map the EKF uses.
     pub fn landmarks(&self) -> &[Landmark] {
-        &self.landmarks
+        self.localiser.landmarks()
     }
 }
 
@@ -266,7 +138,7 @@ impl EstimatorStep for EstimatorNode {
     /// What the EKF did with each observation of the last update's scan, in order; `None`
     /// when that update had no scan. For recording.
     fn corrections(&self) -> Option<&[(LandmarkObservation, CorrectionOutcome)]> {
-        self.had_scan.then_some(self.corrections.as_slice())
+        self.localiser.corrections()
     }
 
     /// What the bus faults did at this node's receiving ends, by schedule index.
