@@ -328,8 +328,13 @@ offset), v_var, om_var, r_var, b_var (noise). Several files are merged like MATL
 `load a; load b`: a later file's variable replaces an earlier one of the same name.
 
 Noise precedence, strongest first: the --v-var/--om-var/--r-var/--b-var flags, then the
-variables in the file, then the scenario's [estimator] section (--scenario, or the built-in
-seed scenario). The output echoes the noise actually used and where each value came from.
+[estimator] section of --scenario FILE (a file you name is meant for this replay, e.g. one
+`bikeloop tune --write` wrote), then the v_var/om_var/r_var/b_var variables in the dataset, then
+the built-in seed scenario's section. The output echoes the noise actually used and where each
+value came from (noise_sources). Everything else of the filter (P0, gate, divergence monitor and
+re-initialisation, odometry scale, range model, odometry delay, correlated noise) is the
+scenario's [estimator] section, as in `bikeloop run`: replaying a run's log.mat repeats the run's
+estimate.
 
 Example (the UTIAS MRCLAM robot in ../shared/data):
   bikeloop replay ../shared/data/mrclam2_robot1.mat --v-var 0.01 --om-var 0.25 --r-var 0.0225 --b-var 0.0025";
@@ -340,7 +345,9 @@ pub struct ReplayArgs {
     /// MATLAB v5 .mat files, merged in order.
     #[arg(required = true, value_name = "FILE.mat")]
     pub datasets: Vec<PathBuf>,
-    /// Scenario whose [estimator] section gives P0, noise and gating. Default: the seed scenario.
+    /// Scenario whose [estimator] section is the filter (P0, gate, divergence, model) and
+    /// whose noise wins over the dataset's variables. Default: the seed scenario (whose noise
+    /// does not).
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
     /// Ignore measurements farther than this [m].
@@ -390,24 +397,25 @@ pub struct ReplayArgs {
 /// `bikeloop tune`.
 #[derive(Debug, Args)]
 #[command(after_help = "\
-Baseline (\"before\") noise, strongest first: the variables v_var, om_var, r_var, b_var in the
-dataset file, then the [estimator] section of --scenario (default: the built-in seed scenario),
-the precedence `bikeloop replay` uses without flags. A per-landmark list in the scenario whose
-length is not the dataset's landmark count is replaced by its mean for every landmark (a warning
-says so). Every scored replay uses the scenario's gate and odometry-scale state and starts at a
-true pose with P0 = diag(1e-4, 1e-4, 1e-4).
+Baseline (\"before\") noise: what `bikeloop replay` uses without flags, strongest first the
+[estimator] section of --scenario FILE, the variables v_var, om_var, r_var, b_var in the dataset
+file, the built-in seed scenario's section. A per-landmark list in the scenario whose length is
+not the dataset's landmark count is replaced by its mean for every landmark (a warning says so).
+Every scored replay is the replay `bikeloop replay PART --scenario WRITTEN [--max-range M]` makes
+of those samples: the scenario's filter (P0, gate, divergence monitor, odometry scale), started
+at the part's first valid true pose, with the truth's heading glitches left out of the scores.
 
 Each FILE is tuned on its own and gets its own report (the engine tunes one dataset; files are
 not merged as `bikeloop replay` merges them). A dataset without truth gets the innovation-based
 estimate of R (covariance matching, Q kept from the baseline), printed with its caveats.
 
 --write FILE: the --scenario (or the seed scenario) with the tuned [estimator] section, for
-`bikeloop replay DATA --scenario FILE` and `bikeloop run FILE`. r_var and b_var are written per
-landmark when the scenario's world has the dataset's landmarks (same positions), else as one value
-each (the observation-weighted mean of the tuned variances; the output scores that too). On a
-dataset that carries its own noise variables those still win in `bikeloop replay`: pass the
---v-var/--om-var/--r-var/--b-var flags the output prints. An existing FILE is refused unless
---force.
+`bikeloop replay DATA --scenario FILE` (whose noise then wins over the dataset's variables) and
+`bikeloop run FILE`. r_var and b_var are written per landmark when the scenario's world has the
+dataset's landmarks (same positions), else as one value each, and then they are tuned as one
+value each, so that what is scored is what is written. A tuned value outside its physical bound
+is reported as a model error (in the table, the JSON and a warning), and the file says so in its
+header. An existing FILE is refused unless --force.
 
 Example (the UTIAS MRCLAM robot in ../shared/data):
   bikeloop tune ../shared/data/mrclam2_robot1.mat --holdout 0.5 --write tuned.toml")]
@@ -424,6 +432,10 @@ pub struct TuneArgs {
         allow_negative_numbers = true
     )]
     pub holdout: f64,
+    /// Ignore measurements farther than this [m], in the identification and in every
+    /// replay, as `bikeloop replay --max-range` does (give both the same value).
+    #[arg(long, value_name = "M")]
+    pub max_range: Option<f64>,
     /// Replays at once while the noise is inflated to consistency (the slow step). Default:
     /// the available parallelism. What is tuned does not depend on it.
     #[arg(long, value_name = "N")]

@@ -8,7 +8,6 @@ use std::time::Instant;
 
 use estimator::{Dataset, Gate, MatVariable, ReplayConfig, ResolvedNoise, replay};
 use geometry::wrap_angle;
-use nalgebra::{Matrix3, Vector3};
 
 /// One row of the sweep: name, v_var, om_var, r_var, b_var, gate.
 type Case = (&'static str, f64, f64, f64, f64, Gate);
@@ -73,8 +72,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("combo", 0.0025, 0.25, 0.1, 0.0005, G95),
         ("combo", 0.0025, 0.25, 0.05, 0.001, G95),
     ];
-    let small_p0 = Matrix3::from_diagonal(&Vector3::new(1e-4, 1e-4, 1e-4));
-    let seed_p0 = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 0.1));
+    let small_p0 = [1e-4; 3];
+    let seed_p0 = [1.0, 1.0, 0.1];
     println!(
         "{:<8} {:<18} {:>7} {:>7} {:>7} {:>7} {:>6} {:>7} {:>6} {:>6} {:>6} {:>6} {:>7} {:>5} {:>5} {:>5} {:>6} {:>6}",
         "rows",
@@ -103,14 +102,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("seedP0", &same_row, seed_p0),
     ] {
         for &(name, v_var, om_var, r_var, b_var, gate) in cases {
-            let config = ReplayConfig {
-                initial_pose: None,
-                initial_covariance: p0,
-                noise: ResolvedNoise::uniform(v_var, om_var, r_var, b_var, l),
-                gate,
-                lidar_offset_m: 0.0,
-                max_range_m: None,
-            };
+            let noise = ResolvedNoise::uniform(v_var, om_var, r_var, b_var, l);
+            let config = ReplayConfig::plain(&noise, p0, gate, 0.0);
             let started = Instant::now();
             let report = replay(dataset, &config)?;
             let ms = started.elapsed().as_secs_f64() * 1e3;

@@ -38,14 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("{}", report.table());
     println!("{}", report.estimator_toml(&base)?);
 
-    let config = ReplayConfig {
-        initial_pose: None,
-        initial_covariance: options.initial_covariance,
-        noise: readme,
-        gate: options.gate,
-        lidar_offset_m: 0.0,
-        max_range_m: None,
-    };
+    let config = ReplayConfig::new(&options.filter, &readme);
     let estimate = estimate_from_innovations(&dataset, &config, 3)?;
     println!(
         "covariance matching (no truth; Q from the README), NIS mean {:?}:",

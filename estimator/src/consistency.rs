@@ -24,6 +24,19 @@
 //!
 //! A single real run usually fails the tight one-run band (notes, section e): use it as
 //! a trend, and the Monte-Carlo test on simulated data as the pass mark.
+//!
+//! # When NEES and NIS disagree
+//!
+//! The two tests look at different errors: the NEES at the state error against `P`, the
+//! NIS at the innovation against `S = H P Hᵀ + R`. [`what_disagreement_means`] says in
+//! words what a disagreement between them means. The mean NEES of one run (3 dof) is
+//! judged by a factor, not a band (its samples are correlated over seconds, so no χ²
+//! band of the mean applies): above [`NEES_FACTOR`] × 3 overconfident, below 3 /
+//! [`NEES_FACTOR`] underconfident. The telling case is a NEES too large beside a NIS
+//! too small: the estimate agrees with the measurements better than with the truth, which
+//! no choice of `Q` and `R` can cause or cure: an error the measurements cannot see (the
+//! landmark map, a sensor's offset or calibration, measurement errors that persist over
+//! time, the truth's own reference point).
 
 use serde::Serialize;
 
@@ -52,6 +65,67 @@ impl std::fmt::Display for Verdict {
             Verdict::Underconfident => "underconfident",
         })
     }
+}
+
+/// The factor by which one run's mean NEES may miss its dof before it counts as over- or
+/// underconfident (module doc, "When NEES and NIS disagree").
+pub const NEES_FACTOR: f64 = 1.5;
+
+/// One run's mean NEES of `dof` components judged by [`NEES_FACTOR`].
+pub fn nees_judgement(mean_nees: f64, dof: f64) -> Verdict {
+    if mean_nees > NEES_FACTOR * dof {
+        Verdict::Overconfident
+    } else if mean_nees < dof / NEES_FACTOR {
+        Verdict::Underconfident
+    } else {
+        Verdict::Consistent
+    }
+}
+
+/// In words, what it means that one run's mean NEES (3 dof, [`nees_judgement`]) and its NIS
+/// verdict disagree (module doc); `None` when they agree or one is missing.
+pub fn what_disagreement_means(nees_mean: Option<f64>, nis: Option<&NisVerdict>) -> Option<String> {
+    use Verdict::{Consistent, Overconfident, Underconfident};
+    let nees_mean = nees_mean.filter(|v| v.is_finite())?;
+    let nis = nis?;
+    let nees = nees_judgement(nees_mean, 3.0);
+    let meaning = match (nees, nis.verdict) {
+        (Overconfident, Underconfident) => {
+            "the state error is larger than the covariance says while the innovations are \
+             smaller than S says: the estimate agrees with the measurements better than with \
+             the truth, an error the measurements cannot see (the landmark map, a sensor \
+             offset or calibration, measurement errors that persist over time, the truth's \
+             reference point); raising Q or R trades one test for the other"
+        }
+        (Overconfident, Consistent) => {
+            "the state error is larger than the covariance says while the innovations are as \
+             S says: the filter is overconfident where the measurements see it weakly (Q too \
+             small between observations), or the truth disagrees with the measurements"
+        }
+        (Underconfident, Overconfident) => {
+            "the state error is smaller than the covariance says while the innovations are \
+             larger than S says: R too small or outliers the gate lets in, and Q too large"
+        }
+        (Underconfident, Consistent) => {
+            "the state error is smaller than the covariance says while the innovations are as \
+             S says: Q is too large where the measurements see it weakly"
+        }
+        (Consistent, Overconfident) => {
+            "the state error is as the covariance says while the innovations are larger than \
+             S says: R is too small, or outliers the gate lets in"
+        }
+        (Consistent, Underconfident) => {
+            "the state error is as the covariance says while the innovations are smaller than \
+             S says: R is too large"
+        }
+        (Overconfident, Overconfident)
+        | (Underconfident, Underconfident)
+        | (Consistent, Consistent) => return None,
+    };
+    Some(format!(
+        "NEES {nees} (mean {nees_mean:.2} against 3) but NIS {} (mean {:.3} against {:.3}): {meaning}",
+        nis.verdict, nis.mean_nis, nis.expected_mean
+    ))
 }
 
 /// The one-run NIS test: what was measured, what a consistent filter gives, the verdict.

@@ -11,6 +11,7 @@
 //! - [`chi_square`]: the chi-square arithmetic of the project (quantiles, truncated
 //!   moments under a gate, consistency bands);
 //! - [`consistency`]: the consistency verdicts (NIS of a run, Monte-Carlo NEES/NIS);
+//! - [`truth_glitches`]: the glitches of a dataset's true heading, left out of scores;
 //! - [`tune`](mod@tune): noise identification from a dataset with truth (and from innovations
 //!   without it), scored on a held-out part;
 //! - [`divergence`]: the NIS monitor that declares the filter diverged (kidnapping,
@@ -51,6 +52,7 @@ pub mod model;
 pub mod model_config;
 pub mod relocalise;
 pub mod replay;
+pub mod truth_glitches;
 pub mod tune;
 
 pub use config::{ConfigError, EstimatorConfig, InitialError, OdometryScaleConfig, PerLandmark};
@@ -72,11 +74,12 @@ pub use model_config::{CorrelatedNoiseConfig, OdometryModelConfig, RangeConfig};
 pub use relocalise::{Relocalisation, relocalise};
 pub use replay::{
     EstimateRecord, NoiseOverrides, NoiseSource, NoiseSources, ObservationFate, ObservationRecord,
-    ReplayConfig, ReplayError, ReplayReport, ResolvedNoise, Within3Sigma, replay,
-    replay_with_scale,
+    ReplayConfig, ReplayError, ReplayEvent, ReplayEventKind, ReplayReport, ResolvedNoise,
+    Within3Sigma, replay,
 };
+pub use truth_glitches::heading_glitches;
 pub use tune::{
     Candidate, Inflation, InnovationEstimate, InnovationNoise, LandmarkNoise, OdometryNoise,
-    RoundRunner, Score, TuneError, TuneOptions, TuneReport, estimate_from_innovations,
-    heading_glitches, in_order, tune, tune_with,
+    RoundRunner, Score, TuneError, TuneOptions, TuneReport, estimate_from_innovations, in_order,
+    tune, tune_with,
 };

@@ -351,12 +351,12 @@ fn structural_errors_name_file_and_line() {
         (
             format!("{HEAD}t,v,omega,r1,b1,r2,b2\n{rows}"),
             "line 4: unknown column `omega` (column 3); the columns are t, v, om, x_true, \
-             y_true, th_true, true_valid, r1, b1, r2, b2, ...",
+             y_true, th_true, true_valid, odometry_held, r1, b1, r2, b2, ...",
         ),
         (
             format!("{HEAD}t,v,om,r01,b1\n"),
             "line 4: unknown column `r01` (column 4); the columns are t, v, om, x_true, \
-             y_true, th_true, true_valid, r1, b1, r2, b2, ...",
+             y_true, th_true, true_valid, odometry_held, r1, b1, r2, b2, ...",
         ),
         (
             format!("{HEAD}t,v,,om\n"),
@@ -420,7 +420,7 @@ fn metadata_errors_name_file_and_line() {
         (
             "# lidar 0.1\n",
             "line 2: unknown metadata `# lidar`; the keys are landmark, d, v_var, om_var, \
-             r_var, b_var, x_init, y_init, th_init (a free comment starts with `##`)",
+             r_var, b_var, x_init, y_init, th_init, scan (a free comment starts with `##`)",
         ),
         ("#\n", "line 2: an empty `#` line; write `##` for a comment"),
         (

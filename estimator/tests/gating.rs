@@ -13,7 +13,6 @@ use estimator::{
     Dataset, EstimatorConfig, Gate, MatVariable, NoiseOverrides, ReplayConfig, ReplayReport,
     ResolvedNoise, replay,
 };
-use nalgebra::{Matrix3, Vector3};
 
 fn mrclam() -> Dataset {
     let path = std::env::var_os("CARGO_MANIFEST_DIR")
@@ -33,16 +32,7 @@ fn rmse(report: &ReplayReport) -> [f64; 3] {
 /// Replays `config` with the default gate, no gate and the hard 99 % gate; prints them;
 /// asserts the default is not worse than no gate on any axis. Returns the three.
 fn compare(dataset: &Dataset, config: &ReplayConfig, label: &str) -> [ReplayReport; 3] {
-    let run = |gate: Gate| {
-        replay(
-            dataset,
-            &ReplayConfig {
-                gate,
-                ..config.clone()
-            },
-        )
-        .expect("replay runs")
-    };
+    let run = |gate: Gate| replay(dataset, &config.with_gate(gate)).expect("replay runs");
     let reports = [
         run(Gate::default()),
         run(Gate::Off),
@@ -70,20 +60,14 @@ fn compare(dataset: &Dataset, config: &ReplayConfig, label: &str) -> [ReplayRepo
 }
 
 fn mrclam_config(l: usize, variance_divisor: f64) -> ReplayConfig {
-    ReplayConfig {
-        initial_pose: None,
-        initial_covariance: Matrix3::from_diagonal(&Vector3::new(1e-4, 1e-4, 1e-4)),
-        noise: ResolvedNoise::uniform(
-            0.01 / variance_divisor,
-            0.25 / variance_divisor,
-            0.0225 / variance_divisor,
-            0.0025 / variance_divisor,
-            l,
-        ),
-        gate: Gate::default(),
-        lidar_offset_m: 0.0,
-        max_range_m: None,
-    }
+    let noise = ResolvedNoise::uniform(
+        0.01 / variance_divisor,
+        0.25 / variance_divisor,
+        0.0225 / variance_divisor,
+        0.0025 / variance_divisor,
+        l,
+    );
+    ReplayConfig::plain(&noise, [1e-4; 3], Gate::default(), 0.0)
 }
 
 #[test]
@@ -157,17 +141,14 @@ fn default_gate_is_never_worse_than_gate_off_on_understated_noise() {
             &NoiseOverrides::default(),
             dataset.noise(),
             &EstimatorConfig::default(),
+            false,
             dataset.n_landmarks(),
         )
         .expect("noise resolves");
         assert!((noise.v_var - 0.01 / 25.0).abs() < 1e-12);
         let config = ReplayConfig {
             initial_pose: dataset.first_valid_truth(),
-            initial_covariance: Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.01)),
-            noise,
-            gate: Gate::default(),
-            lidar_offset_m: 0.0,
-            max_range_m: None,
+            ..ReplayConfig::plain(&noise, [0.01; 3], Gate::default(), 0.0)
         };
         let [_, off, hard] = compare(&dataset, &config, &format!("understated seed {seed}"));
         // The old default rejected a large share of good data and was worse than no gate.

@@ -8,7 +8,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use estimator::{Dataset, Gate, ReplayConfig, ReplayReport, ResolvedNoise, replay};
-use nalgebra::{Matrix3, Vector3};
 
 /// The shared data beside the checkout that `cargo test` runs (read at run time: a test
 /// binary built from another clone sharing the target dir would carry that clone's path).
@@ -32,14 +31,12 @@ fn load() -> Dataset {
 /// The data README's settings: sigma_v 0.1 m/s, sigma_w 0.5 rad/s, sigma_r 0.15 m,
 /// sigma_b 0.05 rad, started at the first true pose.
 fn readme_config(l: usize, gate: Gate) -> ReplayConfig {
-    ReplayConfig {
-        initial_pose: None,
-        initial_covariance: Matrix3::from_diagonal(&Vector3::new(1e-4, 1e-4, 1e-4)),
-        noise: ResolvedNoise::uniform(0.01, 0.25, 0.0225, 0.0025, l),
+    ReplayConfig::plain(
+        &ResolvedNoise::uniform(0.01, 0.25, 0.0225, 0.0025, l),
+        [1e-4; 3],
         gate,
-        lidar_offset_m: 0.0,
-        max_range_m: None,
-    }
+        0.0,
+    )
 }
 
 fn timed_replay(dataset: &Dataset, config: &ReplayConfig, label: &str) -> ReplayReport {
@@ -114,22 +111,18 @@ fn mrclam_replay_meets_the_readme_target_and_gating_helps() {
     assert!(open.rmse_heading_rad.unwrap() > gated.rmse_heading_rad.unwrap() + 0.01);
 
     // "with much smaller process noise it diverges": om_var / 5 loses the robot.
-    let tight = ReplayConfig {
-        noise: ResolvedNoise {
-            om_var: 0.05,
-            ..readme_config(l, hard).noise
-        },
-        ..readme_config(l, hard)
-    };
+    let mut tight = readme_config(l, hard);
+    tight.filter.om_var = 0.05;
     let diverged = timed_replay(&dataset, &tight, "om_var 0.05");
     assert!(diverged.rmse_x_m.unwrap() > 1.0, "{:?}", diverged.rmse_x_m);
 
     // The best setting found by the sweep (examples/mrclam_sweep.rs), reported only.
-    let tuned = ReplayConfig {
-        noise: ResolvedNoise::uniform(0.01, 0.25, 0.1, 0.001, l),
-        gate: Gate::Probability(0.95),
-        ..readme_config(l, hard)
-    };
+    let tuned = ReplayConfig::plain(
+        &ResolvedNoise::uniform(0.01, 0.25, 0.1, 0.001, l),
+        [1e-4; 3],
+        Gate::Probability(0.95),
+        0.0,
+    );
     timed_replay(&dataset, &tuned, "tuned    ");
 }
 

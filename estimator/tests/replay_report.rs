@@ -8,7 +8,6 @@ use estimator::{
     Dataset, DatasetNoise, EstimatorConfig, Gate, NoiseOverrides, NoiseSource, PerLandmark,
     ReplayConfig, ReplayError, ResolvedNoise, replay,
 };
-use nalgebra::Matrix3;
 
 #[test]
 fn noise_precedence_is_flags_then_dataset_then_scenario() {
@@ -25,7 +24,7 @@ fn noise_precedence_is_flags_then_dataset_then_scenario() {
         b_var: Some(PerLandmark::All(0.01)),
         om_var: None,
     };
-    let (noise, sources) = ResolvedNoise::resolve(&flags, &dataset, &scenario, 6).unwrap();
+    let (noise, sources) = ResolvedNoise::resolve(&flags, &dataset, &scenario, false, 6).unwrap();
     assert_eq!(noise.v_var, 0.09);
     assert_eq!(noise.om_var, 0.25);
     assert_eq!(noise.r_var, vec![0.5; 6]);
@@ -39,6 +38,7 @@ fn noise_precedence_is_flags_then_dataset_then_scenario() {
         &NoiseOverrides::default(),
         &DatasetNoise::default(),
         &scenario,
+        false,
         6,
     )
     .unwrap();
@@ -46,11 +46,48 @@ fn noise_precedence_is_flags_then_dataset_then_scenario() {
     assert_eq!(sources.r_var, NoiseSource::Scenario);
 }
 
+/// Issue 29: a scenario the user names (`replay --scenario FILE`, e.g. one `tune --write`
+/// wrote) is meant for this replay, so its noise wins over the dataset's variables; the flags
+/// still win over both.
+#[test]
+fn a_named_scenario_wins_over_the_dataset_and_the_flags_over_both() {
+    let scenario = EstimatorConfig {
+        v_var: 0.5,
+        r_var: PerLandmark::All(0.3),
+        ..EstimatorConfig::default()
+    };
+    let dataset = DatasetNoise {
+        v_var: Some(0.04),
+        om_var: Some(0.06),
+        r_var: Some(vec![0.5; 6]),
+        b_var: None,
+    };
+    let flags = NoiseOverrides {
+        v_var: Some(0.09),
+        ..NoiseOverrides::default()
+    };
+    let (noise, sources) = ResolvedNoise::resolve(&flags, &dataset, &scenario, true, 6).unwrap();
+    assert_eq!(noise.v_var, 0.09);
+    assert_eq!(sources.v_var, NoiseSource::Flag);
+    for (value, source) in [
+        (noise.om_var, sources.om_var),
+        (noise.r_var[0], sources.r_var),
+    ] {
+        assert_eq!(source, NoiseSource::Scenario, "{value}");
+    }
+    assert_eq!((noise.om_var, noise.r_var[3]), (0.25, 0.3));
+    // Not named (the built-in scenario): the dataset's variables win over it.
+    let (noise, sources) = ResolvedNoise::resolve(&flags, &dataset, &scenario, false, 6).unwrap();
+    assert_eq!((noise.om_var, noise.r_var[3]), (0.06, 0.5));
+    assert_eq!(sources.r_var, NoiseSource::Dataset);
+}
+
 #[test]
 fn noise_errors_say_how_to_fix_them() {
     let scenario = EstimatorConfig::default();
     let none = NoiseOverrides::default();
-    let err = ResolvedNoise::resolve(&none, &DatasetNoise::default(), &scenario, 15).unwrap_err();
+    let err =
+        ResolvedNoise::resolve(&none, &DatasetNoise::default(), &scenario, false, 15).unwrap_err();
     assert_eq!(
         err.to_string(),
         "estimator.r_var has 6 values but there are 15 landmarks; give a single number, or 15 values"
@@ -59,7 +96,8 @@ fn noise_errors_say_how_to_fix_them() {
         r_var: Some(PerLandmark::Each(vec![0.1, 0.2])),
         ..none.clone()
     };
-    let err = ResolvedNoise::resolve(&flags, &DatasetNoise::default(), &scenario, 15).unwrap_err();
+    let err =
+        ResolvedNoise::resolve(&flags, &DatasetNoise::default(), &scenario, false, 15).unwrap_err();
     assert!(
         err.to_string()
             .starts_with("--r-var has 2 values but there are 15 landmarks"),
@@ -69,7 +107,8 @@ fn noise_errors_say_how_to_fix_them() {
         om_var: Some(0.0),
         ..none
     };
-    let err = ResolvedNoise::resolve(&flags, &DatasetNoise::default(), &scenario, 6).unwrap_err();
+    let err =
+        ResolvedNoise::resolve(&flags, &DatasetNoise::default(), &scenario, false, 6).unwrap_err();
     assert_eq!(
         err.to_string(),
         "--om-var must be a finite variance > 0 (got 0)"
@@ -94,10 +133,9 @@ fn sim_dataset(with_truth: bool) -> (Dataset, SimSpec, geometry::Pose) {
 }
 
 fn config_for(spec: &SimSpec, initial_pose: Option<geometry::Pose>) -> ReplayConfig {
-    ReplayConfig {
-        lidar_offset_m: 0.0,
-        ..common::replay_config(spec, initial_pose)
-    }
+    let mut config = common::replay_config(spec, initial_pose);
+    config.filter.lidar_offset_m = 0.0;
+    config
 }
 
 #[test]
@@ -130,6 +168,13 @@ fn report_has_exactly_the_documented_keys() {
         "invalid_predictions",
         "rejected_invalid",
         "rejected_invalid_per_landmark",
+        "truth_samples",
+        "heading_glitches",
+        "odometry_held",
+        "divergences",
+        "reinitialisations",
+        "fixes_refused",
+        "events",
         "noise",
         "gate",
     ];
@@ -170,10 +215,7 @@ fn report_has_exactly_the_documented_keys() {
 
     let off = replay(
         &dataset,
-        &ReplayConfig {
-            gate: Gate::Off,
-            ..config_for(&spec, Some(initial))
-        },
+        &config_for(&spec, Some(initial)).with_gate(Gate::Off),
     )
     .unwrap();
     let value = toml::Value::try_from(&off).unwrap();
@@ -181,10 +223,7 @@ fn report_has_exactly_the_documented_keys() {
     assert_eq!(off.gated, 0);
     let hard = replay(
         &dataset,
-        &ReplayConfig {
-            gate: Gate::Probability(0.99),
-            ..config_for(&spec, Some(initial))
-        },
+        &config_for(&spec, Some(initial)).with_gate(Gate::Probability(0.99)),
     )
     .unwrap();
     let value = toml::Value::try_from(&hard).unwrap();
@@ -246,18 +285,23 @@ fn max_range_drops_far_observations() {
 fn bad_replay_settings_are_named() {
     let (dataset, spec, initial) = sim_dataset(true);
     let mut config = config_for(&spec, Some(initial));
-    config.noise.r_var.pop();
+    if let PerLandmark::Each(values) = &mut config.filter.r_var {
+        values.pop();
+    }
     let err = replay(&dataset, &config).unwrap_err().to_string();
     assert!(
-        err.starts_with("noise.r_var has 5 values but there are 6 landmarks"),
+        err.starts_with("estimator.r_var has 5 values but there are 6 landmarks"),
         "{err}"
     );
     type Spoil = fn(&mut ReplayConfig);
     let cases: [(Spoil, &str); 3] = [
-        (|c| c.gate = Gate::Probability(1.5), "gate must be"),
         (
-            |c| c.initial_covariance = -Matrix3::identity(),
-            "initial_covariance must be",
+            |c| c.filter.gate = Gate::Probability(1.5),
+            "estimator.gate must be",
+        ),
+        (
+            |c| c.filter.initial_covariance = [-1.0; 3],
+            "estimator.initial_covariance (x) must be",
         ),
         (|c| c.max_range_m = Some(0.0), "max_range_m must be"),
     ];
@@ -305,11 +349,12 @@ fn tiny_dataset(v: f64, r2: [f64; 5]) -> Dataset {
 fn tiny_config() -> ReplayConfig {
     ReplayConfig {
         initial_pose: Some(geometry::Pose::new(0.0, 0.0, 0.0)),
-        initial_covariance: Matrix3::identity() * 0.01,
-        noise: ResolvedNoise::uniform(0.01, 0.01, 0.01, 0.01, 2),
-        gate: Gate::Off,
-        lidar_offset_m: 0.0,
-        max_range_m: None,
+        ..ReplayConfig::plain(
+            &ResolvedNoise::uniform(0.01, 0.01, 0.01, 0.01, 2),
+            [0.01; 3],
+            Gate::Off,
+            0.0,
+        )
     }
 }
 
@@ -378,14 +423,9 @@ fn regression_zero_landmarks_error_says_so() {
         assert!(message.contains("at least one landmark"), "{message}");
         assert!(!message.contains("(got [])"), "{message}");
     };
-    let config = ReplayConfig {
-        noise: ResolvedNoise {
-            r_var: vec![],
-            b_var: vec![],
-            ..tiny_config().noise
-        },
-        ..tiny_config()
-    };
+    let mut config = tiny_config();
+    config.filter.r_var = PerLandmark::Each(vec![]);
+    config.filter.b_var = PerLandmark::Each(vec![]);
     check(replay(&dataset, &config).unwrap_err().to_string());
     // The CLI resolves the noise first: that must say it too, whatever the scenario holds.
     for scenario in [
@@ -399,6 +439,7 @@ fn regression_zero_landmarks_error_says_so() {
             &NoiseOverrides::default(),
             dataset.noise(),
             &scenario,
+            false,
             dataset.n_landmarks(),
         )
         .unwrap_err();

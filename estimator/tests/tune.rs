@@ -11,7 +11,6 @@ use estimator::{
     Candidate, Dataset, EstimatorConfig, Gate, ReplayConfig, ResolvedNoise, TuneOptions,
     estimate_from_innovations, heading_glitches, tune, tune_with,
 };
-use nalgebra::{Matrix3, Vector3};
 
 fn mrclam() -> Dataset {
     let path = std::env::var_os("CARGO_MANIFEST_DIR")
@@ -160,15 +159,16 @@ fn candidates_run_at_once_and_out_of_order_tune_the_same() {
     // With a scale state, so that the walk ladder runs too, between the grid and the
     // coordinate search.
     let (dataset, _) = simulated(2000, 78);
-    let options = TuneOptions {
+    let mut options = TuneOptions {
         holdout_fraction: 0.5,
-        odometry_scale: Some(estimator::ScaleModel {
-            initial_std: 0.02,
-            walk_std: 0.01,
-            speed_change_walk: 0.0,
-            speed_smoothing_s: 1.0,
-        }),
         ..TuneOptions::new(unit_noise())
+    };
+    options.filter.odometry_scale = estimator::OdometryScaleConfig {
+        estimate: true,
+        initial_std: 0.02,
+        walk_std: 0.01,
+        speed_change_walk: 0.0,
+        speed_smoothing_s: 1.0,
     };
     let in_order = tune(&dataset, &options).expect("tune runs");
     // Every candidate of a round on a thread of its own, started last first.
@@ -194,18 +194,15 @@ fn covariance_matching_estimates_r_without_truth() {
     let (dataset, spec) = simulated(3000, 78);
     // Start from R ten times too large; Q is the simulated one (covariance matching
     // needs Q right: module doc).
+    let noise = ResolvedNoise {
+        v_var: spec.v_var,
+        om_var: spec.om_var,
+        r_var: spec.r_var.iter().map(|v| 10.0 * v).collect(),
+        b_var: vec![10.0 * spec.b_var; 6],
+    };
     let config = ReplayConfig {
         initial_pose: dataset.first_valid_truth(),
-        initial_covariance: Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.01)),
-        noise: ResolvedNoise {
-            v_var: spec.v_var,
-            om_var: spec.om_var,
-            r_var: spec.r_var.iter().map(|v| 10.0 * v).collect(),
-            b_var: vec![10.0 * spec.b_var; 6],
-        },
-        gate: Gate::default(),
-        lidar_offset_m: 0.0,
-        max_range_m: None,
+        ..ReplayConfig::plain(&noise, [0.01; 3], Gate::default(), 0.0)
     };
     let estimate = estimate_from_innovations(&dataset, &config, 3).expect("runs");
     println!("{estimate:?}");

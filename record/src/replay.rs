@@ -3,8 +3,9 @@
 //! estimated trajectories; per sample the estimation error with its ±3σ bounds and the
 //! NEES with its band; the NIS of the accepted observations (a running mean) against its
 //! band under the gate; per landmark, how many observations the gate rejected and inflated
-//! so far; and the replay's summary in the text log. The `tick` timeline is the sample
-//! index, `sim_time` the dataset's time.
+//! so far; and the replay's summary in the text log, with what NEES and NIS say together
+//! when they disagree, and each divergence and re-initialisation of the estimator at its
+//! sample. The `tick` timeline is the sample index, `sim_time` the dataset's time.
 
 use estimator::{Dataset, ObservationFate, ReplayReport};
 use geometry::{Pose, wrap_angle};
@@ -30,14 +31,29 @@ pub fn record_replay(
     record_trajectories(rec, dataset, report)?;
     record_nis(rec, dataset, report)?;
     record_gated(rec, dataset, report)?;
+    let t0 = dataset.t_s().first().copied().unwrap_or(0.0);
     super::text(
         rec,
         "replay",
         0,
-        dataset.t_s().first().copied().unwrap_or(0.0),
+        t0,
         TextLogLevel::INFO,
         summary_line(report),
-    )
+    )?;
+    if let Some(meaning) = &report.consistency {
+        super::text(rec, "replay", 0, t0, TextLogLevel::WARN, meaning.clone())?;
+    }
+    for event in &report.events {
+        super::text(
+            rec,
+            "replay",
+            event.sample as u64,
+            event.t,
+            TextLogLevel::WARN,
+            format!("estimator: {}", event.kind.describe()),
+        )?;
+    }
+    Ok(())
 }
 
 fn log_styles(rec: &RecordingStream, dataset: &Dataset) -> anyhow::Result<()> {
@@ -283,7 +299,7 @@ fn summary_line(report: &ReplayReport) -> String {
         },
     );
     format!(
-        "replay: {} steps, {} updates ({} inflated), {} gated; RMSE x {} m, y {} m, heading {} rad; NEES mean {}; {nis}",
+        "replay: {} steps, {} updates ({} inflated), {} gated; RMSE x {} m, y {} m, heading {} rad; NEES mean {}; {nis}; {} re-initialisations",
         report.steps,
         report.updates,
         report.inflated,
@@ -292,6 +308,7 @@ fn summary_line(report: &ReplayReport) -> String {
         figure(report.rmse_y_m, 3),
         figure(report.rmse_heading_rad, 3),
         figure(report.nees_mean, 2),
+        report.reinitialisations,
     )
 }
 

@@ -2,7 +2,11 @@
 //! commands at each control tick. The in-process runner and the multi-process launcher feed
 //! the same [`Scorer`] with the same values, so their summaries agree.
 //!
-//! It also keeps the sensor log in the seed's dataset layout (`log.mat`, `log.csv`).
+//! It also keeps the sensor log in the seed's dataset layout (`log.mat`, `log.csv`): the
+//! odometry and the scans as the estimator received them, so that `bikeloop replay` of the
+//! log repeats the run's estimator. The bus faults on the estimator's inputs are stateless
+//! draws keyed on the tick (`crate::fault::BusLink`), so the scorer passes the sensors
+//! through links of its own and gets what the estimator got, in either run mode.
 
 use estimator::{Landmark, MatVariable, Odometry};
 use geometry::{Pose, wrap_angle};
@@ -151,8 +155,16 @@ pub struct Scorer {
     last_time_s: Option<f64>,
     last_estimate: Option<Estimate>,
     log: RunLog,
+    /// The estimator's receiving ends under the bus faults (`None` without any on them).
+    estimator_inputs: Option<EstimatorInputs>,
     replans: u64,
     fault_watch: crate::fault::FaultWatch,
+}
+
+/// Links like the estimator's, so that the log holds what it received.
+struct EstimatorInputs {
+    odometry: crate::fault::BusLink<Odometry>,
+    scan: crate::fault::BusLink<Vec<estimator::LandmarkObservation>>,
 }
 
 /// The most log rows a [`Scorer`] reserves before the run (22 minutes at 50 Hz); a longer
@@ -200,6 +212,10 @@ impl Scorer {
             last_time_s: None,
             last_estimate: None,
             log: RunLog::with_capacity(rows, scenario.sim.landmarks.len()),
+            estimator_inputs: has_estimator_bus_faults(scenario).then(|| EstimatorInputs {
+                odometry: crate::fault::bus_link(scenario, faults::BusTopic::Odometry),
+                scan: crate::fault::bus_link(scenario, faults::BusTopic::Lidar),
+            }),
             replans: 0,
             fault_watch: crate::fault::FaultWatch::new(&scenario.faults),
         })
@@ -224,18 +240,27 @@ impl Scorer {
         self.last_time_s = Some(frame.time_s);
 
         // The log: row k gets time, truth and observations; the odometry of the period that
-        // ended now belongs to row k - 1 (a replay predicts row k with it).
+        // ended now belongs to row k - 1 (a replay predicts row k with it). Both as the
+        // estimator received them.
+        let received = self.estimator_inputs.as_mut().map(|inputs| {
+            let scan = frame
+                .scan
+                .clone()
+                .and_then(|scan| inputs.scan.pass(frame.tick, frame.time_s, scan));
+            let odometry = inputs
+                .odometry
+                .pass(frame.tick, frame.time_s, frame.odometry);
+            (odometry, scan)
+        });
+        let (odometry, scan) = match &received {
+            Some((odometry, scan)) => (odometry.as_ref(), scan.as_deref()),
+            None => (Some(&frame.odometry), frame.scan.as_deref()),
+        };
         self.log.start_row(frame.time_s, truth);
         if dt_s > 0.0 {
-            self.log.set_previous_odometry(&frame.odometry);
+            self.log.set_previous_odometry(odometry);
         }
-        for observation in frame.scan.as_deref().unwrap_or(&[]) {
-            self.log.observe(
-                observation.landmark_id.wrapping_sub(1),
-                observation.range_m,
-                observation.bearing_rad,
-            );
-        }
+        self.log.scan(scan.unwrap_or(&[]));
 
         // Dead reckoning from the same odometry, with the EKF's motion model.
         let dead_reckoning = match self.dead_reckoning {
@@ -358,6 +383,13 @@ struct RunLog {
     x_true: Vec<f64>,
     y_true: Vec<f64>,
     th_true: Vec<f64>,
+    /// 1 where the estimator lost the row's odometry and held the previous one.
+    odometry_held: Vec<f64>,
+    /// `[row, landmark, range, bearing]` (1-based) of every observation of the scans that do
+    /// not fit one column per landmark (a landmark twice, or out of order: a `ghost`).
+    irregular: Vec<Vec<f64>>,
+    /// The odometry the estimator holds when one is lost.
+    last_odometry: Odometry,
 }
 
 impl RunLog {
@@ -376,6 +408,9 @@ impl RunLog {
             x_true: column(),
             y_true: column(),
             th_true: column(),
+            odometry_held: column(),
+            irregular: Vec::new(),
+            last_odometry: Odometry::default(),
         }
     }
 
@@ -384,6 +419,7 @@ impl RunLog {
         self.t.push(time_s);
         self.v.push(0.0);
         self.om.push(0.0);
+        self.odometry_held.push(0.0);
         self.r.resize(self.r.len() + self.n_landmarks, 0.0);
         self.b.resize(self.b.len() + self.n_landmarks, 0.0);
         self.x_true.push(truth.x);
@@ -391,20 +427,45 @@ impl RunLog {
         self.th_true.push(truth.heading);
     }
 
-    /// The odometry of the period that ended at the current row belongs to the row before.
-    fn set_previous_odometry(&mut self, odometry: &Odometry) {
+    /// The odometry of the period that ended at the current row belongs to the row before;
+    /// `None`: the estimator lost it and held the last one it had (logged with a 1 in
+    /// `odometry_held`).
+    fn set_previous_odometry(&mut self, odometry: Option<&Odometry>) {
         let n = self.v.len();
+        if let Some(odometry) = odometry {
+            self.last_odometry = *odometry;
+        }
         if n >= 2 {
-            self.v[n - 2] = odometry.v_mps;
-            self.om[n - 2] = odometry.omega_radps;
+            self.v[n - 2] = self.last_odometry.v_mps;
+            self.om[n - 2] = self.last_odometry.omega_radps;
+            self.odometry_held[n - 2] = if odometry.is_some() { 0.0 } else { 1.0 };
         }
     }
 
-    fn observe(&mut self, landmark_idx: usize, range_m: f64, bearing_rad: f64) {
-        if landmark_idx < self.n_landmarks && !self.t.is_empty() {
-            let at = self.r.len() - self.n_landmarks + landmark_idx;
-            self.r[at] = range_m;
-            self.b[at] = bearing_rad;
+    /// The current row's scan: one column per landmark, and the whole scan in order in the
+    /// `scan` variable when it does not fit them (ids not strictly increasing).
+    fn scan(&mut self, scan: &[estimator::LandmarkObservation]) {
+        if self.t.is_empty() {
+            return;
+        }
+        let in_order = scan
+            .windows(2)
+            .all(|pair| pair[0].landmark_id < pair[1].landmark_id);
+        for observation in scan {
+            let landmark_idx = observation.landmark_id.wrapping_sub(1);
+            if landmark_idx < self.n_landmarks {
+                let at = self.r.len() - self.n_landmarks + landmark_idx;
+                self.r[at] = observation.range_m;
+                self.b[at] = observation.bearing_rad;
+            }
+            if !in_order {
+                self.irregular.push(vec![
+                    self.t.len() as f64,
+                    observation.landmark_id as f64,
+                    observation.range_m,
+                    observation.bearing_rad,
+                ]);
+            }
         }
     }
 
@@ -418,6 +479,14 @@ impl RunLog {
             .iter()
             .map(|l| vec![l.position.x, l.position.y])
             .collect();
+        let held = self
+            .odometry_held
+            .contains(&1.0)
+            .then(|| MatVariable::column("odometry_held", self.odometry_held));
+        let irregular = match self.irregular.is_empty() {
+            true => None,
+            false => Some(MatVariable::from_rows("scan", 4, &self.irregular)?),
+        };
         Ok(vec![
             MatVariable::column("t", self.t),
             MatVariable::column("v", self.v),
@@ -437,7 +506,11 @@ impl RunLog {
             MatVariable::scalar("om_var", noise.om_var),
             MatVariable::column("r_var", landmarks.iter().map(|l| l.range_var).collect()),
             MatVariable::column("b_var", landmarks.iter().map(|l| l.bearing_var).collect()),
-        ])
+        ]
+        .into_iter()
+        .chain(held)
+        .chain(irregular)
+        .collect())
     }
 }
 
@@ -449,6 +522,18 @@ struct LogNoise {
     /// Where the estimator started (the drawn initial error included), so that a replay
     /// of the log starts there too.
     initial_estimate: Pose,
+}
+
+/// Whether a bus fault acts on an estimator input (odometry or lidar).
+fn has_estimator_bus_faults(scenario: &Scenario) -> bool {
+    use faults::{BusTopic, FaultKind};
+    scenario.faults.faults.iter().any(|fault| {
+        matches!(
+            fault.kind,
+            FaultKind::Drop { topic, .. } | FaultKind::Delay { topic, .. }
+                if matches!(topic, BusTopic::Odometry | BusTopic::Lidar)
+        )
+    })
 }
 
 fn truth_start(frame: &SensorFrame) -> Pose {

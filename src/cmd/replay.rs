@@ -1,7 +1,10 @@
 //! `bikeloop replay FILE.mat...`: the EKF over recorded datasets, scored against the truth.
 //!
 //! Two stages, as every command: the raw flags become a validated [`estimator::ReplayConfig`]
-//! (noise by precedence flags > file > scenario, gate, initial pose) before the replay runs.
+//! (noise by precedence flags > a named scenario > the file > the built-in scenario; the
+//! scenario's filter with the gate flag; the initial pose) before the replay runs. The
+//! replay is the estimator of `bikeloop run` ([`estimator::Localiser`]), divergence
+//! monitor and re-initialisation included.
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -9,8 +12,8 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use estimator::{
-    Dataset, Gate, NoiseOverrides, NoiseSource, NoiseSources, PerLandmark, ReplayConfig,
-    ReplayReport, ResolvedNoise,
+    Dataset, EstimatorConfig, Gate, NoiseOverrides, NoiseSource, NoiseSources, PerLandmark,
+    ReplayConfig, ReplayReport, ResolvedNoise,
 };
 use geometry::Pose;
 use serde::Serialize;
@@ -43,11 +46,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         .transpose()?;
 
     let started = Instant::now();
-    // The same filter as `bikeloop run` (the scenario's odometry-scale state included);
-    // the divergence recovery of the estimator node is not part of a replay.
-    let report =
-        estimator::replay_with_scale(&dataset, &config, scenario.estimator.odometry_scale.model())
-            .context("replaying the dataset")?;
+    let report = estimator::replay(&dataset, &config).context("replaying the dataset")?;
     let wall_time_s = started.elapsed().as_secs_f64();
     if report.invalid_predictions > 0 || report.rejected_invalid > 0 {
         eprintln!(
@@ -65,7 +64,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     let output = ReplayOutput {
         report: &report,
         noise_sources: sources,
-        lidar_offset_m: config.lidar_offset_m,
+        lidar_offset_m: config.filter.lidar_offset_m,
         max_range_m: config.max_range_m,
         datasets: args
             .datasets
@@ -185,24 +184,27 @@ fn resolve_config(
         &overrides,
         dataset.noise(),
         estimator_config,
+        args.scenario.is_some(),
         dataset.n_landmarks(),
     )
     .with_context(|| {
         format!(
             "choosing the noise for {} landmarks (set it with --v-var/--om-var/--r-var/--b-var, \
-             with v_var/om_var/r_var/b_var variables in the dataset, or in the scenario's [estimator] section)",
+             in the [estimator] section of --scenario, or with v_var/om_var/r_var/b_var variables in the dataset)",
             dataset.n_landmarks()
         )
     })?;
-    let config = ReplayConfig {
-        initial_pose,
-        initial_covariance: estimator_config.initial_covariance_matrix(),
-        noise,
+    let filter = EstimatorConfig {
         gate,
         lidar_offset_m: dataset
             .lidar_offset_m()
             .unwrap_or(estimator_config.lidar_offset_m),
+        ..estimator_config.clone()
+    };
+    let config = ReplayConfig {
+        initial_pose,
         max_range_m: args.max_range,
+        ..ReplayConfig::new(&filter, &noise)
     };
     Ok((config, sources))
 }
@@ -326,11 +328,37 @@ impl ReplayOutput<'_> {
         );
         let _ = writeln!(
             out,
-            "  NIS mean {} ({} if consistent under the gate)   NEES mean {} (3 if consistent)",
+            "  NIS mean {} ({} if consistent under the gate{})   NEES mean {} (3 if consistent)",
             nis,
             opt(r.nis_verdict.map(|v| v.expected_mean)),
+            r.nis_verdict
+                .map_or_else(String::new, |v| format!(": {}", v.verdict)),
             opt(r.nees_mean)
         );
+        if let Some(meaning) = &r.consistency {
+            let _ = writeln!(out, "  {meaning}");
+        }
+        if r.heading_glitches > 0 {
+            let _ = writeln!(
+                out,
+                "  {} samples of the true heading are glitches: left out of the heading figures and the NEES",
+                r.heading_glitches
+            );
+        }
+        let _ = writeln!(
+            out,
+            "  divergences {}  re-initialisations {}  fixes refused {}  odometry held {}",
+            r.divergences, r.reinitialisations, r.fixes_refused, r.odometry_held
+        );
+        for event in &r.events {
+            let _ = writeln!(
+                out,
+                "    t {:.2} s (sample {}): {}",
+                event.t,
+                event.sample + 1,
+                event.kind.describe()
+            );
+        }
         let gate = r.gate;
         let _ = writeln!(
             out,

@@ -15,7 +15,9 @@ Reads the file with rerun-sdk==0.36.3 (the helpers of check_recording.py) and ch
   4. `/plots/nees` has rows of 3 scalars (NEES and its band), one per sample with truth.
   5. For every landmark j, the last row of `/plots/gated/Lj` (gated so far, inflated so
      far) equals report["gated_per_landmark"][j] and report["inflated_per_landmark"][j].
-  6. `/log/replay` has its summary line.
+  6. `/log/replay` has its summary line, the line that says what NEES and NIS mean together
+     when they disagree (report["consistency"]), and one line per divergence, refused fix,
+     re-initialisation and stand-down of the estimator (report["events"]).
 
 With --tune (the recording of `bikeloop tune --recording`, no report): checks 1 and 2 (the
 recording id `bikeloop-tune-...`), that `/plots/before/error/{x,y,heading}` and
@@ -62,7 +64,8 @@ def main() -> int:
         figures.append(check_nis(store, report))
         figures.append(check_nees(store))
         figures.append(check_gated(store, report))
-        figures.append(check_log(store, REPLAY_LOG, 1))
+        lines = 1 + (1 if report.get("consistency") else 0) + len(report.get("events", []))
+        figures.append(check_log(store, REPLAY_LOG, lines))
         return figures
 
     return report_outcome(checks)

@@ -389,3 +389,89 @@ fn replays_keep_each_others_recordings() {
         "the file was kept"
     );
 }
+
+/// The rows of the README's fault table: the `--fault` spec (`None`: fault-free) and the
+/// RMSE x / y / heading as printed.
+fn readme_fault_rows() -> Vec<(Option<String>, String)> {
+    let readme = std::fs::read_to_string(crate::harness::repo_root().join("README.md"))
+        .expect("read README.md");
+    let start = readme
+        .find("<!-- figures: fault-table")
+        .expect("the README has the fault table");
+    let end = start
+        + readme[start..]
+            .find("<!-- /figures: fault-table -->")
+            .expect("the fault table ends");
+    readme[start..end]
+        .lines()
+        .filter(|line| line.starts_with("| fault-free") || line.starts_with("| `"))
+        .map(|line| {
+            let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+            let spec = cells[1].trim_matches('`');
+            let spec = (spec != "fault-free").then(|| spec.to_owned());
+            (spec, cells[3].to_owned())
+        })
+        .collect()
+}
+
+/// Issue 29: replaying the `log.mat` of each row of the README's fault table repeats that
+/// run's estimate: its RMSE to the printed digits (the same f64, in fact), its inflated and
+/// gated counts and its re-initialisations. Before, the replay had no divergence monitor
+/// and no re-initialisation (`ice` and `kidnap` differed from the second digit), the log
+/// held the odometry the sim sent, not the estimator's (`drop` differed), and a `ghost`
+/// observation of a landmark seen twice in a scan was lost from the log.
+#[test]
+fn replaying_the_log_of_each_fault_table_row_repeats_that_runs_estimate() {
+    let rows = readme_fault_rows();
+    assert!(
+        rows.len() >= 10,
+        "only {} rows in the fault table",
+        rows.len()
+    );
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (index, (spec, printed)) in rows.iter().enumerate() {
+        let out = format!("run{index}");
+        let mut args = vec!["run", "--in-process", "--no-record", "--format", "json"];
+        args.extend(["--out", out.as_str()]);
+        if let Some(spec) = spec {
+            args.extend(["--fault", spec.as_str()]);
+        }
+        let run = bikeloop_in(dir.path(), &args);
+        let summary = run.json();
+        let log = format!("{out}/log.mat");
+        let replay = bikeloop_in(
+            dir.path(),
+            &["replay", log.as_str(), "--no-record", "--format", "json"],
+        );
+        replay.expect_code(0);
+        let replay = replay.json();
+        let label = spec.as_deref().unwrap_or("fault-free");
+        let figure = |json: &serde_json::Value, key: &str| {
+            json[key]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{label}: no {key} in {json}"))
+        };
+        let estimator = &summary["estimator"];
+        let digits = ["rmse_x_m", "rmse_y_m", "rmse_heading_rad"]
+            .map(|key| format!("{:.3}", figure(&replay, key)))
+            .join(" / ");
+        assert_eq!(
+            &digits, printed,
+            "{label}: the replay's RMSE against the README"
+        );
+        for key in ["rmse_x_m", "rmse_y_m", "rmse_heading_rad", "nees_mean"] {
+            assert_eq!(
+                figure(&replay, key),
+                figure(estimator, key),
+                "{label}: {key} of the replay and the run"
+            );
+        }
+        for (replay_key, run_value) in [
+            ("inflated", &estimator["inflated"]),
+            ("gated", &estimator["gated"]),
+            ("reinitialisations", &summary["reinitialisations"]),
+        ] {
+            assert_eq!(&replay[replay_key], run_value, "{label}: {replay_key}");
+        }
+    }
+}

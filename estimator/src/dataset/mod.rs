@@ -22,6 +22,8 @@
 //! | `l` | L×2 | landmark positions \[m\] | required |
 //! | `x_true`, `y_true`, `th_true` | N-vectors | ground truth | optional, all or none |
 //! | `true_valid` | N-vector of 0/1 | 1 where the truth is valid | optional |
+//! | `scan` | K×4: `sample, landmark, range, bearing` | every observation of each sample it names, in the order the recorded filter fused them (a `bikeloop run` log where a scan does not fit one column per landmark: a `ghost` observation of a landmark seen twice, or out of order); those samples' `r`, `b` rows are then not used | optional |
+//! | `odometry_held` | N-vector of 0/1 | 1 where the recorded filter lost this row's odometry and held the previous row's (a `bikeloop run` log under an odometry `drop` fault; `v`, `om` then hold the held values) | optional |
 //! | `d` | 1×1 | lidar offset ahead of the centre \[m\] | optional |
 //! | `v_var`, `om_var` | 1×1 | odometry noise variances | optional |
 //! | `r_var`, `b_var` | 1×1 or L-vector | measurement noise variances | optional |
@@ -57,11 +59,18 @@ pub struct Dataset {
     bearing_rad: Vec<f64>,
     landmarks: Vec<Point>,
     truth: Option<Truth>,
+    /// Rows whose odometry the recorded filter lost and held (`odometry_held`).
+    odometry_held: Option<Vec<bool>>,
+    /// The samples whose scan `scan` lists, with their observations in order.
+    scans: Scans,
     lidar_offset_m: Option<f64>,
     initial_estimate: Option<Pose>,
     noise: DatasetNoise,
     origin: Vec<String>,
 }
+
+/// Observations `(landmark j, range, bearing)` in scan order, by sample (both 0-based).
+pub(crate) type Scans = std::collections::BTreeMap<usize, Vec<(usize, f64, f64)>>;
 
 /// Noise variances carried by the file, if any (`v_var`, `om_var`, `r_var`, `b_var`).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -135,6 +144,26 @@ impl Dataset {
                     .collect(),
             ));
         }
+        if let Some(held) = &self.odometry_held {
+            variables.push(MatVariable::column(
+                "odometry_held",
+                held.iter().map(|&h| if h { 1.0 } else { 0.0 }).collect(),
+            ));
+        }
+        if !self.scans.is_empty() {
+            let rows: Vec<Vec<f64>> = self
+                .scans
+                .iter()
+                .flat_map(|(k, observations)| {
+                    observations
+                        .iter()
+                        .map(move |&(j, r, b)| vec![(k + 1) as f64, (j + 1) as f64, r, b])
+                })
+                .collect();
+            if let Ok(scan) = MatVariable::from_rows("scan", 4, &rows) {
+                variables.push(scan);
+            }
+        }
         if let Some(d) = self.lidar_offset_m {
             variables.push(MatVariable::scalar("d", d));
         }
@@ -178,6 +207,15 @@ impl Dataset {
                 poses: truth.poses[range.clone()].to_vec(),
                 valid: truth.valid[range.clone()].to_vec(),
             }),
+            odometry_held: self
+                .odometry_held
+                .as_ref()
+                .map(|held| held[range.clone()].to_vec()),
+            scans: self
+                .scans
+                .range(range.clone())
+                .map(|(k, observations)| (k - range.start, observations.clone()))
+                .collect(),
             lidar_offset_m: self.lidar_offset_m,
             // The start belongs to the first sample only.
             initial_estimate: if range.start == 0 {
@@ -247,6 +285,17 @@ impl Dataset {
             .map(|(j, (r, b))| (j, *r, *b))
     }
 
+    /// The scan of sample `k` in the order the recorded filter fused it, into `out`
+    /// (cleared first): the `scan` variable's observations of that sample when it lists
+    /// them, else [`Dataset::observations`] (landmark order).
+    pub fn scan_into(&self, k: usize, out: &mut Vec<(usize, f64, f64)>) {
+        out.clear();
+        match self.scans.get(&k) {
+            Some(observations) => out.extend_from_slice(observations),
+            None => out.extend(self.observations(k)),
+        }
+    }
+
     /// Landmark positions \[m\], index `j` is landmark `j + 1` of the file.
     pub fn landmarks(&self) -> &[Point] {
         &self.landmarks
@@ -277,6 +326,13 @@ impl Dataset {
     /// truth or when `true_valid` is 0 everywhere (then a replay needs a start pose).
     pub fn first_valid_truth(&self) -> Option<Pose> {
         (0..self.n_samples()).find_map(|k| self.truth(k))
+    }
+
+    /// Rows whose odometry the recorded filter lost and held (`odometry_held`), if the file
+    /// says: `held[k]` is true when the odometry of the period from `t[k]` to `t[k + 1]`
+    /// never reached it.
+    pub fn odometry_held(&self) -> Option<&[bool]> {
+        self.odometry_held.as_deref()
     }
 
     /// Lidar offset `d` from the file \[m\], if given.

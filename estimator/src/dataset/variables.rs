@@ -8,7 +8,7 @@ use std::path::Path;
 
 use geometry::{Point, Pose};
 
-use super::{Dataset, DatasetError, DatasetNoise, Truth};
+use super::{Dataset, DatasetError, DatasetNoise, Scans, Truth};
 use crate::mat5::MatVariable;
 
 /// Variables a replay cannot do without.
@@ -108,6 +108,8 @@ impl Dataset {
         }
 
         let truth = set.truth(n)?;
+        let odometry_held = set.odometry_held(n)?;
+        let scans = set.scans(n, l)?;
         let lidar_offset_m = set.optional_scalar("d", false)?;
         let initial_estimate = set.initial_estimate()?;
         let noise = DatasetNoise {
@@ -124,6 +126,8 @@ impl Dataset {
             bearing_rad,
             landmarks,
             truth,
+            odometry_held,
+            scans,
             lidar_offset_m,
             initial_estimate,
             noise,
@@ -389,6 +393,69 @@ impl Variables {
             .map(|k| Pose::new(columns[0].2[k], columns[1].2[k], columns[2].2[k]))
             .collect();
         Ok(Some(Truth { poses, valid }))
+    }
+
+    /// The optional `odometry_held`: an N-vector of 0/1, 1 where the recorded filter did not
+    /// get that row's odometry and held the previous one.
+    fn odometry_held(&self, n: usize) -> Result<Option<Vec<bool>>, DatasetError> {
+        let Some(var) = self.get("odometry_held") else {
+            return Ok(None);
+        };
+        let values = var.vector("odometry_held", Some((n, "`t`")))?;
+        if let Some(k) = values.iter().position(|&x| x != 0.0 && x != 1.0) {
+            return Err(DatasetError::Invalid {
+                variable: "odometry_held".into(),
+                file: var.file.clone(),
+                message: format!("must be 0 or 1 (got {} at sample {})", values[k], k + 1),
+            });
+        }
+        Ok(Some(values.iter().map(|&x| x == 1.0).collect()))
+    }
+
+    /// The optional `scan`: K×4 rows `[sample, landmark, range_m, bearing_rad]` (sample and
+    /// landmark 1-based), every observation of each sample it names, in the order the
+    /// recorded filter fused them.
+    fn scans(&self, n: usize, l: usize) -> Result<Scans, DatasetError> {
+        let Some(var) = self.get("scan") else {
+            return Ok(Scans::new());
+        };
+        if var.cols != 4 && !var.data.is_empty() {
+            return Err(var.shape_error(
+                "scan",
+                format!(
+                    "is {}x{} but must be Kx4 (sample, landmark, range, bearing per row)",
+                    var.rows, var.cols
+                ),
+            ));
+        }
+        let bad = |row: usize, message: String| DatasetError::Invalid {
+            variable: "scan".into(),
+            file: var.file.clone(),
+            message: format!("row {}: {message}", row + 1),
+        };
+        let mut scans = Scans::new();
+        for row in 0..var.rows {
+            let cell = |c: usize| var.data[c * var.rows + row];
+            let (sample, landmark, range_m, bearing_rad) = (cell(0), cell(1), cell(2), cell(3));
+            let index = |value: f64, count: usize| {
+                (value.fract() == 0.0 && value >= 1.0 && value <= count as f64)
+                    .then(|| value as usize - 1)
+            };
+            let k = index(sample, n)
+                .ok_or_else(|| bad(row, format!("the sample {sample} is not one of 1..{n}")))?;
+            let j = index(landmark, l)
+                .ok_or_else(|| bad(row, format!("the landmark {landmark} is not one of 1..{l}")))?;
+            if !(range_m.is_finite() && range_m > 0.0 && bearing_rad.is_finite()) {
+                return Err(bad(
+                    row,
+                    format!(
+                        "range {range_m} and bearing {bearing_rad} must be finite, the range > 0"
+                    ),
+                ));
+            }
+            scans.entry(k).or_default().push((j, range_m, bearing_rad));
+        }
+        Ok(scans)
     }
 
     /// An optional 1×1 variable; `variance` requires it finite and > 0, else finite.

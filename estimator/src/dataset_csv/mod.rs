@@ -22,7 +22,7 @@
 //!
 //! 1. Line 1 is exactly `# bikeloop dataset v1`.
 //! 2. Then metadata lines, each starting with `#`, its words separated by spaces,
-//!    in any order, each key at most once (except `landmark`):
+//!    in any order, each key at most once (except `landmark` and `scan`):
 //!
 //!    | line | variable | meaning |
 //!    |---|---|---|
@@ -33,11 +33,13 @@
 //!    | `# r_var <v1> <v2> …` | `r_var` | range variance \[m²\]: one value per landmark, or one for all |
 //!    | `# b_var <v1> <v2> …` | `b_var` | bearing variance \[rad²\]: one value per landmark, or one for all |
 //!    | `# x_init <m>`, `# y_init <m>`, `# th_init <rad>` | `x_init`, … | where the recorded filter started (all or none) |
+//!    | `# scan <sample> <landmark> <range_m> <bearing_rad>` | `scan` (one row per line, in order) | an observation of a sample whose scan does not fit one column per landmark (`Dataset`'s `scan`); repeated |
 //!
 //!    A line starting with `##` is a free comment. Trailing commas on a `#` line are
 //!    ignored (spreadsheets pad every row to the width of the table).
 //! 3. Then one header row of comma-separated column names, in any order, each at
-//!    most once: `t`, `v`, `om`, `x_true`, `y_true`, `th_true`, `true_valid`, and
+//!    most once: `t`, `v`, `om`, `x_true`, `y_true`, `th_true`, `true_valid`,
+//!    `odometry_held` (1 where a run's filter lost that row's odometry), and
 //!    `r<j>`, `b<j>` for landmark `j` (1-based, no leading zeros). Range and bearing
 //!    columns come in pairs and number 1 … L without gaps; when the file has
 //!    `# landmark` lines, L is their count.
@@ -52,7 +54,8 @@
 //! hold part of a dataset and a `.mat` file the rest (`load a.mat b.csv`).
 //!
 //! [`write_dataset_csv`] writes the columns in the order `t,v,om`, then
-//! `x_true,y_true,th_true,true_valid` when the dataset has truth, then
+//! `x_true,y_true,th_true,true_valid` when the dataset has truth, `odometry_held` when it
+//! has that, then
 //! `r1,b1,r2,b2,…`; the metadata in the order of the table above, `r_var` and
 //! `b_var` with one value per landmark. Numbers use Rust's shortest round-trip
 //! formatting (`{}` on `f64`: never an exponent, `NaN`, `inf`, `-0`), so writing and
@@ -89,8 +92,20 @@ const MAGIC_WORDS: [&str; 3] = ["bikeloop", "dataset", "v1"];
 /// The single-value metadata keys, in the order they are written.
 const SCALAR_KEYS: [&str; 6] = ["d", "v_var", "om_var", "x_init", "y_init", "th_init"];
 
+/// The repeated metadata key of the `scan` variable's rows, written after the others.
+const SCAN_KEY: &str = "scan";
+
 /// The per-landmark metadata keys, in the order they are written.
 const PER_LANDMARK_KEYS: [&str; 2] = ["r_var", "b_var"];
 
 /// The per-sample vector columns, in the order they are written.
-const VECTOR_COLUMNS: [&str; 7] = ["t", "v", "om", "x_true", "y_true", "th_true", "true_valid"];
+const VECTOR_COLUMNS: [&str; 8] = [
+    "t",
+    "v",
+    "om",
+    "x_true",
+    "y_true",
+    "th_true",
+    "true_valid",
+    "odometry_held",
+];

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::Path;
 
-use super::{MAGIC, MAGIC_WORDS, PER_LANDMARK_KEYS, SCALAR_KEYS, VECTOR_COLUMNS};
+use super::{MAGIC, MAGIC_WORDS, PER_LANDMARK_KEYS, SCALAR_KEYS, SCAN_KEY, VECTOR_COLUMNS};
 use crate::dataset::{Dataset, DatasetError};
 use crate::mat5::MatVariable;
 
@@ -190,6 +190,8 @@ struct Metadata {
     landmarks: Vec<(f64, f64)>,
     /// Each key's values and the line it was on.
     values: BTreeMap<&'static str, (usize, Vec<f64>)>,
+    /// `# scan <sample> <landmark> <range_m> <bearing_rad>` lines, in order.
+    scans: Vec<Vec<f64>>,
 }
 
 impl Metadata {
@@ -204,6 +206,21 @@ impl Metadata {
         if key == "landmark" {
             return self.read_landmark(args);
         }
+        if key == SCAN_KEY {
+            if args.len() != 4 {
+                return Err(format!(
+                    "`# scan` needs 4 values, `# scan <sample> <landmark> <range_m> \
+                     <bearing_rad>` (got {})",
+                    args.len()
+                ));
+            }
+            let row = args
+                .iter()
+                .map(|a| parse_number(a).map_err(|m| format!("`# scan`: {m}")))
+                .collect::<Result<Vec<f64>, String>>()?;
+            self.scans.push(row);
+            return Ok(());
+        }
         let Some(&key) = SCALAR_KEYS
             .iter()
             .chain(&PER_LANDMARK_KEYS)
@@ -211,7 +228,7 @@ impl Metadata {
         else {
             return Err(format!(
                 "unknown metadata `# {key}`; the keys are landmark, d, v_var, om_var, r_var, \
-                 b_var, x_init, y_init, th_init (a free comment starts with `##`)"
+                 b_var, x_init, y_init, th_init, scan (a free comment starts with `##`)"
             ));
         };
         if let Some((first, _)) = self.values.get(key) {
@@ -353,7 +370,7 @@ impl Header {
             let column = Column::parse(name).ok_or_else(|| {
                 format!(
                     "unknown column `{name}` (column {}); the columns are t, v, om, x_true, \
-                     y_true, th_true, true_valid, r1, b1, r2, b2, ...",
+                     y_true, th_true, true_valid, odometry_held, r1, b1, r2, b2, ...",
                     i + 1
                 )
             })?;
@@ -465,6 +482,11 @@ fn assemble(header: &Header, values: Vec<Vec<f64>>, metadata: &Metadata) -> Vec<
         if let Some((_, values)) = metadata.values.get(key) {
             variables.push(MatVariable::column(key, values.clone()));
         }
+    }
+    if !metadata.scans.is_empty()
+        && let Ok(scan) = MatVariable::from_rows(SCAN_KEY, 4, &metadata.scans)
+    {
+        variables.push(scan);
     }
     variables
 }

@@ -4,7 +4,7 @@
 
 use std::io::{BufWriter, Write};
 
-use super::{MAGIC, PER_LANDMARK_KEYS, SCALAR_KEYS, VECTOR_COLUMNS};
+use super::{MAGIC, PER_LANDMARK_KEYS, SCALAR_KEYS, SCAN_KEY, VECTOR_COLUMNS};
 use crate::dataset::Dataset;
 use crate::mat5::MatVariable;
 
@@ -33,6 +33,16 @@ pub fn write_dataset_csv<W: Write>(w: W, dataset: &Dataset) -> std::io::Result<(
             write!(w, "# {key}")?;
             for value in &variable.data {
                 write!(w, " {value}")?;
+            }
+            writeln!(w)?;
+        }
+    }
+    if let Some(scan) = find(SCAN_KEY) {
+        let rows = scan.rows;
+        for row in 0..rows {
+            write!(w, "# {SCAN_KEY}")?;
+            for column in 0..scan.cols {
+                write!(w, " {}", scan.data[column * rows + row])?;
             }
             writeln!(w)?;
         }

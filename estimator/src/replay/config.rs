@@ -1,14 +1,13 @@
 //! The settings of a replay: [`ReplayConfig`], the noise it uses ([`ResolvedNoise`])
 //! and where each value came from ([`NoiseOverrides`], [`NoiseSource`],
-//! [`NoiseSources`]), with the precedence rule [`ResolvedNoise::resolve`] (flags, then
-//! the dataset, then the scenario), and the check of a configuration against the
-//! dataset before a replay starts.
+//! [`NoiseSources`]), with the precedence rule [`ResolvedNoise::resolve`] (flags, then a
+//! scenario the user named, then the dataset, then the built-in scenario), and the check
+//! of a configuration against the dataset before a replay starts.
 
 use geometry::Pose;
-use nalgebra::Matrix3;
 use serde::Serialize;
 
-use crate::config::{ConfigError, EstimatorConfig, PerLandmark, check_gate, check_variance};
+use crate::config::{ConfigError, EstimatorConfig, PerLandmark, check_variance};
 use crate::dataset::{Dataset, DatasetNoise};
 use crate::ekf::{Gate, Landmark};
 
@@ -17,21 +16,57 @@ use crate::ekf::{Gate, Landmark};
 pub struct ReplayConfig {
     /// Start pose; `None` starts where the dataset says its filter started
     /// ([`Dataset::initial_estimate`], a run's log), else at the first valid true pose of
-    /// the dataset ([`Dataset::first_valid_truth`]); without either that is
-    /// [`ReplayError::NoInitialPose`](super::ReplayError::NoInitialPose) when it has
-    /// none, so a caller checks [`Dataset::has_valid_truth`] and passes e.g. the
-    /// scenario's start instead.
+    /// the dataset that is no heading glitch; without either that is
+    /// [`ReplayError::NoInitialPose`](super::ReplayError::NoInitialPose), so a caller
+    /// checks [`Dataset::has_valid_truth`] and passes e.g. the scenario's start instead.
     pub initial_pose: Option<Pose>,
-    /// P0, symmetric positive definite.
-    pub initial_covariance: Matrix3<f64>,
-    /// Noise variances, one range and bearing variance per landmark.
-    pub noise: ResolvedNoise,
-    /// Outlier gate.
-    pub gate: Gate,
-    /// Lidar offset `d` \[m\].
-    pub lidar_offset_m: f64,
+    /// The filter: a scenario's `[estimator]` section, with the noise resolved into it
+    /// ([`ResolvedNoise::apply`]: one range and bearing variance per landmark of the
+    /// dataset) and the lidar offset `d` the dataset has. It is the filter of
+    /// `bikeloop run` ([`crate::localiser::Localiser`]): P0, gate, divergence and
+    /// re-initialisation, odometry scale, range model, odometry delay, correlated noise.
+    pub filter: EstimatorConfig,
     /// Ignore observations farther than this \[m\], if set.
     pub max_range_m: Option<f64>,
+}
+
+impl ReplayConfig {
+    /// `filter` with `noise` resolved into it, started as [`ReplayConfig::initial_pose`]
+    /// `None` says, every observation used.
+    pub fn new(filter: &EstimatorConfig, noise: &ResolvedNoise) -> Self {
+        Self {
+            initial_pose: None,
+            filter: noise.apply(filter),
+            max_range_m: None,
+        }
+    }
+
+    /// The EKF alone (no odometry-scale state, no divergence monitor) with `noise`, P0 =
+    /// diag(`p0_diagonal`), `gate` and the lidar `lidar_offset_m` ahead of the centre: the
+    /// replay before issue 29, for studies of the filter itself.
+    pub fn plain(
+        noise: &ResolvedNoise,
+        p0_diagonal: [f64; 3],
+        gate: Gate,
+        lidar_offset_m: f64,
+    ) -> Self {
+        let mut filter = EstimatorConfig {
+            initial_covariance: p0_diagonal,
+            gate,
+            lidar_offset_m,
+            ..EstimatorConfig::default()
+        };
+        filter.odometry_scale.estimate = false;
+        filter.divergence.enabled = false;
+        Self::new(&filter, noise)
+    }
+
+    /// This replay with `gate`.
+    pub fn with_gate(&self, gate: Gate) -> Self {
+        let mut config = self.clone();
+        config.filter.gate = gate;
+        config
+    }
 }
 
 /// The noise variances a replay uses, per landmark where it matters.
@@ -97,35 +132,72 @@ impl ResolvedNoise {
         }
     }
 
+    /// `filter` with this noise: `v_var`, `om_var`, and `r_var`, `b_var` one per landmark.
+    pub fn apply(&self, filter: &EstimatorConfig) -> EstimatorConfig {
+        EstimatorConfig {
+            v_var: self.v_var,
+            om_var: self.om_var,
+            r_var: PerLandmark::Each(self.r_var.clone()),
+            b_var: PerLandmark::Each(self.b_var.clone()),
+            ..filter.clone()
+        }
+    }
+
+    /// The noise of `filter` for `n_landmarks` landmarks (a list of another length gives
+    /// its first value to every landmark; [`ReplayConfig`]'s check refuses one).
+    pub fn of(filter: &EstimatorConfig, n_landmarks: usize) -> Self {
+        let expand = |list: &PerLandmark| match list {
+            PerLandmark::All(value) => vec![*value; n_landmarks],
+            PerLandmark::Each(values) if values.len() == n_landmarks => values.clone(),
+            PerLandmark::Each(values) => {
+                vec![values.first().copied().unwrap_or(f64::NAN); n_landmarks]
+            }
+        };
+        Self {
+            v_var: filter.v_var,
+            om_var: filter.om_var,
+            r_var: expand(&filter.r_var),
+            b_var: expand(&filter.b_var),
+        }
+    }
+
     /// The filter's map: `dataset`'s landmarks with this noise's range and bearing
-    /// variances (one per landmark, as [`ResolvedNoise::resolve`] checked).
+    /// variances (one per landmark, as [`ResolvedNoise::resolve`] checked), landmark `j + 1`
+    /// with id `j + 1`.
     pub(crate) fn landmarks(&self, dataset: &Dataset) -> Vec<Landmark> {
         dataset
             .landmarks()
             .iter()
             .enumerate()
-            .map(|(id, position)| Landmark {
-                id,
+            .map(|(j, position)| Landmark {
+                id: j + 1,
                 position: *position,
-                range_var: self.r_var[id],
-                bearing_var: self.b_var[id],
+                range_var: self.r_var[j],
+                bearing_var: self.b_var[j],
             })
             .collect()
     }
 
-    /// Picks each variance by precedence: flags, then the dataset's variables, then
-    /// the scenario; records where each came from. Every value is validated, and a
-    /// per-landmark list must have `n_landmarks` values (the error says how to fix it).
-    /// `n_landmarks == 0` is [`ConfigError::NoLandmarks`]: a replay needs a landmark.
+    /// Picks each variance by precedence, strongest first: the flags; a scenario the
+    /// user named (`scenario_named`: `--scenario FILE`, whose `[estimator]` section is
+    /// meant for this replay); the dataset's variables; the built-in scenario's section.
+    /// Records where each came from. Every value is validated, and a per-landmark list must
+    /// have `n_landmarks` values (the error says how to fix it). `n_landmarks == 0` is
+    /// [`ConfigError::NoLandmarks`]: a replay needs a landmark.
     pub fn resolve(
         flags: &NoiseOverrides,
         dataset: &DatasetNoise,
         scenario: &EstimatorConfig,
+        scenario_named: bool,
         n_landmarks: usize,
     ) -> Result<(ResolvedNoise, NoiseSources), ConfigError> {
         if n_landmarks == 0 {
             return Err(ConfigError::NoLandmarks);
         }
+        // A named scenario is stronger than the file: the dataset's variables then count
+        // only where the flags do not speak and the scenario does not either (never).
+        let empty = DatasetNoise::default();
+        let dataset = if scenario_named { &empty } else { dataset };
         let (v_var, v_src) = pick_scalar("v_var", flags.v_var, dataset.v_var, scenario.v_var)?;
         let (om_var, om_src) =
             pick_scalar("om_var", flags.om_var, dataset.om_var, scenario.om_var)?;
@@ -160,7 +232,8 @@ impl ResolvedNoise {
     }
 }
 
-/// Flag, then dataset, then scenario, for a scalar variance.
+/// Flag, then dataset, then scenario, for a scalar variance (a named scenario comes in as
+/// the dataset-less case of [`ResolvedNoise::resolve`]).
 fn pick_scalar(
     name: &str,
     flag: Option<f64>,
@@ -216,29 +289,9 @@ pub(crate) fn validate(dataset: &Dataset, config: &ReplayConfig) -> Result<(), C
     if n_landmarks == 0 {
         return Err(ConfigError::NoLandmarks);
     }
-    check_variance("noise.v_var", config.noise.v_var)?;
-    check_variance("noise.om_var", config.noise.om_var)?;
-    PerLandmark::Each(config.noise.r_var.clone()).resolve("noise.r_var", n_landmarks)?;
-    PerLandmark::Each(config.noise.b_var.clone()).resolve("noise.b_var", n_landmarks)?;
-    check_gate("gate", &config.gate)?;
-    let p0 = &config.initial_covariance;
-    let spd = p0.iter().all(|x| x.is_finite())
-        && (p0 - p0.transpose()).abs().max() <= 1e-12 * p0.abs().max()
-        && p0.cholesky().is_some();
-    if !spd {
-        return Err(ConfigError::Invalid {
-            key: "initial_covariance".into(),
-            requirement: "a finite symmetric positive definite matrix",
-            got: format!("{:?}", p0.as_slice()),
-        });
-    }
-    if !config.lidar_offset_m.is_finite() {
-        return Err(ConfigError::Invalid {
-            key: "lidar_offset_m".into(),
-            requirement: "finite",
-            got: config.lidar_offset_m.to_string(),
-        });
-    }
+    let filter = &config.filter;
+    filter.validate()?;
+    filter.landmark_noise(n_landmarks)?;
     if let Some(max) = config.max_range_m
         && (max.is_nan() || max <= 0.0)
     {

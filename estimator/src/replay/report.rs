@@ -1,7 +1,8 @@
 //! What a replay measured: [`ReplayReport`] (serialised as the report's JSON), the
 //! fractions within 3σ ([`Within3Sigma`]), the estimate at every recorded sample
-//! ([`EstimateRecord`], the trajectory the caller writes) and what became of every
-//! observation ([`ObservationRecord`], for the recording).
+//! ([`EstimateRecord`], the trajectory the caller writes), what became of every
+//! observation ([`ObservationRecord`], for the recording) and the estimator's divergences
+//! and re-initialisations ([`ReplayEvent`]).
 
 use geometry::Pose;
 use nalgebra::Matrix3;
@@ -24,6 +25,8 @@ pub struct ReplayReport {
     /// Of the accepted observations, those fused with an inflated innovation
     /// covariance by a soft gate ([`Gate::Inflate`]).
     pub inflated: u64,
+    /// Samples with valid truth (the x and y figures are over these).
+    pub truth_samples: u64,
     /// RMSE of x over valid-truth samples \[m\].
     pub rmse_x_m: Option<f64>,
     /// RMSE of y \[m\].
@@ -38,6 +41,9 @@ pub struct ReplayReport {
     pub max_error_heading_rad: Option<f64>,
     /// Fraction of valid-truth samples with |error| <= 3σ, per state component.
     pub within_3sigma: Within3Sigma,
+    /// Samples with truth whose true heading is a glitch ([`crate::truth_glitches`]): left
+    /// out of the heading figures and the NEES, scored for x and y.
+    pub heading_glitches: u64,
     /// Mean NIS of accepted observations (2 dof: 2 for a consistent filter without a
     /// hard gate, the truncated mean under one; see `nis_verdict`).
     pub nis_mean: Option<f64>,
@@ -47,6 +53,9 @@ pub struct ReplayReport {
     pub nis_verdict: Option<NisVerdict>,
     /// Mean NEES over valid-truth samples (3 dof: 3 for a consistent filter).
     pub nees_mean: Option<f64>,
+    /// What NEES and NIS say together, in words, when they disagree
+    /// ([`crate::consistency::what_disagreement_means`]).
+    pub consistency: Option<String>,
     /// Gated observations per landmark, index `j` = landmark `j + 1`.
     pub gated_per_landmark: Vec<u64>,
     /// Accepted observations per landmark, index `j` = landmark `j + 1`.
@@ -61,6 +70,16 @@ pub struct ReplayReport {
     pub rejected_invalid: u64,
     /// Observations rejected as unusable per landmark, index `j` = landmark `j + 1`.
     pub rejected_invalid_per_landmark: Vec<u64>,
+    /// Steps whose odometry the recorded filter had lost and held (`odometry_held`).
+    pub odometry_held: u64,
+    /// Times the divergence monitor declared the filter diverged.
+    pub divergences: u64,
+    /// Times the filter was re-initialised from one scan after a divergence.
+    pub reinitialisations: u64,
+    /// Relocalisation fixes refused as untrustworthy.
+    pub fixes_refused: u64,
+    /// Each divergence, re-initialisation, refused fix and stand-down, in order.
+    pub events: Vec<ReplayEvent>,
     /// The noise the replay used.
     pub noise: ResolvedNoise,
     /// The gate: a probability, or `"off"`.
@@ -72,6 +91,43 @@ pub struct ReplayReport {
     /// serialised; their NIS is what `nis_mean_all` averages).
     #[serde(skip)]
     pub observations: Vec<ObservationRecord>,
+}
+
+/// Something the estimator did at one sample besides predicting and correcting.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ReplayEvent {
+    /// The sample (0-based row of the dataset).
+    pub sample: usize,
+    /// Its time \[s\].
+    pub t: f64,
+    /// What happened.
+    pub kind: ReplayEventKind,
+}
+
+/// What a [`ReplayEvent`] was.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReplayEventKind {
+    /// The divergence monitor declared divergence.
+    DivergenceDeclared,
+    /// The filter restarted from a pose fixed by this sample's scan.
+    Reinitialised,
+    /// A fix from this sample's scan was refused as untrustworthy.
+    FixRefused,
+    /// The divergence was withdrawn: the filter found its way back by itself.
+    StoodDown,
+}
+
+impl ReplayEventKind {
+    /// In words, for tables and logs.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::DivergenceDeclared => "divergence declared",
+            Self::Reinitialised => "re-initialised from the scan",
+            Self::FixRefused => "relocalisation fix refused",
+            Self::StoodDown => "divergence withdrawn (the filter recovered by itself)",
+        }
+    }
 }
 
 /// One usable observation as the replay fused it.

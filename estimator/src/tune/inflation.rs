@@ -30,7 +30,6 @@ use serde::Serialize;
 use super::score::{Score, score_part};
 use super::{TuneError, TuneOptions};
 use crate::dataset::Dataset;
-use crate::ekf::ScaleModel;
 use crate::replay::ResolvedNoise;
 
 /// The scale factors of `R` tried by step 5 (range and bearing each), then refined.
@@ -59,13 +58,13 @@ pub struct Inflation {
 impl Inflation {
     /// `options` with the scale walk of this inflation (the filter it was scored as).
     pub fn options(&self, options: &TuneOptions) -> TuneOptions {
-        TuneOptions {
-            odometry_scale: options.odometry_scale.map(|scale| ScaleModel {
-                walk_std: self.scale_walk_std.unwrap_or(scale.walk_std),
-                ..scale
-            }),
-            ..options.clone()
+        let mut options = options.clone();
+        if let (true, Some(walk_std)) =
+            (options.filter.odometry_scale.estimate, self.scale_walk_std)
+        {
+            options.filter.odometry_scale.walk_std = walk_std;
         }
+        options
     }
 }
 
@@ -77,7 +76,6 @@ impl Inflation {
 pub(crate) fn choose_inflation(
     dataset: &Dataset,
     part: std::ops::Range<usize>,
-    glitches: &[bool],
     measured: &ResolvedNoise,
     options: &TuneOptions,
     run_round: RoundRunner<'_>,
@@ -87,7 +85,6 @@ pub(crate) fn choose_inflation(
         score_part(
             dataset,
             part.clone(),
-            glitches,
             &scaled(measured, inflation),
             &inflation.options(options),
         )
@@ -146,7 +143,11 @@ pub(crate) fn choose_inflation(
         turn_rate: 1.0,
         range: 1.0,
         bearing: 1.0,
-        scale_walk_std: options.odometry_scale.map(|scale| scale.walk_std),
+        scale_walk_std: options
+            .filter
+            .odometry_scale
+            .estimate
+            .then_some(options.filter.odometry_scale.walk_std),
     };
     // Accuracy relative to the identified noise made consistent, every axis weighted
     // alike: a yardstick of the data alone, not of the baseline compared with later.
@@ -187,7 +188,7 @@ pub(crate) fn choose_inflation(
                 what: "consistent setting",
             })
     };
-    if let Some(scale) = options.odometry_scale {
+    if let Some(scale) = options.filter.odometry_scale.model() {
         let at = centre(&best)?;
         // A walk of 0 with no other scale noise would freeze the state (the config refuses it).
         let frozen = scale.initial_std == 0.0 && scale.speed_change_walk == 0.0;

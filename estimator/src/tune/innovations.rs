@@ -23,9 +23,7 @@ use super::TuneError;
 use super::measurement::MIN_OBSERVATIONS;
 use super::robust::robust_sigma;
 use crate::dataset::Dataset;
-use crate::ekf::{
-    Ekf, EkfParams, Gate, LandmarkObservation, Odometry, jacobian_h, measurement_model,
-};
+use crate::ekf::{Ekf, EkfParams, Gate, LandmarkObservation, Odometry};
 use crate::replay::{ReplayConfig, ReplayError, ResolvedNoise};
 
 /// What [`estimate_from_innovations`] found for one landmark.
@@ -68,7 +66,7 @@ pub fn estimate_from_innovations(
         .or_else(|| dataset.first_valid_truth())
         .ok_or(ReplayError::NoInitialPose)?;
     let l = dataset.n_landmarks();
-    let mut noise = config.noise.clone();
+    let mut noise = ResolvedNoise::of(&config.filter, l);
     let mut landmarks = Vec::new();
     let mut nis_mean = None;
     for _ in 0..passes.max(1) {
@@ -132,21 +130,27 @@ struct InnovationPass {
     nis_mean: Option<f64>,
 }
 
-/// One ungated run of the filter over `dataset` recording every innovation.
+/// One ungated run of the filter over `dataset` recording every innovation (the section's
+/// filter otherwise: P0, range model, odometry model; no scale state or correlated noise,
+/// whose covariance the subtraction does not know).
 fn innovation_pass(
     dataset: &Dataset,
     config: &ReplayConfig,
     noise: &ResolvedNoise,
     initial: Pose,
 ) -> InnovationPass {
+    let filter = &config.filter;
     let params = EkfParams {
         v_var: noise.v_var,
         om_var: noise.om_var,
-        lidar_offset_m: config.lidar_offset_m,
+        lidar_offset_m: filter.lidar_offset_m,
         gate: Gate::Off,
     };
+    let range_model = filter.range.model();
     let landmarks = noise.landmarks(dataset);
-    let mut ekf = Ekf::new(initial, config.initial_covariance, params);
+    let mut ekf = Ekf::new(initial, filter.initial_covariance_matrix(), params)
+        .with_range_model(range_model)
+        .with_turn_rate_scale(filter.odometry.turn_rate_scale);
     let mut by_landmark: Vec<Vec<InnovationSample>> =
         (0..landmarks.len()).map(|_| Vec::new()).collect();
     let (mut nis_sum, mut nis_count) = (0.0, 0u64);
@@ -160,17 +164,20 @@ fn innovation_pass(
             ekf.predict(&odometry, t[k] - t[k - 1]);
         }
         for (j, range_m, bearing_rad) in dataset.observations(k) {
+            if config.max_range_m.is_some_and(|max| range_m > max) {
+                continue;
+            }
             let pose = ekf.pose();
             let state = Vector3::new(pose.x, pose.y, pose.heading);
             let position = landmarks[j].position;
-            let Some(h) = jacobian_h(&state, position, config.lidar_offset_m) else {
+            let Some((expected, h)) = range_model.measure(&state, position, filter.lidar_offset_m)
+            else {
                 continue;
             };
-            let expected = measurement_model(&state, position, config.lidar_offset_m);
             let nu = Vector2::new(range_m - expected[0], wrap_angle(bearing_rad - expected[1]));
             let hph = h * ekf.covariance() * h.transpose();
             let observation = LandmarkObservation {
-                landmark_id: j,
+                landmark_id: landmarks[j].id,
                 range_m,
                 bearing_rad,
             };

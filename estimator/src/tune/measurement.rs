@@ -24,7 +24,6 @@ use serde::Serialize;
 use super::robust::{median, robust_sigma};
 use super::{TuneError, TuneOptions};
 use crate::dataset::Dataset;
-use crate::ekf::measurement_model;
 
 /// Fewer observations of a landmark than this, and it gets the pooled noise.
 pub const MIN_OBSERVATIONS: usize = 20;
@@ -70,6 +69,8 @@ pub(crate) fn identify_landmarks(
     options: &TuneOptions,
 ) -> Result<Vec<LandmarkNoise>, TuneError> {
     let l = dataset.n_landmarks();
+    let range_model = options.filter.range.model();
+    let d = options.filter.lidar_offset_m;
     let mut residuals: Vec<Vec<(f64, f64)>> = vec![Vec::new(); l];
     for k in part {
         let Some(truth) = dataset.truth(k).filter(|_| !glitches[k]) else {
@@ -77,8 +78,12 @@ pub(crate) fn identify_landmarks(
         };
         let state = Vector3::new(truth.x, truth.y, truth.heading);
         for (j, range_m, bearing_rad) in dataset.observations(k) {
-            let expected =
-                measurement_model(&state, dataset.landmarks()[j], options.lidar_offset_m);
+            if options.max_range_m.is_some_and(|max| range_m > max) {
+                continue;
+            }
+            let Some((expected, _)) = range_model.measure(&state, dataset.landmarks()[j], d) else {
+                continue;
+            };
             residuals[j].push((range_m - expected[0], wrap_angle(bearing_rad - expected[1])));
         }
     }

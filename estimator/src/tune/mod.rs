@@ -41,15 +41,12 @@
 //! [`estimate_from_innovations`] ([`innovations`]) is covariance matching of `R` from
 //! the filter's innovations, with `Q` fixed; its method and caveats are in that module.
 
-use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
 use crate::config::{EstimatorConfig, PerLandmark};
 use crate::dataset::Dataset;
-use crate::ekf::{Gate, ScaleModel};
 use crate::replay::{ReplayError, ResolvedNoise};
 
-pub mod glitches;
 pub mod inflation;
 pub mod innovations;
 pub mod measurement;
@@ -57,7 +54,7 @@ pub mod odometry;
 pub mod robust;
 pub mod score;
 
-pub use glitches::{GLITCH_NEIGHBOURS, heading_glitches};
+pub use crate::truth_glitches::{GLITCH_NEIGHBOURS, GLITCH_THRESHOLD_RAD, heading_glitches};
 pub use inflation::{Candidate, Inflation, R_SCALES, RoundRunner, WALK_STDS, in_order};
 pub use innovations::{InnovationEstimate, InnovationNoise, estimate_from_innovations};
 pub use measurement::{LandmarkNoise, MIN_OBSERVATIONS, SIGMA_QUANTILE};
@@ -78,14 +75,13 @@ pub struct TuneOptions {
     pub holdout_fraction: f64,
     /// The noise to compare with ("before"), e.g. the scenario's or the dataset's.
     pub baseline: ResolvedNoise,
-    /// P0 of the scoring and tuning replays (they start at a true pose).
-    pub initial_covariance: Matrix3<f64>,
-    /// The gate of every replay.
-    pub gate: Gate,
-    /// Lidar offset `d` \[m\].
-    pub lidar_offset_m: f64,
-    /// The filter's optional odometry-scale state, in every replay.
-    pub odometry_scale: Option<ScaleModel>,
+    /// The filter of every replay, the `[estimator]` section the tuned noise is written
+    /// into (its noise keys are replaced by the noise replayed): P0, gate, lidar offset,
+    /// divergence monitor, odometry scale, and the model parts.
+    pub filter: EstimatorConfig,
+    /// Ignore observations farther than this \[m\], in the identification and every
+    /// replay (`--max-range`, as `bikeloop replay` has it).
+    pub max_range_m: Option<f64>,
     /// Length of the odometry identification windows \[s\].
     pub odometry_window_s: f64,
     /// Heading glitch threshold \[rad\] (module doc, step 2).
@@ -95,30 +91,32 @@ pub struct TuneOptions {
 }
 
 impl TuneOptions {
-    /// [`TuneOptions::new`] with the gate, the lidar offset and the odometry-scale state
-    /// of `config`, so that the score is that of the filter the tuned section configures.
+    /// [`TuneOptions::new`] with the filter of `config`, so that the score is that of
+    /// the filter the tuned section configures (and `bikeloop replay` replays).
     pub fn from_config(baseline: ResolvedNoise, config: &EstimatorConfig) -> Self {
         Self {
-            gate: config.gate,
-            lidar_offset_m: config.lidar_offset_m,
-            odometry_scale: config.odometry_scale.model(),
+            filter: config.clone(),
             ..Self::new(baseline)
         }
     }
 
-    /// The defaults around `baseline`: holdout 0.5, P0 = diag(1e-4, 1e-4, 1e-4) (the
-    /// replays start at the truth), the default gate, lidar at the centre, no scale
-    /// state, 1 s odometry windows, 0.2 rad glitch threshold, outliers beyond 3σ.
+    /// The defaults around `baseline`: holdout 0.5; the default `[estimator]` section
+    /// without its odometry-scale state and with P0 = diag(1e-4, 1e-4, 1e-4) (the replays
+    /// start at the truth); every range; 1 s odometry windows, 0.2 rad glitch threshold,
+    /// outliers beyond 3σ.
     pub fn new(baseline: ResolvedNoise) -> Self {
+        let mut filter = EstimatorConfig {
+            initial_covariance: [1e-4; 3],
+            ..EstimatorConfig::default()
+        };
+        filter.odometry_scale.estimate = false;
         Self {
             holdout_fraction: 0.5,
             baseline,
-            initial_covariance: Matrix3::from_diagonal(&Vector3::new(1e-4, 1e-4, 1e-4)),
-            gate: Gate::default(),
-            lidar_offset_m: 0.0,
-            odometry_scale: None,
+            filter,
+            max_range_m: None,
             odometry_window_s: 1.0,
-            glitch_threshold_rad: 0.2,
+            glitch_threshold_rad: GLITCH_THRESHOLD_RAD,
             outlier_sigmas: 3.0,
         }
     }
@@ -245,20 +243,12 @@ pub fn tune_with(
         r_var: landmarks.iter().map(|l| l.range_var_m2).collect(),
         b_var: landmarks.iter().map(|l| l.bearing_var_rad2).collect(),
     };
-    let (inflation, tuning) =
-        choose_inflation(dataset, tune_part, &glitches, &measured, options, run_round)?;
+    let (inflation, tuning) = choose_inflation(dataset, tune_part, &measured, options, run_round)?;
     let tuned = scaled(&measured, inflation);
-    let before = score_part(
-        dataset,
-        score_range.clone(),
-        &glitches,
-        &options.baseline,
-        options,
-    )?;
+    let before = score_part(dataset, score_range.clone(), &options.baseline, options)?;
     let after = score_part(
         dataset,
         score_range.clone(),
-        &glitches,
         &tuned,
         &inflation.options(options),
     )?;

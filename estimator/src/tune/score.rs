@@ -4,21 +4,20 @@
 //!
 //! # Step 6: score
 //!
-//! The baseline and the tuned noise are replayed on the held-out part, started at its
-//! first valid non-glitch true pose with `initial_covariance`, and scored: RMSE per
-//! axis, NEES, NIS (accepted, all, and the verdict under the gate), fractions within
-//! 3σ, gated and inflated counts.
+//! The baseline and the tuned noise are replayed on the held-out part exactly as
+//! `bikeloop replay` replays a file of those samples with the written scenario
+//! ([`crate::replay()`]: started at its first valid true pose that is no heading glitch,
+//! with the section's P0, gate, divergence monitor and model), and scored from the
+//! replay's own report: RMSE per axis, NEES, NIS (accepted, all, and the verdict under
+//! the gate), fractions within 3σ, gated and inflated counts, re-initialisations.
 
-use geometry::wrap_angle;
-use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::robust::median;
 use super::{TuneError, TuneOptions};
 use crate::consistency::NisVerdict;
 use crate::dataset::Dataset;
-use crate::ekf::nees;
-use crate::replay::{ReplayConfig, ReplayReport, ResolvedNoise, replay_with_scale};
+use crate::replay::{ReplayConfig, ReplayReport, ResolvedNoise, replay};
 
 /// One replay scored against the truth (heading glitches left out of heading and NEES).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -56,84 +55,41 @@ pub struct Score {
     pub gated: u64,
     /// Accepted observations the soft gate inflated.
     pub inflated: u64,
+    /// Times the filter re-initialised itself after a divergence.
+    pub reinitialisations: u64,
 }
 
-/// Replays `noise` on the samples `range`, started at its first valid non-glitch true
-/// pose, and scores it (step 6 of the module doc).
+/// Replays `noise` on the samples `range` as `bikeloop replay` replays a file of them
+/// (started at their first valid true pose that is no heading glitch, with the filter of
+/// `options`), and scores it (step 6 of the module doc).
 pub(crate) fn score_part(
     dataset: &Dataset,
     range: std::ops::Range<usize>,
-    glitches: &[bool],
     noise: &ResolvedNoise,
     options: &TuneOptions,
 ) -> Result<Score, TuneError> {
-    let first = range
-        .clone()
-        .find(|&k| dataset.truth(k).is_some() && !glitches[k])
-        .ok_or(TuneError::NoTruth)?;
-    let part = dataset
-        .samples(first..range.end)
-        .ok_or(TuneError::NoTruth)?;
+    let part = dataset.samples(range).ok_or(TuneError::NoTruth)?;
     let config = ReplayConfig {
-        initial_pose: dataset.truth(first),
-        initial_covariance: options.initial_covariance,
-        noise: noise.clone(),
-        gate: options.gate,
-        lidar_offset_m: options.lidar_offset_m,
-        max_range_m: None,
+        max_range_m: options.max_range_m,
+        ..ReplayConfig::new(&options.filter, noise)
     };
-    let report = replay_with_scale(&part, &config, options.odometry_scale)?;
-    Ok(score(&part, &report, &glitches[first..range.end]))
+    let report = replay(&part, &config)?;
+    score(&report).ok_or(TuneError::NoTruth)
 }
 
-/// Scores a replay's trajectory against the truth, glitch samples out of heading and NEES.
-fn score(dataset: &Dataset, report: &ReplayReport, glitches: &[bool]) -> Score {
-    let offset = dataset.n_samples() - report.trajectory.len();
-    let mut sums = ScoreSums::default();
-    for (i, estimate) in report.trajectory.iter().enumerate() {
-        let k = offset + i;
-        let Some(truth) = dataset.truth(k) else {
-            continue;
-        };
-        let error = Vector3::new(
-            estimate.x - truth.x,
-            estimate.y - truth.y,
-            wrap_angle(estimate.heading - truth.heading),
-        );
-        sums.samples += 1;
-        sums.sq_x += error[0] * error[0];
-        sums.sq_y += error[1] * error[1];
-        sums.within_x += usize::from(error[0].abs() <= 3.0 * estimate.var_x.sqrt());
-        sums.within_y += usize::from(error[1].abs() <= 3.0 * estimate.var_y.sqrt());
-        if glitches[k] {
-            sums.glitches += 1;
-            continue;
-        }
-        sums.sq_heading += error[2] * error[2];
-        sums.within_heading += usize::from(error[2].abs() <= 3.0 * estimate.var_heading.sqrt());
-        if let Some(nees) = nees(estimate.pose(), &estimate.covariance(), truth) {
-            sums.nees += nees;
-            sums.nees_count += 1;
-        }
-    }
-    let per = |sum: f64, count: usize| {
-        if count > 0 {
-            sum / count as f64
-        } else {
-            f64::NAN
-        }
-    };
-    let heading_samples = sums.samples - sums.glitches;
-    Score {
-        samples: sums.samples,
-        heading_samples_excluded: sums.glitches,
-        rmse_x_m: per(sums.sq_x, sums.samples).sqrt(),
-        rmse_y_m: per(sums.sq_y, sums.samples).sqrt(),
-        rmse_heading_rad: per(sums.sq_heading, heading_samples).sqrt(),
-        nees_mean: per(sums.nees, sums.nees_count),
-        within_3sigma_x: per(sums.within_x as f64, sums.samples),
-        within_3sigma_y: per(sums.within_y as f64, sums.samples),
-        within_3sigma_heading: per(sums.within_heading as f64, heading_samples),
+/// A replay's figures as a [`Score`]; `None` without truth.
+pub fn score(report: &ReplayReport) -> Option<Score> {
+    let w = report.within_3sigma;
+    Some(Score {
+        samples: report.truth_samples as usize,
+        heading_samples_excluded: report.heading_glitches as usize,
+        rmse_x_m: report.rmse_x_m?,
+        rmse_y_m: report.rmse_y_m?,
+        rmse_heading_rad: report.rmse_heading_rad.unwrap_or(f64::NAN),
+        nees_mean: report.nees_mean.unwrap_or(f64::NAN),
+        within_3sigma_x: w.x?,
+        within_3sigma_y: w.y?,
+        within_3sigma_heading: w.heading.unwrap_or(f64::NAN),
         nis_mean: report.nis_mean,
         nis_mean_all: report.nis_mean_all,
         nis_median_all: (!report.observations.is_empty()).then(|| {
@@ -149,19 +105,6 @@ fn score(dataset: &Dataset, report: &ReplayReport, glitches: &[bool]) -> Score {
         updates: report.updates,
         gated: report.gated,
         inflated: report.inflated,
-    }
-}
-
-#[derive(Debug, Default)]
-struct ScoreSums {
-    samples: usize,
-    glitches: usize,
-    sq_x: f64,
-    sq_y: f64,
-    sq_heading: f64,
-    within_x: usize,
-    within_y: usize,
-    within_heading: usize,
-    nees: f64,
-    nees_count: usize,
+        reinitialisations: report.reinitialisations,
+    })
 }

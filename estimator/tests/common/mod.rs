@@ -98,18 +98,15 @@ pub fn landmarks(spec: &SimSpec) -> Vec<Landmark> {
 /// A replay with exactly the simulated noise, the default gate and `spec`'s lidar offset,
 /// started at `initial_pose` (`None`: the dataset's first true pose).
 pub fn replay_config(spec: &SimSpec, initial_pose: Option<Pose>) -> ReplayConfig {
+    let noise = ResolvedNoise {
+        v_var: spec.v_var,
+        om_var: spec.om_var,
+        r_var: spec.r_var.to_vec(),
+        b_var: vec![spec.b_var; LANDMARKS.len()],
+    };
     ReplayConfig {
         initial_pose,
-        initial_covariance: p0(spec),
-        noise: ResolvedNoise {
-            v_var: spec.v_var,
-            om_var: spec.om_var,
-            r_var: spec.r_var.to_vec(),
-            b_var: vec![spec.b_var; LANDMARKS.len()],
-        },
-        gate: Gate::default(),
-        lidar_offset_m: spec.lidar_offset_m,
-        max_range_m: None,
+        ..ReplayConfig::plain(&noise, spec.p0_diag, Gate::default(), spec.lidar_offset_m)
     }
 }
 

@@ -97,14 +97,10 @@ fn replay_part(
 ) -> Option<(Dataset, ReplayReport)> {
     let samples = dataset.samples(part)?;
     let config = ReplayConfig {
-        initial_pose: None,
-        initial_covariance: options.initial_covariance,
-        noise: noise.clone(),
-        gate: options.gate,
-        lidar_offset_m: options.lidar_offset_m,
-        max_range_m: None,
+        max_range_m: options.max_range_m,
+        ..ReplayConfig::new(&options.filter, noise)
     };
-    let report = estimator::replay_with_scale(&samples, &config, options.odometry_scale).ok()?;
+    let report = estimator::replay(&samples, &config).ok()?;
     Some((samples, report))
 }
 
@@ -247,13 +243,18 @@ fn tune_one(
 ) -> anyhow::Result<DatasetOutput> {
     let base = &scenario.estimator;
     let (baseline, baseline_sources) = baseline_noise(base, dataset, path, scenario_source)?;
-    let lidar_offset_m = dataset.lidar_offset_m().unwrap_or(base.lidar_offset_m);
+    // The filter of every replay: the scenario's, with the dataset's lidar offset, as
+    // `bikeloop replay` builds it.
+    let filter = EstimatorConfig {
+        lidar_offset_m: dataset.lidar_offset_m().unwrap_or(base.lidar_offset_m),
+        ..base.clone()
+    };
     let file = path.display().to_string();
     if dataset.has_valid_truth() {
         let options = TuneOptions {
             holdout_fraction: args.holdout,
-            lidar_offset_m,
-            ..TuneOptions::from_config(baseline.clone(), base)
+            max_range_m: args.max_range,
+            ..TuneOptions::from_config(baseline.clone(), &filter)
         };
         let jobs = args.jobs.unwrap_or_else(|| {
             std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
@@ -281,7 +282,7 @@ fn tune_one(
                     // One value per channel is not the filter the engine scored: score it
                     // too, and the engine's per-landmark noise the same way, side by side.
                     let part = scored_part(&report, dataset);
-                    let as_written = noise_of(estimator, dataset.n_landmarks());
+                    let as_written = ResolvedNoise::of(estimator, dataset.n_landmarks());
                     HeldOutReplays {
                         per_landmark: replay_score(
                             dataset,
@@ -309,11 +310,8 @@ fn tune_one(
     } else {
         let config = ReplayConfig {
             initial_pose: Some(scenario.mission.start.to_pose()),
-            initial_covariance: base.initial_covariance_matrix(),
-            noise: baseline.clone(),
-            gate: base.gate,
-            lidar_offset_m,
-            max_range_m: None,
+            max_range_m: args.max_range,
+            ..ReplayConfig::new(&filter, &baseline)
         };
         let estimate = estimate_from_innovations(dataset, &config, INNOVATION_PASSES)?;
         let tuned = EstimatorConfig {
@@ -387,6 +385,7 @@ fn baseline_noise(
         &NoiseOverrides::default(),
         dataset.noise(),
         &section,
+        matches!(scenario_source, Source::File(_)),
         n_landmarks,
     )
     .with_context(|| {
@@ -429,22 +428,6 @@ fn fit_to_world(tuned: &EstimatorConfig, same_landmarks: bool, weights: &[f64]) 
         r_var: pooled(&tuned.r_var),
         b_var: pooled(&tuned.b_var),
         ..tuned.clone()
-    }
-}
-
-/// The per-landmark noise `section` gives `n_landmarks` landmarks (a list of another
-/// length, which [`fit_to_world`] only leaves for the same landmarks, gives its first value).
-fn noise_of(section: &EstimatorConfig, n_landmarks: usize) -> ResolvedNoise {
-    let expand = |list: &PerLandmark| match list {
-        PerLandmark::All(value) => vec![*value; n_landmarks],
-        PerLandmark::Each(values) if values.len() == n_landmarks => values.clone(),
-        PerLandmark::Each(values) => vec![values.first().copied().unwrap_or(f64::NAN); n_landmarks],
-    };
-    ResolvedNoise {
-        v_var: section.v_var,
-        om_var: section.om_var,
-        r_var: expand(&section.r_var),
-        b_var: expand(&section.b_var),
     }
 }
 
@@ -583,6 +566,6 @@ mod tests {
         let pooled = fit_to_world(&tuned, false, &[3.0, 1.0]);
         assert_eq!(pooled.r_var, PerLandmark::All(1.5));
         assert_eq!(pooled.b_var, PerLandmark::All(0.5));
-        assert_eq!(noise_of(&pooled, 3).r_var, vec![1.5; 3]);
+        assert_eq!(ResolvedNoise::of(&pooled, 3).r_var, vec![1.5; 3]);
     }
 }
