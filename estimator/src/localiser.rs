@@ -120,7 +120,7 @@ impl Localiser {
         if correlated.is_on() {
             ekf = ekf.with_correlated_noise(ConsideredModel {
                 range_var: correlated.range_std_m.powi(2),
-                bearing_var: correlated.bearing_std_rad.powi(2),
+                common_bearing_var: correlated.common_bearing_std_rad.powi(2),
                 time_constant_s: correlated.time_constant_s,
             });
         }

@@ -17,9 +17,9 @@
 //! turn_rate_scale = 1.0     # the robot turns this much per unit of odometry turn rate
 //!
 //! [estimator.correlated_noise]
-//! range_std_m = 0.0         # per landmark, a first-order Gauss-Markov range error
-//! bearing_std_rad = 0.0     # and bearing error, on top of r_var and b_var
-//! time_constant_s = 10.0    # their correlation time
+//! range_std_m = 0.0             # per landmark, a first-order Gauss-Markov range error
+//! common_bearing_std_rad = 0.0  # one bearing error all landmarks share (on top of r_var, b_var)
+//! time_constant_s = 10.0        # their correlation time
 //! ```
 
 use serde::{Deserialize, Serialize};
@@ -102,16 +102,18 @@ impl OdometryModelConfig {
     }
 }
 
-/// `[estimator.correlated_noise]`: a range and a bearing error per landmark that persist
-/// over `time_constant_s` (first-order Gauss-Markov), carried as considered states of a
-/// Schmidt-Kalman update ([`crate::considered`]).
+/// `[estimator.correlated_noise]`: a range error per landmark and a bearing error common
+/// to all landmarks that persist over `time_constant_s` (first-order Gauss-Markov),
+/// carried as considered states of a Schmidt-Kalman update (`crate::ekf`'s `considered`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CorrelatedNoiseConfig {
     /// Standard deviation of each landmark's range error \[m\] (0: none).
     pub range_std_m: f64,
-    /// Standard deviation of each landmark's bearing error \[rad\] (0: none).
-    pub bearing_std_rad: f64,
+    /// Standard deviation of the bearing error all landmarks share \[rad\] (0: none): the
+    /// sensor's yaw against the robot's heading, which the filter cannot tell from a
+    /// heading error.
+    pub common_bearing_std_rad: f64,
     /// Their correlation time \[s\].
     pub time_constant_s: f64,
 }
@@ -121,7 +123,7 @@ impl Default for CorrelatedNoiseConfig {
     fn default() -> Self {
         Self {
             range_std_m: 0.0,
-            bearing_std_rad: 0.0,
+            common_bearing_std_rad: 0.0,
             time_constant_s: 10.0,
         }
     }
@@ -130,15 +132,15 @@ impl Default for CorrelatedNoiseConfig {
 impl CorrelatedNoiseConfig {
     /// Whether there is any correlated error to carry.
     pub fn is_on(&self) -> bool {
-        self.range_std_m > 0.0 || self.bearing_std_rad > 0.0
+        self.range_std_m > 0.0 || self.common_bearing_std_rad > 0.0
     }
 
     fn validate(&self) -> Result<(), ConfigError> {
         for (key, value) in [
             ("estimator.correlated_noise.range_std_m", self.range_std_m),
             (
-                "estimator.correlated_noise.bearing_std_rad",
-                self.bearing_std_rad,
+                "estimator.correlated_noise.common_bearing_std_rad",
+                self.common_bearing_std_rad,
             ),
         ] {
             if !(value.is_finite() && value >= 0.0) {

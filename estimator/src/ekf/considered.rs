@@ -5,41 +5,43 @@
 //! # Why
 //!
 //! A filter that takes every observation's error as white averages repeated
-//! observations of a landmark as if their errors were independent: if they share an
-//! error (a camera's calibration error where the landmark sits in the image, a map
-//! error), the estimate follows it, `P` shrinks below the real error (NEES too large)
-//! while the innovations agree with the estimate (NIS small). Inflating `R` trades one
-//! for the other and cannot fix both (the study in [`crate::tune`]).
+//! observations as if their errors were independent: if they share an error (a camera's
+//! range error where the landmark sits in the image; a bearing error common to every
+//! landmark at once, which is a heading error the measurements cannot tell from a true
+//! one), the estimate follows it, `P` shrinks below the real error (NEES too large) while
+//! the innovations agree with the estimate (NIS small). Inflating `R` trades one for the
+//! other and cannot fix both (the study in [`crate::tune`]).
 //!
 //! # Model
 //!
-//! Each landmark `j` has a range and a bearing error `e_j`, first-order Gauss-Markov
-//! with standard deviations `σ_r`, `σ_b` and time constant `τ` (stationary, independent
-//! across landmarks and of the white noise `R`): `e_j(t + Δt) = φ e_j(t) + w`,
-//! `φ = exp(-Δt/τ)`, `z = h(x) + e_j + v`. Estimating 2L more states is not worth it
-//! (they are weakly observable and the filter would chase them); the Schmidt-Kalman
-//! filter (S. F. Schmidt, 1966; "consider" states, e.g. Brown & Hwang, *Introduction to
-//! Random Signals and Applied Kalman Filtering*, 4th ed., 2012, sec. 9.2) keeps their
-//! covariance `B = diag(σ_r², σ_b²)` and their cross-covariance `C_j` with the estimated
-//! state `x` (pose, and the odometry scale when estimated; 4 rows, the scale's zero
-//! without it), but never updates them: their gain is zero.
+//! Each landmark `j` has a range error `e_j`, and all landmarks share one bearing error
+//! `c`, each first-order Gauss-Markov with standard deviations `σ_r`, `σ_c` and time
+//! constant `τ` (stationary, independent of each other and of the white noise `R`):
+//! `e(t + Δt) = φ e(t) + w`, `φ = exp(-Δt/τ)`, `z_j = h_j(x) + [e_j, c]ᵀ + v`. Estimating
+//! them is not worth it (they are weakly observable and the filter would chase them); the
+//! Schmidt-Kalman filter (S. F. Schmidt, 1966; "consider" states, e.g. Brown & Hwang,
+//! *Introduction to Random Signals and Applied Kalman Filtering*, 4th ed., 2012, sec. 9.2)
+//! keeps their covariance and their cross-covariance with the estimated state `x` (pose,
+//! and the odometry scale when estimated; 4 rows, the scale's zero without it), but never
+//! updates them: their gain is zero. For an observation of landmark `j`, `C_j = [c_j, c_c]`
+//! (4×2) holds the columns of `e_j` and `c`, `B = diag(σ_r², σ_c²)` their covariance:
 //!
 //! ```text
-//! predict:  C_j ← φ G₄ C_j                       (B stays: φ² B + (1 - φ²) B = B)
+//! predict:  c ← φ G₄ c  for every column c               (B stays: φ² B + (1 - φ²) B = B)
 //! correct (landmark j, H₄ = [H 0]):
 //!   U  = P₄ H₄ᵀ + C_j                             cross-covariance of x and the innovation
 //!   S  = H₄ P₄ H₄ᵀ + H₄ C_j + C_jᵀ H₄ᵀ + B + R
 //!   K  = U (f S)⁻¹                                f: the soft gate's inflation (1 if none)
 //!   P₄ ← (I - K H₄) P₄ (I - K H₄)ᵀ - (I - K H₄) C_j Kᵀ - K C_jᵀ (I - K H₄)ᵀ + K B Kᵀ + K R' Kᵀ
 //!        with R' = (f - 1) S + R, so that the update sees f S (Chang's inflation)
-//!   C_l ← (I - K H₄) C_l  for every landmark l,  and  C_j ← C_j - K B
+//!   c ← (I - K H₄) c  for every column,  and then  c_j ← c_j - K₀ σ_r²,  c_c ← c_c - K₁ σ_c²
 //! ```
 //!
 //! That is the Joseph form of the augmented filter with the considered rows of the gain
-//! set to zero, so it holds for this suboptimal gain. A landmark not yet seen has
-//! `C_j = 0` (its error owes nothing to the state), so columns are added as landmarks
-//! are first seen. A re-initialisation clears every `C_j`: the new pose owes nothing to
-//! the old one. With `σ_r = σ_b = 0` the filter is the plain one, and it is not built.
+//! set to zero, so it holds for this suboptimal gain. A landmark not yet seen has `c_j = 0`
+//! (its error owes nothing to the state), so columns are added as landmarks are first
+//! seen. A re-initialisation clears every column: the new pose owes nothing to the old
+//! one. With `σ_r = σ_c = 0` the filter is the plain one, and it is not built.
 
 use std::collections::BTreeMap;
 
@@ -51,51 +53,58 @@ use super::{
     symmetrise,
 };
 
-/// The correlated measurement error of every landmark (module doc).
+/// The correlated measurement errors (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConsideredModel {
     /// Variance of each landmark's range error \[m²\].
     pub range_var: f64,
-    /// Variance of each landmark's bearing error \[rad²\].
-    pub bearing_var: f64,
+    /// Variance of the bearing error common to every landmark \[rad²\].
+    pub common_bearing_var: f64,
     /// Their correlation time \[s\] (> 0).
     pub time_constant_s: f64,
 }
 
-/// The filter's side of the considered states: the model and `C_j` by landmark id.
+/// The filter's side of the considered states: the model and the cross-covariance column
+/// of each landmark's range error, by landmark id, and of the common bearing error.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Considered {
     model: ConsideredModel,
-    cross: BTreeMap<usize, Matrix4x2<f64>>,
+    range: BTreeMap<usize, Vector4<f64>>,
+    common_bearing: Vector4<f64>,
 }
 
 impl Considered {
     /// `None` for a model that says nothing (both variances 0) or a bad one.
     pub(super) fn new(model: ConsideredModel) -> Option<Self> {
         let ok = model.range_var.is_finite()
-            && model.bearing_var.is_finite()
+            && model.common_bearing_var.is_finite()
             && model.range_var >= 0.0
-            && model.bearing_var >= 0.0
-            && (model.range_var > 0.0 || model.bearing_var > 0.0)
+            && model.common_bearing_var >= 0.0
+            && (model.range_var > 0.0 || model.common_bearing_var > 0.0)
             && model.time_constant_s.is_finite()
             && model.time_constant_s > 0.0;
         ok.then(|| Self {
             model,
-            cross: BTreeMap::new(),
+            range: BTreeMap::new(),
+            common_bearing: Vector4::zeros(),
         })
     }
 
     /// `B`.
     pub(super) fn bias_covariance(&self) -> Matrix2<f64> {
-        Matrix2::new(self.model.range_var, 0.0, 0.0, self.model.bearing_var)
+        Matrix2::new(
+            self.model.range_var,
+            0.0,
+            0.0,
+            self.model.common_bearing_var,
+        )
     }
 
-    /// `C_j` of landmark `id` (zero before it is first seen).
+    /// `C_j` of landmark `id`: its range column (zero before it is first seen) and the
+    /// common bearing column.
     pub(super) fn cross(&self, id: usize) -> Matrix4x2<f64> {
-        self.cross
-            .get(&id)
-            .copied()
-            .unwrap_or_else(Matrix4x2::zeros)
+        let range = self.range.get(&id).copied().unwrap_or_else(Vector4::zeros);
+        Matrix4x2::from_columns(&[range, self.common_bearing])
     }
 
     /// The terms `H C_j + C_jᵀ Hᵀ + B` the considered errors add to `S`.
@@ -105,17 +114,19 @@ impl Considered {
         hc + hc.transpose() + self.bias_covariance()
     }
 
-    /// The prediction `C_j ← φ G₄ C_j` over `dt_s`.
+    /// The prediction `c ← φ G₄ c` over `dt_s`.
     pub(super) fn predict(&mut self, g4: &Matrix4<f64>, dt_s: f64) {
         let phi = (-dt_s / self.model.time_constant_s).exp();
-        for cross in self.cross.values_mut() {
-            *cross = g4 * *cross * phi;
+        for column in self.range.values_mut() {
+            *column = g4 * *column * phi;
         }
+        self.common_bearing = g4 * self.common_bearing * phi;
     }
 
     /// After a re-initialisation: no cross-covariance left.
     pub(super) fn clear(&mut self) {
-        self.cross.clear();
+        self.range.clear();
+        self.common_bearing = Vector4::zeros();
     }
 }
 
@@ -198,15 +209,17 @@ impl Ekf {
         if !is_finite_vector(&state) || !is_finite_matrix(&covariance) || !step[3].is_finite() {
             return CorrectionOutcome::Invalid;
         }
-        let mut cross = considered.cross.clone();
-        cross.entry(landmark_id).or_insert_with(Matrix4x2::zeros);
-        for (id, c) in cross.iter_mut() {
+        let mut range = considered.range.clone();
+        range.entry(landmark_id).or_insert_with(Vector4::zeros);
+        for (id, c) in range.iter_mut() {
             *c = i_kh * *c;
             if *id == landmark_id {
-                *c -= k * b;
+                *c -= k.column(0) * b[(0, 0)];
             }
         }
-        if cross.values().any(|c| c.iter().any(|x| !x.is_finite())) {
+        let common_bearing = i_kh * considered.common_bearing - k.column(1) * b[(1, 1)];
+        let finite = |c: &Vector4<f64>| c.iter().all(|x| x.is_finite());
+        if !range.values().all(finite) || !finite(&common_bearing) {
             return CorrectionOutcome::Invalid;
         }
         if let Some(scale) = &mut self.scale {
@@ -217,7 +230,8 @@ impl Ekf {
         self.state = state;
         self.covariance = covariance;
         if let Some(considered) = &mut self.considered {
-            considered.cross = cross;
+            considered.range = range;
+            considered.common_bearing = common_bearing;
         }
         CorrectionOutcome::Accepted {
             nis,

@@ -1,10 +1,18 @@
-//! Step 4 of [`crate::tune`]: the range and bearing noise of every landmark identified
-//! from the truth, [`LandmarkNoise`].
+//! Step 4 of [`crate::tune`]: what the range is ([`RangeFit`]) and the range and bearing
+//! noise of every landmark ([`LandmarkNoise`]), identified from the truth.
 //!
-//! # Step 4: range and bearing noise per landmark
+//! # Step 4: the range, and the noise per landmark
 //!
-//! Residual `z - h(x_true)` (bearing wrapped) of every observation at a valid,
-//! non-glitch truth sample: bias = median, σ = the 90 % quantile of `|residual - bias|`
+//! 1. **What the range is.** The measured range against the true Euclidean distance and
+//!    against the true depth (the distance along the sensor's axis, [`crate::model`],
+//!    "Range model"), each calibrated as `scale × distance + offset` by a robust line; the
+//!    kind with the smaller robust spread of its calibrated residuals is the sensor's. On
+//!    MRCLAM the depth wins by far: the camera reads range from the apparent size of a
+//!    landmark, which gives the depth, so an off-axis landmark reads short by `r (1 - cos
+//!    b)` (12 % at the edge of the view); as a Euclidean range that is a systematic error
+//!    of up to 0.8 m, which the previous tune took for noise (σ 0.084 m) and outliers.
+//! 2. **Noise per landmark.** Residual `z - h(x_true)` (bearing wrapped, range from the
+//!    model of 1) of every observation at a valid, non-glitch truth sample: bias = median, σ = the 90 % quantile of `|residual - bias|`
 //! over Φ⁻¹(0.95) = 1.645 (σ for Gaussian noise; unmoved by up to 10 % of gross
 //! outliers, such as MRCLAM's 1-4 % of ranges off by more than 0.5 m; unlike 1.4826
 //! MAD, also reported, it follows the shoulders of a core heavier-tailed than a
@@ -24,6 +32,7 @@ use serde::Serialize;
 use super::robust::{median, robust_sigma};
 use super::{TuneError, TuneOptions};
 use crate::dataset::Dataset;
+use crate::model::{RangeKind, RangeModel};
 
 /// Fewer observations of a landmark than this, and it gets the pooled noise.
 pub const MIN_OBSERVATIONS: usize = 20;
@@ -61,19 +70,32 @@ pub struct LandmarkNoise {
     pub bearing_outlier_fraction: f64,
 }
 
-/// Step 4 of the module doc.
-pub(crate) fn identify_landmarks(
+/// One observation's residual against the truth, `z - h(x_true)` (bearing wrapped).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Residual {
+    /// Sample.
+    pub(crate) k: usize,
+    /// Landmark column.
+    pub(crate) j: usize,
+    /// Range residual \[m\].
+    pub(crate) range_m: f64,
+    /// Bearing residual \[rad\].
+    pub(crate) bearing_rad: f64,
+}
+
+/// The residuals of every observation of `part` at a valid, non-glitch truth sample
+/// (within `options.max_range_m`), under `range_model`.
+pub(crate) fn residuals(
     dataset: &Dataset,
     part: std::ops::Range<usize>,
     glitches: &[bool],
     options: &TuneOptions,
-) -> Result<Vec<LandmarkNoise>, TuneError> {
-    let l = dataset.n_landmarks();
-    let range_model = options.filter.range.model();
+    range_model: RangeModel,
+) -> Vec<Residual> {
     let d = options.filter.lidar_offset_m;
-    let mut residuals: Vec<Vec<(f64, f64)>> = vec![Vec::new(); l];
+    let mut residuals = Vec::new();
     for k in part {
-        let Some(truth) = dataset.truth(k).filter(|_| !glitches[k]) else {
+        let Some(truth) = super::glitch_free(dataset, glitches, k) else {
             continue;
         };
         let state = Vector3::new(truth.x, truth.y, truth.heading);
@@ -84,8 +106,153 @@ pub(crate) fn identify_landmarks(
             let Some((expected, _)) = range_model.measure(&state, dataset.landmarks()[j], d) else {
                 continue;
             };
-            residuals[j].push((range_m - expected[0], wrap_angle(bearing_rad - expected[1])));
+            residuals.push(Residual {
+                k,
+                j,
+                range_m: range_m - expected[0],
+                bearing_rad: wrap_angle(bearing_rad - expected[1]),
+            });
         }
+    }
+    residuals
+}
+
+/// What the range is, as step 4.1 found it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RangeFit {
+    /// The distance the range follows better.
+    pub kind: RangeKind,
+    /// `range = scale × distance + offset_m`.
+    pub scale: f64,
+    /// \[m\].
+    pub offset_m: f64,
+    /// 1.4826 MAD of the range residuals with the Euclidean range, uncalibrated \[m\].
+    pub sigma_euclidean_raw_m: f64,
+    /// The same, calibrated (its own scale and offset) \[m\].
+    pub sigma_euclidean_m: f64,
+    /// The same with the depth, calibrated \[m\].
+    pub sigma_depth_m: f64,
+}
+
+impl RangeFit {
+    /// The range model of the fit.
+    pub fn model(&self) -> RangeModel {
+        RangeModel {
+            kind: self.kind,
+            scale: self.scale,
+            offset_m: self.offset_m,
+        }
+    }
+}
+
+/// Step 4.1 of the module doc: for the Euclidean range and the depth, the calibration
+/// `scale × distance + offset` by Huber's M-estimate (`c = 1.345` robust σ, iterated), and
+/// the kind whose calibrated residuals have the smaller 1.4826 MAD.
+pub(crate) fn identify_range(
+    dataset: &Dataset,
+    part: std::ops::Range<usize>,
+    glitches: &[bool],
+    options: &TuneOptions,
+) -> Result<RangeFit, TuneError> {
+    let spread = |kind: RangeKind, calibration: Option<(f64, f64)>| {
+        let model = RangeModel {
+            kind,
+            scale: 1.0,
+            offset_m: 0.0,
+        };
+        let found = residuals(dataset, part.clone(), glitches, options, model);
+        // The distance is the measurement minus its residual.
+        let pairs: Vec<(f64, f64)> = found
+            .iter()
+            .filter_map(|r| {
+                let range = dataset.range_m(r.k, r.j)?;
+                Some((range - r.range_m, range))
+            })
+            .collect();
+        let (scale, offset) = calibration.unwrap_or_else(|| huber_line(&pairs));
+        let mut calibrated: Vec<f64> = pairs
+            .iter()
+            .map(|(distance, range)| range - (scale * distance + offset))
+            .collect();
+        (scale, offset, robust_sigma(&mut calibrated), pairs.len())
+    };
+    let (_, _, raw, n) = spread(RangeKind::Euclidean, Some((1.0, 0.0)));
+    if n < MIN_OBSERVATIONS {
+        return Err(TuneError::NoData {
+            what: "landmark observations at valid truth",
+        });
+    }
+    let euclidean = spread(RangeKind::Euclidean, None);
+    let depth = spread(RangeKind::Depth, None);
+    let (kind, (scale, offset_m, _, _)) = if depth.2 < euclidean.2 {
+        (RangeKind::Depth, depth)
+    } else {
+        (RangeKind::Euclidean, euclidean)
+    };
+    Ok(RangeFit {
+        kind,
+        scale,
+        offset_m,
+        sigma_euclidean_raw_m: raw,
+        sigma_euclidean_m: euclidean.2,
+        sigma_depth_m: depth.2,
+    })
+}
+
+/// `y = a x + b` by Huber's M-estimate (iteratively reweighted least squares, `c = 1.345`
+/// times the residuals' 1.4826 MAD; Huber 1964), from the least-squares line; `(1, 0)`
+/// when the points do not fix a line.
+fn huber_line(points: &[(f64, f64)]) -> (f64, f64) {
+    const C: f64 = 1.345;
+    let weighted = |weights: &[f64]| {
+        let (mut sw, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for ((x, y), w) in points.iter().zip(weights) {
+            sw += w;
+            sx += w * x;
+            sy += w * y;
+            sxx += w * x * x;
+            sxy += w * x * y;
+        }
+        let det = sw * sxx - sx * sx;
+        (det.abs() > f64::EPSILON * sw * sxx).then(|| {
+            let a = (sw * sxy - sx * sy) / det;
+            (a, (sy - a * sx) / sw)
+        })
+    };
+    let mut weights = vec![1.0; points.len()];
+    let Some(mut line) = weighted(&weights) else {
+        return (1.0, 0.0);
+    };
+    for _ in 0..20 {
+        let mut residuals: Vec<f64> = points
+            .iter()
+            .map(|(x, y)| y - line.0 * x - line.1)
+            .collect();
+        let scale = robust_sigma(&mut residuals.clone()).max(f64::MIN_POSITIVE);
+        for (w, r) in weights.iter_mut().zip(&mut residuals) {
+            let u = r.abs() / (C * scale);
+            *w = if u <= 1.0 { 1.0 } else { 1.0 / u };
+        }
+        match weighted(&weights) {
+            Some(next) => line = next,
+            None => break,
+        }
+    }
+    line
+}
+
+/// Step 4.2 of the module doc: each landmark's noise from its residuals (`pool`: one for
+/// all, the observation-weighted pooled residuals).
+pub(crate) fn identify_landmarks(
+    dataset: &Dataset,
+    found: &[Residual],
+    options: &TuneOptions,
+    pool: bool,
+) -> Result<Vec<LandmarkNoise>, TuneError> {
+    let l = dataset.n_landmarks();
+    let mut residuals: Vec<Vec<(f64, f64)>> = vec![Vec::new(); l];
+    for r in found {
+        residuals[r.j].push((r.range_m, r.bearing_rad));
     }
     let all: Vec<(f64, f64)> = residuals.iter().flatten().copied().collect();
     if all.len() < MIN_OBSERVATIONS {
@@ -99,7 +266,7 @@ pub(crate) fn identify_landmarks(
         .iter()
         .enumerate()
         .map(|(j, values)| {
-            let own = (values.len() >= MIN_OBSERVATIONS).then(|| channel_noise(values, k));
+            let own = (!pool && values.len() >= MIN_OBSERVATIONS).then(|| channel_noise(values, k));
             let (range, bearing) = own.unwrap_or(pooled);
             LandmarkNoise {
                 landmark: j + 1,

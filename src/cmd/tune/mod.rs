@@ -38,7 +38,7 @@ mod parallel;
 mod report;
 
 use parallel::in_parallel;
-use report::{DatasetOutput, HeldOutReplays, ReplayScore, TuneOutput, Written};
+use report::{DatasetOutput, TuneOutput, Written};
 
 /// Covariance-matching passes for a dataset without truth (the engine's doc: 3 is plenty).
 const INNOVATION_PASSES: usize = 3;
@@ -59,22 +59,20 @@ const INNOVATION_CAVEATS: [&str; 5] = [
 ];
 
 /// What `--write` saves: `tuned` fitted to the scenario's world (per-landmark lists
-/// weighted by each landmark's `observations`), and the held-out replays `held_out` makes
-/// of it, if any.
+/// weighted by each landmark's `observations`).
 fn written_section(
     tuned: &EstimatorConfig,
     scenario: &Scenario,
     dataset: &Dataset,
     observations: impl Iterator<Item = usize>,
-    held_out: impl FnOnce(&EstimatorConfig) -> Option<HeldOutReplays>,
 ) -> Written {
     let weights: Vec<f64> = observations.map(|n| n as f64).collect();
     let estimator = fit_to_world(tuned, same_landmarks(scenario, dataset), &weights);
     Written {
         file: None,
         per_landmark: matches!(estimator.r_var, PerLandmark::Each(_)),
-        held_out: held_out(&estimator),
         estimator,
+        model_errors: Vec::new(),
     }
 }
 
@@ -88,38 +86,40 @@ fn scored_part(report: &estimator::TuneReport, dataset: &Dataset) -> std::ops::R
     }
 }
 
-/// The samples `part` of `dataset`, replayed with `noise` as the tune's scoring does.
+/// The samples `part` of `dataset`, replayed with the filter `filter` (its noise
+/// included) as the tune's scoring does.
 fn replay_part(
     dataset: &Dataset,
     part: std::ops::Range<usize>,
-    noise: &ResolvedNoise,
-    options: &TuneOptions,
+    filter: &EstimatorConfig,
+    max_range_m: Option<f64>,
 ) -> Option<(Dataset, ReplayReport)> {
     let samples = dataset.samples(part)?;
     let config = ReplayConfig {
-        max_range_m: options.max_range_m,
-        ..ReplayConfig::new(&options.filter, noise)
+        filter: filter.clone(),
+        max_range_m,
+        initial_pose: None,
     };
     let report = estimator::replay(&samples, &config).ok()?;
     Some((samples, report))
 }
 
-/// `--recording`: the scored part with the tuned noise, beside the baseline's
+/// `--recording`: the scored part with the tuned filter, beside the baseline's
 /// (`record::record_tune`).
 fn record_before_after(
     file: &Path,
     dataset_path: &Path,
     dataset: &Dataset,
     part: std::ops::Range<usize>,
-    (baseline, options): (&ResolvedNoise, &TuneOptions),
-    (tuned, tuned_options): (&ResolvedNoise, &TuneOptions),
+    (baseline, tuned): (&EstimatorConfig, &EstimatorConfig),
+    max_range_m: Option<f64>,
 ) -> anyhow::Result<()> {
-    let replayed = |noise, options| {
-        replay_part(dataset, part.clone(), noise, options)
+    let replayed = |filter| {
+        replay_part(dataset, part.clone(), filter, max_range_m)
             .context("the scored part could not be replayed for the recording")
     };
-    let (samples, before) = replayed(baseline, options)?;
-    let (_, after) = replayed(tuned, tuned_options)?;
+    let (samples, before) = replayed(baseline)?;
+    let (_, after) = replayed(tuned)?;
     if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the folder {}", dir.display()))?;
@@ -251,9 +251,12 @@ fn tune_one(
     };
     let file = path.display().to_string();
     if dataset.has_valid_truth() {
+        // One value per channel when the written scenario's world has other landmarks: then
+        // the engine tunes and scores exactly what is written.
         let options = TuneOptions {
             holdout_fraction: args.holdout,
             max_range_m: args.max_range,
+            pool_landmarks: !same_landmarks(scenario, dataset),
             ..TuneOptions::from_config(baseline.clone(), &filter)
         };
         let jobs = args.jobs.unwrap_or_else(|| {
@@ -262,38 +265,27 @@ fn tune_one(
         let report = tune_with(dataset, &options, &|count, job| {
             in_parallel(count, jobs, job)
         })?;
-        // The tuned filter: the tuned noise, and the scale walk the tune chose.
-        let tuned_options = report.inflation.options(&options);
         if let Some(file) = &args.recording {
             record_before_after(
                 file,
                 path,
                 dataset,
                 scored_part(&report, dataset),
-                (&baseline, &options),
-                (&report.tuned, &tuned_options),
+                (&baseline.apply(&filter), &report.estimator_config(&filter)),
+                args.max_range,
             )?;
+        }
+        let model_errors = report.model_errors();
+        for error in &model_errors {
+            eprintln!("warning: {}: {error}", path.display());
         }
         let tuned = report.estimator_config(base);
         let written = args.write.as_ref().map(|_| {
             let observations = report.landmarks.iter().map(|l| l.observations);
-            written_section(&tuned, scenario, dataset, observations, |estimator| {
-                (!matches!(estimator.r_var, PerLandmark::Each(_))).then(|| {
-                    // One value per channel is not the filter the engine scored: score it
-                    // too, and the engine's per-landmark noise the same way, side by side.
-                    let part = scored_part(&report, dataset);
-                    let as_written = ResolvedNoise::of(estimator, dataset.n_landmarks());
-                    HeldOutReplays {
-                        per_landmark: replay_score(
-                            dataset,
-                            part.clone(),
-                            &report.tuned,
-                            &tuned_options,
-                        ),
-                        as_written: replay_score(dataset, part, &as_written, &tuned_options),
-                    }
-                })
-            })
+            Written {
+                model_errors: model_errors.clone(),
+                ..written_section(&tuned, scenario, dataset, observations)
+            }
         });
         Ok(DatasetOutput {
             file,
@@ -301,6 +293,7 @@ fn tune_one(
             baseline,
             baseline_sources,
             dataset_carries_noise: carries_noise(dataset),
+            model_errors,
             report: Some(report),
             innovations: None,
             caveats: Vec::new(),
@@ -327,7 +320,7 @@ fn tune_one(
         };
         let written = args.write.as_ref().map(|_| {
             let observations = estimate.landmarks.iter().map(|l| l.observations);
-            written_section(&tuned, scenario, dataset, observations, |_| None)
+            written_section(&tuned, scenario, dataset, observations)
         });
         Ok(DatasetOutput {
             file,
@@ -335,6 +328,7 @@ fn tune_one(
             baseline,
             baseline_sources,
             dataset_carries_noise: carries_noise(dataset),
+            model_errors: Vec::new(),
             report: None,
             innovations: Some(estimate),
             caveats: INNOVATION_CAVEATS.to_vec(),
@@ -413,6 +407,12 @@ fn same_landmarks(scenario: &Scenario, dataset: &Dataset) -> bool {
 /// mean when there are none): a list indexes the world's posts in `bikeloop run`.
 fn fit_to_world(tuned: &EstimatorConfig, same_landmarks: bool, weights: &[f64]) -> EstimatorConfig {
     let pooled = |list: &PerLandmark| match list {
+        // Tuned as one value (the engine pools for another world): exactly that value.
+        PerLandmark::Each(values)
+            if !same_landmarks && values.windows(2).all(|pair| pair[0] == pair[1]) =>
+        {
+            PerLandmark::All(values.first().copied().unwrap_or(f64::NAN))
+        }
         PerLandmark::Each(values) if !same_landmarks => {
             let total: f64 = weights.iter().sum();
             let mean = if total > 0.0 && weights.len() == values.len() {
@@ -429,24 +429,6 @@ fn fit_to_world(tuned: &EstimatorConfig, same_landmarks: bool, weights: &[f64]) 
         b_var: pooled(&tuned.b_var),
         ..tuned.clone()
     }
-}
-
-/// `noise` replayed on the samples `part` as `bikeloop replay` scores a file of them
-/// (started at their first valid true pose; truth heading glitches included).
-fn replay_score(
-    dataset: &Dataset,
-    part: std::ops::Range<usize>,
-    noise: &ResolvedNoise,
-    options: &TuneOptions,
-) -> Option<ReplayScore> {
-    let (_, report) = replay_part(dataset, part, noise, options)?;
-    Some(ReplayScore {
-        rmse_x_m: report.rmse_x_m,
-        rmse_y_m: report.rmse_y_m,
-        rmse_heading_rad: report.rmse_heading_rad,
-        nees_mean: report.nees_mean,
-        gated: report.gated,
-    })
 }
 
 fn carries_noise(dataset: &Dataset) -> bool {
@@ -477,10 +459,19 @@ fn write_scenario(
         .iter()
         .map(|p| p.display().to_string())
         .collect();
+    let max_range = args
+        .max_range
+        .map_or_else(String::new, |m| format!(" --max-range {m}"));
+    let model_errors: String = written
+        .model_errors
+        .iter()
+        .map(|error| format!("# {error}\n"))
+        .collect();
     let text = format!(
-        "# Written by `bikeloop tune {} --holdout {}`: {scenario_source} with the tuned \
-         [estimator] section.\n# Check it with `bikeloop check FILE`; replay with \
-         `bikeloop replay DATA --scenario FILE`.\n\n{body}",
+        "# Written by `bikeloop tune {} --holdout {}{max_range}`: {scenario_source} with the \
+         tuned [estimator] section.\n# Check it with `bikeloop check FILE`; replay with \
+         `bikeloop replay DATA --scenario FILE{max_range}` (its noise wins over the \
+         dataset's variables).\n{model_errors}\n{body}",
         datasets.join(" "),
         args.holdout
     );

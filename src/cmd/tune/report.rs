@@ -26,8 +26,11 @@ pub(super) struct DatasetOutput {
     /// The "before" noise and where each value came from.
     pub(super) baseline: ResolvedNoise,
     pub(super) baseline_sources: NoiseSources,
-    /// The file has noise variables, which `bikeloop replay` prefers to the scenario's.
+    /// The file has noise variables, which `bikeloop replay` prefers to the built-in
+    /// scenario's (not to a `--scenario` file's).
     pub(super) dataset_carries_noise: bool,
+    /// Each tuned value beyond its physical bound (`estimator::TuneReport::model_errors`).
+    pub(super) model_errors: Vec<String>,
     pub(super) report: Option<TuneReport>,
     pub(super) innovations: Option<InnovationEstimate>,
     pub(super) caveats: Vec<&'static str>,
@@ -45,25 +48,8 @@ pub(super) struct Written {
     /// have different landmarks).
     pub(super) per_landmark: bool,
     pub(super) estimator: EstimatorConfig,
-    /// When not per landmark: the held-out part replayed with the tuned per-landmark noise
-    /// and with the noise as written.
-    pub(super) held_out: Option<HeldOutReplays>,
-}
-
-#[derive(Debug, Serialize)]
-pub(super) struct HeldOutReplays {
-    pub(super) per_landmark: Option<ReplayScore>,
-    pub(super) as_written: Option<ReplayScore>,
-}
-
-/// The figures of a `bikeloop replay` of the held-out samples.
-#[derive(Debug, Clone, Copy, Serialize)]
-pub(super) struct ReplayScore {
-    pub(super) rmse_x_m: Option<f64>,
-    pub(super) rmse_y_m: Option<f64>,
-    pub(super) rmse_heading_rad: Option<f64>,
-    pub(super) nees_mean: Option<f64>,
-    pub(super) gated: u64,
+    /// The model errors, written into the file's header too.
+    pub(super) model_errors: Vec<String>,
 }
 
 impl TuneOutput {
@@ -105,8 +91,11 @@ impl TuneOutput {
             if d.dataset_carries_noise {
                 let _ = writeln!(
                     out,
-                    "# {} carries its own noise variables, which `bikeloop replay` prefers to a \
-                     scenario's; to replay it with the tuned noise:\n#   bikeloop replay {} {}",
+                    "# {} carries its own noise variables: `bikeloop replay` uses them unless a \
+                     --scenario FILE (or flags) say otherwise; with this section written to a \
+                     file (--write), `bikeloop replay {} --scenario FILE` uses the tuned noise, \
+                     or with flags:\n#   bikeloop replay {} {}",
+                    d.file,
                     d.file,
                     d.file,
                     replay_flags(&d.estimator)
@@ -188,39 +177,13 @@ fn written_note(out: &mut String, d: &DatasetOutput, written: &Written) {
     };
     let _ = writeln!(
         out,
-        "# {wrote}: the base scenario with this section, but r_var = {} and b_var = {} for \
-         every landmark (the scenario's world and {} have different landmarks; observation-\
-         weighted means)",
+        "# {wrote}: the base scenario with this section, r_var = {} and b_var = {} for every \
+         landmark (the scenario's world and {} have different landmarks, so they were tuned \
+         as one value each: the \"after\" row is this file's)",
         value(&written.estimator.r_var),
         value(&written.estimator.b_var),
         d.file
     );
-    if let Some(held_out) = &written.held_out {
-        let line = |score: &Option<ReplayScore>| {
-            score.map_or_else(
-                || "n/a".to_owned(),
-                |s| {
-                    let f =
-                        |v: Option<f64>| v.map_or_else(|| "n/a".to_owned(), |v| format!("{v:.3}"));
-                    format!(
-                        "NEES {}, RMSE {} / {} m, {} rad, gated {}",
-                        f(s.nees_mean),
-                        f(s.rmse_x_m),
-                        f(s.rmse_y_m),
-                        f(s.rmse_heading_rad),
-                        s.gated
-                    )
-                },
-            )
-        };
-        let _ = writeln!(
-            out,
-            "# the scored part replayed as `bikeloop replay` scores it (heading glitches \
-             included):\n#   per landmark: {}\n#   as written:   {}",
-            line(&held_out.per_landmark),
-            line(&held_out.as_written)
-        );
-    }
 }
 
 /// The `[estimator]` section as TOML.
