@@ -127,21 +127,46 @@ def mrclam(bl):
         ("`--v-var 0.01 --om-var 0.25 --r-var 0.1 --b-var 0.001 --gate 0.95`",
          ["--v-var", "0.01", "--om-var", "0.25", "--r-var", "0.1", "--b-var", "0.001", "--gate", "0.95"]),
     ]
-    lines = ["`bikeloop replay ../shared/data/mrclam2_robot1.mat FLAGS` (all 94,998 steps):", "",
-             "| flags | RMSE x | RMSE y | RMSE heading | inflated / gated | NEES |", "|---|---|---|---|---|---|"]
+    lines = ["`bikeloop replay ../shared/data/mrclam2_robot1.mat FLAGS` (all 94,998 steps; the seed "
+             "scenario's filter otherwise):", "",
+             "| flags | RMSE x | RMSE y | RMSE heading | inflated / gated | NEES | NIS |",
+             "|---|---|---|---|---|---|---|"]
     for label, flags in rows:
         r = bl.replay(MRCLAM, *flags)
         lines.append(f"| {label} | {f(r['rmse_x_m'], 3)} m | {f(r['rmse_y_m'], 3)} m | "
-                     f"{f(r['rmse_heading_rad'], 3)} rad | {r['inflated']} / {r['gated']} | {f(r['nees_mean'], 1)} |")
+                     f"{f(r['rmse_heading_rad'], 3)} rad | {r['inflated']} / {r['gated']} | "
+                     f"{f(r['nees_mean'], 1)} | {f(r['nis_mean'], 2)} |")
     t = bl.tune(MRCLAM, "--holdout", "0.5")["datasets"][0]["report"]
     lines += ["", "`bikeloop tune ../shared/data/mrclam2_robot1.mat --holdout 0.5`: tuned on the first half, "
-              "scored on the held-out half (the seed scenario's noise before):", "",
-              "| | RMSE x / y / heading | within 3σ x / y / heading | NEES |", "|---|---|---|---|"]
+              "scored on the held-out half as `bikeloop replay HELD_OUT.mat --scenario WRITTEN.toml` replays it "
+              "(the seed scenario's noise before):", "",
+              "| | RMSE x / y / heading | within 3σ x / y / heading | NEES | NIS |", "|---|---|---|---|---|"]
     for name in ["before", "after"]:
         r = t[name]
         lines.append(f"| {name} | {f(r['rmse_x_m'], 3)} m / {f(r['rmse_y_m'], 3)} m / {f(r['rmse_heading_rad'], 3)} rad | "
                      f"{f(r['within_3sigma_x'], 3)} / {f(r['within_3sigma_y'], 3)} / {f(r['within_3sigma_heading'], 3)} | "
-                     f"{f(r['nees_mean'], 2)} |")
+                     f"{f(r['nees_mean'], 2)} | {f(r['nis_mean'], 2)} |")
+    o, rng, c, m, i = t["odometry"], t["range"], t["correlation"], t["remaining"], t["inflation"]
+    cn = t["correlated"]
+    lines += ["", "What the tune found on the first half (`estimator/src/tune/`, \"The error that remains\"):", "",
+              "| quantity | found | modelled as |", "|---|---|---|",
+              f"| range residual σ (robust) | {f(rng['sigma_euclidean_raw_m'], 3)} m as a Euclidean range, "
+              f"{f(rng['sigma_depth_m'], 3)} m as the camera's depth | `[estimator.range]` {rng['kind'].lower()}, "
+              f"{f(rng['scale'], 4)} × distance {'+' if rng['offset_m'] >= 0 else '−'} {f(abs(rng['offset_m']), 3)} m |",
+              f"| odometry (a velocity command) | followed {f(o['delay_s'], 2)} s late (heading spread "
+              f"{f(o['heading_sigma_undelayed_rad'], 4)} → {f(o['heading_sigma_delayed_rad'], 4)} rad a second), "
+              f"{f(o['turn_rate_scale'], 3)} rad turned per rad commanded | `[estimator.odometry]` |",
+              f"| errors that persist | {round(100 * c['range_share'])} % of a landmark's range variance, "
+              f"{round(100 * c['bearing_share'])} % of the bearing variance shared by all landmarks, "
+              f"time constant {f(c['time_constant_s'], 1)} s | `[estimator.correlated_noise]` "
+              f"{f(cn['range_std_m'], 4)} m, {f(cn['common_bearing_std_rad'], 4)} rad (considered states) |",
+              f"| map | the scans imply landmark positions {f(100 * m['map_offset_median_m'], 1)} cm from the "
+              f"surveyed ones (median), at most {f(100 * m['map_offset_max'][0], 1)} cm (landmark {m['map_offset_max'][1]}) | not modelled |",
+              f"| time offset of the scans | {f(m['scan_time_offset_s'], 3)} s | not modelled |",
+              f"| truth's heading against the direction of travel | {f(m['truth_heading_offset_rad'], 4)} rad | not modelled |",
+              f"| Q, R scales for NEES and NIS (α, β in [1, 100]) | α {f(i['process'], 2)}, β {f(i['measurement'], 2)}; "
+              f"tuning half NEES {f(t['tuning']['nees_mean'], 2)}, NIS {f(t['tuning']['nis_mean'], 2)} "
+              f"(joint cost {f(i['joint_cost'], 2)}) | `v_var`, `om_var`, `r_var`, `b_var` |"]
     return "\n".join(lines)
 
 

@@ -351,7 +351,7 @@ pub struct ReplayArgs {
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
     /// Ignore measurements farther than this [m].
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub max_range: Option<f64>,
     /// Initial pose `x,y,heading_deg` (metres, degrees). Default: where the recorded filter
     /// started if the dataset says (`x_init`, `y_init`, `th_init`: a run's log), else the
@@ -434,7 +434,7 @@ pub struct TuneArgs {
     pub holdout: f64,
     /// Ignore measurements farther than this [m], in the identification and in every
     /// replay, as `bikeloop replay --max-range` does (give both the same value).
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub max_range: Option<f64>,
     /// Replays at once while the noise is inflated to consistency (the slow step). Default:
     /// the available parallelism. What is tuned does not depend on it.

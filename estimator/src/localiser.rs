@@ -302,3 +302,54 @@ impl Delay {
         (odometry, repeat)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn localiser(delay_s: f64) -> Localiser {
+        let mut config = EstimatorConfig {
+            r_var: crate::config::PerLandmark::All(0.01),
+            ..EstimatorConfig::default()
+        };
+        config.odometry.delay_s = delay_s;
+        config.odometry_scale.estimate = false;
+        let map = [Point::new(10.0, 0.0), Point::new(0.0, 10.0)];
+        Localiser::new(&config, Pose::new(0.0, 0.0, 0.0), &map).expect("a filter")
+    }
+
+    /// With a delay of 10 steps, the filter moves 10 steps after its odometry says go; a
+    /// lost sample is held, as without a delay.
+    #[test]
+    fn a_delayed_odometry_moves_the_filter_that_many_steps_later() {
+        let dt = 0.02;
+        for (delay_s, first_move) in [(0.0, 20), (10.0 * dt, 30)] {
+            let mut filter = localiser(delay_s);
+            let mut moved_at = None;
+            for k in 0..60 {
+                // Standing still until step 20, then 1 m/s.
+                let v_mps = if k >= 20 { 1.0 } else { 0.0 };
+                let odometry = Odometry {
+                    v_mps,
+                    omega_radps: 0.0,
+                };
+                filter.update(k as f64 * dt, Some(&odometry), None);
+                if moved_at.is_none() && filter.ekf().pose().x > 0.0 {
+                    moved_at = Some(k);
+                }
+            }
+            // Step k predicts with the odometry received at step k - delay.
+            assert_eq!(moved_at, Some(first_move), "delay {delay_s} s");
+        }
+        let mut filter = localiser(0.1);
+        let go = Odometry {
+            v_mps: 1.0,
+            omega_radps: 0.0,
+        };
+        for k in 0..20 {
+            let odometry = (k % 3 != 0).then_some(go);
+            filter.update(k as f64 * dt, odometry.as_ref(), None);
+        }
+        assert_eq!(filter.odometry_held(), 7);
+    }
+}

@@ -1,6 +1,8 @@
-//! The noise identification of `estimator::tune`: on simulated data it recovers the
-//! noise that was simulated; on MRCLAM robot 1 with `--holdout 0.5` it meets issue 15's
-//! figures on the held-out half (the data file must be present: a missing file FAILS).
+//! The identification of `estimator::tune`: on simulated data it recovers the noise that
+//! was simulated, and a command's delay and turn-rate scale; on MRCLAM robot 1 with
+//! `--holdout 0.5` it finds the camera's depth range, the command's delay and the errors
+//! that persist, and meets issues 15's and 29's figures on the held-out half (the data file
+//! must be present: a missing file FAILS).
 
 mod common;
 
@@ -20,7 +22,7 @@ fn mrclam() -> Dataset {
 }
 
 #[test]
-fn mrclam_holdout_half_meets_the_issue_15_figures() {
+fn mrclam_holdout_half_meets_the_issue_15_and_29_figures() {
     let dataset = mrclam();
     let l = dataset.n_landmarks();
     // "Before": the data README's filter; both run as the default [estimator] section
@@ -67,6 +69,32 @@ fn mrclam_holdout_half_meets_the_issue_15_figures() {
     assert!(a.nees_mean <= 4.5, "{}", a.nees_mean);
     assert!(a.nees_mean < 0.5 * report.before.nees_mean);
     assert!((report.tuning.nees_mean - 3.0).abs() < 0.05);
+    // Issue 29: NIS beside NEES on the held-out half, and nothing beyond a physical bound.
+    let nis = a.nis_mean.expect("a NIS");
+    assert!((1.6..=2.4).contains(&nis), "held-out NIS {nis}");
+    assert!(
+        report.model_errors().is_empty(),
+        "{:?}",
+        report.model_errors()
+    );
+    // What the study found (module doc of estimator::tune, "The error that remains"): the
+    // camera's range is its depth, the command is followed late and turns less, the
+    // bearing error is one for all landmarks and persists.
+    let range = &report.range;
+    assert_eq!(range.kind, estimator::RangeKind::Depth);
+    assert!(
+        range.sigma_depth_m < 0.5 * range.sigma_euclidean_m,
+        "{range:?}"
+    );
+    let o = &report.odometry;
+    assert!((0.1..=0.4).contains(&o.delay_s), "delay {}", o.delay_s);
+    assert!(
+        (0.85..0.98).contains(&o.turn_rate_scale),
+        "{}",
+        o.turn_rate_scale
+    );
+    let c = &report.correlation;
+    assert!(c.bearing_share > 0.5 && c.range_share > 0.3, "{c:?}");
     // The section parses back into the tuned configuration.
     let text = report
         .estimator_toml(&EstimatorConfig::default())
@@ -147,9 +175,29 @@ fn tune_recovers_the_simulated_noise() {
             "{l:?}"
         );
     }
-    // Step 5 need not give back the simulated values (accuracy picks among the
-    // consistent settings, and this run leaves the map for long stretches), but the
-    // tuned filter is consistent on the held-out half.
+    // Nothing of what a real robot needs is found where there is none: the Euclidean
+    // range, no delay, the turn rate as it is, white noise.
+    assert_eq!(report.range.kind, estimator::RangeKind::Euclidean);
+    assert!(
+        (report.range.scale - 1.0).abs() < 0.01,
+        "{:?}",
+        report.range
+    );
+    assert_eq!(o.delay_s, 0.0);
+    assert!(
+        (o.turn_rate_scale - 1.0).abs() < 0.03,
+        "{}",
+        o.turn_rate_scale
+    );
+    assert_eq!(
+        (
+            report.correlation.range_share,
+            report.correlation.bearing_share
+        ),
+        (0.0, 0.0)
+    );
+    // Step 5 need not give back the simulated values exactly (this run leaves the map for
+    // long stretches), but the tuned filter is consistent on the held-out half.
     assert!(report.after.nees_mean < 4.0, "{:?}", report.after);
     assert!(report.after.within_3sigma_x > 0.95, "{:?}", report.after);
 }
@@ -219,4 +267,97 @@ fn covariance_matching_estimates_r_without_truth() {
     }
     let nis = estimate.nis_mean.unwrap();
     assert!((nis - 2.0).abs() < 0.3, "{nis}");
+}
+
+/// A robot that follows its velocity command 0.3 s late and turns 0.9 rad per commanded
+/// rad, past the synthetic map; the odometry is the command itself (exact, held for 2 s at
+/// a time), as MRCLAM's is. The tune finds both.
+#[test]
+fn tune_finds_a_commands_delay_and_turn_rate_scale() {
+    use estimator::{MatVariable, Odometry, measurement_model, motion_model};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let (dt, n, delay_steps, turn_scale) = (0.02, 30_000, 15, 0.9);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let unit = Normal::new(0.0, 1.0).expect("normal");
+    let commands: Vec<(f64, f64)> = (0..n)
+        .map(|k| {
+            let segment = (k / 100) as f64;
+            (
+                0.3 + 0.1 * (0.7 * segment).sin(),
+                0.4 * (1.3 * segment).sin(),
+            )
+        })
+        .collect();
+    let map = common::landmark_points();
+    let mut truth = nalgebra::Vector3::new(0.0, 0.0, 0.0);
+    let (mut xs, mut ys, mut ths) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut r, mut b) = (vec![0.0; n * map.len()], vec![0.0; n * map.len()]);
+    for k in 0..n {
+        xs.push(truth[0]);
+        ys.push(truth[1]);
+        ths.push(truth[2]);
+        for (j, point) in map.iter().enumerate() {
+            let z = measurement_model(&truth, *point, 0.0);
+            if k % 5 == 0 && z[0] < 12.0 {
+                // Column-major N×L.
+                r[j * n + k] = z[0] + 0.02 * unit.sample(&mut rng);
+                b[j * n + k] = z[1] + 0.01 * unit.sample(&mut rng);
+            }
+        }
+        let (v, om) = commands[k.saturating_sub(delay_steps)];
+        let followed = Odometry {
+            v_mps: v + 0.01 * unit.sample(&mut rng),
+            omega_radps: turn_scale * om + 0.02 * unit.sample(&mut rng),
+        };
+        truth = motion_model(&truth, &followed, dt);
+    }
+    let rows: Vec<Vec<f64>> = map.iter().map(|p| vec![p.x, p.y]).collect();
+    let variables = vec![
+        MatVariable::column("t", (0..n).map(|k| k as f64 * dt).collect()),
+        MatVariable::column("v", commands.iter().map(|c| c.0).collect()),
+        MatVariable::column("om", commands.iter().map(|c| c.1).collect()),
+        MatVariable {
+            name: "r".into(),
+            rows: n,
+            cols: map.len(),
+            data: r,
+        },
+        MatVariable {
+            name: "b".into(),
+            rows: n,
+            cols: map.len(),
+            data: b,
+        },
+        MatVariable::from_rows("l", 2, &rows).expect("l"),
+        MatVariable::column("x_true", xs),
+        MatVariable::column("y_true", ys),
+        MatVariable::column("th_true", ths),
+    ];
+    let dataset = Dataset::from_variables(&variables, "late").expect("dataset");
+    let options = TuneOptions {
+        holdout_fraction: 0.5,
+        ..TuneOptions::new(unit_noise())
+    };
+    let report = tune(&dataset, &options).expect("tune runs");
+    let o = &report.odometry;
+    println!(
+        "delay {} s, turn-rate scale {}",
+        o.delay_s, o.turn_rate_scale
+    );
+    assert!(
+        (o.delay_s - delay_steps as f64 * dt).abs() <= 1.5 * dt,
+        "delay {}",
+        o.delay_s
+    );
+    assert!(
+        (o.turn_rate_scale - turn_scale).abs() < 0.02,
+        "{}",
+        o.turn_rate_scale
+    );
+    assert!(
+        report.model_errors().is_empty(),
+        "{:?}",
+        report.model_errors()
+    );
 }

@@ -475,3 +475,104 @@ fn replaying_the_log_of_each_fault_table_row_repeats_that_runs_estimate() {
         }
     }
 }
+
+/// Issue 29: `replay --scenario FILE` uses FILE's `[estimator]` noise over the dataset's own
+/// variables (the user named the file for this replay; before, the dataset won and a tuned
+/// file was ignored); the flags still win over both; without `--scenario` the dataset wins
+/// over the built-in scenario.
+#[test]
+fn a_named_scenarios_noise_wins_over_the_datasets_and_the_flags_over_both() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut vars = synthetic_variables(50, true);
+    vars.push(MatVariable::scalar("r_var", 0.04));
+    vars.push(MatVariable::scalar("v_var", 0.02));
+    write(&dir.path().join("noisy.mat"), &vars);
+    crate::harness::write_edited_seed(
+        dir.path(),
+        "mine.toml",
+        &[
+            (
+                "r_var = [0.01, 0.01, 0.01, 0.09, 0.09, 0.09]",
+                "r_var = 0.3",
+            ),
+            ("v_var = 0.01 ", "v_var = 0.07 "),
+        ],
+    );
+    let replay = |extra: &[&str]| {
+        let mut args = vec!["replay", "noisy.mat", "--format", "json", "--no-record"];
+        args.extend_from_slice(extra);
+        bikeloop_in(dir.path(), &args).expect_code(0).json()
+    };
+    let named = replay(&["--scenario", "mine.toml"]);
+    assert_eq!(named["noise"]["r_var"], serde_json::json!([0.3, 0.3, 0.3]));
+    assert_eq!(named["noise"]["v_var"], 0.07);
+    assert_eq!(named["noise_sources"]["r_var"], "scenario");
+    assert_eq!(named["noise_sources"]["v_var"], "scenario");
+    let flagged = replay(&["--scenario", "mine.toml", "--r-var", "0.5"]);
+    assert_eq!(
+        flagged["noise"]["r_var"],
+        serde_json::json!([0.5, 0.5, 0.5])
+    );
+    assert_eq!(flagged["noise_sources"]["r_var"], "flag");
+    assert_eq!(flagged["noise_sources"]["v_var"], "scenario");
+    let unnamed = replay(&[]);
+    assert_eq!(
+        unnamed["noise"]["r_var"],
+        serde_json::json!([0.04, 0.04, 0.04])
+    );
+    assert_eq!(unnamed["noise_sources"]["r_var"], "dataset");
+}
+
+/// The replay's output and recording show the estimator's re-initialisations: the log of a
+/// kidnapped run replays with its divergence and re-initialisation in `events` and in the
+/// table, and the recording's `/log/replay` has a line for each
+/// (`tests/python/check_replay_recording.py`).
+#[test]
+fn a_replay_shows_the_runs_re_initialisations_in_its_output_and_recording() {
+    let root = crate::harness::repo_root();
+    let python = root.join(".venv/bin/python");
+    let dir = tempfile::tempdir().expect("tempdir");
+    bikeloop_in(
+        dir.path(),
+        &argv("run --in-process --no-record --out kidnap --fault kidnap@30:dx_m=5"),
+    )
+    .expect_code(0);
+    let run = bikeloop_in(
+        dir.path(),
+        &argv("replay kidnap/log.mat --format json --recording replay.rrd"),
+    );
+    run.expect_code(0);
+    let json = run.json();
+    let kinds: Vec<&str> = json["events"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .map(|e| e["kind"].as_str().expect("kind"))
+        .collect();
+    assert!(kinds.contains(&"divergence_declared"), "{kinds:?}");
+    assert_eq!(
+        kinds.iter().filter(|k| **k == "reinitialised").count() as u64,
+        json["reinitialisations"]
+            .as_u64()
+            .expect("reinitialisations")
+    );
+    assert!(json["reinitialisations"].as_u64() >= Some(1), "{json}");
+    let table = bikeloop_in(dir.path(), &argv("replay kidnap/log.mat --no-record"));
+    table
+        .expect_code(0)
+        .expect_stdout("re-initialised from the scan")
+        .expect_stdout("divergence declared");
+    std::fs::write(dir.path().join("replay.json"), &run.stdout).expect("write the report");
+    let output = std::process::Command::new(&python)
+        .arg(root.join("tests/python/check_replay_recording.py"))
+        .arg(dir.path().join("replay.rrd"))
+        .arg(dir.path().join("replay.json"))
+        .output()
+        .expect("run check_replay_recording.py (scripts/install-python.sh)");
+    assert!(
+        output.status.success(),
+        "the recording check failed:\n{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+}

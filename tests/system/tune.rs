@@ -1,6 +1,8 @@
 //! `bikeloop tune`: the real UTIAS MRCLAM robot in `../shared/data` tuned on its first half,
 //! the scenario it writes checked and replayed on the held-out half against the seed's
-//! noise (issue 15), and the refusals (a bad --holdout, a missing file, --write onto a file).
+//! noise (issue 15), replayed with `--scenario` to the very figures of the tune's "after"
+//! row and within issue 29's bounds in NEES and NIS, `--max-range`, and the refusals (a bad
+//! --holdout or --max-range, a missing file, --write onto a file).
 
 use std::path::{Path, PathBuf};
 
@@ -25,9 +27,14 @@ fn write_held_out(data: &Path, out: &Path) {
     let dataset = Dataset::load(&[data]).expect("load the dataset");
     let n = dataset.n_samples();
     let tune_samples = (n as f64 * 0.5).round() as usize;
-    let held_out = dataset.samples(tune_samples..n).expect("held-out samples");
-    let file = std::fs::File::create(out).expect("create the held-out file");
-    write_mat5(std::io::BufWriter::new(file), &held_out.to_variables()).expect("write it");
+    write_samples(&dataset, tune_samples..n, out);
+}
+
+/// Writes the samples `range` of `dataset` to `out`.
+fn write_samples(dataset: &Dataset, range: std::ops::Range<usize>, out: &Path) {
+    let part = dataset.samples(range).expect("samples");
+    let file = std::fs::File::create(out).expect("create the file");
+    write_mat5(std::io::BufWriter::new(file), &part.to_variables()).expect("write it");
 }
 
 /// The mean NEES of a `bikeloop replay --format json`.
@@ -125,6 +132,126 @@ fn tune_real_mrclam_writes_a_scenario_that_replays_the_held_out_half_more_consis
         (nees_tuned - 3.0).abs() < (nees_seed - 3.0).abs(),
         "held-out NEES with the tuned file {nees_tuned:.3} is not closer to 3 than with the \
          seed's noise {nees_seed:.3}"
+    );
+}
+
+/// Issue 29: the held-out half replayed with `replay --scenario` of the file the tune wrote
+/// gives the very figures of the tune's "after" row (the tune scores what it writes, and a
+/// named scenario's noise wins over the dataset's), and they are within issue 29's bounds:
+/// NEES at most 4.5 beside a NIS within 1.6-2.4, 90 % inside 3σ on each axis, RMSE at most
+/// 0.13 / 0.09 m and 0.11 rad.
+#[test]
+fn replaying_the_held_out_half_with_the_written_scenario_gives_the_tunes_after_row() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let data = mrclam();
+    let data = data.to_str().expect("utf-8 path");
+    let run = bikeloop_in(
+        dir.path(),
+        &argv(&format!(
+            "tune {data} --holdout 0.5 --format json --write tuned.toml"
+        )),
+    );
+    run.expect_code(0);
+    let after = run.json()["datasets"][0]["report"]["after"].clone();
+    write_held_out(Path::new(data), &dir.path().join("held_out.mat"));
+    let replay = bikeloop_in(
+        dir.path(),
+        &argv("replay held_out.mat --scenario tuned.toml --format json --no-record"),
+    );
+    replay.expect_code(0);
+    let replay = replay.json();
+    for source in ["v_var", "om_var", "r_var", "b_var"] {
+        assert_eq!(replay["noise_sources"][source], "scenario", "{source}");
+    }
+    let pairs = [
+        ("rmse_x_m", "rmse_x_m"),
+        ("rmse_y_m", "rmse_y_m"),
+        ("rmse_heading_rad", "rmse_heading_rad"),
+        ("nees_mean", "nees_mean"),
+        ("nis_mean", "nis_mean"),
+        ("within_3sigma_x", "/within_3sigma/x"),
+        ("within_3sigma_y", "/within_3sigma/y"),
+        ("within_3sigma_heading", "/within_3sigma/heading"),
+        ("updates", "updates"),
+        ("gated", "gated"),
+        ("inflated", "inflated"),
+    ];
+    for (tune_key, replay_key) in pairs {
+        let replayed = if replay_key.starts_with('/') {
+            replay.pointer(replay_key).cloned()
+        } else {
+            replay.get(replay_key).cloned()
+        };
+        assert_eq!(
+            replayed.as_ref(),
+            Some(&after[tune_key]),
+            "{tune_key}: the replay's against the tune's after row"
+        );
+    }
+    let figure = |key: &str| {
+        after[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("no after.{key} in {after}"))
+    };
+    eprintln!("held-out after: {after}");
+    assert!(figure("nees_mean") <= 4.5, "NEES {}", figure("nees_mean"));
+    let nis = figure("nis_mean");
+    assert!((1.6..=2.4).contains(&nis), "NIS {nis}");
+    for (key, bound) in [
+        ("rmse_x_m", 0.13),
+        ("rmse_y_m", 0.09),
+        ("rmse_heading_rad", 0.11),
+    ] {
+        assert!(figure(key) <= bound, "{key} {} above {bound}", figure(key));
+    }
+    for axis in ["x", "y", "heading"] {
+        let within = figure(&format!("within_3sigma_{axis}"));
+        assert!(within >= 0.9, "{axis}: {within} inside 3 sigma");
+    }
+    // The file says how it was made, and that nothing was beyond a physical bound.
+    let written = std::fs::read_to_string(dir.path().join("tuned.toml")).expect("read tuned.toml");
+    assert!(written.contains("--scenario FILE"), "{written}");
+    assert!(!written.contains("model error"), "{written}");
+    assert_eq!(
+        run.json()["datasets"][0]["model_errors"],
+        serde_json::json!([])
+    );
+}
+
+/// `--max-range M` ignores farther observations in the identification, as `replay` does,
+/// and a bad value is refused before any work (exit 2, naming the flag).
+#[test]
+fn tune_max_range_ignores_farther_observations_and_refuses_a_bad_value() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let dataset = Dataset::load(&[mrclam()]).expect("load MRCLAM");
+    write_samples(&dataset, 0..20_000, &dir.path().join("part.mat"));
+    for bad in ["0", "-1", "NaN", "inf"] {
+        let run = bikeloop_in(dir.path(), &["tune", "part.mat", "--max-range", bad]);
+        run.expect_code(2).expect_stderr("--max-range");
+        assert!(run.stdout.is_empty(), "--max-range {bad}: {}", run.stdout);
+    }
+    let observations = |extra: &[&str]| {
+        let mut args = vec!["tune", "part.mat", "--holdout", "0.5", "--format", "json"];
+        args.extend_from_slice(extra);
+        let run = bikeloop_in(dir.path(), &args);
+        run.expect_code(0);
+        run.json()["datasets"][0]["report"]["landmarks"]
+            .as_array()
+            .expect("landmarks")
+            .iter()
+            .map(|l| l["observations"].as_u64().expect("observations"))
+            .sum::<u64>()
+    };
+    let all = observations(&[]);
+    let near = observations(&["--max-range", "3"]);
+    let seen_near: u64 = (0..10_000)
+        .map(|k| dataset.observations(k).filter(|o| o.1 <= 3.0).count() as u64)
+        .sum();
+    assert!(near < all, "{near} of {all}");
+    // The tuning half's observations within 3 m, less those at heading glitches (none here).
+    assert!(
+        near <= seen_near && near + 5 >= seen_near,
+        "{near} vs {seen_near}"
     );
 }
 

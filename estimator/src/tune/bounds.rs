@@ -184,3 +184,63 @@ pub(crate) fn check(tuned: &Tuned, data: &DataScales) -> Vec<BoundCheck> {
     }
     checks
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tuned() -> Tuned {
+        Tuned {
+            v_var: 0.02,
+            om_var: 0.1,
+            range_sigma_m: 0.04,
+            bearing_sigma_rad: 0.03,
+            process_inflation: 8.0,
+            measurement_inflation: 1.0,
+            range_scale: 1.01,
+            range_offset_m: 0.05,
+            delay_s: 0.2,
+            turn_rate_scale: 0.93,
+            time_constant_s: Some(11.0),
+            tuning_nees: 3.0,
+        }
+    }
+
+    fn data() -> DataScales {
+        DataScales {
+            dt_s: 0.02,
+            max_speed_mps: 0.09,
+            max_turn_radps: 0.57,
+            median_range_m: 3.3,
+            bearing_spread_rad: 1.0,
+            duration_s: 950.0,
+        }
+    }
+
+    /// Issue 29's other dataset: a speed variance of 237 (m/s)² for a robot below 1 m/s
+    /// reached NEES 4 and was written silently. It is a model error here.
+    #[test]
+    fn an_impossible_speed_variance_is_a_model_error() {
+        assert!(check(&tuned(), &data()).iter().all(|c| c.within));
+        let absurd = Tuned {
+            v_var: 237.0,
+            ..tuned()
+        };
+        let checks = check(&absurd, &data());
+        let errors: Vec<String> = checks.iter().filter_map(BoundCheck::model_error).collect();
+        assert_eq!(errors.len(), 1, "{errors:?}");
+        assert!(errors[0].starts_with("model error: v_var"), "{}", errors[0]);
+        // NEES out of reach with Q at its bound is one too.
+        let at_bound = Tuned {
+            process_inflation: super::super::inflation::MAX_PROCESS_INFLATION,
+            tuning_nees: 4.4,
+            ..tuned()
+        };
+        let errors: Vec<String> = check(&at_bound, &data())
+            .iter()
+            .filter_map(BoundCheck::model_error)
+            .collect();
+        assert_eq!(errors.len(), 1, "{errors:?}");
+        assert!(errors[0].contains("NEES"), "{}", errors[0]);
+    }
+}

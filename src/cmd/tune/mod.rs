@@ -146,6 +146,11 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<ExitCode> {
     if args.jobs == Some(0) {
         bail!("--jobs must be >= 1 (got 0)");
     }
+    if let Some(max_range) = args.max_range
+        && !(max_range.is_finite() && max_range > 0.0)
+    {
+        bail!("--max-range must be a finite distance > 0 in metres (got {max_range})");
+    }
     if !(0.0..1.0).contains(&args.holdout) {
         bail!(
             "--holdout must be a fraction in [0, 1): the share of each dataset, at its end, \
