@@ -12,18 +12,15 @@
 //!    b)` (12 % at the edge of the view); as a Euclidean range that is a systematic error
 //!    of up to 0.8 m, which the previous tune took for noise (σ 0.084 m) and outliers.
 //! 2. **Noise per landmark.** Residual `z - h(x_true)` (bearing wrapped, range from the
-//!    model of 1) of every observation at a valid, non-glitch truth sample: bias = median, σ = the 90 % quantile of `|residual - bias|`
-//! over Φ⁻¹(0.95) = 1.645 (σ for Gaussian noise; unmoved by up to 10 % of gross
-//! outliers, such as MRCLAM's 1-4 % of ranges off by more than 0.5 m; unlike 1.4826
-//! MAD, also reported, it follows the shoulders of a core heavier-tailed than a
-//! Gaussian: MRCLAM's bearing residuals have their 75 % quantile at 2.05 MAD-σ, a
-//! Gaussian at 1.15), outlier fraction = share beyond
-//! `outlier_sigmas` σ (0.27 % for Gaussian noise at 3σ). `R = σ²` before step 5:
-//! outliers do not inflate it (they are the gate's business) and neither do biases
-//! (the filter has no bias state, so a bias is reported, not absorbed: see its size
-//! against σ; subtracting the tuning half's biases did not help the held-out half of
-//! MRCLAM, they drift). A landmark with fewer than [`MIN_OBSERVATIONS`] observations
-//! gets the pooled value of all landmarks.
+//!    model of 1) of every observation at a valid, non-glitch truth sample: bias =
+//!    median, σ = the 90 % quantile of `|residual - bias|` over Φ⁻¹(0.95) = 1.645 (σ for
+//!    Gaussian noise; unmoved by up to 10 % of gross outliers; unlike 1.4826 MAD, also
+//!    reported, it follows the shoulders of a core heavier-tailed than a Gaussian),
+//!    outlier fraction = share beyond `outlier_sigmas` σ (0.27 % for Gaussian noise at
+//!    3σ). `R = σ²` before steps 4.3 and 5: outliers do not inflate it (they are the
+//!    gate's business) and neither do biases (a bias is reported; one that persists is
+//!    step 4.3's). A landmark with fewer than [`MIN_OBSERVATIONS`] observations, or every
+//!    landmark when the written scenario has one value for all, gets the pooled value.
 
 use geometry::wrap_angle;
 use nalgebra::Vector3;

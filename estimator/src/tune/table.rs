@@ -157,7 +157,7 @@ impl TuneReport {
 }
 
 /// The before/after rows, each with what its NEES and NIS mean together when they disagree.
-fn score_table<'a>(out: &mut String, rows: [(&str, &'a Score); 2]) {
+fn score_table(out: &mut String, rows: [(&str, &Score); 2]) {
     let _ = writeln!(
         out,
         "{:<8} {:>7} {:>7} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>6}",
