@@ -67,6 +67,23 @@ impl std::fmt::Display for Verdict {
     }
 }
 
+/// Normalised estimation error squared `eᵀ P⁻¹ e` with `e = estimate - truth`
+/// (heading error wrapped); `None` when `covariance` is not positive definite.
+pub fn nees(
+    estimate: geometry::Pose,
+    covariance: &nalgebra::Matrix3<f64>,
+    truth: geometry::Pose,
+) -> Option<f64> {
+    let error = nalgebra::Vector3::new(
+        estimate.x - truth.x,
+        estimate.y - truth.y,
+        geometry::wrap_angle(estimate.heading - truth.heading),
+    );
+    let cholesky = ((covariance + covariance.transpose()) * 0.5).cholesky()?;
+    let value = error.dot(&cholesky.solve(&error));
+    value.is_finite().then_some(value)
+}
+
 /// The factor by which one run's mean NEES may miss its dof before it counts as over- or
 /// underconfident (module doc, "When NEES and NIS disagree").
 pub const NEES_FACTOR: f64 = 1.5;

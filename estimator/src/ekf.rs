@@ -1,7 +1,9 @@
 //! The extended Kalman filter that localises the robot against known landmarks:
 //! [`Ekf`], its parameters ([`EkfParams`]), what one correction did
-//! ([`CorrectionOutcome`]), the optional odometry-scale state ([`ScaleModel`]) and
-//! the consistency statistic [`nees`]. It is built from the inputs and model
+//! ([`CorrectionOutcome`]), the optional odometry-scale state ([`ScaleModel`]), the
+//! optional range model ([`RangeModel`]), turn-rate scale and correlated measurement
+//! errors ([`ConsideredModel`], in the submodule `considered`), and the consistency
+//! statistic [`nees`] (of [`crate::consistency`]). It is built from the inputs and model
 //! functions of [`crate::model`] ([`Odometry`], [`LandmarkObservation`],
 //! [`Landmark`], [`motion_model`], [`jacobian_g`], [`jacobian_v`],
 //! [`measurement_model`], [`jacobian_h`]), the outlier [`Gate`] of [`crate::gate`]
@@ -85,6 +87,7 @@ mod considered;
 use self::considered::Considered;
 pub use self::considered::ConsideredModel;
 
+pub use crate::consistency::nees;
 pub use crate::ekf_stats::{CorrectionOutcome, EkfStats, LandmarkCounts};
 use crate::gate::RecentNis;
 pub use crate::gate::{Gate, GateDecision};
@@ -559,19 +562,6 @@ impl Ekf {
             inflated: matches!(decision, GateDecision::Inflate(_)),
         }
     }
-}
-
-/// Normalised estimation error squared `eᵀ P⁻¹ e` with `e = estimate - truth`
-/// (heading error wrapped); `None` when `covariance` is not positive definite.
-pub fn nees(estimate: Pose, covariance: &Matrix3<f64>, truth: Pose) -> Option<f64> {
-    let error = Vector3::new(
-        estimate.x - truth.x,
-        estimate.y - truth.y,
-        wrap_angle(estimate.heading - truth.heading),
-    );
-    let cholesky = symmetrise(covariance).cholesky()?;
-    let value = error.dot(&cholesky.solve(&error));
-    value.is_finite().then_some(value)
 }
 
 /// What [`Ekf::innovate`] hands to [`Ekf::apply`].

@@ -4,7 +4,7 @@
 //! [`OdometryModelConfig`] (`[estimator.odometry]`: how the robot follows its odometry)
 //! and [`CorrelatedNoiseConfig`] (`[estimator.correlated_noise]`: measurement errors that
 //! persist over seconds). Why each exists, and what it measured on the real MRCLAM robot,
-//! is in [`crate::tune`] ("The error that remains").
+//! is in [`crate::tune`](mod@crate::tune) ("The error that remains").
 //!
 //! ```toml
 //! [estimator.range]

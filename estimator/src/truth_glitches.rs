@@ -1,5 +1,5 @@
 //! Glitches of a dataset's true heading: [`heading_glitches`], which the replay's scores
-//! and the noise identification of [`crate::tune`] leave out of everything that uses the
+//! and the noise identification of [`crate::tune`](mod@crate::tune) leave out of everything that uses the
 //! true heading.
 //!
 //! # Rule
@@ -21,6 +21,7 @@
 use geometry::wrap_angle;
 
 use crate::dataset::Dataset;
+use crate::tune::robust::median;
 
 /// Neighbours on each side a sample's truth heading is compared with.
 pub const GLITCH_NEIGHBOURS: usize = 5;
@@ -53,17 +54,6 @@ pub fn heading_glitches(dataset: &Dataset, threshold_rad: f64) -> Vec<bool> {
             offset > threshold_rad && offset > median(&mut spans)
         })
         .collect()
-}
-
-/// The median (the mean of the two middle values for an even count). Reorders `values`.
-fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        0.5 * (values[n / 2 - 1] + values[n / 2])
-    }
 }
 
 #[cfg(test)]

@@ -178,6 +178,19 @@ impl Variable {
         }
     }
 
+    /// An N-vector of 0/1 as flags (`name` in messages).
+    fn flags(&self, name: &str, n: usize) -> Result<Vec<bool>, DatasetError> {
+        let values = self.vector(name, Some((n, "`t`")))?;
+        if let Some(k) = values.iter().position(|&x| x != 0.0 && x != 1.0) {
+            return Err(DatasetError::Invalid {
+                variable: name.into(),
+                file: self.file.clone(),
+                message: format!("must be 0 or 1 (got {} at sample {})", values[k], k + 1),
+            });
+        }
+        Ok(values.iter().map(|&x| x == 1.0).collect())
+    }
+
     fn check_finite(&self, name: &str, values: &[f64]) -> Result<(), DatasetError> {
         match values.iter().position(|x| !x.is_finite()) {
             Some(k) => Err(DatasetError::NonFinite {
@@ -368,17 +381,7 @@ impl Variables {
         }
         let valid = match valid_var {
             None => vec![true; n],
-            Some(var) => {
-                let values = var.vector("true_valid", Some((n, "`t`")))?;
-                if let Some(k) = values.iter().position(|&x| x != 0.0 && x != 1.0) {
-                    return Err(DatasetError::Invalid {
-                        variable: "true_valid".into(),
-                        file: var.file.clone(),
-                        message: format!("must be 0 or 1 (got {} at sample {})", values[k], k + 1),
-                    });
-                }
-                values.iter().map(|&x| x == 1.0).collect()
-            }
+            Some(var) => var.flags("true_valid", n)?,
         };
         for (name, var, values) in &columns {
             if let Some(k) = (0..n).find(|&k| valid[k] && !values[k].is_finite()) {
@@ -398,18 +401,9 @@ impl Variables {
     /// The optional `odometry_held`: an N-vector of 0/1, 1 where the recorded filter did not
     /// get that row's odometry and held the previous one.
     fn odometry_held(&self, n: usize) -> Result<Option<Vec<bool>>, DatasetError> {
-        let Some(var) = self.get("odometry_held") else {
-            return Ok(None);
-        };
-        let values = var.vector("odometry_held", Some((n, "`t`")))?;
-        if let Some(k) = values.iter().position(|&x| x != 0.0 && x != 1.0) {
-            return Err(DatasetError::Invalid {
-                variable: "odometry_held".into(),
-                file: var.file.clone(),
-                message: format!("must be 0 or 1 (got {} at sample {})", values[k], k + 1),
-            });
-        }
-        Ok(Some(values.iter().map(|&x| x == 1.0).collect()))
+        self.get("odometry_held")
+            .map(|var| var.flags("odometry_held", n))
+            .transpose()
     }
 
     /// The optional `scan`: K×4 rows `[sample, landmark, range_m, bearing_rad]` (sample and

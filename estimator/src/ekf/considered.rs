@@ -10,7 +10,7 @@
 //! landmark at once, which is a heading error the measurements cannot tell from a true
 //! one), the estimate follows it, `P` shrinks below the real error (NEES too large) while
 //! the innovations agree with the estimate (NIS small). Inflating `R` trades one for the
-//! other and cannot fix both (the study in [`crate::tune`]).
+//! other and cannot fix both (the study in [`crate::tune`](mod@crate::tune)).
 //!
 //! # Model
 //!

@@ -1,4 +1,4 @@
-//! Step 6 of [`crate::tune`]: every tuned quantity against the bound physics puts on it,
+//! Step 6 of [`crate::tune`](mod@crate::tune): every tuned quantity against the bound physics puts on it,
 //! [`BoundCheck`]. A value beyond its bound is not noise but a model error the filter
 //! absorbs (the project's issue 29 found a tune that reached NEES 4 with a speed σ of
 //! 15 m/s for a robot that drives below 1 m/s); it is reported as such, never written

@@ -1,4 +1,4 @@
-//! Step 4.3 of [`crate::tune`]: how long the measurement errors persist, and what they
+//! Step 4.3 of [`crate::tune`](mod@crate::tune): how long the measurement errors persist, and what they
 //! share, [`Correlation`].
 //!
 //! # Step 4.3: errors that persist

@@ -1,4 +1,4 @@
-//! Step 5 of [`crate::tune`]: the scales that make the identified filter consistent in
+//! Step 5 of [`crate::tune`](mod@crate::tune): the scales that make the identified filter consistent in
 //! both NEES and NIS, [`Inflation`].
 //!
 //! # Step 5: consistency in NEES and NIS
@@ -16,7 +16,7 @@
 //! over a grid of [`BETAS`] run as one round, then by golden-section search between the
 //! grid neighbours of the best point. Where the cost stays above 0 the model misses
 //! something both tests see, and the report says how far off each is (the study in
-//! [`crate::tune`]).
+//! [`crate::tune`](mod@crate::tune)).
 //!
 //! With the odometry-scale state, its random walk with time is process noise too: before
 //! the joint search its `walk_std` is taken from [`WALK_STDS`] (each made NEES-consistent

@@ -1,4 +1,4 @@
-//! Step 4 of [`crate::tune`]: what the range is ([`RangeFit`]) and the range and bearing
+//! Step 4 of [`crate::tune`](mod@crate::tune): what the range is ([`RangeFit`]) and the range and bearing
 //! noise of every landmark ([`LandmarkNoise`]), identified from the truth.
 //!
 //! # Step 4: the range, and the noise per landmark

@@ -1,4 +1,4 @@
-//! Step 3 of [`crate::tune`]: the odometry identified from the truth, [`OdometryNoise`]:
+//! Step 3 of [`crate::tune`](mod@crate::tune): the odometry identified from the truth, [`OdometryNoise`]:
 //! how late the robot follows it, how much it turns per unit of it, and its noise.
 //!
 //! # Step 3: odometry

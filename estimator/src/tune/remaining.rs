@@ -1,4 +1,4 @@
-//! Step 4.4 of [`crate::tune`]: the checks of the errors the filter does not model,
+//! Step 4.4 of [`crate::tune`](mod@crate::tune): the checks of the errors the filter does not model,
 //! [`RemainingErrors`]: the landmark map against what the scans imply, a time offset
 //! between the scans and the truth, and the truth's own heading against the robot's
 //! direction of travel. They are reported, not written: each says how large an error of

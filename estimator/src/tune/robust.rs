@@ -1,4 +1,4 @@
-//! The robust statistics the noise identification of [`crate::tune`] is built on: the
+//! The robust statistics the noise identification of [`crate::tune`](mod@crate::tune) is built on: the
 //! median and the scale `1.4826 MAD` (Rousseeuw & Croux 1993; 50 % breakdown), which
 //! outliers up to half of the data do not move.
 

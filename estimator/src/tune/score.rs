@@ -1,4 +1,4 @@
-//! Step 6 of [`crate::tune`]: a replay of a part of the dataset scored against the
+//! Step 6 of [`crate::tune`](mod@crate::tune): a replay of a part of the dataset scored against the
 //! truth, [`Score`]; the held-out scoring of the baseline and the tuned noise, and the
 //! tuning-part scoring the inflation search of step 5 ranks settings by.
 //!
