@@ -493,3 +493,51 @@ fn regression_a_scenario_names_its_program_relative_to_its_own_folder() {
         assert!(taken_by.contains("ctl.py"), "{file}: {taken_by}");
     }
 }
+
+#[test]
+fn what_a_python_node_logs_is_in_the_merged_recording_on_the_sim_timelines() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = bikeloop_in(
+        dir.path(),
+        &[
+            "run",
+            "--node",
+            &own_controller("pursue"),
+            "--out",
+            "o",
+            "--format",
+            "json",
+        ],
+    );
+    run.expect_code(0);
+    let recording = dir.path().join("o/recording.rrd");
+    // A scalar a tick (3,605 ticks), and a line per waypoint passage the controller saw
+    // (the fifth ends the run at the tick it is judged: no tick after it).
+    let check = Command::new(repo_root().join(".venv/bin/python"))
+        .arg(repo_root().join("tests/python/check_node_part.py"))
+        .arg(&recording)
+        .args([
+            "/nodes/controller/heading_error",
+            "3600",
+            "/nodes/controller/log",
+            "4",
+        ])
+        .output()
+        .expect("run check_node_part.py");
+    assert!(
+        check.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let verify = Command::new(repo_root().join(".venv/bin/rerun"))
+        .args(["rrd", "verify"])
+        .arg(&recording)
+        .output()
+        .expect("rerun rrd verify");
+    assert!(
+        verify.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
+}
