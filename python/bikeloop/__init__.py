@@ -1,8 +1,10 @@
 """bikeloop for Python: take a built-in node's place in a bikeloop run.
 
     import bikeloop
-    node = bikeloop.Node(run_id, "controller")
+    node = bikeloop.Node.from_env()          # started by `bikeloop run --node controller=...`
     node.run(lambda estimate, path: (5.0, 0.0))
+
+(`bikeloop.Node(run_id, "controller")` joins a run started with `--external controller`.)
 
 `Node` speaks the node protocol (docs/protocol.md) over iceoryx2 shared memory; the
 message structures (`bikeloop.messages`) are checked at import against `schema.json`, the

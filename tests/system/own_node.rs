@@ -541,3 +541,39 @@ fn what_a_python_node_logs_is_in_the_merged_recording_on_the_sim_timelines() {
         String::from_utf8_lossy(&verify.stderr)
     );
 }
+
+#[test]
+fn a_node_started_for_a_run_that_is_not_there_says_so_within_seconds() {
+    let id = run_id("nobody");
+    let python = Command::new(repo_root().join(".venv/bin/python"))
+        .arg(repo_root().join("examples/python/controller.py"))
+        .args(["--run-id", &id])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the Python controller");
+    let scenario = repo_root().join("scenarios/seed.toml");
+    let rust = Command::new(bikeloop_bin())
+        .args(["node", "controller", "--run-id", &id, "--scenario"])
+        .arg(&scenario)
+        .env_remove("RUST_LOG")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start bikeloop node");
+    std::thread::sleep(Duration::from_millis(3500));
+    for child in [&python, &rust] {
+        unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
+    }
+    for (what, child) in [("python", python), ("rust", rust)] {
+        let output = child.wait_with_output().expect("output");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(
+            stderr.contains("no bikeloop run with id") && stderr.contains(&id),
+            "{what}: {stderr}"
+        );
+        assert!(stderr.contains("live runs:"), "{what}: {stderr}");
+    }
+}
