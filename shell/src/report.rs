@@ -115,9 +115,8 @@ impl NodeReport {
         let temporary = std::path::PathBuf::from(temporary);
         std::fs::write(&temporary, json)
             .and_then(|()| std::fs::rename(&temporary, path))
-            .map_err(|err| {
+            .inspect_err(|_| {
                 let _ = std::fs::remove_file(&temporary);
-                err
             })
             .with_context(|| format!("writing {}", path.display()))
     }

@@ -47,6 +47,9 @@ const SPIN_BEFORE_SLEEP: Duration = Duration::from_micros(50);
 /// How many times a spinning wait looks for its input between two clock reads.
 const SPIN_CHECKS_PER_CLOCK_READ: usize = 8;
 
+/// How a session asks whether SIGINT or SIGTERM arrived: the signal's exit code, once one did.
+type Interrupted = fn() -> Option<i32>;
+
 /// No Stop seen yet (the flag's value).
 const NO_STOP: i32 = i32::MIN;
 
@@ -73,7 +76,7 @@ struct Shared {
     /// Messages in `outbox` the thread has sent.
     sent_from_outbox: AtomicU64,
     /// Set by the process when SIGINT or SIGTERM arrived (see [`Session::with_interrupt`]).
-    interrupt: Mutex<Option<fn() -> Option<i32>>>,
+    interrupt: Mutex<Option<Interrupted>>,
     /// The thread's `run_control` counters, at its last look.
     control_counters: Mutex<TopicCounters>,
 }
@@ -136,7 +139,7 @@ impl Session {
     /// Treats SIGINT/SIGTERM as a local Stop: `interrupted` returns the signal's exit code
     /// (130, 143) once one arrived (the process's own flag; this crate installs no
     /// handler). The node's loop then ends as on Stop, writes its report and leaves.
-    pub fn with_interrupt(self, interrupted: fn() -> Option<i32>) -> Self {
+    pub fn with_interrupt(self, interrupted: Interrupted) -> Self {
         if let Ok(mut slot) = self.shared.interrupt.lock() {
             *slot = Some(interrupted);
         }

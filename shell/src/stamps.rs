@@ -38,7 +38,7 @@ impl StampRules {
 
     /// A per-tick message's stamp: a control tick, with its tick's sim time.
     pub fn control_tick(&self, stamp: &Stamp) -> Result<(), String> {
-        if stamp.tick % self.ticks_per_control != 0 {
+        if !stamp.tick.is_multiple_of(self.ticks_per_control) {
             return Err(format!(
                 "not a control tick (a multiple of {})",
                 self.ticks_per_control
