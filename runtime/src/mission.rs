@@ -86,7 +86,7 @@ pub fn run_with_until(
         }
         let frame: SensorFrame = sim.sense();
         let (tick, time_s) = (frame.tick, frame.time_s);
-        let estimate = estimator.step(tick, time_s, frame.odometry, frame.scan.clone());
+        let estimate = estimator.step(tick, time_s, frame.odometry, frame.scan.clone())?;
         observer.estimate(&estimate, estimator.corrections())?;
         let commanded = match controller.step(tick, time_s, estimate) {
             ControllerReply::Command(steering) => steering,
@@ -99,7 +99,7 @@ pub fn run_with_until(
             }
         };
         observer.command(tick, time_s, &commanded, controller.is_braking())?;
-        let done = sim.step(&frame, commanded, &estimate);
+        let done = sim.step(&frame, commanded, &estimate)?;
         if let Some(score) = &done.score {
             observer.sim_tick(&frame, &estimate, &done.steering, score)?;
         }

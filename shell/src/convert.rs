@@ -292,8 +292,9 @@ mod tests {
                 (frame.tick, frame.time_s.to_bits())
             );
             frames_with_scans += usize::from(scan.is_some());
-            let estimate =
-                estimator.step(frame.tick, frame.time_s, frame.odometry, frame.scan.clone());
+            let estimate = estimator
+                .step(frame.tick, frame.time_s, frame.odometry, frame.scan.clone())
+                .expect("a finite estimate");
             assert_eq!(
                 estimate_from_message(&estimate_to_message(&estimate)),
                 estimate
@@ -310,7 +311,12 @@ mod tests {
                 next_waypoint: 3,
             };
             assert_eq!(replan_from_message(&replan_to_message(&request)), request);
-            if sim.step(&frame, steering, &estimate).end.is_some() {
+            if sim
+                .step(&frame, steering, &estimate)
+                .expect("a finite step")
+                .end
+                .is_some()
+            {
                 break;
             }
         }

@@ -51,7 +51,7 @@ pub fn serve_estimator(
                 time_s,
                 convert::odometry_from_message(&odometry),
                 scan,
-            );
+            )?;
             estimate_out.send(convert::estimate_to_message(&estimate))?;
             observer.estimate(&estimate, estimator.corrections())?;
         }

@@ -161,7 +161,7 @@ pub fn serve_sim(
             };
         ports.take_paths(&mut node)?;
         let steering = node.receive_command(&frame, command);
-        let end = node.judge_and_advance(&frame, &steering);
+        let end = node.judge_and_advance(&frame, &steering)?;
         // Hand out the next tick's sensors first; score and record this one while the
         // other nodes work on them.
         let next = match end {
@@ -269,7 +269,7 @@ pub fn serve_sim_realtime(
         }
         warn_first_rejection(session.id(), "pose estimate", &mut ports.estimate_in);
         ports.take_paths(&mut node)?;
-        let done = node.score_and_act(&frame, latest_estimate.as_ref(), &steering);
+        let done = node.score_and_act(&frame, latest_estimate.as_ref(), &steering)?;
         if let (Some(estimate), Some(score)) = (&latest_estimate, &done.score) {
             observer.sim_tick(&frame, estimate, &done.steering, score)?;
         }

@@ -14,7 +14,7 @@ fn cruising_world() -> SimWorld {
     world.set_command(DriveCommand::new(5.0, 0.1));
     // A 50 m circle around (0, 60) that clears every seed post. Reach cruising speed first, so the tyres and the wheel solve are in their usual regime.
     for _ in 0..600 {
-        world.step();
+        world.step().expect("a finite step");
     }
     world
 }
@@ -23,7 +23,7 @@ fn physics_step(c: &mut Criterion) {
     let mut world = cruising_world();
     c.bench_function("physics_step", |b| {
         b.iter(|| {
-            world.step();
+            world.step().expect("a finite step");
             black_box(world.tick())
         })
     });

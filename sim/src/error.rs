@@ -4,8 +4,9 @@
 //! allowed and shows the value it got. The value checks that raise it (`check_positive`
 //! and the like) are here too, for every section's `validate`.
 //!
-//! Deliberately absent: runtime errors. Once a [`crate::SimWorld`] is built, stepping it
-//! cannot fail; expected numeric outcomes elsewhere in the crate are plain values.
+//! Deliberately absent: runtime errors. A step fails only when the world's state became
+//! non-finite ([`crate::SimError`]); expected numeric outcomes elsewhere in the crate are
+//! plain values.
 
 use thiserror::Error;
 
@@ -50,6 +51,33 @@ pub(crate) fn check_finite_pair(key: &str, value: [f64; 2]) -> Result<(), Config
             key,
             "must be finite",
             format!("[{}, {}]", value[0], value[1]),
+        ))
+    }
+}
+
+/// A pose (of the robot: at the start, after a kidnap) must be finite.
+pub(crate) fn check_pose(key: &str, pose: geometry::Pose) -> Result<(), ConfigError> {
+    if pose.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            key,
+            "must be finite",
+            format!("({}, {}, {})", pose.x, pose.y, pose.heading),
+        ))
+    }
+}
+
+/// A fault's time window `[start_s, end_s)`: both finite and `end_s` after `start_s`
+/// (`key` names `end_s` in the error).
+pub(crate) fn check_window(key: &'static str, start_s: f64, end_s: f64) -> Result<(), ConfigError> {
+    if start_s.is_finite() && end_s.is_finite() && end_s > start_s {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            key,
+            format!("must be finite and > start_s = {start_s}"),
+            end_s,
         ))
     }
 }

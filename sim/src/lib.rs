@@ -33,6 +33,7 @@ pub mod noise;
 pub mod odometry;
 mod rapier_ray_caster;
 pub mod seed_scenario;
+pub mod sim_error;
 pub mod steering;
 pub mod tyre;
 pub mod unicycle;
@@ -51,6 +52,7 @@ pub use friction_field::{
 pub use ground_truth::{AxleTruth, FRONT_AXLE, GroundTruth, REAR_AXLE, Velocity};
 pub use lidar::{LandmarkReading, Lidar, LidarScan, MIN_RANGE_M};
 pub use odometry::WheelOdometry;
+pub use sim_error::SimError;
 pub use steering::SteeringConfig;
 pub use tyre::TyreModel;
 pub use world::SimWorld;

@@ -18,6 +18,8 @@
 //!    encoder's wheel angle advanced in stage 2). Readings are taken on demand:
 //!    [`SimWorld::read_odometry`] at the control rate, [`SimWorld::scan_lidar`] at the lidar's.
 //!
+//! After stages 1 and 4 a NaN or infinite state fails the step, naming it ([`SimError`]).
+//!
 //! The floor is not a collider: in top-down 2D there is no floor contact, so all ground
 //! friction is the tyre model's; rapier's Coulomb friction acts only between the body and
 //! obstacles. Normal loads are static, from the axle geometry: `N_f = m g l_r / L`,
@@ -48,12 +50,13 @@ use rapier2d::prelude::{
 use crate::config::SimConfig;
 use crate::drive_command::DriveCommand;
 use crate::driven_wheel::{DrivenWheel, WheelGeometry};
-use crate::error::ConfigError;
+use crate::error::{ConfigError, check_pose, check_window};
 use crate::friction_field::{FrictionField, FrictionOverride, OverrideEffect, ScaleWindow};
 use crate::ground_truth::{AxleTruth, FRONT_AXLE, GroundTruth, REAR_AXLE, Velocity};
 use crate::lidar::{Lidar, LidarScan};
 use crate::odometry::{OdometrySample, OdometrySensor, WheelOdometry};
 use crate::rapier_ray_caster::RapierRayCaster;
+use crate::sim_error::{SimError, first_non_finite};
 use crate::steering::Steering;
 use crate::tyre::{StabilityBound, TyreContact, TyreForce, TyreModel};
 
@@ -165,11 +168,15 @@ impl SimWorld {
     }
 
     /// One physics step of `1 / physics_rate_hz`: command → tyre forces → physics → sensors.
-    pub fn step(&mut self) {
+    /// Fails on a non-finite state (the tyre stage's clamps would panic on it, rapier and the
+    /// sensors pass it on); a world that failed must not be stepped again.
+    pub fn step(&mut self) -> Result<(), SimError> {
         let target_wheel_omega_radps = self.stage_command();
+        self.check_finite()?;
         self.stage_tyre_forces(target_wheel_omega_radps);
         self.stage_physics();
         self.stage_sensors();
+        self.check_finite()
     }
 
     /// Physics steps taken so far.
@@ -370,6 +377,43 @@ impl SimWorld {
         &self.friction
     }
 
+    /// Fails on the first non-finite quantity the stages read (the odometry sums checked rates).
+    fn check_finite(&self) -> Result<(), SimError> {
+        let body = &self.physics.bodies[self.robot];
+        let (position, velocity) = (body.translation(), body.linvel());
+        let [front, rear] = self.last_forces;
+        let state = [
+            ("robot x position [m]", f64::from(position.x)),
+            ("robot y position [m]", f64::from(position.y)),
+            ("robot heading [rad]", f64::from(body.rotation().angle())),
+            ("robot x velocity [m/s]", f64::from(velocity.x)),
+            ("robot y velocity [m/s]", f64::from(velocity.y)),
+            ("robot yaw rate [rad/s]", f64::from(body.angvel())),
+            ("steer angle [rad]", self.steering.angle_rad),
+            (
+                "yaw-rate loop integral [rad]",
+                self.steering.yaw_error_integral_rad,
+            ),
+            ("rear wheel spin [rad/s]", self.wheel.omega_radps),
+            (
+                "speed loop integral [rad]",
+                self.wheel.speed_error_integral_rad,
+            ),
+            ("rear motor torque [N m]", self.wheel.motor_torque_nm),
+            (
+                "front tyre longitudinal force [N]",
+                front.total_longitudinal_n(),
+            ),
+            ("front tyre lateral force [N]", front.lateral_n),
+            (
+                "rear tyre longitudinal force [N]",
+                rear.total_longitudinal_n(),
+            ),
+            ("rear tyre lateral force [N]", rear.lateral_n),
+        ];
+        first_non_finite(&state, self.tick, self.time_s())
+    }
+
     /// Stage 1: the speed loop's target and integral, the steer angle from the yaw-rate
     /// command. Returns the wheel's target spin rate [rad/s].
     fn stage_command(&mut self) -> f64 {
@@ -554,28 +598,54 @@ fn rapier_pose(pose: Pose) -> rapier2d::prelude::Pose {
     )
 }
 
-fn check_pose(key: &str, pose: Pose) -> Result<(), ConfigError> {
-    if pose.is_finite() {
-        Ok(())
-    } else {
-        Err(ConfigError::new(
-            key,
-            "must be finite",
-            format!("({}, {}, {})", pose.x, pose.y, pose.heading),
-        ))
-    }
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// A fault's time window `[start_s, end_s)`: both finite and `end_s` after `start_s`
-/// (`key` names `end_s` in the error).
-fn check_window(key: &'static str, start_s: f64, end_s: f64) -> Result<(), ConfigError> {
-    if start_s.is_finite() && end_s.is_finite() && end_s > start_s {
-        Ok(())
-    } else {
-        Err(ConfigError::new(
-            key,
-            format!("must be finite and > start_s = {start_s}"),
-            end_s,
-        ))
+    /// The seed world after 40 steps of driving and turning.
+    fn driving_world() -> SimWorld {
+        let mut world =
+            SimWorld::new(&SimConfig::default(), Pose::new(0.0, 10.0, 0.0), 1).expect("world");
+        world.set_command(DriveCommand {
+            v_mps: 5.0,
+            omega_radps: 0.2,
+        });
+        for _ in 0..40 {
+            world.step().expect("a finite step");
+        }
+        world
+    }
+
+    /// Regression: a NaN in the state panicked in the tyre stage's clamp ("min > max, or
+    /// either was NaN"); now the step fails, naming the quantity and the tick.
+    #[test]
+    fn a_non_finite_state_fails_the_step_naming_the_quantity_and_tick() {
+        type Poke = fn(&mut SimWorld);
+        let cases: [(&str, Poke); 5] = [
+            ("rear wheel spin [rad/s]", |w| {
+                w.wheel.omega_radps = f64::NAN
+            }),
+            ("steer angle [rad]", |w| w.steering.angle_rad = f64::NAN),
+            ("robot x velocity [m/s]", |w| {
+                let body = &mut w.physics.bodies[w.robot];
+                body.set_linvel(Vector::new(f32::NAN, 0.0), true);
+            }),
+            ("robot yaw rate [rad/s]", |w| {
+                w.physics.bodies[w.robot].set_angvel(f32::INFINITY, true);
+            }),
+            ("speed loop integral [rad]", |w| {
+                w.wheel.speed_error_integral_rad = f64::NEG_INFINITY;
+            }),
+        ];
+        for (quantity, poke) in cases {
+            let mut world = driving_world();
+            poke(&mut world);
+            let err = world.step().expect_err(quantity);
+            assert!(
+                matches!(err, SimError::NonFinite { quantity: q, tick: 40, .. } if q == quantity),
+                "{quantity}: {err:?}"
+            );
+            assert!(err.to_string().contains("at tick 40 (0.2 s"), "{err}");
+        }
     }
 }

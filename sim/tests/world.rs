@@ -54,7 +54,7 @@ fn drive(config: &SimConfig, start: Pose, command: DriveCommand, duration_s: f64
     world.set_command(command);
     world.read_odometry();
     while world.time_s() < duration_s - 1e-9 {
-        world.step();
+        world.step().unwrap();
         if world.is_control_tick() {
             let odometry = world.read_odometry();
             dead_reckoning.step(odometry.v_mps, odometry.omega_radps, control_dt);
@@ -88,7 +88,7 @@ fn dry_circle(physics_rate_hz: f64) -> (f64, f64, f64, f64) {
     let (mut n, mut speed, mut yaw_rate, mut rear_slip, mut sideslip) =
         (0, 0.0, 0.0, 0.0_f64, 0.0_f64);
     while world.time_s() < 12.0 {
-        world.step();
+        world.step().unwrap();
         if world.time_s() > 8.0 {
             let truth = world.ground_truth();
             n += 1;
@@ -122,7 +122,7 @@ fn tracks_five_metres_per_second_and_one_radian_per_second_on_a_dry_floor() {
 fn furthest_x_until(world: &mut SimWorld, until_s: f64) -> f64 {
     let mut furthest_x: f64 = 0.0;
     while world.time_s() < until_s {
-        world.step();
+        world.step().unwrap();
         furthest_x = furthest_x.max(world.ground_truth().pose.x);
     }
     furthest_x
@@ -133,7 +133,7 @@ fn stops_and_holds_when_commanded_to_stop() {
     let mut world = SimWorld::new(&empty_floor(0.9), Pose::default(), 1).unwrap();
     world.set_command(DriveCommand::new(5.0, 0.0));
     while world.time_s() < 4.0 {
-        world.step();
+        world.step().unwrap();
     }
     world.set_command(DriveCommand::new(0.0, 0.0));
     let furthest_x = furthest_x_until(&mut world, 8.0);
@@ -171,7 +171,7 @@ fn slides_on_a_low_friction_patch_and_dead_reckoning_diverges() {
     slid.set_command(command);
     let (mut max_slip_angle, mut min_mu) = (0.0_f64, f64::INFINITY);
     while slid.time_s() < 8.0 {
-        slid.step();
+        slid.step().unwrap();
         let truth = slid.ground_truth();
         for axle in [FRONT_AXLE, REAR_AXLE] {
             max_slip_angle = max_slip_angle.max(truth.axles[axle].slip_angle_rad.abs());
@@ -215,7 +215,7 @@ fn encoder_over_reads_while_the_wheel_spins_up_on_ice() {
     world.set_command(DriveCommand::new(5.0, 0.0));
     world.read_odometry();
     while world.time_s() < 1.0 {
-        world.step();
+        world.step().unwrap();
     }
     let truth = world.ground_truth();
     let odometry = world.read_odometry();
@@ -351,7 +351,7 @@ fn kidnap_teleports_and_queries_follow_at_once() {
     let mut world = SimWorld::new(&config, Pose::new(5.0, 0.0, 0.0), 1).unwrap();
     world.set_command(DriveCommand::new(2.0, 0.0));
     for _ in 0..400 {
-        world.step();
+        world.step().unwrap();
     }
     world.read_odometry();
     let before = world.ground_truth();
@@ -371,7 +371,7 @@ fn kidnap_teleports_and_queries_follow_at_once() {
     assert!((scan.beams_m[180] - 9.7).abs() < 1e-4);
     // The gyro does not see the quarter turn.
     for _ in 0..4 {
-        world.step();
+        world.step().unwrap();
     }
     let odometry = world.read_odometry();
     assert!(
@@ -393,12 +393,12 @@ fn friction_scale_hooks_change_mu_under_the_wheels() {
             scale: 0.5,
         })
         .unwrap();
-    world.step();
+    world.step().unwrap();
     assert!((world.ground_truth().axles[REAR_AXLE].mu - 0.9).abs() < 1e-12);
     world.set_friction_scale(0.2).unwrap();
     assert!((world.ground_truth().axles[FRONT_AXLE].mu - 0.18).abs() < 1e-12);
     while world.time_s() < 1.5 {
-        world.step();
+        world.step().unwrap();
     }
     assert!((world.ground_truth().axles[FRONT_AXLE].mu - 0.09).abs() < 1e-12);
     assert_eq!(
@@ -440,7 +440,7 @@ fn run_hashes(config: &SimConfig, seed: u64) -> (u64, u64) {
             let t = world.time_s();
             world.set_command(DriveCommand::new(4.0, 0.8 * (0.7 * t).sin()));
         }
-        world.step();
+        world.step().unwrap();
         let truth = world.ground_truth();
         for value in [
             truth.pose.x,
@@ -481,7 +481,7 @@ fn time_is_the_tick_over_the_rate() {
         if world.is_control_tick() {
             control_ticks += 1;
         }
-        world.step();
+        world.step().unwrap();
     }
     assert_eq!(world.tick(), 1001);
     assert_eq!(world.time_s(), 1001.0 / 200.0);

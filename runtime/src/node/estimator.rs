@@ -15,6 +15,12 @@
 //! odometry it has (zero-order hold). The held sample's noise is then one draw used several
 //! times, so each held tick adds more process noise than a fresh sample would
 //! ([`Ekf::predict_repeated`]): the covariance grows as for a fully correlated error.
+//!
+//! A non-finite input or estimate ends the run ([`EstimatorError`], naming the quantity and
+//! the tick) rather than being passed on. The EKF itself refuses non-finite odometry (it
+//! counts it and keeps its state), so without this an in-process run would hold a broken
+//! sensor silently; over the bus, a non-finite message never arrives (the transport rejects
+//! and counts it), so there the check only guards the estimate this node sends.
 
 use estimator::{
     CorrectionOutcome, DivergenceMonitor, Ekf, InitialError, Landmark, LandmarkObservation,
@@ -30,6 +36,63 @@ use crate::scenario::Scenario;
 
 /// Probability under which a relocalisation's residual cost must lie.
 const FIX_COST_PROBABILITY: f64 = 0.99;
+
+/// Why the estimator node cannot go on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EstimatorError {
+    /// An input or the estimate is NaN or infinite.
+    #[error(
+        "the estimator's {quantity} is non-finite at tick {tick} ({time_s} s of sim time): \
+         it is {value}; the run cannot go on"
+    )]
+    NonFinite {
+        /// What it is, with its unit, e.g. `odometry speed [m/s]`.
+        quantity: &'static str,
+        /// Its value (NaN or ±inf).
+        value: f64,
+        /// The control tick (a physics tick number, as stamped).
+        tick: u64,
+        /// That tick's sim time [s].
+        time_s: f64,
+    },
+    /// The EKF refused a prediction from finite odometry: its pose or covariance would
+    /// have become non-finite (it counts such a refusal and keeps its state).
+    #[error(
+        "the estimator's pose or covariance would become non-finite in the prediction to tick \
+         {tick} ({time_s} s of sim time), from {v_mps} m/s and {omega_radps} rad/s over {dt_s} s; \
+         the run cannot go on"
+    )]
+    PredictionNonFinite {
+        /// The control tick predicted to.
+        tick: u64,
+        /// That tick's sim time [s].
+        time_s: f64,
+        /// The odometry speed predicted with [m/s].
+        v_mps: f64,
+        /// The odometry turn rate predicted with [rad/s].
+        omega_radps: f64,
+        /// The time predicted over [s].
+        dt_s: f64,
+    },
+}
+
+/// The first of `quantities` (name, value) that is not finite, as an
+/// [`EstimatorError::NonFinite`] at `tick`.
+fn first_non_finite(
+    quantities: &[(&'static str, f64)],
+    tick: u64,
+    time_s: f64,
+) -> Result<(), EstimatorError> {
+    match quantities.iter().find(|(_, value)| !value.is_finite()) {
+        None => Ok(()),
+        Some(&(quantity, value)) => Err(EstimatorError::NonFinite {
+            quantity,
+            value,
+            tick,
+            time_s,
+        }),
+    }
+}
 
 /// Where the filter starts: the true start, plus one draw from N(0, P0) per axis (x, y,
 /// heading, from the scenario seed's own stream) unless `estimator.initial_error = "zero"`.
@@ -117,14 +180,26 @@ impl EstimatorNode {
 
     /// One control tick: predict over the time since the previous frame with its odometry
     /// (`None`: lost, hold the last), correct with each observation of the scan (in order),
-    /// re-initialise from the scan when diverged, and return the estimate.
+    /// re-initialise from the scan when diverged, and return the estimate. Fails on a
+    /// non-finite time or odometry, or when the estimate would be non-finite (module doc);
+    /// a non-finite observation is the EKF's to refuse and count.
     pub fn update(
         &mut self,
         tick: u64,
         time_s: f64,
         odometry: Option<&Odometry>,
         scan: Option<&[LandmarkObservation]>,
-    ) -> Estimate {
+    ) -> Result<Estimate, EstimatorError> {
+        let (v_mps, omega_radps) = odometry.map_or((0.0, 0.0), |o| (o.v_mps, o.omega_radps));
+        first_non_finite(
+            &[
+                ("sim time [s]", time_s),
+                ("odometry speed [m/s]", v_mps),
+                ("odometry turn rate [rad/s]", omega_radps),
+            ],
+            tick,
+            time_s,
+        )?;
         match odometry {
             Some(odometry) => {
                 self.last_odometry = *odometry;
@@ -136,8 +211,19 @@ impl EstimatorNode {
             }
         }
         if let Some(last) = self.last_time_s {
+            let refused = self.ekf.stats().invalid_predictions;
+            let (odometry, dt_s) = (self.last_odometry, time_s - last);
             self.ekf
-                .predict_repeated(&self.last_odometry, time_s - last, self.held_in_a_row);
+                .predict_repeated(&odometry, dt_s, self.held_in_a_row);
+            if self.ekf.stats().invalid_predictions > refused {
+                return Err(EstimatorError::PredictionNonFinite {
+                    tick,
+                    time_s,
+                    v_mps: odometry.v_mps,
+                    omega_radps: odometry.omega_radps,
+                    dt_s,
+                });
+            }
         }
         self.last_time_s = Some(time_s);
         self.corrections.clear();
@@ -170,7 +256,25 @@ impl EstimatorNode {
                 self.monitor.reset();
             }
         }
-        self.estimate(tick, time_s)
+        let estimate = self.estimate(tick, time_s);
+        let [xx, xy, xh, _, yy, yh, _, _, hh] = estimate.covariance;
+        first_non_finite(
+            &[
+                ("pose estimate x [m]", estimate.pose.x),
+                ("pose estimate y [m]", estimate.pose.y),
+                ("pose estimate heading [rad]", estimate.pose.heading),
+                ("covariance of x [m²]", xx),
+                ("covariance of x and y [m²]", xy),
+                ("covariance of x and heading [m rad]", xh),
+                ("covariance of y [m²]", yy),
+                ("covariance of y and heading [m rad]", yh),
+                ("covariance of heading [rad²]", hh),
+                ("NIS sum", estimate.nis_sum),
+            ],
+            tick,
+            time_s,
+        )?;
+        Ok(estimate)
     }
 
     /// Re-initialises the filter from `scan` when the fix is trustworthy (module doc).
@@ -257,10 +361,10 @@ impl EstimatorStep for EstimatorNode {
         time_s: f64,
         odometry: Odometry,
         scan: Option<Vec<LandmarkObservation>>,
-    ) -> Estimate {
+    ) -> anyhow::Result<Estimate> {
         let scan = scan.and_then(|scan| self.scan_link.pass(tick, time_s, scan));
         let odometry = self.odometry_link.pass(tick, time_s, odometry);
-        self.update(tick, time_s, odometry.as_ref(), scan.as_deref())
+        Ok(self.update(tick, time_s, odometry.as_ref(), scan.as_deref())?)
     }
 
     /// What the EKF did with each observation of the last update's scan, in order; `None`
@@ -286,6 +390,65 @@ mod tests {
         scenario.estimator.initial_error = initial_error;
         scenario.seed = seed;
         scenario
+    }
+
+    const STILL: Odometry = Odometry {
+        v_mps: 0.0,
+        omega_radps: 0.0,
+    };
+
+    /// Regression: a non-finite odometry was counted by the EKF as an invalid prediction,
+    /// and the run went on holding its estimate with nothing reported. Now the update fails,
+    /// naming the quantity and the tick.
+    #[test]
+    fn a_non_finite_odometry_fails_the_update_naming_it_and_the_tick() {
+        let scenario = seed_with(InitialError::Zero, 1);
+        let cases = [
+            ("odometry speed [m/s]", f64::NAN, 0.0),
+            ("odometry turn rate [rad/s]", 1.0, f64::NEG_INFINITY),
+        ];
+        for (quantity, v_mps, omega_radps) in cases {
+            let mut node = EstimatorNode::new(&scenario).expect("node");
+            node.update(0, 0.0, Some(&STILL), None)
+                .expect("a finite start");
+            let odometry = Odometry { v_mps, omega_radps };
+            let err = node
+                .update(4, 0.02, Some(&odometry), None)
+                .expect_err(quantity);
+            assert!(
+                matches!(err, EstimatorError::NonFinite { quantity: q, tick: 4, .. } if q == quantity),
+                "{quantity}: {err:?}"
+            );
+            assert!(err.to_string().contains("at tick 4 (0.02 s"), "{err}");
+        }
+    }
+
+    /// A covariance that became non-finite is not handed on as an estimate.
+    #[test]
+    fn a_non_finite_covariance_fails_the_update_naming_it() {
+        let scenario = seed_with(InitialError::Zero, 1);
+        let mut node = EstimatorNode::new(&scenario).expect("node");
+        let mut covariance = scenario.estimator.initial_covariance_matrix();
+        covariance[(1, 1)] = f64::NAN;
+        node.ekf = Ekf::new(
+            scenario.mission.start.to_pose(),
+            covariance,
+            scenario.estimator.ekf_params(),
+        );
+        let err = node
+            .update(8, 0.04, Some(&STILL), None)
+            .expect_err("a NaN covariance");
+        assert!(
+            matches!(
+                err,
+                EstimatorError::NonFinite {
+                    quantity: "covariance of y [m²]",
+                    tick: 8,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
     }
 
     #[test]

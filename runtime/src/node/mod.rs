@@ -20,7 +20,7 @@ mod referee;
 mod sim;
 
 pub use controller::ControllerNode;
-pub use estimator::{EstimatorNode, initial_estimate};
+pub use estimator::{EstimatorError, EstimatorNode, initial_estimate};
 pub use frame::{Estimate, SensorFrame, Steering, TruthSample};
 pub use planner::{PlannerNode, ReplanRequest};
 pub use referee::{EndReason, Referee, WaypointReached};
@@ -32,14 +32,14 @@ use ::planner::Path;
 /// What an estimator does at one control tick.
 pub trait EstimatorStep {
     /// The tick's odometry and, on scan ticks, its scan, as they reach the estimator; the
-    /// estimate of this tick (stamped with `tick` and `time_s`).
+    /// estimate of this tick (stamped with `tick` and `time_s`), or why the run cannot go on.
     fn step(
         &mut self,
         tick: u64,
         time_s: f64,
         odometry: Odometry,
         scan: Option<Vec<LandmarkObservation>>,
-    ) -> Estimate;
+    ) -> anyhow::Result<Estimate>;
 
     /// What the last step did with each observation of its scan, in order (`None`: no scan,
     /// or the estimator does not say). For recording.

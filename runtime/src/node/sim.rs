@@ -10,12 +10,14 @@
 //! Both run modes drive it the same way: [`SimNode::sense`], then [`SimNode::step`] with
 //! the tick's command and estimate (lockstep), or [`SimNode::receive_command`] for each
 //! command that arrives and [`SimNode::score_and_act`] when the tick is due (real time).
+//! Stepping fails, ending the run, when the world's state becomes non-finite
+//! ([`SimError`], naming the quantity and the tick).
 
 use estimator::{LandmarkObservation, Odometry};
 use faults::BusTopic;
 use geometry::Pose;
 use planner::Path;
-use sim::{DriveCommand, SimWorld};
+use sim::{DriveCommand, SimError, SimWorld};
 
 use super::frame::{Estimate, SensorFrame, Steering, TruthSample};
 use super::referee::{EndReason, Referee};
@@ -149,7 +151,12 @@ impl SimNode {
     /// One lockstep control tick: the controller's `command` for `frame` arrives (through
     /// the bus faults on the command topic), the tick is scored against `estimate`, judged,
     /// and the physics stepped to the next control tick.
-    pub fn step(&mut self, frame: &SensorFrame, command: Steering, estimate: &Estimate) -> SimTick {
+    pub fn step(
+        &mut self,
+        frame: &SensorFrame,
+        command: Steering,
+        estimate: &Estimate,
+    ) -> Result<SimTick, SimError> {
         let steering = self.receive_command(frame, command);
         self.score_and_act(frame, Some(estimate), &steering)
     }
@@ -172,14 +179,14 @@ impl SimNode {
         frame: &SensorFrame,
         estimate: Option<&Estimate>,
         steering: &Steering,
-    ) -> SimTick {
+    ) -> Result<SimTick, SimError> {
         let score = estimate.map(|estimate| self.score(frame, estimate, steering));
-        let end = self.judge_and_advance(frame, steering);
-        SimTick {
+        let end = self.judge_and_advance(frame, steering)?;
+        Ok(SimTick {
             steering: *steering,
             score,
             end,
-        }
+        })
     }
 
     /// Judges the tick on the truth and, unless the run ends here (`Some`), applies
@@ -188,11 +195,15 @@ impl SimNode {
         &mut self,
         frame: &SensorFrame,
         steering: &Steering,
-    ) -> Option<EndReason> {
+    ) -> Result<Option<EndReason>, SimError> {
         let speed = frame.truth.velocity_mps[0].hypot(frame.truth.velocity_mps[1]);
-        self.referee
+        match self
+            .referee
             .judge(frame.time_s, frame.truth.pose, speed, steering.finished)
-            .or_else(|| self.advance(steering))
+        {
+            Some(end) => Ok(Some(end)),
+            None => self.advance(steering),
+        }
     }
 
     /// Scores the tick: what the run's figures make of `frame`, the `estimate` of its tick
@@ -241,24 +252,24 @@ impl SimNode {
 
     /// Applies the command and steps the physics to the next control tick; `Some` when the
     /// time limit ends the run first.
-    fn advance(&mut self, steering: &Steering) -> Option<EndReason> {
+    fn advance(&mut self, steering: &Steering) -> Result<Option<EndReason>, SimError> {
         self.world.set_command(DriveCommand {
             v_mps: steering.v_mps,
             omega_radps: steering.omega_radps,
         });
         loop {
             if self.world.time_s() >= self.time_limit_s {
-                return Some(EndReason::TimeLimit);
+                return Ok(Some(EndReason::TimeLimit));
             }
             let before_s = self.world.time_s();
-            self.world.step();
+            self.world.step()?;
             self.kidnap_if_due(before_s, self.world.time_s());
             let pose = self.world.pose();
             self.hash.write_f64(pose.x);
             self.hash.write_f64(pose.y);
             self.hash.write_f64(pose.heading);
             if self.world.is_control_tick() {
-                return None;
+                return Ok(None);
             }
         }
     }

@@ -96,7 +96,7 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<Stages> {
     });
     let started = Instant::now();
     for _ in 0..ticks as u64 * steps_per_tick {
-        world.step();
+        world.step()?;
     }
     stages.physics_floor_s = started.elapsed().as_secs_f64();
 
@@ -113,7 +113,7 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<Stages> {
             omega_radps: applied.omega_radps,
         });
         for _ in 0..steps_per_tick {
-            world.step();
+            world.step()?;
         }
         stages.sensors_s += (sensed - started).as_secs_f64();
         stages.physics_s += sensed.elapsed().as_secs_f64();
@@ -128,7 +128,7 @@ pub fn measure(scenario: &Scenario) -> anyhow::Result<Stages> {
             frame.time_s,
             frame.odometry,
             frame.scan.clone(),
-        ));
+        )?);
     }
     stages.estimator_s = started.elapsed().as_secs_f64();
 
