@@ -172,10 +172,10 @@ impl EstimatorConfig {
                 scale.speed_change_walk,
             ),
         ] {
-            if !(value.is_finite() && value >= 0.0) {
+            if !(value.is_finite() && (0.0..=MAX_STD).contains(&value)) {
                 return Err(ConfigError::Invalid {
                     key: key.to_owned(),
-                    requirement: "a finite standard deviation >= 0",
+                    requirement: "a finite standard deviation >= 0 and <= 1e6",
                     got: value.to_string(),
                 });
             }
@@ -277,14 +277,22 @@ impl PerLandmark {
     }
 }
 
-/// `value` must be a finite variance > 0.
+/// The largest standard deviation the filter is given (initial error, process and
+/// measurement noise, the odometry scale's walks), in SI units: a million metres, metres
+/// per second, radians. Far above it the covariance overflows in its products: at 1e308
+/// in the initial covariance at once, in `v_var` after 77 s of the seed mission.
+pub const MAX_STD: f64 = 1e6;
+/// The largest variance, [`MAX_STD`] squared.
+pub const MAX_VARIANCE: f64 = MAX_STD * MAX_STD;
+
+/// `value` must be a finite variance > 0 and at most [`MAX_VARIANCE`].
 pub(crate) fn check_variance(key: &str, value: f64) -> Result<(), ConfigError> {
-    if value.is_finite() && value > 0.0 {
+    if value.is_finite() && value > 0.0 && value <= MAX_VARIANCE {
         Ok(())
     } else {
         Err(ConfigError::Invalid {
             key: key.to_owned(),
-            requirement: "a finite variance > 0",
+            requirement: "a finite variance > 0 and <= 1e12",
             got: value.to_string(),
         })
     }
@@ -490,6 +498,26 @@ impl<'de> Visitor<'de> for GateVisitor {
 mod tests {
     use super::*;
 
+    /// The limits the messages state are the constants, and they hold at their ends.
+    #[test]
+    fn variances_and_deviations_are_bounded_as_the_messages_say() {
+        assert!(check_variance("v", MAX_VARIANCE).is_ok());
+        let err = check_variance("v", MAX_VARIANCE * 1.000_001).expect_err("above the limit");
+        assert!(
+            err.to_string().contains(&format!("<= {MAX_VARIANCE:e}")),
+            "{err}"
+        );
+        let mut config = EstimatorConfig::default();
+        config.odometry_scale.walk_std = MAX_STD;
+        assert!(config.validate().is_ok());
+        config.odometry_scale.walk_std = MAX_STD * 1.000_001;
+        let err = config.validate().expect_err("above the limit");
+        assert!(
+            err.to_string().contains(&format!("<= {MAX_STD:e}")),
+            "{err}"
+        );
+    }
+
     #[derive(Debug, Deserialize, Serialize)]
     #[serde(deny_unknown_fields)]
     struct Doc {
@@ -597,7 +625,7 @@ mod tests {
             .unwrap_err();
         assert_eq!(
             err.to_string(),
-            "estimator.om_var must be a finite variance > 0 (got -1)"
+            "estimator.om_var must be a finite variance > 0 and <= 1e12 (got -1)"
         );
         let err = parse("[estimator]\nr_var = [0.1, 0.0]")
             .unwrap()

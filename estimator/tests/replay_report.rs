@@ -72,7 +72,7 @@ fn noise_errors_say_how_to_fix_them() {
     let err = ResolvedNoise::resolve(&flags, &DatasetNoise::default(), &scenario, 6).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "--om-var must be a finite variance > 0 (got 0)"
+        "--om-var must be a finite variance > 0 and <= 1e12 (got 0)"
     );
 }
 

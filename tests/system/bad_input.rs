@@ -424,6 +424,27 @@ fn scenario_cases() -> Vec<Case> {
             Set("estimator.initial_covariance", "[1.0, 1.0]"),
             "estimator.initial_covariance",
         ),
+        // Regressions (the input fuzzing, runtime/tests/fuzz): these passed check, and
+        // the filter's covariance overflowed (at once, or after 77 s for v_var), so it
+        // froze its estimate without a word.
+        scenario(
+            "estimator-initial-covariance-huge",
+            RunInProcess,
+            Set("estimator.initial_covariance", "[1e308, 1.0, 0.1]"),
+            "estimator.initial_covariance",
+        ),
+        scenario(
+            "estimator-v-var-huge",
+            RunInProcess,
+            Set("estimator.v_var", "1e308"),
+            "estimator.v_var",
+        ),
+        scenario(
+            "estimator-odometry-scale-initial-std-huge",
+            RunInProcess,
+            Set("estimator.odometry_scale.initial_std", "1e308"),
+            "estimator.odometry_scale.initial_std",
+        ),
         scenario(
             "estimator-gate-above-one",
             Run,
