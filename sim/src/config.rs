@@ -14,8 +14,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::driven_wheel::MotorConfig;
 use crate::error::{
-    ConfigError, check_finite, check_finite_pair, check_non_negative, check_physical,
-    check_positive,
+    ConfigError, check_finite, check_finite_pair, check_noise_variance, check_non_negative,
+    check_physical, check_positive,
 };
 pub use crate::landmark_config::LandmarkConfig;
 use crate::seed_scenario;
@@ -444,7 +444,7 @@ impl LidarConfig {
         }
         check_positive("sim.lidar.max_range_m", self.max_range_m)?;
         check_finite("sim.lidar.offset_m", self.offset_m)?;
-        check_non_negative("sim.lidar.beam_range_var", self.beam_range_var)
+        check_noise_variance("sim.lidar.beam_range_var", self.beam_range_var)
     }
 }
 
@@ -470,8 +470,8 @@ impl Default for OdometryConfig {
 impl OdometryConfig {
     /// Checks `[sim.odometry]`.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_non_negative("sim.odometry.v_var", self.v_var)?;
-        check_non_negative("sim.odometry.om_var", self.om_var)
+        check_noise_variance("sim.odometry.v_var", self.v_var)?;
+        check_noise_variance("sim.odometry.om_var", self.om_var)
     }
 }
 

@@ -105,6 +105,16 @@ pub(crate) fn check_non_negative(key: &str, value: f64) -> Result<(), ConfigErro
 /// or 1e50 it does not.
 pub const PHYSICAL_MAGNITUDES: std::ops::RangeInclusive<f64> = 1e-6..=1e6;
 
+/// The largest variance of a sensor's noise (the lidar's, the encoder's, the gyro's), in SI
+/// units squared: a standard deviation of 1e6. At 1e308 the readings made the estimator's
+/// NIS sum and covariance overflow.
+pub const MAX_NOISE_VARIANCE: f64 = 1e12;
+
+/// A noise variance: finite, >= 0 and at most [`MAX_NOISE_VARIANCE`].
+pub(crate) fn check_noise_variance(key: &str, value: f64) -> Result<(), ConfigError> {
+    check_in_range(key, value, 0.0, MAX_NOISE_VARIANCE)
+}
+
 /// `value` must lie in [`PHYSICAL_MAGNITUDES`].
 pub(crate) fn check_physical(key: &str, value: f64) -> Result<(), ConfigError> {
     check_in_range(

@@ -4,7 +4,7 @@
 use geometry::Point;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ConfigError, check_finite, check_non_negative, check_positive};
+use crate::error::{ConfigError, check_finite, check_noise_variance, check_positive};
 
 /// One `[[sim.landmarks]]` entry: a fixed circular post the lidar can identify.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -57,7 +57,7 @@ impl LandmarkConfig {
         check_finite(&format!("{key}.x"), self.x)?;
         check_finite(&format!("{key}.y"), self.y)?;
         check_positive(&format!("{key}.radius_m"), self.radius_m)?;
-        check_non_negative(&format!("{key}.range_var"), self.range_var)?;
-        check_non_negative(&format!("{key}.bearing_var"), self.bearing_var)
+        check_noise_variance(&format!("{key}.range_var"), self.range_var)?;
+        check_noise_variance(&format!("{key}.bearing_var"), self.bearing_var)
     }
 }

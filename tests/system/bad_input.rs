@@ -628,6 +628,20 @@ fn scenario_cases() -> Vec<Case> {
             Set("sim.friction.default_mu", "-0.2"),
             "sim.friction.default_mu",
         ),
+        // Regressions (the input fuzzing): these passed check. Lidar or encoder noise of
+        // variance 1e308 made the NIS sum or the filter's covariance infinite.
+        scenario(
+            "sim-landmark-range-var-huge",
+            RunInProcess,
+            Set("sim.landmarks[0].range_var", "1e308"),
+            "sim.landmarks[0].range_var",
+        ),
+        scenario(
+            "sim-odometry-v-var-huge",
+            RunInProcess,
+            Set("sim.odometry.v_var", "1e308"),
+            "sim.odometry.v_var",
+        ),
         scenario(
             "sim-friction-patch-mu-negative",
             Run,
