@@ -29,9 +29,9 @@
 use crate::kind_info::{FaultGroup, KindInfo};
 use crate::kind_table::fault_kinds;
 use crate::param_checks::{
-    bearing_bias, delay_ticks, finite, friction_scale, kidnap_offset, kidnap_turn, known_landmark,
-    moves_the_robot, multi_process, noise_factor, noisy_sensor, non_zero, positive, speed_scale,
-    two_landmarks, unit_probability,
+    bearing_bias, delay_ticks, finite, friction_mu, friction_scale, kidnap_offset, kidnap_turn,
+    known_landmark, moves_the_robot, multi_process, noise_factor, noisy_sensor, non_zero, positive,
+    speed_scale, two_landmarks, unit_probability,
 };
 use crate::param_words::{Axle, BusTopic, Node, Sensor};
 
@@ -47,14 +47,16 @@ fault_kinds! {
                 y_m: f64 ["m"] = required, "centre y in the world frame", check finite;
                 half_x_m: f64 ["m"] = "2", "half length along world x", check positive;
                 half_y_m: f64 ["m"] = "2", "half length along world y", check positive;
-                mu: f64 ["-"] = "0.3", "friction coefficient on the patch, > 0", check positive;
+                mu: f64 ["-"] = "0.3", "friction coefficient on the patch, > 0 and <= 10",
+                    check friction_mu;
             },
             example: "patch@10..40:x_m=20,y_m=10,mu=0.3",
         },
         Ice = "ice", Slip, windowed {
             summary: "the floor's friction becomes mu everywhere during the window",
             params: {
-                mu: f64 ["-"] = "0.2", "friction coefficient everywhere, > 0", check positive;
+                mu: f64 ["-"] = "0.2", "friction coefficient everywhere, > 0 and <= 10",
+                    check friction_mu;
             },
             example: "ice@30..40:mu=0.2",
         },
@@ -375,7 +377,9 @@ mod tests {
 
     #[test]
     fn the_kidnap_and_factor_limits_are_what_the_help_lines_say() {
-        use crate::param_checks::{MAX_KIDNAP_OFFSET_M, MAX_KIDNAP_TURN_DEG, MAX_SENSOR_FACTOR};
+        use crate::param_checks::{
+            MAX_KIDNAP_OFFSET_M, MAX_KIDNAP_TURN_DEG, MAX_MU, MAX_SENSOR_FACTOR,
+        };
         let cases = [
             (
                 "kidnap",
@@ -394,6 +398,8 @@ mod tests {
             ),
             ("noise-scale", "factor", format!("<= {MAX_SENSOR_FACTOR}")),
             ("odometry-scale", "scale", format!("<= {MAX_SENSOR_FACTOR}")),
+            ("patch", "mu", format!("<= {MAX_MU}")),
+            ("ice", "mu", format!("<= {MAX_MU}")),
         ];
         for (kind, param, limit) in cases {
             let info = catalogue().iter().find(|info| info.name == kind);

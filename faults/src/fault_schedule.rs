@@ -187,8 +187,13 @@ mod tests {
                 "half_y_m",
                 "> 0 (got -1)",
             ),
-            ("patch@1..2:x_m=0,y_m=0,mu=NaN", "mu", "> 0 (got NaN)"),
-            ("ice@1..2:mu=0", "mu", "must be finite and > 0 (got 0)"),
+            (
+                "patch@1..2:x_m=0,y_m=0,mu=NaN",
+                "mu",
+                "> 0 and <= 10 (got NaN)",
+            ),
+            ("ice@1..2:mu=0", "mu", "must be > 0 and <= 10 (got 0)"),
+            ("ice@1..2:mu=11", "mu", "must be > 0 and <= 10 (got 11)"),
             (
                 "grip-loss@1..2:axle=rear,scale=1",
                 "scale",

@@ -58,7 +58,7 @@ pub use fault_kind::{FaultKind, catalogue};
 pub use fault_schedule::FaultSchedule;
 pub use kind_info::{FaultGroup, KindInfo, ParamInfo};
 pub use nominal_noise::NominalNoise;
-pub use param_checks::MAX_DELAY_TICKS;
+pub use param_checks::{MAX_DELAY_TICKS, MAX_MU};
 pub use param_words::{Axle, BusTopic, Node, Sensor};
 pub use params::ParamValue;
 pub use scenario_facts::ScenarioFacts;

@@ -20,6 +20,9 @@ pub const MAX_KIDNAP_TURN_DEG: f64 = 360.0;
 /// Largest `noise-scale` factor and `odometry-scale` scale: beyond them a reading is
 /// noise or speed alone, and at the extremes no longer a finite number.
 pub const MAX_SENSOR_FACTOR: f64 = 1000.0;
+/// Largest friction coefficient of `patch` and `ice`: the floor's own limit, `sim::MAX_MU`
+/// (a runtime test holds the two equal). At 1e308 the tyre forces became NaN.
+pub const MAX_MU: f64 = 10.0;
 
 /// A parameter that is out of range: which one and why (made a
 /// [`crate::FaultError`] by the caller).
@@ -70,6 +73,13 @@ pub(crate) fn non_zero(param: &'static str, value: f64) -> Result<(), Violation>
 pub(crate) fn unit_probability(param: &'static str, value: f64) -> Result<(), Violation> {
     require(value > 0.0 && value <= 1.0, param, || {
         format!("must be in (0, 1] (got {value}); 0 would do nothing")
+    })
+}
+
+/// A friction coefficient in (0, [`MAX_MU`]].
+pub(crate) fn friction_mu(param: &'static str, mu: f64) -> Result<(), Violation> {
+    require(mu > 0.0 && mu <= MAX_MU, param, || {
+        format!("must be > 0 and <= {MAX_MU} (got {mu})")
     })
 }
 

@@ -14,8 +14,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::driven_wheel::MotorConfig;
 use crate::error::{
-    ConfigError, check_finite, check_finite_pair, check_noise_variance, check_non_negative,
-    check_physical, check_positive,
+    ConfigError, check_finite, check_finite_pair, check_mu, check_noise_variance,
+    check_non_negative, check_physical, check_positive,
 };
 pub use crate::landmark_config::LandmarkConfig;
 use crate::seed_scenario;
@@ -229,7 +229,7 @@ impl Default for FrictionConfig {
 impl FrictionConfig {
     /// Checks `[sim.friction]` and every patch.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check_non_negative("sim.friction.default_mu", self.default_mu)?;
+        check_mu("sim.friction.default_mu", self.default_mu)?;
         for (index, patch) in self.patches.iter().enumerate() {
             patch.validate(&format!("sim.friction.patches[{index}]"))?;
         }
@@ -283,7 +283,7 @@ impl PatchConfig {
 
     /// Checks the patch; `key` is its dotted position, e.g. `sim.friction.patches[0]`.
     pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
-        check_non_negative(&format!("{key}.mu"), self.mu)?;
+        check_mu(&format!("{key}.mu"), self.mu)?;
         let is_box = self.centre_m.is_some() || self.half_extents_m.is_some();
         let is_polygon = !self.vertices_m.is_empty();
         match (is_box, is_polygon) {

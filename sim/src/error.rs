@@ -115,6 +115,15 @@ pub(crate) fn check_noise_variance(key: &str, value: f64) -> Result<(), ConfigEr
     check_in_range(key, value, 0.0, MAX_NOISE_VARIANCE)
 }
 
+/// The largest friction coefficient, of the floor (`[sim.friction]`) and of a slip fault: ten
+/// times rubber on dry asphalt. At 1e308 the tyre forces became NaN.
+pub const MAX_MU: f64 = 10.0;
+
+/// A friction coefficient: finite, >= 0 and at most [`MAX_MU`].
+pub(crate) fn check_mu(key: &str, value: f64) -> Result<(), ConfigError> {
+    check_in_range(key, value, 0.0, MAX_MU)
+}
+
 /// `value` must lie in [`PHYSICAL_MAGNITUDES`].
 pub(crate) fn check_physical(key: &str, value: f64) -> Result<(), ConfigError> {
     check_in_range(

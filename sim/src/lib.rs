@@ -45,7 +45,7 @@ pub use config::{
 };
 pub use drive_command::DriveCommand;
 pub use driven_wheel::MotorConfig;
-pub use error::{ConfigError, MAX_NOISE_VARIANCE, PHYSICAL_MAGNITUDES};
+pub use error::{ConfigError, MAX_MU, MAX_NOISE_VARIANCE, PHYSICAL_MAGNITUDES};
 pub use friction_field::{
     FrictionField, FrictionOverride, FrictionPatch, OverrideEffect, ScaleWindow,
 };

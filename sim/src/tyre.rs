@@ -47,7 +47,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::ConfigError;
-use crate::error::{check_in_range, check_non_negative, check_positive};
+use crate::error::{check_in_range, check_positive};
 
 /// Tyre parameters (`[sim.vehicle.tyre]`), shared by both axles.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -57,7 +57,7 @@ pub struct TyreModel {
     pub stiffness_b: f64,
     /// Magic-formula shape factor C [-], in (0, 2).
     pub shape_c: f64,
-    /// Rolling-resistance coefficient c_rr [-] (force per unit normal load).
+    /// Rolling-resistance coefficient c_rr [-] (force per unit normal load), in [0, 1].
     pub rolling_resistance: f64,
     /// Low-speed floor of the slip reference speed v_floor [m/s].
     pub reference_speed_floor_mps: f64,
@@ -154,9 +154,13 @@ impl TyreModel {
                 self.shape_c,
             ));
         }
-        check_non_negative(
+        // At most the normal load itself (tyres: 0.001 to 0.03; sand 0.3). At 1e308 the
+        // force was NaN.
+        check_in_range(
             &format!("{key}.rolling_resistance"),
             self.rolling_resistance,
+            0.0,
+            1.0,
         )?;
         check_positive(
             &format!("{key}.reference_speed_floor_mps"),

@@ -642,6 +642,20 @@ fn scenario_cases() -> Vec<Case> {
             Set("sim.odometry.v_var", "1e308"),
             "sim.odometry.v_var",
         ),
+        // Regressions (the input fuzzing): a rolling resistance or a μ of 1e308 passed
+        // check and made the tyre forces NaN (or froze the robot).
+        scenario(
+            "sim-vehicle-rolling-resistance-huge",
+            RunInProcess,
+            Set("sim.vehicle.tyre.rolling_resistance", "1e308"),
+            "sim.vehicle.tyre.rolling_resistance",
+        ),
+        scenario(
+            "sim-friction-default-mu-huge",
+            RunInProcess,
+            Set("sim.friction.default_mu", "1e308"),
+            "sim.friction.default_mu",
+        ),
         scenario(
             "sim-friction-patch-mu-negative",
             Run,
@@ -959,6 +973,8 @@ fn fault_spec_cases() -> Vec<Case> {
             true,
             "scale",
         ),
+        // Regression (the input fuzzing): ice of μ 1e308 made the tyre forces NaN.
+        faults("fault-ice-mu-huge", &["ice@10..20:mu=1e308"], true, "mu"),
         faults(
             "fault-unknown-kind",
             &["teleport@10..20"],

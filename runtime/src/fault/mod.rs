@@ -167,6 +167,12 @@ pub fn process_fault(
 mod tests {
     use super::*;
 
+    /// A slip fault's μ replaces the floor's: both crates allow the same largest μ.
+    #[test]
+    fn a_fault_s_friction_is_bounded_as_the_floor_s() {
+        assert_eq!(faults::MAX_MU, sim::MAX_MU);
+    }
+
     fn seed_with(specs: &[&str]) -> Scenario {
         let mut scenario = Scenario::seed().expect("seed");
         for spec in specs {
