@@ -31,7 +31,7 @@ use crate::kind_table::fault_kinds;
 use crate::param_checks::{
     bearing_bias, delay_ticks, finite, friction_mu, friction_scale, kidnap_offset, kidnap_turn,
     known_landmark, moves_the_robot, multi_process, noise_factor, noisy_sensor, non_zero, positive,
-    speed_scale, two_landmarks, unit_probability,
+    speed_bias, speed_scale, two_landmarks, unit_probability,
 };
 use crate::param_words::{Axle, BusTopic, Node, Sensor};
 
@@ -147,8 +147,8 @@ fault_kinds! {
         OdometryBias = "odometry-bias", Sensor, windowed {
             summary: "the encoder speed is offset by v_bias_mps",
             params: {
-                v_bias_mps: f64 ["m/s"] = required, "added to the speed, non-zero",
-                    check non_zero;
+                v_bias_mps: f64 ["m/s"] = required,
+                    "added to the speed, non-zero, at most 1000 either way", check speed_bias;
             },
             example: "odometry-bias@10..20:v_bias_mps=0.1",
         },
@@ -378,7 +378,7 @@ mod tests {
     #[test]
     fn the_kidnap_and_factor_limits_are_what_the_help_lines_say() {
         use crate::param_checks::{
-            MAX_KIDNAP_OFFSET_M, MAX_KIDNAP_TURN_DEG, MAX_MU, MAX_SENSOR_FACTOR,
+            MAX_KIDNAP_OFFSET_M, MAX_KIDNAP_TURN_DEG, MAX_MU, MAX_SENSOR_FACTOR, MAX_SPEED_BIAS_MPS,
         };
         let cases = [
             (
@@ -400,6 +400,11 @@ mod tests {
             ("odometry-scale", "scale", format!("<= {MAX_SENSOR_FACTOR}")),
             ("patch", "mu", format!("<= {MAX_MU}")),
             ("ice", "mu", format!("<= {MAX_MU}")),
+            (
+                "odometry-bias",
+                "v_bias_mps",
+                format!("at most {MAX_SPEED_BIAS_MPS} either way"),
+            ),
         ];
         for (kind, param, limit) in cases {
             let info = catalogue().iter().find(|info| info.name == kind);

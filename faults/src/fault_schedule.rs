@@ -281,6 +281,11 @@ mod tests {
                 "non-zero (got 0)",
             ),
             (
+                "odometry-bias@1..2:v_bias_mps=-1001",
+                "v_bias_mps",
+                "must be in [-1000, 1000] m/s (got -1001)",
+            ),
+            (
                 "gyro-bias@1..2:bias_radps=inf",
                 "bias_radps",
                 "non-zero (got inf)",

@@ -20,6 +20,9 @@ pub const MAX_KIDNAP_TURN_DEG: f64 = 360.0;
 /// Largest `noise-scale` factor and `odometry-scale` scale: beyond them a reading is
 /// noise or speed alone, and at the extremes no longer a finite number.
 pub const MAX_SENSOR_FACTOR: f64 = 1000.0;
+/// Largest |bias| of `odometry-bias` \[m/s\]: 200 times the seed's speed. At 1e308 the
+/// filter's prediction overflowed.
+pub const MAX_SPEED_BIAS_MPS: f64 = 1000.0;
 /// Largest friction coefficient of `patch` and `ice`: the floor's own limit, `sim::MAX_MU`
 /// (a runtime test holds the two equal). At 1e308 the tyre forces became NaN.
 pub const MAX_MU: f64 = 10.0;
@@ -126,6 +129,14 @@ pub(crate) fn speed_scale(param: &'static str, scale: f64) -> Result<(), Violati
     })?;
     require(scale != 1.0, param, || {
         "must not be 1 (a scale of 1 would do nothing)".to_owned()
+    })
+}
+
+/// A speed offset: non-zero and |value| <= [`MAX_SPEED_BIAS_MPS`] \[m/s\].
+pub(crate) fn speed_bias(param: &'static str, bias_mps: f64) -> Result<(), Violation> {
+    non_zero(param, bias_mps)?;
+    require(bias_mps.abs() <= MAX_SPEED_BIAS_MPS, param, || {
+        format!("must be in [-{MAX_SPEED_BIAS_MPS}, {MAX_SPEED_BIAS_MPS}] m/s (got {bias_mps})")
     })
 }
 

@@ -975,6 +975,14 @@ fn fault_spec_cases() -> Vec<Case> {
         ),
         // Regression (the input fuzzing): ice of μ 1e308 made the tyre forces NaN.
         faults("fault-ice-mu-huge", &["ice@10..20:mu=1e308"], true, "mu"),
+        // Regression (the input fuzzing): an encoder bias of 1e308 m/s made the filter's
+        // prediction overflow.
+        faults(
+            "fault-odometry-bias-huge",
+            &["odometry-bias@10..20:v_bias_mps=1e308"],
+            true,
+            "v_bias_mps",
+        ),
         faults(
             "fault-unknown-kind",
             &["teleport@10..20"],
