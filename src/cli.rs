@@ -151,8 +151,8 @@ pub struct RunArgs {
     /// The seed of every noise source of the run, instead of the scenario's `seed`.
     #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
-    /// How long every node (an external one included) has to join and say Ready [s], at
-    /// most 86400 (a day).
+    /// How long every node (an external one included) has to join and say Ready [s], from
+    /// 0.001 to 86400 (a day).
     #[arg(long = "startup-timeout", value_name = "SECONDS", default_value_t = shell::protocol::STARTUP_TIMEOUT.as_secs_f64(), value_parser = startup_timeout_s)]
     pub startup_timeout_s: f64,
     /// Output folder (summary.json, recording.rrd, log.mat, log.csv). Default: a fresh
@@ -569,14 +569,19 @@ fn realtime_speed(text: &str) -> Result<f64, String> {
     }
 }
 
-/// A startup timeout [s]: more than 0, at most [`shell::protocol::MAX_STARTUP_TIMEOUT`].
+/// The shortest `--startup-timeout` [s]. Far less than a node takes to start, but not 0: 1e-300 s
+/// passed as "more than 0" and became a timeout of 0 ns.
+const MIN_STARTUP_TIMEOUT_S: f64 = 0.001;
+
+/// A startup timeout [s]: from [`MIN_STARTUP_TIMEOUT_S`] to
+/// [`shell::protocol::MAX_STARTUP_TIMEOUT`].
 fn startup_timeout_s(text: &str) -> Result<f64, String> {
     let max_s = shell::protocol::MAX_STARTUP_TIMEOUT.as_secs_f64();
     let seconds: f64 = text.parse().map_err(|_| "not a number".to_owned())?;
-    if seconds > 0.0 && seconds <= max_s {
+    if (MIN_STARTUP_TIMEOUT_S..=max_s).contains(&seconds) {
         Ok(seconds)
     } else {
-        Err(format!("must be more than 0 and at most {max_s} s"))
+        Err(format!("must be from {MIN_STARTUP_TIMEOUT_S} to {max_s} s"))
     }
 }
 
@@ -589,9 +594,9 @@ fn viewer_url(text: &str) -> Result<String, String> {
 
 #[cfg(test)]
 mod tests {
-    use clap::CommandFactory;
+    use clap::{CommandFactory, Parser};
 
-    use super::Cli;
+    use super::{Cli, Command};
 
     /// The help line of `bikeloop SUBCOMMAND --FLAG`.
     fn help_of(subcommand: &str, flag: &str) -> String {
@@ -610,7 +615,11 @@ mod tests {
         let cases = [
             ("run", "speed", speeds.clone()),
             ("node", "realtime-speed", speeds),
-            ("run", "startup-timeout", format!("at most {max_s}")),
+            (
+                "run",
+                "startup-timeout",
+                format!("from {} to {max_s}", super::MIN_STARTUP_TIMEOUT_S),
+            ),
         ];
         for (subcommand, flag, limit) in cases {
             let help = help_of(subcommand, flag);
@@ -619,5 +628,103 @@ mod tests {
                 "{subcommand} --{flag}: {help:?} lacks {limit:?}"
             );
         }
+    }
+
+    /// The values the flag fuzzing sets (those of the scenario fuzzing,
+    /// `runtime/tests/fuzz`, as command-line text, and the ends of the flags' ranges).
+    const FUZZ_VALUES: &[&str] = &[
+        "0",
+        "-1",
+        "1e308",
+        "-1e308",
+        "nan",
+        "NaN",
+        "inf",
+        "-inf",
+        "1e-300",
+        "9223372036854775808",
+        "x",
+        "",
+        "1",
+        "0.001",
+        "0.000999",
+        "1000",
+        "1000.001",
+        "86400",
+        "86400.001",
+    ];
+
+    /// The flag fuzzing (issue 27): each value-taking flag of `run` and `node` set to each
+    /// fuzz value is refused by the parser (a usage error: exit 2, naming the flag, or the
+    /// value when it starts with '-' and is taken for a flag), or
+    /// parses to a value within the limits its help states, which the run then turns into a
+    /// non-zero `Duration` without a panic. Regressions: 1e308 s panicked converting to a
+    /// Duration; 1e-300 s passed and became a 0 ns startup timeout.
+    #[test]
+    fn fuzzed_flag_values_are_refused_or_within_their_limits() {
+        let speeds = shell::protocol::REALTIME_SPEEDS;
+        let max_s = shell::protocol::MAX_STARTUP_TIMEOUT.as_secs_f64();
+        let node = ["node", "sim", "--run-id", "r", "--scenario", "s.toml"];
+        let mut findings = Vec::new();
+        for value in FUZZ_VALUES {
+            let cases: [(Vec<&str>, &str); 5] = [
+                (vec!["run", "--realtime", "--speed", value], "--speed"),
+                (vec!["run", "--startup-timeout", value], "--startup-timeout"),
+                (
+                    [&node[..], &["--realtime-speed", value]].concat(),
+                    "--realtime-speed",
+                ),
+                (vec!["run", "--format", value], "--format"),
+                (vec!["run", "--external", value], "--external"),
+            ];
+            for (args, flag) in cases {
+                let line = format!("bikeloop {}", args.join(" "));
+                let parsed = std::panic::catch_unwind(|| {
+                    Cli::try_parse_from(std::iter::once("bikeloop").chain(args.iter().copied()))
+                });
+                let problem = match parsed {
+                    Err(_) => Some("the parser panicked".to_owned()),
+                    Ok(Err(err)) if err.exit_code() != 2 => {
+                        Some(format!("exit {}", err.exit_code()))
+                    }
+                    Ok(Err(err)) => {
+                        let message = err.to_string();
+                        // A value starting with '-' is taken for a flag: the error names it.
+                        let taken_for_a_flag = value.starts_with('-')
+                            && message.contains(&format!("unexpected argument '{}", &value[..2]));
+                        (!message.contains(flag) && !taken_for_a_flag)
+                            .then(|| format!("refused without naming {flag}: {message}"))
+                    }
+                    Ok(Ok(cli)) => match cli.command {
+                        Command::Run(run) => {
+                            let timeout = std::panic::catch_unwind(|| {
+                                std::time::Duration::from_secs_f64(run.startup_timeout_s)
+                            });
+                            if !speeds.contains(&run.speed) {
+                                Some(format!("speed {} accepted", run.speed))
+                            } else if !timeout.is_ok_and(|t| {
+                                t >= std::time::Duration::from_millis(1) && t.as_secs_f64() <= max_s
+                            }) {
+                                Some(format!(
+                                    "startup timeout {} s accepted",
+                                    run.startup_timeout_s
+                                ))
+                            } else {
+                                None
+                            }
+                        }
+                        Command::Node(node) => node
+                            .realtime_speed
+                            .filter(|speed| !speeds.contains(speed))
+                            .map(|speed| format!("speed {speed} accepted")),
+                        _ => Some("another subcommand".to_owned()),
+                    },
+                };
+                if let Some(problem) = problem {
+                    findings.push(format!("{line}: {problem}"));
+                }
+            }
+        }
+        assert!(findings.is_empty(), "{}", findings.join("\n"));
     }
 }

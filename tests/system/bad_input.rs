@@ -1254,6 +1254,13 @@ fn flag_cases() -> Vec<Case> {
             &["--realtime", "--speed", "1e-300"],
             "--speed",
         ),
+        // Regression (the flag fuzzing, src/cli.rs): 1e-300 s passed as "more than 0",
+        // became a timeout of 0 ns, and every node was blamed for not starting (exit 3).
+        run_flags(
+            "run-startup-timeout-too-short",
+            &["--startup-timeout", "1e-300"],
+            "--startup-timeout",
+        ),
         run_flags(
             "run-speed-too-fast",
             &["--realtime", "--speed", "1e308"],
