@@ -10,6 +10,7 @@ mod bad_input;
 mod check;
 mod external;
 mod faults;
+mod flag_fuzz;
 mod gallery;
 mod multiprocess;
 mod nothing_lost;
