@@ -667,8 +667,9 @@ mod tests {
         let node = ["node", "sim", "--run-id", "r", "--scenario", "s.toml"];
         let mut findings = Vec::new();
         for value in FUZZ_VALUES {
-            let cases: [(Vec<&str>, &str); 5] = [
+            let cases: [(Vec<&str>, &str); 6] = [
                 (vec!["run", "--realtime", "--speed", value], "--speed"),
+                (vec!["run", "--seed", value], "--seed"),
                 (vec!["run", "--startup-timeout", value], "--startup-timeout"),
                 (
                     [&node[..], &["--realtime-speed", value]].concat(),
@@ -726,5 +727,34 @@ mod tests {
             }
         }
         assert!(findings.is_empty(), "{}", findings.join("\n"));
+    }
+
+    /// `--node ROLE=COMMAND` with each fuzz value, and with malformed and well-formed
+    /// ROLE=COMMAND texts, through the parser `run` uses: refused with a message, or a
+    /// role and a program, never a panic.
+    #[test]
+    fn fuzzed_node_flags_are_refused_or_parsed() {
+        let forms = [
+            "=",
+            "controller=",
+            "=python3 x.py",
+            "controller=builtin",
+            "sim=python3 x.py",
+            "estimator='unterminated",
+            "planner=a b 'c d'",
+            "controller= \u{0} ",
+            "controller=python3 x.py=y",
+        ];
+        let cwd = std::path::Path::new(".");
+        for value in FUZZ_VALUES.iter().chain(&forms) {
+            let cli = Cli::try_parse_from(["bikeloop", "run", "--node", value]);
+            let parsed =
+                std::panic::catch_unwind(|| runtime::outside_nodes::NodeChoice::parse(value, cwd));
+            match parsed {
+                Err(_) => panic!("--node {value:?}: the parser panicked"),
+                Ok(Err(why)) => assert!(!why.is_empty(), "--node {value:?}: an empty message"),
+                Ok(Ok(_)) => assert!(cli.is_ok(), "--node {value:?}"),
+            }
+        }
     }
 }
