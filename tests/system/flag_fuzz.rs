@@ -10,7 +10,8 @@ use std::time::Instant;
 
 use crate::harness::{assert_no_leftovers, bikeloop_in, write_edited_seed};
 
-/// The paths of the `null`s in `value` (a NaN or infinite figure prints as one).
+/// The paths of the `null`s in `value` (a NaN or infinite figure prints as one), outside
+/// `nodes` (the processes: the launcher's own exit is null while it runs).
 fn nulls(value: &serde_json::Value, path: &str, into: &mut Vec<String>) {
     match value {
         serde_json::Value::Null => into.push(path.to_owned()),
@@ -20,7 +21,7 @@ fn nulls(value: &serde_json::Value, path: &str, into: &mut Vec<String>) {
             }
         }
         serde_json::Value::Object(fields) => {
-            for (key, field) in fields {
+            for (key, field) in fields.iter().filter(|(key, _)| *key != "nodes") {
                 nulls(field, &format!("{path}.{key}"), into);
             }
         }
