@@ -10,6 +10,16 @@ use std::time::Instant;
 
 use crate::harness::{assert_no_leftovers, bikeloop_in, write_edited_seed};
 
+/// Writes `short.toml` into `dir`: one second of the seed mission, long enough for every
+/// node to work.
+fn write_short_mission(dir: &std::path::Path) {
+    write_edited_seed(
+        dir,
+        "short.toml",
+        &[("time_limit_s = 200.0", "time_limit_s = 1.0")],
+    );
+}
+
 /// The paths of the `null`s in `value` (a NaN or infinite figure prints as one), outside
 /// `nodes` (the processes: the launcher's own exit is null while it runs).
 fn nulls(value: &serde_json::Value, path: &str, into: &mut Vec<String>) {
@@ -32,12 +42,7 @@ fn nulls(value: &serde_json::Value, path: &str, into: &mut Vec<String>) {
 #[test]
 fn run_flags_at_the_ends_of_their_ranges_run_to_the_end() {
     let dir = tempfile::tempdir().expect("tempdir");
-    // One second of the seed mission: long enough for every node to work, short for CI.
-    write_edited_seed(
-        dir.path(),
-        "short.toml",
-        &[("time_limit_s = 200.0", "time_limit_s = 1.0")],
-    );
+    write_short_mission(dir.path());
     std::fs::create_dir(dir.path().join("scenarios")).expect("mkdir");
     write_edited_seed(dir.path(), "scenarios/seed.toml", &[]);
     // The longest run id (32 characters), unique to this test process.
@@ -115,11 +120,7 @@ fn the_shortest_startup_timeout_stops_the_run_naming_the_flag() {
 #[ignore = "issue 27: a real-time run that ends before the first estimate exits 2"]
 fn a_real_time_run_that_ends_before_the_first_estimate_ends_as_its_mission() {
     let dir = tempfile::tempdir().expect("tempdir");
-    write_edited_seed(
-        dir.path(),
-        "short.toml",
-        &[("time_limit_s = 200.0", "time_limit_s = 1.0")],
-    );
+    write_short_mission(dir.path());
     for attempt in 0..12 {
         let out = format!("out{attempt}");
         let args = [

@@ -9,7 +9,9 @@ use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
 use runtime::preflight::RunMode;
 use runtime::scenario::{Scenario, Source};
 
-use crate::harness::{FUZZ_VALUES, Leaf, Step, Verdict, edited, judge_scenario, number_leaves};
+use crate::harness::{
+    FUZZ_VALUES, Leaf, Step, Verdict, edited, example_params, judge_scenario, number_leaves,
+};
 use crate::vehicle::seed_with_vehicle;
 
 /// How an edit changes a number.
@@ -57,17 +59,7 @@ fn value_at<'a>(document: &'a toml::Value, leaf: &Leaf) -> &'a toml::Value {
 fn fault_spec(kind: usize, changes: &[Change]) -> String {
     let info = &faults::catalogue()[kind % faults::catalogue().len()];
     let window = if info.instantaneous { "1" } else { "0.5..2.5" };
-    let example: Vec<(&str, &str)> = info
-        .example_spec
-        .split_once(':')
-        .map(|(_, params)| {
-            params
-                .split(',')
-                .filter_map(|p| p.split_once('='))
-                .collect()
-        })
-        .unwrap_or_default();
-    let params: Vec<String> = example
+    let params: Vec<String> = example_params(info)
         .iter()
         .zip(changes)
         .map(|((key, value), change)| match value.parse::<f64>() {

@@ -9,7 +9,7 @@ use faults::{FaultGroup, KindInfo};
 use runtime::preflight::RunMode;
 use runtime::scenario::Scenario;
 
-use crate::harness::{FUZZ_VALUES, Verdict, assert_no_findings, judge_scenario};
+use crate::harness::{FUZZ_VALUES, Verdict, assert_no_findings, example_params, judge_scenario};
 
 /// The window every spec gets unless its times are the edit: inside the short run.
 const WINDOW: (&str, &str) = ("0.5", "2.5");
@@ -31,17 +31,10 @@ struct Spec {
 impl Spec {
     /// The kind's example, moved into [`WINDOW`].
     fn example(info: &'static KindInfo) -> Spec {
-        let params = info
-            .example_spec
-            .split_once(':')
-            .map(|(_, params)| {
-                params
-                    .split(',')
-                    .filter_map(|pair| pair.split_once('='))
-                    .map(|(key, value)| (key.to_owned(), value.to_owned()))
-                    .collect()
-            })
-            .unwrap_or_default();
+        let params = example_params(info)
+            .into_iter()
+            .map(|(key, value)| (key.to_owned(), value.to_owned()))
+            .collect();
         Spec {
             info,
             start: WINDOW.0.to_owned(),

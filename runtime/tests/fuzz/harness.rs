@@ -250,6 +250,38 @@ fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
     })
 }
 
+/// Each of `leaves` of `document` set to each of `values` in turn and judged for an
+/// in-process run: the findings, as (the edit, what broke).
+pub fn each_leaf_set_to_each_value(
+    document: &toml::Value,
+    leaves: &[Leaf],
+    values: &[&str],
+) -> Vec<(String, String)> {
+    let mut findings = Vec::new();
+    for leaf in leaves {
+        for value in values {
+            let verdict = judge(&edited(document, &[(leaf, value)]), RunMode::InProcess);
+            if let Some(what) = verdict.finding(leaf) {
+                findings.push((format!("{leaf} = {value}"), what));
+            }
+        }
+    }
+    findings
+}
+
+/// The (key, value) parameters of a fault kind's example SPEC, in order.
+pub fn example_params(info: &faults::KindInfo) -> Vec<(&'static str, &'static str)> {
+    info.example_spec
+        .split_once(':')
+        .map(|(_, params)| {
+            params
+                .split(',')
+                .filter_map(|pair| pair.split_once('='))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// Fails the test with every finding, one line each, and says how many inputs were tried.
 pub fn assert_no_findings(family: &str, tried: usize, findings: &[(String, String)]) {
     let report: Vec<String> = findings

@@ -2,10 +2,11 @@
 //! none, so the defaults are written out first), set to each of [`FUZZ_VALUES`] and to the
 //! ends of the magnitudes the sim accepts ([`IN_RANGE_EXTREMES`]).
 
-use runtime::preflight::RunMode;
 use runtime::scenario::SEED_SCENARIO_TOML;
 
-use crate::harness::{FUZZ_VALUES, Leaf, Step, assert_no_findings, edited, judge, number_leaves};
+use crate::harness::{
+    FUZZ_VALUES, Leaf, Step, assert_no_findings, each_leaf_set_to_each_value, number_leaves,
+};
 
 /// Values that pass for most keys and push the physics to the ends of what it accepts
 /// (`sim::PHYSICAL_MAGNITUDES` is 1e-6 to 1e6).
@@ -46,14 +47,6 @@ fn every_vehicle_key_set_to_each_fuzz_value_is_refused_or_runs_clean() {
         .chain(IN_RANGE_EXTREMES)
         .copied()
         .collect();
-    let mut findings = Vec::new();
-    for leaf in &leaves {
-        for value in &values {
-            let verdict = judge(&edited(&document, &[(leaf, value)]), RunMode::InProcess);
-            if let Some(what) = verdict.finding(leaf) {
-                findings.push((format!("{leaf} = {value}"), what));
-            }
-        }
-    }
+    let findings = each_leaf_set_to_each_value(&document, &leaves, &values);
     assert_no_findings("vehicle keys", leaves.len() * values.len(), &findings);
 }

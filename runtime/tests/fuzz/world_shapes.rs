@@ -5,7 +5,8 @@ use runtime::preflight::RunMode;
 use runtime::scenario::SEED_SCENARIO_TOML;
 
 use crate::harness::{
-    FUZZ_VALUES, Leaf, Step, Verdict, assert_no_findings, edited, judge, number_leaves,
+    FUZZ_VALUES, Leaf, Step, Verdict, assert_no_findings, each_leaf_set_to_each_value, judge,
+    number_leaves,
 };
 
 /// A wall beside the start, a box patch the robot drives onto in its first seconds, a
@@ -48,15 +49,7 @@ fn every_wall_and_patch_number_set_to_each_fuzz_value_is_refused_or_runs_clean()
         .collect();
     // 5 of the wall, 6 of the box, 1 + 6 of the triangle.
     assert_eq!(leaves.len(), 18, "{leaves:?}");
-    let mut findings = Vec::new();
-    for leaf in &leaves {
-        for value in FUZZ_VALUES {
-            let verdict = judge(&edited(&document, &[(leaf, value)]), RunMode::InProcess);
-            if let Some(what) = verdict.finding(leaf) {
-                findings.push((format!("{leaf} = {value}"), what));
-            }
-        }
-    }
+    let findings = each_leaf_set_to_each_value(&document, &leaves, FUZZ_VALUES);
     assert_no_findings(
         "walls and patches",
         leaves.len() * FUZZ_VALUES.len(),
