@@ -187,8 +187,13 @@ mod tests {
                 "half_y_m",
                 "> 0 (got -1)",
             ),
-            ("patch@1..2:x_m=0,y_m=0,mu=NaN", "mu", "> 0 (got NaN)"),
-            ("ice@1..2:mu=0", "mu", "must be finite and > 0 (got 0)"),
+            (
+                "patch@1..2:x_m=0,y_m=0,mu=NaN",
+                "mu",
+                "> 0 and <= 10 (got NaN)",
+            ),
+            ("ice@1..2:mu=0", "mu", "must be > 0 and <= 10 (got 0)"),
+            ("ice@1..2:mu=11", "mu", "must be > 0 and <= 10 (got 11)"),
             (
                 "grip-loss@1..2:axle=rear,scale=1",
                 "scale",
@@ -274,6 +279,11 @@ mod tests {
                 "odometry-bias@1..2:v_bias_mps=0",
                 "v_bias_mps",
                 "non-zero (got 0)",
+            ),
+            (
+                "odometry-bias@1..2:v_bias_mps=-1001",
+                "v_bias_mps",
+                "must be in [-1000, 1000] m/s (got -1001)",
             ),
             (
                 "gyro-bias@1..2:bias_radps=inf",
