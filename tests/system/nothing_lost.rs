@@ -336,10 +336,21 @@ fn ours(ids: Vec<String>, pid: u32) -> Vec<String> {
 
 #[test]
 fn ctrl_c_in_process_ends_the_run_at_the_next_tick_with_its_summary() {
-    // The long loop (636 s of sim time) lasts some seconds in process: long enough to
-    // interrupt.
+    // The long loop, slowed to 0.5 m/s with a time limit of a day of sim time, would
+    // last minutes in process on any machine (at 4 m/s it lasts 0.6 s on a quiet one,
+    // which CI once finished before the signal came).
     let dir = tempfile::tempdir().expect("tempdir");
-    let scenario = repo_root().join("scenarios/long-loop.toml");
+    let long_loop = std::fs::read_to_string(repo_root().join("scenarios/long-loop.toml"))
+        .expect("long-loop.toml");
+    let slowed = long_loop
+        .replace("\nspeed = 4.0", "\nspeed = 0.5")
+        .replace("\ntime_limit_s = 900.0", "\ntime_limit_s = 86400.0");
+    assert!(
+        slowed.contains("\nspeed = 0.5") && slowed.contains("\ntime_limit_s = 86400.0"),
+        "long-loop.toml no longer has the lines this test slows"
+    );
+    let scenario = dir.path().join("slow-loop.toml");
+    std::fs::write(&scenario, slowed).expect("write scenario");
     let child = Command::new(bikeloop_bin())
         .arg("run")
         .arg(&scenario)
@@ -364,6 +375,6 @@ fn ctrl_c_in_process_ends_the_run_at_the_next_tick_with_its_summary() {
     assert_eq!(s["ended"]["how"], "interrupted", "{s}");
     assert_eq!(s["end_reason"], "stopped");
     let sim_time_s = s["sim_time_s"].as_f64().expect("figures");
-    assert!(sim_time_s > 1.0 && sim_time_s < 600.0, "{sim_time_s}");
+    assert!(sim_time_s > 1.0 && sim_time_s < 86_000.0, "{sim_time_s}");
     assert!(dir.path().join("o/log.mat").exists());
 }
