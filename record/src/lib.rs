@@ -25,6 +25,7 @@ mod node;
 mod planner;
 mod replay;
 mod sim;
+mod whole_file;
 mod worker;
 
 use std::path::PathBuf;
@@ -34,12 +35,13 @@ use rerun::{RecordingStream, RecordingStreamBuilder, TextLog};
 
 pub use controller::ControllerRecorder;
 pub use estimator::EstimatorRecorder;
-pub use merge::merge_parts;
+pub use merge::{MergeReport, list_parts, merge_parts};
 pub use mission::MissionRecorder;
 pub use node::NodeRecorder;
 pub use planner::PlannerRecorder;
 pub use replay::{record_replay, record_tune};
 pub use sim::SimRecorder;
+pub use whole_file::{WriteError, partial_path};
 pub use worker::Worker;
 
 /// The application id every process of every run records under.
