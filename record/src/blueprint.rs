@@ -1,95 +1,127 @@
-//! The layouts recordings open with: [`default_blueprint`] for a closed-loop run (the 2D
-//! world large on the left, the plots in tabs on the right, the nodes' text logs below;
-//! sent once, by the primary stream) and [`replay_blueprint`] for a replay of a dataset,
-//! which has no commands, tyres or faults to show.
+//! The layouts recordings open with (written by `blueprint_writer.rs`): [`run_layout`] for
+//! a closed-loop run and [`replay_layout`] for a replay of a dataset, which has no
+//! commands, tyres or faults to show.
+//!
+//! A run opens on the 2D world framed on the mission (left) beside the plots a reviewer reads
+//! first, one above the other and each over the whole run: the x and y errors with their
+//! ±3σ, the NIS with its band and μ under the wheels, every one with the fault windows and
+//! the estimator's decisions on its zero line. Below: the text logs of every node (yours
+//! under `/nodes/` too) and the other plots in tabs. An outside node's scalars
+//! (`/nodes/**`) get a plot of their own, hidden until the merge finds some ([`NODES_VIEW`]).
 
-use rerun::blueprint::components::PanelState;
-use rerun::blueprint::{
-    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView, Tabs,
-    TextLogView, TimePanel, TimeSeriesView, Vertical,
-};
+use super::blueprint_writer::{Layout, View, ViewKind};
 
-/// The estimation error plots both layouts open with.
-const ERRORS: [(&str, &str); 3] = [
-    ("x error", "/plots/error/x"),
-    ("y error", "/plots/error/y"),
-    ("heading error", "/plots/error/heading"),
-];
+/// The id of the plot of what outside nodes log under `/nodes/`: hidden in the layout the
+/// sim sends, shown by the merge when a part has such entities.
+pub const NODES_VIEW: &str = "b1ce1009-0000-4000-8000-00000000c0de";
 
-/// The layout every recording of a run opens with: three rows of plot tabs.
-pub fn default_blueprint() -> Blueprint {
-    framed([
-        plot_tabs(
-            ERRORS
-                .iter()
-                .chain(&[("NIS", "/plots/nis"), ("faults", "/plots/faults")]),
+/// Entities every main plot of a run includes beside its own: the fault windows and the
+/// estimator's decisions, drawn on the zero line.
+pub const MARKS: [&str; 2] = ["+ /plots/fault_windows/**", "+ /plots/decisions/**"];
+
+/// The layout of a run whose world lies within `bounds` (`[x_min, x_max, y_min, y_max]`).
+pub fn run_layout(bounds: [f64; 4]) -> Layout {
+    let main = Layout::Vertical(vec![
+        (1.0, marked_plot("x error [m] with ±3σ", "/plots/error/x")),
+        (1.0, marked_plot("y error [m] with ±3σ", "/plots/error/y")),
+        (
+            1.0,
+            marked_plot("NIS (mean of each scan) and its 95% band", "/plots/nis"),
         ),
-        plot_tabs(&[
-            ("command", "/plots/command"),
-            ("lateral acceleration", "/plots/lateral_accel"),
-            ("cross-track", "/plots/cross_track"),
-        ]),
-        plot_tabs(&[
-            ("slip angle", "/plots/tyres/slip_angle"),
-            ("slip ratio", "/plots/tyres/slip_ratio"),
-            ("μ under the wheels", "/plots/tyres/mu"),
-        ]),
+        (1.0, marked_plot("μ under the wheels", "/plots/tyres/mu")),
+        (
+            1.0,
+            View::new(ViewKind::Plot, "your nodes", "/nodes")
+                .with_contents(["+ /nodes/**", MARKS[0]])
+                .hidden_as(NODES_VIEW)
+                .into_layout(),
+        ),
+    ]);
+    let more = Layout::Tabs(vec![
+        marked_plot("cross-track [m]", "/plots/cross_track"),
+        marked_plot("heading error [rad] with ±3σ", "/plots/error/heading"),
+        marked_plot("odometry scale with ±3σ", "/plots/odometry_scale"),
+        plot("observations so far", "/plots/observations"),
+        plot("command (applied)", "/plots/command"),
+        plot("lateral acceleration", "/plots/lateral_accel"),
+        plot("slip angle", "/plots/tyres/slip_angle"),
+        plot("slip ratio", "/plots/tyres/slip_ratio"),
+        plot("faults active", "/plots/faults"),
+    ]);
+    let logs = View::new(ViewKind::Logs, "logs", "/")
+        .with_contents(["+ /log/**", "+ /nodes/**"])
+        .into_layout();
+    Layout::Vertical(vec![
+        (
+            3.2,
+            Layout::Horizontal(vec![
+                (
+                    1.15,
+                    View::new(ViewKind::World, "world", "/world")
+                        .with_bounds(bounds)
+                        .into_layout(),
+                ),
+                (1.0, main),
+            ]),
+        ),
+        (1.0, Layout::Horizontal(vec![(1.0, logs), (1.0, more)])),
     ])
 }
 
 /// The layout of a replay: the world beside the errors with ±3σ and the NEES, the NIS
 /// against its band and the gated observations per landmark, the summary below; with
 /// `before` (a tune's recording) a third row with the baseline noise's errors and NEES.
-pub fn replay_blueprint(before: bool) -> Blueprint {
+pub fn replay_layout(before: bool) -> Layout {
     let mut rows = vec![
-        plot_tabs(ERRORS.iter().chain(&[("NEES", "/plots/nees")])),
-        plot_tabs(&[
-            ("NIS", "/plots/nis"),
-            ("gated per landmark", "/plots/gated"),
-        ]),
+        (
+            1.0,
+            Layout::Tabs(vec![
+                plot("x error [m] with ±3σ", "/plots/error/x"),
+                plot("y error [m] with ±3σ", "/plots/error/y"),
+                plot("heading error [rad] with ±3σ", "/plots/error/heading"),
+                plot("NEES", "/plots/nees"),
+            ]),
+        ),
+        (
+            1.0,
+            Layout::Tabs(vec![
+                plot("NIS and its 95% band", "/plots/nis"),
+                plot("gated per landmark", "/plots/gated"),
+            ]),
+        ),
     ];
     if before {
-        rows.push(plot_tabs(&[
-            ("before: x error", "/plots/before/error/x"),
-            ("before: y error", "/plots/before/error/y"),
-            ("before: heading error", "/plots/before/error/heading"),
-            ("before: NEES", "/plots/before/nees"),
-        ]));
+        rows.push((
+            1.0,
+            Layout::Tabs(vec![
+                plot("before: x error", "/plots/before/error/x"),
+                plot("before: y error", "/plots/before/error/y"),
+                plot("before: heading error", "/plots/before/error/heading"),
+                plot("before: NEES", "/plots/before/nees"),
+            ]),
+        ));
     }
-    framed(rows)
+    let top = Layout::Horizontal(vec![
+        (
+            3.0,
+            View::new(ViewKind::World, "world", "/world").into_layout(),
+        ),
+        (2.0, Layout::Vertical(rows)),
+    ]);
+    Layout::Vertical(vec![
+        (4.0, top),
+        (1.0, View::new(ViewKind::Logs, "logs", "/log").into_layout()),
+    ])
 }
 
-/// One tab of a time-series view per (title, entity).
-fn plot_tabs<'a>(plots: impl IntoIterator<Item = &'a (&'a str, &'a str)>) -> ContainerLike {
-    Tabs::new(
-        plots
-            .into_iter()
-            .map(|(title, origin)| TimeSeriesView::new(*title).with_origin(*origin).into()),
-    )
-    .into()
+/// A plot of everything under `origin`, over the whole run.
+fn plot(title: &str, origin: &str) -> Layout {
+    View::new(ViewKind::Plot, title, origin).into_layout()
 }
 
-/// The world left of the rows of `plots`, the text logs below, the side panels collapsed.
-fn framed(plots: impl IntoIterator<Item = ContainerLike>) -> Blueprint {
-    let plots = Vertical::new(plots);
-    let top = Horizontal::new([
-        Spatial2DView::new("world").with_origin("/world").into(),
-        plots.into(),
-    ])
-    .with_column_shares([3.0, 2.0]);
-    let root = Vertical::new([
-        top.into(),
-        TextLogView::new("logs").with_origin("/log").into(),
-    ])
-    .with_row_shares([4.0, 1.0]);
-    // Following: a file opens with the cursor at the end of the run.
-    Blueprint::new(root)
-        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
-        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
-        .with_time_panel(
-            TimePanel::new()
-                .with_state(PanelState::Collapsed)
-                .with_timeline(super::columns::SIM_TIME)
-                .with_play_state(rerun::blueprint::components::PlayState::Following),
-        )
+/// A plot of everything under `origin`, with the fault windows and decisions ([`MARKS`]).
+fn marked_plot(title: &str, origin: &str) -> Layout {
+    View::new(ViewKind::Plot, title, origin)
+        .with_contents(["+ $origin/**", MARKS[0], MARKS[1]])
+        .into_layout()
 }

@@ -1,7 +1,8 @@
-//! The controller's part of the recording: the carrot (or virtual target), the commanded
-//! v and ω, the lateral acceleration v·ω against the configured limit, the cross-track
-//! error of the estimate, and in its text log re-plans and the stretches it brakes for want
-//! of a fresh estimate (the estimate timed out: `controller.stale_estimate_s`).
+//! The built-in controller's part of the recording: what only it knows. The carrot (or
+//! virtual target), the cross-track error of the estimate it steers by, and in its text log
+//! re-plans and the stretches it brakes for want of a fresh estimate (the estimate timed
+//! out: `controller.stale_estimate_s`). The command itself and the lateral acceleration are
+//! the sim's to record (`sim.rs`): they are there whoever the controller is.
 
 use rerun::{Color, Points2D, RecordingStream, TextLogLevel};
 
@@ -14,16 +15,11 @@ use runtime::scenario::Scenario;
 /// Records the controller node's entities.
 pub struct ControllerRecorder {
     rec: RecordingStream,
-    limit_mps2: f64,
     stale_estimate_s: f64,
     flush: FlushClock,
     finished: bool,
     braking: bool,
     carrot: Column<Point>,
-    /// v, ω.
-    command: Column<[f64; 2]>,
-    /// v·ω, +limit, −limit.
-    lateral: Column<[f64; 3]>,
     cross_track: Column<[f64; 1]>,
 }
 
@@ -39,33 +35,16 @@ impl ControllerRecorder {
         )?;
         series(
             &rec,
-            "plots/command",
-            &[("v [m/s]", [40, 110, 230]), ("ω [rad/s]", [230, 140, 30])],
-        )?;
-        series(
-            &rec,
-            "plots/lateral_accel",
-            &[
-                ("v·ω [m/s²]", [40, 110, 230]),
-                ("limit", [220, 60, 60]),
-                ("-limit", [220, 60, 60]),
-            ],
-        )?;
-        series(
-            &rec,
             "plots/cross_track/estimate",
             &[("cross-track of the estimate [m]", [40, 110, 230])],
         )?;
         Ok(Self {
             rec,
-            limit_mps2: scenario.controller.max_lateral_accel,
             stale_estimate_s: scenario.controller.stale_estimate_s,
             flush: FlushClock::default(),
             finished: false,
             braking: false,
             carrot: Column::new("world/controller/carrot"),
-            command: Column::new("plots/command"),
-            lateral: Column::new("plots/lateral_accel"),
             cross_track: Column::new("plots/cross_track/estimate"),
         })
     }
@@ -115,17 +94,6 @@ impl ControllerRecorder {
             self.carrot
                 .push(tick, t, Point(point(steering.target.x, steering.target.y)));
         }
-        self.command
-            .push(tick, t, [steering.v_mps, steering.omega_radps]);
-        self.lateral.push(
-            tick,
-            t,
-            [
-                steering.v_mps * steering.omega_radps,
-                self.limit_mps2,
-                -self.limit_mps2,
-            ],
-        );
         self.cross_track.push(tick, t, [steering.cross_track_m]);
         if steering.finished && !self.finished {
             self.finished = true;
@@ -165,8 +133,6 @@ impl super::Recorder for ControllerRecorder {
     fn flush_columns(&mut self) -> anyhow::Result<()> {
         let rec = &self.rec;
         self.carrot.flush(rec)?;
-        self.command.flush(rec)?;
-        self.lateral.flush(rec)?;
         self.cross_track.flush(rec)
     }
 }

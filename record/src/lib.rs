@@ -15,6 +15,7 @@
 //! what they do to a `runtime::observer::Observer`, which the recorders here implement.
 
 mod blueprint;
+mod blueprint_writer;
 pub mod columns;
 mod controller;
 mod estimator;
@@ -33,6 +34,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use rerun::{RecordingStream, RecordingStreamBuilder, TextLog};
 
+pub use blueprint::NODES_VIEW;
 pub use controller::ControllerRecorder;
 pub use estimator::EstimatorRecorder;
 pub use merge::{MergeReport, list_parts, merge_parts};
@@ -74,8 +76,9 @@ impl Target {
 }
 
 /// Who opens a stream: the primary (the sim, or the single in-process stream) also sends
-/// the recording's name and the default blueprint, a replay its name and the replay's
-/// blueprint; the others send only their data.
+/// the recording's name, properties and the run's layout (the sim's recorder, which knows
+/// the scenario), a replay its name and the replay's layout; the others send only their
+/// data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Role {
     /// Sends properties and the blueprint.
@@ -120,18 +123,17 @@ pub fn check_viewer_answers(url: &str) -> anyhow::Result<()> {
 pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<RecordingStream> {
     // `recording_id` turns properties off; the primary turns them back on (after it).
     let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).recording_id(recording_id);
-    let layout = match role {
-        Role::Primary => Some(blueprint::default_blueprint()),
-        Role::Replay => Some(blueprint::replay_blueprint(false)),
-        Role::Tune => Some(blueprint::replay_blueprint(true)),
-        Role::Part => None,
-    };
-    if let Some(layout) = layout {
+    if role != Role::Part {
         builder = builder
             .send_properties(true)
-            .recording_name(format!("bikeloop {recording_id}"))
-            .with_blueprint(layout);
+            .recording_name(format!("bikeloop {recording_id}"));
     }
+    // A run's layout depends on its scenario: the sim's recorder sends it.
+    let layout = match role {
+        Role::Replay => Some(blueprint::replay_layout(false)),
+        Role::Tune => Some(blueprint::replay_layout(true)),
+        Role::Primary | Role::Part => None,
+    };
     let rec = match (&target.file, &target.connect) {
         (Some(file), None) => builder
             .save(file)
@@ -152,6 +154,9 @@ pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<R
         (None, None) => anyhow::bail!("no recording target (internal)"),
     };
     rec.set_log_time_enabled(false);
+    if let Some(layout) = layout {
+        blueprint_writer::send(&rec, &layout, columns::SIM_TIME)?;
+    }
     Ok(rec)
 }
 

@@ -24,6 +24,9 @@ use rerun::time::TimeType;
 use rerun::{StoreKind, external::re_log_types::StoreId};
 
 use super::columns::{SIM_TIME, TICK};
+
+/// Where outside nodes log their own entities.
+const NODES: &str = "nodes";
 use super::whole_file::write_whole;
 
 /// What a merge did.
@@ -117,6 +120,11 @@ pub fn merge_parts(parts: &[PathBuf], out: &Path) -> anyhow::Result<MergeReport>
             }
         }
     }
+    if contract.nodes
+        && let Some(layout) = &contract.blueprint
+    {
+        show_nodes_view(&mut merged, layout)?;
+    }
     // The checks above cover what is known to break a merged file; should the encoder still
     // refuse the whole, the parts are added one at a time and those it refuses left out.
     let bytes = match encode(merged.iter().flat_map(|(_, m)| m)) {
@@ -141,6 +149,25 @@ pub fn merge_parts(parts: &[PathBuf], out: &Path) -> anyhow::Result<MergeReport>
     Ok(report)
 }
 
+/// Shows the plot of the outside nodes' entities in the run's layout (the blueprint store
+/// `layout`): the change goes just before the layout's activation.
+fn show_nodes_view(merged: &mut [(&PathBuf, Vec<LogMsg>)], layout: &StoreId) -> anyhow::Result<()> {
+    let show = super::blueprint_writer::show_view(layout, super::blueprint::NODES_VIEW)?;
+    for (_, messages) in merged.iter_mut() {
+        let activation = messages.iter().position(
+            |m| matches!(m, LogMsg::BlueprintActivationCommand(c) if c.blueprint_id == *layout),
+        );
+        if let Some(at) = activation {
+            messages.splice(at..at, show);
+            return Ok(());
+        }
+    }
+    if let Some((_, last)) = merged.last_mut() {
+        last.extend(show);
+    }
+    Ok(())
+}
+
 /// `messages` as one `.rrd` file with its footer, in memory.
 fn encode<'a>(messages: impl IntoIterator<Item = &'a LogMsg>) -> anyhow::Result<Vec<u8>> {
     let mut encoder = Encoder::local()?;
@@ -162,6 +189,8 @@ struct Contract {
     blueprint: Option<StoreId>,
     /// Each timeline's type.
     timelines: BTreeMap<String, TimeType>,
+    /// A part logs outside nodes' entities (under `/nodes/`): the layout shows their plot.
+    nodes: bool,
 }
 
 impl Contract {
@@ -175,6 +204,7 @@ impl Contract {
                 (TICK.to_owned(), TimeType::Sequence),
                 (SIM_TIME.to_owned(), TimeType::DurationNs),
             ]),
+            nodes: false,
         }
     }
 }
@@ -305,6 +335,7 @@ fn check_recording(
     };
     let chunk =
         Chunk::from_arrow_msg(arrow).map_err(|err| format!("a chunk is malformed ({err})"))?;
+    contract.nodes |= chunk.entity_path().starts_with(&NODES.into());
     for (name, column) in chunk.timelines() {
         let typ = column.timeline().typ();
         match contract.timelines.get(name.as_str()) {

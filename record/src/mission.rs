@@ -105,14 +105,14 @@ impl Observer for MissionRecorder {
         &mut self,
         frame: &SensorFrame,
         estimate: &Estimate,
-        _applied: &Steering,
+        applied: &Steering,
         score: &TickScore,
     ) -> anyhow::Result<()> {
-        let (frame, estimate, score) = (frame.clone(), *estimate, *score);
+        let (frame, estimate, applied, score) = (frame.clone(), *estimate, *applied, *score);
         let said = self.estimate.take();
         let command = self.command.take();
         self.roles.submit(move |roles| {
-            roles.sim.tick(&frame, &estimate, &score)?;
+            roles.sim.tick(&frame, &estimate, &applied, &score)?;
             if let Some((estimate, corrections)) = said {
                 roles.estimator.tick(&estimate, corrections.as_deref())?;
             }

@@ -107,11 +107,11 @@ impl Observer for NodeRecorder {
         &mut self,
         frame: &SensorFrame,
         estimate: &Estimate,
-        _applied: &Steering,
+        applied: &Steering,
         score: &TickScore,
     ) -> anyhow::Result<()> {
         match &mut self.role {
-            RoleRecorder::Sim(r) => r.tick(frame, estimate, score),
+            RoleRecorder::Sim(r) => r.tick(frame, estimate, applied, score),
             _ => Ok(()),
         }
     }

@@ -1,7 +1,9 @@
 //! The sim's part of the recording: the static world, the truth (body, heading, trail),
-//! the lidar beams, the tyres, and what the scorer computes from truth and estimate
-//! (estimation error with its ±3σ bounds, the true cross-track error, dead reckoning).
-//! Only the sim sees the truth, so in a multi-process run these come from the sim node.
+//! the lidar beams, the tyres, what the scorer computes from truth and estimate
+//! (estimation error with its ±3σ bounds, the true cross-track error, dead reckoning), and
+//! the command the sim applied (v and ω, the lateral acceleration it asks for beside the
+//! true one). Only the sim sees the truth, and it sees the command whoever the controller
+//! is, so in a multi-process run these come from the sim node.
 
 use geometry::{Point as WorldPoint, Pose};
 use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
@@ -9,7 +11,7 @@ use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 use super::Recorder as _;
 use super::columns::{Arrow, Column, Point, Strips, point, series};
 use super::{FlushClock, GEOMETRY_EVERY_TICKS, set_time, text};
-use runtime::node::{Estimate, SensorFrame};
+use runtime::node::{Estimate, SensorFrame, Steering};
 use runtime::scenario::Scenario;
 use runtime::scoring::{MissionOutcome, TickScore};
 
@@ -35,6 +37,11 @@ pub struct SimRecorder {
     /// Per axis: the error, +3σ, −3σ.
     error: [Column<[f64; 3]>; 3],
     cross_track: Column<[f64; 1]>,
+    /// The applied command: v, ω.
+    command: Column<[f64; 2]>,
+    /// v·ω of the applied command, the true speed × yaw rate, +limit, −limit.
+    lateral: Column<[f64; 4]>,
+    limit_mps2: f64,
     /// Front, rear.
     slip_ratio: Column<[f64; 2]>,
     slip_angle_deg: Column<[f64; 2]>,
@@ -58,6 +65,11 @@ pub fn error_styles(axis: &str, unit: &str) -> [(String, [u8; 3]); 3] {
 impl SimRecorder {
     /// Logs the static world of `scenario` and the plot styles.
     pub fn new(rec: RecordingStream, scenario: &Scenario) -> anyhow::Result<Self> {
+        super::blueprint_writer::send(
+            &rec,
+            &super::blueprint::run_layout(mission_bounds(scenario)),
+            super::columns::SIM_TIME,
+        )?;
         log_world(&rec, scenario)?;
         for (k, axis) in AXES.iter().enumerate() {
             let unit = if k == 2 { "rad" } else { "m" };
@@ -71,6 +83,21 @@ impl SimRecorder {
             &rec,
             "plots/cross_track/truth",
             &[("true cross-track [m]", [40, 160, 40])],
+        )?;
+        series(
+            &rec,
+            "plots/command",
+            &[("v [m/s]", [40, 110, 230]), ("ω [rad/s]", [230, 140, 30])],
+        )?;
+        series(
+            &rec,
+            "plots/lateral_accel",
+            &[
+                ("commanded v·ω [m/s²]", [40, 110, 230]),
+                ("true speed × yaw rate [m/s²]", [40, 160, 40]),
+                ("limit", [220, 60, 60]),
+                ("-limit", [220, 60, 60]),
+            ],
         )?;
         for (plot, what, unit) in [
             ("slip_ratio", "slip ratio", ""),
@@ -129,6 +156,9 @@ impl SimRecorder {
             beams: Column::new("world/lidar/beams"),
             error: AXES.map(|a| Column::new(format!("plots/error/{a}"))),
             cross_track: Column::new("plots/cross_track/truth"),
+            command: Column::new("plots/command"),
+            lateral: Column::new("plots/lateral_accel"),
+            limit_mps2: scenario.controller.max_lateral_accel,
             slip_ratio: Column::new("plots/tyres/slip_ratio"),
             slip_angle_deg: Column::new("plots/tyres/slip_angle"),
             mu: Column::new("plots/tyres/mu"),
@@ -138,11 +168,13 @@ impl SimRecorder {
         })
     }
 
-    /// One control tick: the frame, the estimate scored against it, and the score.
+    /// One control tick: the frame, the estimate scored against it, the command applied
+    /// and the score.
     pub fn tick(
         &mut self,
         frame: &SensorFrame,
         estimate: &Estimate,
+        applied: &Steering,
         score: &TickScore,
     ) -> anyhow::Result<()> {
         let (tick, t) = (frame.tick, frame.time_s);
@@ -197,6 +229,19 @@ impl SimRecorder {
             self.error[k].push(tick, t, [score.error[k], 3.0 * sigma, -3.0 * sigma]);
         }
         self.cross_track.push(tick, t, [score.truth_cross_track_m]);
+        self.command
+            .push(tick, t, [applied.v_mps, applied.omega_radps]);
+        let [vx, vy] = frame.truth.velocity_mps;
+        self.lateral.push(
+            tick,
+            t,
+            [
+                applied.v_mps * applied.omega_radps,
+                vx.hypot(vy) * frame.truth.yaw_rate_radps,
+                self.limit_mps2,
+                -self.limit_mps2,
+            ],
+        );
         let tyres = &frame.truth;
         self.slip_ratio.push(tick, t, tyres.slip_ratio);
         self.slip_angle_deg
@@ -312,6 +357,8 @@ impl super::Recorder for SimRecorder {
             error.flush(rec)?;
         }
         self.cross_track.flush(rec)?;
+        self.command.flush(rec)?;
+        self.lateral.flush(rec)?;
         self.slip_ratio.flush(rec)?;
         self.slip_angle_deg.flush(rec)?;
         self.mu.flush(rec)?;
@@ -379,6 +426,30 @@ fn log_world(rec: &RecordingStream, scenario: &Scenario) -> anyhow::Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// `[x_min, x_max, y_min, y_max]` around the mission: the start, the waypoints and the
+/// landmarks, with a margin (dead reckoning may drift beyond: it is not what a reviewer
+/// looks at first).
+pub fn mission_bounds(scenario: &Scenario) -> [f64; 4] {
+    let start = scenario.mission.start.to_pose();
+    let points = std::iter::once((start.x, start.y))
+        .chain(scenario.mission.waypoints.iter().map(|w| {
+            let p = w.to_pose();
+            (p.x, p.y)
+        }))
+        .chain(scenario.sim.landmarks.iter().map(|l| (l.x, l.y)));
+    let mut b = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for (x, y) in points {
+        b = [b[0].min(x), b[1].max(x), b[2].min(y), b[3].max(y)];
+    }
+    let margin = 0.08 * (b[1] - b[0]).max(b[3] - b[2]) + 5.0;
+    [b[0] - margin, b[1] + margin, b[2] - margin, b[3] + margin]
 }
 
 /// Blue for ice, through grey, to brown for grip.

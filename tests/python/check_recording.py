@@ -23,6 +23,10 @@ Reads the file with the Python package rerun-sdk==0.36.3 (`rerun rrd verify` and
   7. max |cross-track error of the truth| equals summary["controller"]["cte_max_m"] to 1e-9
      relative (non-finite samples skipped, as the scorer does).
   8. With --multi-process: every node's text log (/log/<node>) has at least one row.
+  9. The control effort recomputed from the sim's /plots/lateral_accel (its first series, v*omega of
+     the command the sim applied, one row per control tick) equals
+     summary["controller"]["control_effort"] (the integral of (v*omega)^2 dt) to 1e-6 relative
+     (the recorded sim_time is whole nanoseconds).
 
 Prints `ok (...)` with the figures it checked, or `FAIL` lines naming what differs (exit 1).
 Exit 2: bad usage or an unreadable summary. It does not check what the viewer shows
@@ -56,6 +60,9 @@ TRUTH_POSITION = "/world/robot/truth/position"
 ESTIMATE_POSITION = "/world/robot/estimate/position"
 LANDMARKS = "/world/landmarks"
 CROSS_TRACK_TRUTH = "/plots/cross_track/truth"
+LATERAL_ACCEL = "/plots/lateral_accel"  # v*omega applied, true speed*yaw rate, +limit, -limit
+LATERAL_SERIES = 4
+EFFORT_TOLERANCE = 1e-6
 NODE_LOGS = ["/log/sim", "/log/estimator", "/log/planner", "/log/controller"]
 SCALARS = "Scalars:scalars"
 POSITIONS = "Points2D:positions"
@@ -115,6 +122,7 @@ def main() -> int:
         run(7, "cross-track max", check_cross_track, store, summary)
         if args.multi_process:
             run(8, "node logs", check_node_logs, store)
+        run(9, "control effort", check_control_effort, store, summary)
 
     if failures:
         for failure in failures:
@@ -449,6 +457,23 @@ def check_node_logs(store) -> str:
     if missing:
         raise CheckFailed(f"no TextLog rows under {', '.join(missing)}")
     return f"text log rows: {', '.join(counts)}"
+
+
+# ---- Check 9 -------------------------------------------------------------------------------
+def check_control_effort(store, summary: dict) -> str:
+    lateral = read_scalars(store, LATERAL_ACCEL, LATERAL_SERIES)
+    times, values = lateral["sim_time_s"], lateral["values"]
+    effort = math.fsum(
+        values[k] * values[k] * (times[k] - times[k - 1]) for k in range(1, len(values))
+    )
+    expected = float(summary.get("controller", {}).get("control_effort", math.nan))
+    if relative_difference(effort, expected) > EFFORT_TOLERANCE:
+        raise CheckFailed(
+            f"the control effort recomputed from {LATERAL_ACCEL} over {len(values)} rows is "
+            f"{effort!r}, summary controller.control_effort is {expected!r} (relative difference "
+            f"{relative_difference(effort, expected):.2e} > {EFFORT_TOLERANCE:g})"
+        )
+    return f"control effort {effort:.6g} = summary"
 
 
 if __name__ == "__main__":
