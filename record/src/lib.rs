@@ -19,6 +19,7 @@ mod blueprint_writer;
 pub mod columns;
 mod controller;
 mod estimator;
+mod file_sink;
 mod merge;
 mod mission;
 mod nis_band;
@@ -26,6 +27,7 @@ mod node;
 mod planner;
 mod replay;
 mod sim;
+mod viewer_sink;
 mod whole_file;
 mod worker;
 
@@ -119,8 +121,51 @@ pub fn check_viewer_answers(url: &str) -> anyhow::Result<()> {
     anyhow::bail!("no viewer answers at {place}: start one with `rerun`, or leave out --connect")
 }
 
-/// Opens a stream to `target` for the recording `recording_id`.
-pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<RecordingStream> {
+/// An open recording: the stream every recorder logs to (it derefs to it), and the file
+/// behind it, finished by [`close`].
+pub struct Recording {
+    stream: RecordingStream,
+    file: Option<file_sink::FileHandle>,
+    viewer_gone: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+}
+
+impl Recording {
+    /// True once the live viewer (`--connect`) was given up: it went away or froze. The run
+    /// and its file go on without it.
+    pub fn viewer_lost(&self) -> bool {
+        self.viewer_gone
+            .as_ref()
+            .is_some_and(|gone| gone.load(std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
+impl std::ops::Deref for Recording {
+    type Target = RecordingStream;
+
+    fn deref(&self) -> &RecordingStream {
+        &self.stream
+    }
+}
+
+/// Opens a stream to `target` for the recording `recording_id`. The file is written whole
+/// or not at all (`NAME.partial.rrd` until [`close`]); a part ([`Role::Part`] and the sim's
+/// part) is written in place: see [`open_part`].
+pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<Recording> {
+    open_with(target, recording_id, role, file_sink::Naming::WholeOrAbsent)
+}
+
+/// Opens a multi-process node's part (`--record PATH`): written under its own name, so the
+/// merge finds what it holds also when its node is killed.
+pub fn open_part(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<Recording> {
+    open_with(target, recording_id, role, file_sink::Naming::InPlace)
+}
+
+fn open_with(
+    target: &Target,
+    recording_id: &str,
+    role: Role,
+    naming: file_sink::Naming,
+) -> anyhow::Result<Recording> {
     // `recording_id` turns properties off; the primary turns them back on (after it).
     let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).recording_id(recording_id);
     if role != Role::Part {
@@ -134,30 +179,33 @@ pub fn open(target: &Target, recording_id: &str, role: Role) -> anyhow::Result<R
         Role::Tune => Some(blueprint::replay_layout(true)),
         Role::Primary | Role::Part => None,
     };
-    let rec = match (&target.file, &target.connect) {
-        (Some(file), None) => builder
-            .save(file)
-            .with_context(|| format!("cannot create the recording {}", file.display()))?,
-        (None, Some(url)) => builder
-            .connect_grpc_opts(url.clone())
-            .with_context(|| format!("cannot stream to the viewer at {url}"))?,
-        (Some(file), Some(url)) => {
-            let uri = viewer_uri(url).with_context(|| format!("--connect {url}"))?;
-            let rec = builder.buffered()?;
-            rec.set_sinks((
-                rerun::sink::GrpcSink::new(uri),
-                rerun::sink::FileSink::new(file)
-                    .with_context(|| format!("cannot create the recording {}", file.display()))?,
-            ));
-            rec
-        }
-        (None, None) => anyhow::bail!("no recording target (internal)"),
-    };
-    rec.set_log_time_enabled(false);
-    if let Some(layout) = layout {
-        blueprint_writer::send(&rec, &layout, columns::SIM_TIME)?;
+    let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
+    let mut file = None;
+    if let Some(path) = &target.file {
+        let (sink, handle) = file_sink::create(path, naming)?;
+        sinks.push(Box::new(sink));
+        file = Some(handle);
     }
-    Ok(rec)
+    let mut viewer_gone = None;
+    if let Some(url) = &target.connect {
+        let uri = viewer_uri(url).with_context(|| format!("--connect {url}"))?;
+        let viewer = viewer_sink::ViewerSink::new(uri, url)?;
+        viewer_gone = Some(viewer.gone_flag());
+        sinks.push(Box::new(viewer));
+    }
+    if sinks.is_empty() {
+        anyhow::bail!("no recording target (internal)");
+    }
+    let stream = builder.set_sinks(sinks)?;
+    stream.set_log_time_enabled(false);
+    if let Some(layout) = layout {
+        blueprint_writer::send(&stream, &layout, columns::SIM_TIME)?;
+    }
+    Ok(Recording {
+        stream,
+        file,
+        viewer_gone,
+    })
 }
 
 /// Logs one line of a node's text log at a sim time.
@@ -206,11 +254,16 @@ fn flush_blocking(rec: &RecordingStream) -> anyhow::Result<()> {
         .map_err(|err| anyhow::anyhow!("cannot write the recording: {err}"))
 }
 
-/// Closes a stream: flushes and writes the file's footer.
-pub fn close(rec: RecordingStream) -> anyhow::Result<()> {
-    flush_blocking(&rec)?;
-    drop(rec);
-    Ok(())
+/// Closes a recording: flushes, writes the file's footer and gives the file its final name.
+/// A write error of the run (a full disk) comes back here at the latest, naming the file
+/// ([`WriteError`]); a viewer that went away does not (`viewer_sink.rs`).
+pub fn close(rec: Recording) -> anyhow::Result<()> {
+    let Recording { stream, file, .. } = rec;
+    let flushed = flush_blocking(&stream);
+    let finished = file.map_or(Ok(()), file_sink::FileHandle::finish);
+    drop(stream);
+    finished?;
+    flushed
 }
 
 /// What every role recorder does with its buffered columns: flush them every

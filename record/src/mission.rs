@@ -28,7 +28,7 @@ type Corrections = Option<Vec<(LandmarkObservation, CorrectionOutcome)>>;
 
 /// All four roles on one stream, recording on a thread of its own.
 pub struct MissionRecorder {
-    rec: RecordingStream,
+    rec: super::Recording,
     roles: Worker<Roles>,
     /// The tick's estimate and command, handed over with the sim's part of the tick.
     estimate: Option<(Estimate, Corrections)>,
@@ -40,10 +40,10 @@ impl MissionRecorder {
     pub fn open(scenario: &Scenario, target: &Target, recording_id: &str) -> anyhow::Result<Self> {
         let rec = super::open(target, recording_id, Role::Primary)?;
         let roles = Roles {
-            sim: SimRecorder::new(rec.clone(), scenario)?,
-            estimator: EstimatorRecorder::new(rec.clone(), scenario)?,
-            controller: ControllerRecorder::new(rec.clone(), scenario)?,
-            planner: PlannerRecorder::new(rec.clone(), scenario)?,
+            sim: SimRecorder::new(RecordingStream::clone(&rec), scenario)?,
+            estimator: EstimatorRecorder::new(RecordingStream::clone(&rec), scenario)?,
+            controller: ControllerRecorder::new(RecordingStream::clone(&rec), scenario)?,
+            planner: PlannerRecorder::new(RecordingStream::clone(&rec), scenario)?,
         };
         Ok(Self {
             roles: Worker::spawn("recorder", roles)?,

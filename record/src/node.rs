@@ -25,7 +25,7 @@ enum RoleRecorder {
 
 /// One node's recorder on its own stream.
 pub struct NodeRecorder {
-    rec: RecordingStream,
+    rec: super::Recording,
     role: RoleRecorder,
 }
 
@@ -43,8 +43,8 @@ impl NodeRecorder {
         } else {
             Role::Part
         };
-        let rec = super::open(target, run_id, primary)?;
-        let stream = rec.clone();
+        let rec = super::open_part(target, run_id, primary)?;
+        let stream = RecordingStream::clone(&rec);
         let role = match role {
             faults::Node::Sim => RoleRecorder::Sim(SimRecorder::new(stream, scenario)?),
             faults::Node::Estimator => {

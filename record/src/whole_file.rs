@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 /// A recording file that could not be written, naming it: the launcher and the CLI map it to
 /// their "own failure" exit code.
 #[derive(Debug, thiserror::Error)]
-#[error("cannot write the recording {}: {source}", path.display())]
+#[error("cannot write the recording {}", path.display())]
 pub struct WriteError {
     /// The file being written (the partial name while it is written).
     pub path: PathBuf,
@@ -84,6 +84,19 @@ impl PartialFile {
                 std::io::Error::other("the file was already finished (internal)"),
             )
         })
+    }
+
+    /// Hands the file itself to a writer of its own (then [`Self::commit`] only renames: the
+    /// writer flushes and syncs it first).
+    pub fn take_file(&mut self) -> std::io::Result<File> {
+        match self.writer.take() {
+            Some(writer) => writer
+                .into_inner()
+                .map_err(std::io::IntoInnerError::into_error),
+            None => Err(std::io::Error::other(
+                "the file was already taken (internal)",
+            )),
+        }
     }
 
     /// Flushes the buffer, makes the bytes durable and renames the file to its final name.
@@ -174,9 +187,10 @@ mod tests {
         };
         file.write_all(&[0; 100]).expect("buffered");
         let err = file.commit().expect_err("ENOSPC");
-        let text = err.to_string();
-        assert!(text.contains("/dev/full"), "{text}");
-        // ENOSPC on Linux.
-        assert_eq!(err.source.raw_os_error(), Some(28), "{text}");
+        let text = format!("{:#}", anyhow::Error::new(err));
+        assert!(
+            text.contains("/dev/full: No space left on device"),
+            "{text}"
+        );
     }
 }
