@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 /// Counters of one fault's effect. Every counter a fault cannot touch stays 0.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct FaultEffects {
-    /// Control ticks inside the window (sensor faults; one per `apply_*` call).
+    /// Control ticks inside the window (sensor faults; one per `apply_*` call). Not in
+    /// `summary.json`: a fault's own `ticks_in_window` counts them for every kind.
+    #[serde(skip)]
     pub ticks_in_window: u64,
     /// Lidar scans not delivered (`lidar-dropout`).
     pub scans_dropped: u64,

@@ -253,7 +253,7 @@ impl Scorer {
 
         let error = self.sums.record_estimate(estimate, truth);
         self.fault_watch
-            .record(estimate, error[0].hypot(error[1]), steering);
+            .record(estimate, error[0].hypot(error[1]), steering, |_| {});
         let truth_guidance = self.truth_follower.update(truth, self.speed_mps);
         self.sums
             .record_tracking(truth_guidance.cross_track_m, steering, dt_s);

@@ -22,7 +22,7 @@ use sim::{FrictionOverride, FrictionPatch, OverrideEffect};
 use crate::scenario::Scenario;
 
 pub use link::BusLink;
-pub use outcome::{FaultOutcome, FaultWatch, add_effects};
+pub use outcome::{FaultOutcome, FaultWatch, RecoveryEvent, add_effects};
 
 /// Mixed into the scenario seed for the fault draws, so they are independent of the
 /// sim's noise streams.

@@ -185,6 +185,16 @@ impl Summary<'_> {
             if let Some(r) = f.reinitialised_after_s {
                 did.push(format!("EKF re-initialised {r:.2} s after the start"));
             }
+            if f.relapses > 0 {
+                let last = f.last_recovered_after_s.map_or_else(
+                    || "not recovered again".to_owned(),
+                    |s| format!("last recovered {s:.2} s after the window"),
+                );
+                did.push(format!(
+                    "{} relapse(s) after recovering: {:.2} s beyond 1 m, max {:.3} m, {last}",
+                    f.relapses, f.relapsed_for_s, f.max_error_after_recovery_m
+                ));
+            }
             if !did.is_empty() {
                 let _ = writeln!(out, "      {}", did.join(", "));
             }
