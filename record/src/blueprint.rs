@@ -15,9 +15,12 @@ use super::blueprint_writer::{Layout, View, ViewKind};
 /// sim sends, shown by the merge when a part has such entities.
 pub const NODES_VIEW: &str = "b1ce1009-0000-4000-8000-00000000c0de";
 
-/// Entities every main plot of a run includes beside its own: the fault windows and the
-/// estimator's decisions, drawn on the zero line.
-pub const MARKS: [&str; 2] = ["+ /plots/fault_windows/**", "+ /plots/decisions/**"];
+/// What the main plots of a run include beside their own: the fault windows, the
+/// estimator's decisions, the recoveries and the waypoint passages, on the zero line
+/// (`marks.rs`).
+const MARKS: &str = "+ /plots/marks/**";
+/// What the other plots include: the fault windows only.
+const BANDS: &str = "+ /plots/marks/fault/**";
 
 /// The layout of a run whose world lies within `bounds` (`[x_min, x_max, y_min, y_max]`).
 pub fn run_layout(bounds: [f64; 4]) -> Layout {
@@ -28,19 +31,19 @@ pub fn run_layout(bounds: [f64; 4]) -> Layout {
             1.0,
             marked_plot("NIS (mean of each scan) and its 95% band", "/plots/nis"),
         ),
-        (1.0, marked_plot("μ under the wheels", "/plots/tyres/mu")),
+        (1.0, banded_plot("μ under the wheels", "/plots/tyres/mu")),
         (
             1.0,
             View::new(ViewKind::Plot, "your nodes", "/nodes")
-                .with_contents(["+ /nodes/**", MARKS[0]])
+                .with_contents(["+ /nodes/**", BANDS])
                 .hidden_as(NODES_VIEW)
                 .into_layout(),
         ),
     ]);
     let more = Layout::Tabs(vec![
-        marked_plot("cross-track [m]", "/plots/cross_track"),
+        banded_plot("cross-track [m]", "/plots/cross_track"),
         marked_plot("heading error [rad] with ±3σ", "/plots/error/heading"),
-        marked_plot("odometry scale with ±3σ", "/plots/odometry_scale"),
+        banded_plot("odometry scale with ±3σ", "/plots/odometry_scale"),
         plot("observations so far", "/plots/observations"),
         plot("command (applied)", "/plots/command"),
         plot("lateral acceleration", "/plots/lateral_accel"),
@@ -122,6 +125,13 @@ fn plot(title: &str, origin: &str) -> Layout {
 /// A plot of everything under `origin`, with the fault windows and decisions ([`MARKS`]).
 fn marked_plot(title: &str, origin: &str) -> Layout {
     View::new(ViewKind::Plot, title, origin)
-        .with_contents(["+ $origin/**", MARKS[0], MARKS[1]])
+        .with_contents(["+ $origin/**", MARKS])
+        .into_layout()
+}
+
+/// A plot of everything under `origin`, with the fault windows ([`BANDS`]).
+fn banded_plot(title: &str, origin: &str) -> Layout {
+    View::new(ViewKind::Plot, title, origin)
+        .with_contents(["+ $origin/**", BANDS])
         .into_layout()
 }

@@ -1,7 +1,7 @@
 //! Writes a [`Layout`] as the messages of a Rerun blueprint store (the layout a recording
 //! opens with), with the view properties the SDK's blueprint builder has no setter for:
 //! every plot's time axis spans the whole run (from the first to the last row, whatever the
-//! time cursor), its legend sits top left, and the 2D world opens framed on given bounds.
+//! time cursor), its legend sits top right (over the end of a run, mostly quiet), and the 2D world opens framed on given bounds.
 //!
 //! The containers and views are the blueprint archetypes the viewer reads
 //! (`ContainerBlueprint`, `ViewBlueprint`, `ViewContents`, the view properties under
@@ -259,7 +259,7 @@ fn write_view(stream: &RecordingStream, view: &View, ids: &mut u64) -> anyhow::R
         stream.log(
             format!("{path}/PlotLegend"),
             &PlotLegend::update_fields()
-                .with_corner(Corner2D::LeftTop)
+                .with_corner(Corner2D::RightTop)
                 .with_visible(true),
         )?;
     }

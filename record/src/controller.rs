@@ -4,10 +4,11 @@
 //! out: `controller.stale_estimate_s`). The command itself and the lateral acceleration are
 //! the sim's to record (`sim.rs`): they are there whoever the controller is.
 
-use rerun::{Color, Points2D, RecordingStream, TextLogLevel};
+use rerun::{Points2D, RecordingStream, TextLogLevel};
 
 use super::Recorder as _;
 use super::columns::{Column, Point, point, series};
+use super::world::{CARROT, colour};
 use super::{FlushClock, text};
 use runtime::node::Steering;
 use runtime::scenario::Scenario;
@@ -29,9 +30,8 @@ impl ControllerRecorder {
         rec.log_static(
             "world/controller/carrot",
             &Points2D::update_fields()
-                .with_colors([Color::from_rgb(240, 120, 0)])
-                .with_radii([0.3])
-                .with_labels(["carrot"]),
+                .with_colors([colour(CARROT)])
+                .with_radii([0.3]),
         )?;
         series(
             &rec,

@@ -1,20 +1,24 @@
-//! The estimator's part of the recording: the estimated pose with its 3σ covariance
-//! ellipse, the landmark observations of each scan (accepted, gated, invalid) drawn from
-//! the estimated sensor, and the NIS of each scan with its χ² bounds. Gated observations are
-//! also text-logged.
+//! The estimator's part of the recording: the estimated pose with its trail and its 3σ
+//! covariance ellipse, the landmark observations of each scan (accepted, inflated by the
+//! soft gate, gated, invalid, each in its colour) drawn from the estimated sensor, the NIS
+//! of each scan with its χ² bounds, the observations inflated, gated and refused so far,
+//! and the odometry-scale state with its ±3σ. Gated observations are also text-logged.
 
-use estimator::{CorrectionOutcome, LandmarkObservation};
+use estimator::CorrectionOutcome;
 use geometry::Pose;
-use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
+use rerun::{LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 
 use super::Recorder as _;
 use super::columns::{Arrow, Column, Point, Strips, point, series};
 use super::nis_band::NisBands;
 use super::sim::heading_arrow;
-use super::{FlushClock, text};
-use runtime::node::Estimate;
+use super::world::{ACCEPTED, ESTIMATE, GATED, INFLATED, INVALID, colour, faded};
+use super::{FlushClock, set_time, text};
+use runtime::node::{Corrections, Estimate};
 use runtime::scenario::Scenario;
 
+/// Control ticks between trail updates (1 s at 50 Hz).
+const TRAIL_EVERY_TICKS: u64 = 50;
 /// Points on the covariance ellipse.
 const ELLIPSE_POINTS: usize = 36;
 
@@ -29,8 +33,16 @@ pub struct EstimatorRecorder {
     heading: Column<Arrow>,
     covariance: Column<Strips>,
     accepted: Column<Strips>,
+    inflated: Column<Strips>,
     gated: Column<Strips>,
     invalid: Column<Strips>,
+    /// Inflated, gated and refused so far, at each scan.
+    counts: Column<[f64; 3]>,
+    /// The odometry scale, +3σ, −3σ.
+    scale: Column<[f64; 3]>,
+    /// The estimated path so far, a stretch per re-initialisation (the estimate jumps).
+    trail: Vec<Vec<[f32; 2]>>,
+    reinitialisations: u64,
     /// The scan's mean NIS, the band's lower and upper bound.
     nis: Column<[f64; 3]>,
     /// The band of a scan's mean NIS under the scenario's gate.
@@ -40,24 +52,43 @@ pub struct EstimatorRecorder {
 impl EstimatorRecorder {
     /// Logs the styles of the estimator's entities.
     pub fn new(rec: RecordingStream, scenario: &Scenario) -> anyhow::Result<Self> {
-        for (path, rgb, radius) in [
-            ("world/robot/estimate/covariance", [40, 110, 230], 0.05),
-            ("world/lidar/accepted", [40, 180, 60], 0.06),
-            ("world/lidar/gated", [230, 40, 40], 0.08),
-            ("world/lidar/invalid", [160, 40, 160], 0.08),
+        for (path, rgba, radius) in [
+            ("world/robot/estimate/covariance", ESTIMATE, 0.05),
+            ("world/lidar/accepted", ACCEPTED, 0.06),
+            ("world/lidar/inflated", INFLATED, 0.08),
+            ("world/lidar/gated", GATED, 0.08),
+            ("world/lidar/invalid", INVALID, 0.08),
         ] {
             rec.log_static(
                 path,
                 &LineStrips2D::update_fields()
-                    .with_colors([Color::from_rgb(rgb[0], rgb[1], rgb[2])])
+                    .with_colors([colour(rgba)])
                     .with_radii([radius]),
             )?;
         }
         rec.log_static(
             "world/robot/estimate/position",
             &Points2D::update_fields()
-                .with_colors([Color::from_rgb(40, 110, 230)])
-                .with_radii([0.15]),
+                .with_colors([colour(ESTIMATE)])
+                .with_radii([0.35]),
+        )?;
+        series(
+            &rec,
+            "plots/observations",
+            &[
+                ("inflated so far (soft gate)", [0, 215, 215]),
+                ("gated so far", [255, 90, 40]),
+                ("refused so far", [160, 60, 200]),
+            ],
+        )?;
+        series(
+            &rec,
+            "plots/odometry_scale",
+            &[
+                ("odometry scale", [70, 150, 255]),
+                ("+3σ", [120, 120, 120]),
+                ("-3σ", [120, 120, 120]),
+            ],
         )?;
         series(
             &rec,
@@ -77,18 +108,24 @@ impl EstimatorRecorder {
             heading: Column::new("world/robot/estimate/heading"),
             covariance: Column::new("world/robot/estimate/covariance"),
             accepted: Column::new("world/lidar/accepted"),
+            inflated: Column::new("world/lidar/inflated"),
             gated: Column::new("world/lidar/gated"),
             invalid: Column::new("world/lidar/invalid"),
+            counts: Column::new("plots/observations"),
+            scale: Column::new("plots/odometry_scale"),
+            trail: Vec::new(),
+            reinitialisations: 0,
             nis: Column::new("plots/nis"),
             nis_bands: NisBands::new(scenario.estimator.gate.rejection_threshold()),
         })
     }
 
-    /// One control tick: the estimate and, on scan ticks, what became of each observation.
+    /// One control tick: the estimate and what its corrections did (on scan ticks, each
+    /// observation; the odometry-scale state).
     pub fn tick(
         &mut self,
         estimate: &Estimate,
-        corrections: Option<&[(LandmarkObservation, CorrectionOutcome)]>,
+        corrections: Corrections<'_>,
     ) -> anyhow::Result<()> {
         let (tick, t) = (estimate.tick, estimate.time_s);
         if self.flush.count() == 0 {
@@ -111,10 +148,15 @@ impl EstimatorRecorder {
             self.heading.push(tick, t, heading_arrow(pose, 2.0));
             self.covariance
                 .push(tick, t, Strips(ellipse_3sigma(pose, &estimate.covariance)));
+            if let Some((scale, sigma)) = corrections.odometry_scale {
+                self.scale
+                    .push(tick, t, [scale, scale + 3.0 * sigma, scale - 3.0 * sigma]);
+            }
         }
-        if let Some(corrections) = corrections {
+        self.trail_tick(estimate)?;
+        if let Some(corrections) = corrections.scan {
             let sensor = pose.transform_point(geometry::Point::new(self.lidar_offset_m, 0.0));
-            let mut rays: [Vec<Vec<[f32; 2]>>; 3] = Default::default();
+            let mut rays: [Vec<Vec<[f32; 2]>>; 4] = Default::default();
             let mut nis_accepted = Vec::new();
             for (observation, outcome) in corrections {
                 let angle = pose.heading + observation.bearing_rad;
@@ -126,13 +168,13 @@ impl EstimatorRecorder {
                     ),
                 ];
                 let warning = match outcome {
-                    CorrectionOutcome::Accepted { nis, .. } => {
+                    CorrectionOutcome::Accepted { nis, inflated } => {
                         nis_accepted.push(*nis);
-                        rays[0].push(ray);
+                        rays[usize::from(*inflated)].push(ray);
                         None
                     }
                     CorrectionOutcome::Gated { nis } => {
-                        rays[1].push(ray);
+                        rays[2].push(ray);
                         Some(format!(
                             "estimator: gated L{} (NIS {nis:.1}; range {:.2} m, bearing {:.1} deg)",
                             observation.landmark_id,
@@ -141,7 +183,7 @@ impl EstimatorRecorder {
                         ))
                     }
                     CorrectionOutcome::Invalid => {
-                        rays[2].push(ray);
+                        rays[3].push(ray);
                         let known = (1..=self.n_landmarks).contains(&observation.landmark_id);
                         Some(format!(
                             "estimator: refused an observation of L{}{}",
@@ -154,10 +196,20 @@ impl EstimatorRecorder {
                     text(&self.rec, "estimator", tick, t, TextLogLevel::WARN, warning)?;
                 }
             }
-            let [accepted, gated, invalid] = rays;
+            let [accepted, inflated, gated, invalid] = rays;
             self.accepted.push(tick, t, Strips(accepted));
+            self.inflated.push(tick, t, Strips(inflated));
             self.gated.push(tick, t, Strips(gated));
             self.invalid.push(tick, t, Strips(invalid));
+            self.counts.push(
+                tick,
+                t,
+                [
+                    estimate.inflated as f64,
+                    estimate.gated as f64,
+                    estimate.rejected_invalid as f64,
+                ],
+            );
             if !nis_accepted.is_empty() {
                 let count = nis_accepted.len();
                 let mean = nis_accepted.iter().sum::<f64>() / count as f64;
@@ -168,6 +220,33 @@ impl EstimatorRecorder {
         if self.flush.tick() {
             self.flush_columns()?;
         }
+        Ok(())
+    }
+}
+
+impl EstimatorRecorder {
+    /// The estimated path, once a second; a re-initialisation starts a new stretch (the
+    /// estimate jumps there: it is not a path the robot drove).
+    fn trail_tick(&mut self, estimate: &Estimate) -> anyhow::Result<()> {
+        let (tick, t, pose) = (estimate.tick, estimate.time_s, estimate.pose);
+        let jumped = estimate.reinitialisations > self.reinitialisations;
+        self.reinitialisations = estimate.reinitialisations;
+        if jumped || self.trail.is_empty() {
+            self.trail.push(Vec::new());
+        }
+        if !(jumped || self.flush.count().is_multiple_of(TRAIL_EVERY_TICKS)) {
+            return Ok(());
+        }
+        if let Some(stretch) = self.trail.last_mut() {
+            stretch.push(point(pose.x, pose.y));
+        }
+        set_time(&self.rec, tick, t);
+        self.rec.log(
+            "world/robot/estimate/trail",
+            &LineStrips2D::new(self.trail.iter().filter(|s| s.len() > 1).cloned())
+                .with_colors([faded(ESTIMATE, 230)])
+                .with_radii([0.12]),
+        )?;
         Ok(())
     }
 }
@@ -183,8 +262,11 @@ impl super::Recorder for EstimatorRecorder {
         self.heading.flush(rec)?;
         self.covariance.flush(rec)?;
         self.accepted.flush(rec)?;
+        self.inflated.flush(rec)?;
         self.gated.flush(rec)?;
         self.invalid.flush(rec)?;
+        self.counts.flush(rec)?;
+        self.scale.flush(rec)?;
         self.nis.flush(rec)
     }
 }

@@ -20,16 +20,19 @@ pub mod columns;
 mod controller;
 mod estimator;
 mod file_sink;
+mod marks;
 mod merge;
 mod mission;
 mod nis_band;
 mod node;
 mod planner;
+mod properties;
 mod replay;
 mod sim;
 mod viewer_sink;
 mod whole_file;
 mod worker;
+mod world;
 
 use std::path::PathBuf;
 

@@ -5,7 +5,7 @@
 use estimator::{CorrectionOutcome, LandmarkObservation};
 use planner::Path;
 use rerun::RecordingStream;
-use runtime::node::{Estimate, SensorFrame, Steering};
+use runtime::node::{Corrections, Estimate, SensorFrame, Steering};
 use runtime::observer::Observer;
 use runtime::scenario::Scenario;
 use runtime::scoring::{MissionOutcome, TickScore};
@@ -23,15 +23,19 @@ struct Roles {
     planner: PlannerRecorder,
 }
 
-/// What the estimator and the controller said in the tick being collected.
-type Corrections = Option<Vec<(LandmarkObservation, CorrectionOutcome)>>;
+/// What the estimator's corrections did in the tick being collected, owned: each
+/// observation of the scan, the odometry-scale state.
+type Said = (
+    Option<Vec<(LandmarkObservation, CorrectionOutcome)>>,
+    Option<(f64, f64)>,
+);
 
 /// All four roles on one stream, recording on a thread of its own.
 pub struct MissionRecorder {
     rec: super::Recording,
     roles: Worker<Roles>,
     /// The tick's estimate and command, handed over with the sim's part of the tick.
-    estimate: Option<(Estimate, Corrections)>,
+    estimate: Option<(Estimate, Said)>,
     command: Option<(u64, f64, Steering, bool)>,
 }
 
@@ -84,9 +88,13 @@ impl Observer for MissionRecorder {
     fn estimate(
         &mut self,
         estimate: &Estimate,
-        corrections: Option<&[(LandmarkObservation, CorrectionOutcome)]>,
+        corrections: Corrections<'_>,
     ) -> anyhow::Result<()> {
-        self.estimate = Some((*estimate, corrections.map(<[_]>::to_vec)));
+        let said = (
+            corrections.scan.map(<[_]>::to_vec),
+            corrections.odometry_scale,
+        );
+        self.estimate = Some((*estimate, said));
         Ok(())
     }
 
@@ -113,8 +121,12 @@ impl Observer for MissionRecorder {
         let command = self.command.take();
         self.roles.submit(move |roles| {
             roles.sim.tick(&frame, &estimate, &applied, &score)?;
-            if let Some((estimate, corrections)) = said {
-                roles.estimator.tick(&estimate, corrections.as_deref())?;
+            if let Some((estimate, (scan, odometry_scale))) = said {
+                let corrections = Corrections {
+                    scan: scan.as_deref(),
+                    odometry_scale,
+                };
+                roles.estimator.tick(&estimate, corrections)?;
             }
             match command {
                 Some((tick, time_s, commanded, braking)) => {

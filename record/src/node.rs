@@ -1,10 +1,9 @@
 //! [`NodeRecorder`]: one node process's part of a multi-process run's recording: the role's
 //! recorder on the node's own stream (its part file, merged by the launcher at the end).
 
-use estimator::{CorrectionOutcome, LandmarkObservation};
 use planner::Path;
 use rerun::RecordingStream;
-use runtime::node::{Estimate, SensorFrame, Steering};
+use runtime::node::{Corrections, Estimate, SensorFrame, Steering};
 use runtime::observer::Observer;
 use runtime::scenario::Scenario;
 use runtime::scoring::{MissionOutcome, TickScore};
@@ -82,7 +81,7 @@ impl Observer for NodeRecorder {
     fn estimate(
         &mut self,
         estimate: &Estimate,
-        corrections: Option<&[(LandmarkObservation, CorrectionOutcome)]>,
+        corrections: Corrections<'_>,
     ) -> anyhow::Result<()> {
         match &mut self.role {
             RoleRecorder::Estimator(r) => r.tick(estimate, corrections),

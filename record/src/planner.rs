@@ -5,20 +5,22 @@ use ::planner::Path;
 use rerun::{Arrows2D, Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 
 use super::columns::point;
+use super::world::{WAYPOINT, colour};
 use super::{set_time, text};
 use runtime::scenario::Scenario;
 
 /// Path sample spacing [m].
 const SAMPLE_STEP_M: f64 = 0.5;
 
-/// Leg colours, in turn.
+/// Leg colours, in turn: muted, so that the path stays behind the truth, the estimate and
+/// the fault marks (`world.rs`), and none of them violet (the faults' colour).
 const LEG_COLOURS: [[u8; 3]; 6] = [
-    [31, 119, 180],
-    [44, 160, 44],
-    [148, 103, 189],
-    [23, 190, 207],
-    [188, 189, 34],
-    [227, 119, 194],
+    [95, 125, 160],
+    [95, 150, 105],
+    [160, 145, 85],
+    [90, 150, 165],
+    [160, 115, 95],
+    [135, 135, 135],
 ];
 
 /// Records the planner node's entities.
@@ -39,7 +41,7 @@ impl PlannerRecorder {
             "world/plan/waypoints",
             &Points2D::new(waypoints.iter().map(|w| point(w.x, w.y)))
                 .with_radii([0.4])
-                .with_colors([Color::from_rgb(200, 30, 120)])
+                .with_colors([colour(WAYPOINT)])
                 .with_labels((1..=waypoints.len()).map(|k| format!("W{k}"))),
         )?;
         rec.log_static(
@@ -50,7 +52,7 @@ impl PlannerRecorder {
                     .map(|w| point(4.0 * w.heading.cos(), 4.0 * w.heading.sin())),
             )
             .with_origins(waypoints.iter().map(|w| point(w.x, w.y)))
-            .with_colors([Color::from_rgb(200, 30, 120)]),
+            .with_colors([colour(WAYPOINT)]),
         )?;
         Ok(Self { rec })
     }

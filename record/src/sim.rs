@@ -2,14 +2,18 @@
 //! the lidar beams, the tyres, what the scorer computes from truth and estimate
 //! (estimation error with its ±3σ bounds, the true cross-track error, dead reckoning), and
 //! the command the sim applied (v and ω, the lateral acceleration it asks for beside the
-//! true one). Only the sim sees the truth, and it sees the command whoever the controller
-//! is, so in a multi-process run these come from the sim node.
+//! true one), the segment from the true to the estimated position, and through `marks.rs`
+//! the fault windows, the estimator's decisions and the recoveries. Only the sim sees the
+//! truth, and it sees the command whoever the controller is, so in a multi-process run these
+//! come from the sim node. It also sends the run's layout, name and properties.
 
 use geometry::{Point as WorldPoint, Pose};
 use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 
 use super::Recorder as _;
 use super::columns::{Arrow, Column, Point, Strips, point, series};
+use super::marks::Marks;
+use super::world::{DEAD_RECKONING, ERROR, TRUTH, colour, faded, log_world, mission_bounds};
 use super::{FlushClock, GEOMETRY_EVERY_TICKS, set_time, text};
 use runtime::node::{Estimate, SensorFrame, Steering};
 use runtime::scenario::Scenario;
@@ -17,6 +21,9 @@ use runtime::scoring::{MissionOutcome, TickScore};
 
 /// Control ticks between trail updates (1 s at 50 Hz).
 const TRAIL_EVERY_TICKS: u64 = 50;
+/// A true pose this much further than the last tick's [m] jumped (a kidnap): the robot
+/// covers 0.1 m a tick at the seed's 5 m/s.
+const JUMP_M: f64 = 2.0;
 /// Beams drawn per scan at most (every k-th beam).
 const MAX_BEAMS_DRAWN: usize = 60;
 
@@ -25,10 +32,9 @@ pub struct SimRecorder {
     rec: RecordingStream,
     lidar: sim::Lidar,
     body_m: [f64; 2],
-    dt_s: f64,
-    physics_rate_hz: f64,
     flush: FlushClock,
-    trail: Vec<[f32; 2]>,
+    /// The true path so far, a stretch per jump.
+    trail: Vec<Vec<[f32; 2]>>,
     dead_reckoning_trail: Vec<[f32; 2]>,
     truth_position: Column<Point>,
     truth_heading: Column<Arrow>,
@@ -46,9 +52,12 @@ pub struct SimRecorder {
     slip_ratio: Column<[f64; 2]>,
     slip_angle_deg: Column<[f64; 2]>,
     mu: Column<[f64; 2]>,
+    /// From the true to the estimated position.
+    error_segment: Column<Strips>,
     started: bool,
-    /// Each fault with its 0/1 "active" series and whether it was active last tick.
-    faults: Vec<(faults::FaultConfig, Column<[f64; 1]>, bool)>,
+    marks: Marks,
+    /// The last true position on the trail, to break it where the robot jumped (a kidnap).
+    last_truth: Option<Pose>,
 }
 
 const AXES: [&str; 3] = ["x", "y", "heading"];
@@ -70,6 +79,7 @@ impl SimRecorder {
             &super::blueprint::run_layout(mission_bounds(scenario)),
             super::columns::SIM_TIME,
         )?;
+        super::properties::send_scenario(&rec, scenario)?;
         log_world(&rec, scenario)?;
         for (k, axis) in AXES.iter().enumerate() {
             let unit = if k == 2 { "rad" } else { "m" };
@@ -116,14 +126,20 @@ impl SimRecorder {
         rec.log_static(
             "world/robot/truth/body",
             &LineStrips2D::update_fields()
-                .with_colors([Color::from_rgb(240, 240, 240)])
+                .with_colors([colour(TRUTH)])
                 .with_radii([0.12]),
         )?;
         rec.log_static(
             "world/robot/truth/position",
             &Points2D::update_fields()
-                .with_colors([Color::from_rgb(240, 240, 240)])
-                .with_radii([0.15]),
+                .with_colors([colour(TRUTH)])
+                .with_radii([0.45]),
+        )?;
+        rec.log_static(
+            "world/robot/error",
+            &LineStrips2D::update_fields()
+                .with_colors([colour(ERROR)])
+                .with_radii([0.12]),
         )?;
         rec.log_static(
             "world/lidar/beams",
@@ -131,22 +147,10 @@ impl SimRecorder {
                 .with_colors([Color::from_unmultiplied_rgba(255, 80, 80, 60)])
                 .with_radii([0.02]),
         )?;
-        let mut fault_series = Vec::new();
-        for (index, fault) in scenario.faults.faults.iter().enumerate() {
-            let path = format!("plots/faults/{index}-{}", fault.kind.name());
-            series(
-                &rec,
-                &path,
-                &[(format!("fault {index}: {fault}"), [220, 60, 160])],
-            )?;
-            fault_series.push((*fault, Column::new(path), false));
-        }
         let vehicle = &scenario.sim.vehicle;
         Ok(Self {
             lidar: sim::Lidar::new(scenario.sim.lidar, &scenario.sim.landmarks, 0),
             body_m: [vehicle.length_m, vehicle.width_m],
-            dt_s: 1.0 / scenario.sim.control_rate_hz,
-            physics_rate_hz: scenario.sim.physics_rate_hz,
             flush: FlushClock::default(),
             trail: Vec::new(),
             dead_reckoning_trail: Vec::new(),
@@ -162,8 +166,10 @@ impl SimRecorder {
             slip_ratio: Column::new("plots/tyres/slip_ratio"),
             slip_angle_deg: Column::new("plots/tyres/slip_angle"),
             mu: Column::new("plots/tyres/mu"),
+            error_segment: Column::new("world/robot/error"),
             started: false,
-            faults: fault_series,
+            marks: Marks::new(rec.clone(), scenario)?,
+            last_truth: None,
             rec,
         })
     }
@@ -196,30 +202,19 @@ impl SimRecorder {
             self.truth_heading.push(tick, t, heading_arrow(truth, 2.0));
             self.truth_body
                 .push(tick, t, Strips(vec![self.body_outline(truth)]));
+            let at = estimate.pose;
+            self.error_segment.push(
+                tick,
+                t,
+                Strips(vec![vec![point(truth.x, truth.y), point(at.x, at.y)]]),
+            );
         }
         if frame.scan.is_some() {
             self.beams
                 .push(tick, t, Strips(self.beam_strips(truth, &frame.beams_m)));
         }
-        for (index, (fault, series, was_active)) in self.faults.iter_mut().enumerate() {
-            // Instantaneous faults show as one tick at 1.
-            let active = fault.is_active(t)
-                || (fault.start_s == fault.end_s
-                    && fault.starts_in(t - 0.5 * self.dt_s, t + 0.5 * self.dt_s));
-            series.push(tick, t, [if active { 1.0 } else { 0.0 }]);
-            if active != *was_active {
-                *was_active = active;
-                let what = if active { "starts" } else { "ends" };
-                text(
-                    &self.rec,
-                    "faults",
-                    tick,
-                    t,
-                    TextLogLevel::WARN,
-                    format!("fault {index} {what}: {fault}"),
-                )?;
-            }
-        }
+        self.marks
+            .tick(tick, t, truth, estimate, score.error, applied)?;
         let sigma = [
             estimate.covariance[0].max(0.0).sqrt(),
             estimate.covariance[4].max(0.0).sqrt(),
@@ -247,24 +242,23 @@ impl SimRecorder {
         self.slip_angle_deg
             .push(tick, t, tyres.slip_angle_rad.map(f64::to_degrees));
         self.mu.push(tick, t, tyres.mu);
-        if self.flush.count().is_multiple_of(TRAIL_EVERY_TICKS) {
-            self.trail.push(point(truth.x, truth.y));
+        // A jump of the true pose (a kidnap) starts a new stretch of trail, so that it is not
+        // drawn as a detour.
+        let jumped = self
+            .last_truth
+            .replace(truth)
+            .is_some_and(|last| last.position().distance_to(truth.position()) > JUMP_M);
+        if jumped {
+            self.trail.push(vec![point(truth.x, truth.y)]);
+        }
+        if self.flush.count().is_multiple_of(TRAIL_EVERY_TICKS) || jumped {
+            match self.trail.last_mut() {
+                Some(stretch) => stretch.push(point(truth.x, truth.y)),
+                None => self.trail.push(vec![point(truth.x, truth.y)]),
+            }
             let dr = score.dead_reckoning;
             self.dead_reckoning_trail.push(point(dr.x, dr.y));
-            set_time(&self.rec, tick, t);
-            self.rec.log(
-                "world/robot/truth/trail",
-                &LineStrips2D::new([self.trail.clone()])
-                    .with_colors([Color::from_rgb(200, 200, 200)])
-                    .with_radii([0.35]),
-            )?;
-            self.rec.log(
-                "world/robot/dead_reckoning/trail",
-                &LineStrips2D::new([self.dead_reckoning_trail.clone()])
-                    .with_colors([Color::from_rgb(170, 110, 40)])
-                    .with_radii([0.25])
-                    .with_labels(["dead reckoning"]),
-            )?;
+            self.log_trails(tick, t, dr)?;
         }
         if self.flush.tick() {
             self.flush_columns()?;
@@ -272,21 +266,36 @@ impl SimRecorder {
         Ok(())
     }
 
-    /// The end of the run: the waypoint passages and the verdict, at their sim times.
+    /// The true trail and dead reckoning's, which is dim and labelled at its end only.
+    fn log_trails(&self, tick: u64, t: f64, dead_reckoning: Pose) -> anyhow::Result<()> {
+        set_time(&self.rec, tick, t);
+        self.rec.log(
+            "world/robot/truth/trail",
+            &LineStrips2D::new(self.trail.iter().cloned())
+                .with_colors([faded(TRUTH, 200)])
+                .with_radii([0.3]),
+        )?;
+        self.rec.log(
+            "world/robot/dead_reckoning/trail",
+            &LineStrips2D::new([self.dead_reckoning_trail.clone()])
+                .with_colors([colour(DEAD_RECKONING)])
+                .with_radii([0.15]),
+        )?;
+        self.rec.log(
+            "world/robot/dead_reckoning/position",
+            &Points2D::new([point(dead_reckoning.x, dead_reckoning.y)])
+                .with_colors([colour(DEAD_RECKONING)])
+                .with_radii([0.4])
+                .with_labels(["dead reckoning"]),
+        )?;
+        Ok(())
+    }
+
+    /// The end of the run: the waypoint passages, the windows still open, the verdict, and
+    /// the summary's figures as the recording's properties.
     pub fn finish(&mut self, outcome: &MissionOutcome) -> anyhow::Result<()> {
-        for w in &outcome.waypoints {
-            text(
-                &self.rec,
-                "sim",
-                (w.time_s * self.physics_rate_hz).round() as u64,
-                w.time_s,
-                TextLogLevel::INFO,
-                format!(
-                    "referee: waypoint {} reached, {:.2} m and {:.1} deg off",
-                    w.waypoint, w.position_error_m, w.heading_error_deg
-                ),
-            )?;
-        }
+        self.marks.finish(outcome)?;
+        super::properties::send_summary(&self.rec, outcome)?;
         let level: &str = if outcome.waypoints_reached == outcome.waypoints_total {
             TextLogLevel::INFO
         } else {
@@ -362,10 +371,8 @@ impl super::Recorder for SimRecorder {
         self.slip_ratio.flush(rec)?;
         self.slip_angle_deg.flush(rec)?;
         self.mu.flush(rec)?;
-        for (_, series, _) in &mut self.faults {
-            series.flush(rec)?;
-        }
-        Ok(())
+        self.error_segment.flush(rec)?;
+        self.marks.flush()
     }
 }
 
@@ -375,101 +382,4 @@ pub fn heading_arrow(pose: Pose, length_m: f64) -> Arrow {
         origin: point(pose.x, pose.y),
         vector: point(length_m * pose.heading.cos(), length_m * pose.heading.sin()),
     }
-}
-
-/// The static world: landmarks with labels, walls, friction patches coloured by μ.
-fn log_world(rec: &RecordingStream, scenario: &Scenario) -> anyhow::Result<()> {
-    let landmarks = &scenario.sim.landmarks;
-    rec.log_static(
-        "world/landmarks",
-        &Points2D::new(landmarks.iter().map(|l| point(l.x, l.y)))
-            .with_radii(landmarks.iter().map(|l| l.radius_m.max(0.2) as f32))
-            .with_colors([Color::from_rgb(250, 190, 0)])
-            .with_labels((1..=landmarks.len()).map(|j| format!("L{j}"))),
-    )?;
-    let walls: Vec<Vec<[f32; 2]>> = scenario
-        .sim
-        .walls
-        .iter()
-        .map(|w| rectangle(w.centre_m, w.half_extents_m, w.angle_deg.to_radians()))
-        .collect();
-    if !walls.is_empty() {
-        rec.log_static(
-            "world/walls",
-            &LineStrips2D::new(walls)
-                .with_colors([Color::from_rgb(90, 90, 90)])
-                .with_radii([0.15]),
-        )?;
-    }
-    let field = sim::FrictionField::from_config(&scenario.sim.friction);
-    let patches = field.patches();
-    if !patches.is_empty() {
-        let outlines = patches.iter().map(|p| match p {
-            sim::FrictionPatch::Rectangle {
-                centre,
-                half_extents_m,
-                angle_rad,
-                ..
-            } => rectangle([centre.x, centre.y], *half_extents_m, *angle_rad),
-            sim::FrictionPatch::Polygon { vertices, .. } => vertices
-                .iter()
-                .chain(vertices.first())
-                .map(|v| point(v.x, v.y))
-                .collect(),
-        });
-        rec.log_static(
-            "world/friction",
-            &LineStrips2D::new(outlines.collect::<Vec<_>>())
-                .with_colors(patches.iter().map(|p| mu_colour(p.mu())))
-                .with_radii([0.25])
-                .with_labels(patches.iter().map(|p| format!("μ {:.2}", p.mu()))),
-        )?;
-    }
-    Ok(())
-}
-
-/// `[x_min, x_max, y_min, y_max]` around the mission: the start, the waypoints and the
-/// landmarks, with a margin (dead reckoning may drift beyond: it is not what a reviewer
-/// looks at first).
-pub fn mission_bounds(scenario: &Scenario) -> [f64; 4] {
-    let start = scenario.mission.start.to_pose();
-    let points = std::iter::once((start.x, start.y))
-        .chain(scenario.mission.waypoints.iter().map(|w| {
-            let p = w.to_pose();
-            (p.x, p.y)
-        }))
-        .chain(scenario.sim.landmarks.iter().map(|l| (l.x, l.y)));
-    let mut b = [
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    ];
-    for (x, y) in points {
-        b = [b[0].min(x), b[1].max(x), b[2].min(y), b[3].max(y)];
-    }
-    let margin = 0.08 * (b[1] - b[0]).max(b[3] - b[2]) + 5.0;
-    [b[0] - margin, b[1] + margin, b[2] - margin, b[3] + margin]
-}
-
-/// Blue for ice, through grey, to brown for grip.
-fn mu_colour(mu: f64) -> Color {
-    let g = (mu / 1.0).clamp(0.0, 1.0);
-    Color::from_rgb(
-        (60.0 + 110.0 * g) as u8,
-        (140.0 - 20.0 * g) as u8,
-        (230.0 - 180.0 * g) as u8,
-    )
-}
-
-fn rectangle(centre: [f64; 2], half: [f64; 2], angle_rad: f64) -> Vec<[f32; 2]> {
-    let pose = Pose::new(centre[0], centre[1], angle_rad);
-    let [hx, hy] = half;
-    [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy), (hx, hy)]
-        .iter()
-        .map(|&(x, y)| {
-            let p = pose.transform_point(WorldPoint::new(x, y));
-            point(p.x, p.y)
-        })
-        .collect()
 }

@@ -5,10 +5,9 @@
 //! shows its own part to its own observer (the planner its paths, the controller its
 //! commands and re-plans, the estimator its estimates, the sim its ticks and the outcome).
 
-use estimator::{CorrectionOutcome, LandmarkObservation};
 use planner::Path;
 
-use crate::node::{Estimate, SensorFrame, Steering};
+use crate::node::{Corrections, Estimate, SensorFrame, Steering};
 use crate::scoring::{MissionOutcome, TickScore};
 
 /// Watches a run. Every method does nothing by default.
@@ -25,12 +24,12 @@ pub trait Observer {
         Ok(())
     }
 
-    /// The estimator's output at one tick, with what it did with the scan's observations
-    /// (`None`: no scan this tick).
+    /// The estimator's output at one tick, with what its corrections did (each observation
+    /// of the scan, the odometry-scale state).
     fn estimate(
         &mut self,
         _estimate: &Estimate,
-        _corrections: Option<&[(LandmarkObservation, CorrectionOutcome)]>,
+        _corrections: Corrections<'_>,
     ) -> anyhow::Result<()> {
         Ok(())
     }

@@ -27,6 +27,18 @@ Reads the file with the Python package rerun-sdk==0.36.3 (`rerun rrd verify` and
      the command the sim applied, one row per control tick) equals
      summary["controller"]["control_effort"] (the integral of (v*omega)^2 dt) to 1e-6 relative
      (the recorded sim_time is whole nanoseconds).
+ 10. The layout shows the whole run: every time-series view of the blueprint has a time axis whose
+     view range is unbounded at both ends (or covers 0..sim_time_s), so no part of the run is
+     off screen when the recording opens.
+ 11. The observations inflated, gated and refused so far (/plots/observations, at each scan): the
+     last row equals summary["estimator"]["inflated"], ["gated"] and ["rejected_invalid"].
+ 12. The odometry-scale state (/plots/odometry_scale: the scale, +3 sigma, -3 sigma) has rows over
+     the run, each with the scale between its bounds, when the summary's scenario estimates it
+     (any row present is checked; --no-odometry-scale skips the presence).
+ 13. /log/estimate has one "re-initialised" row per re-initialisation of the summary, each with the
+     position error before and after; and the properties name the run: /__properties/scenario
+     has the summary's scenario and seed, /__properties/summary the summary's RMSE x/y/heading
+     and trajectory hash.
 
 Prints `ok (...)` with the figures it checked, or `FAIL` lines naming what differs (exit 1).
 Exit 2: bad usage or an unreadable summary. It does not check what the viewer shows
@@ -63,6 +75,11 @@ CROSS_TRACK_TRUTH = "/plots/cross_track/truth"
 LATERAL_ACCEL = "/plots/lateral_accel"  # v*omega applied, true speed*yaw rate, +limit, -limit
 LATERAL_SERIES = 4
 EFFORT_TOLERANCE = 1e-6
+OBSERVATIONS = "/plots/observations"  # inflated, gated, refused so far
+ODOMETRY_SCALE = "/plots/odometry_scale"  # scale, +3 sigma, -3 sigma
+ESTIMATE_LOG = "/log/estimate"
+PROPERTIES_SCENARIO = "/__properties/scenario"
+PROPERTIES_SUMMARY = "/__properties/summary"
 NODE_LOGS = ["/log/sim", "/log/estimator", "/log/planner", "/log/controller"]
 SCALARS = "Scalars:scalars"
 POSITIONS = "Points2D:positions"
@@ -123,6 +140,10 @@ def main() -> int:
         if args.multi_process:
             run(8, "node logs", check_node_logs, store)
         run(9, "control effort", check_control_effort, store, summary)
+        run(10, "whole-run time axes", check_time_axes, args.recording, summary)
+        run(11, "observation counts", check_observation_counts, store, summary)
+        run(12, "odometry scale", check_odometry_scale, store, summary, args.no_odometry_scale)
+        run(13, "decisions and properties", check_decisions_and_properties, args.recording, summary)
 
     if failures:
         for failure in failures:
@@ -142,6 +163,10 @@ def parse_args() -> argparse.Namespace:
     )
     parser.add_argument(
         "--landmarks", type=int, help="expected landmark count (default: summary['landmarks'], else > 0)"
+    )
+    parser.add_argument(
+        "--no-odometry-scale", action="store_true",
+        help="the run's estimator does not estimate the odometry scale ([estimator.odometry_scale])",
     )
     return parser.parse_args()
 
@@ -474,6 +499,123 @@ def check_control_effort(store, summary: dict) -> str:
             f"{relative_difference(effort, expected):.2e} > {EFFORT_TOLERANCE:g})"
         )
     return f"control effort {effort:.6g} = summary"
+
+
+# ---- Check 10 ------------------------------------------------------------------------------
+def check_time_axes(recording: str, summary: dict) -> str:
+    from rerun.experimental import RrdReader
+
+    reader = RrdReader(recording)
+    blueprints = [b for b in reader.blueprints() if b.application_id == APPLICATION_ID]
+    if not blueprints:
+        raise CheckFailed("no blueprint store")
+    views, axes = {}, {}
+    for chunk in reader.stream(store=blueprints[0]).to_chunks():
+        path = chunk.entity_path
+        for row in chunk.to_record_batch().to_pylist():
+            if path.endswith("/TimeAxis") and row.get("TimeAxis:view_range"):
+                axes[path.rsplit("/", 1)[0]] = row["TimeAxis:view_range"][0]
+            if row.get("ViewBlueprint:class_identifier") == ["TimeSeries"]:
+                views[path] = (row.get("ViewBlueprint:display_name") or ["?"])[0]
+    if not views:
+        raise CheckFailed("the layout has no time-series view")
+    end_ns = float(summary["sim_time_s"]) * 1e9
+    narrow = []
+    for path, name in sorted(views.items()):
+        axis = axes.get(path)
+        if axis is None:
+            narrow.append(f"{name!r} (no time axis: the viewer's default shows about 60 s)")
+            continue
+        start, end = axis.get("start"), axis.get("end")
+        if not (bound_covers(start, 0.0, low=True) and bound_covers(end, end_ns, low=False)):
+            narrow.append(f"{name!r} ({start}..{end})")
+    if narrow:
+        raise CheckFailed(f"time-series views that do not span the run: {', '.join(narrow)}")
+    return f"{len(views)} time-series views span the whole run"
+
+
+def bound_covers(boundary, at_ns: float, low: bool) -> bool:
+    """An unbounded (None) boundary covers everything; an absolute one must lie beyond `at_ns`."""
+    if boundary is None:
+        return True
+    value = boundary.get("Absolute") if isinstance(boundary, dict) else None
+    if value is None:
+        return False
+    return value <= at_ns if low else value >= at_ns
+
+
+# ---- Check 11 ------------------------------------------------------------------------------
+def check_observation_counts(store, summary: dict) -> str:
+    column = f"{OBSERVATIONS}:{SCALARS}"
+    table = read_table(store, OBSERVATIONS, column)
+    last = table[column].to_pylist()[-1]
+    estimator = summary.get("estimator", {})
+    expected = [estimator.get(k) for k in ("inflated", "gated", "rejected_invalid")]
+    if [int(v) for v in last] != expected:
+        raise CheckFailed(
+            f"the last row of {OBSERVATIONS} is {last} (inflated, gated, refused so far), the "
+            f"summary's estimator.inflated/gated/rejected_invalid are {expected}"
+        )
+    return f"{OBSERVATIONS} ends at {expected[0]} inflated, {expected[1]} gated, {expected[2]} refused = summary"
+
+
+# ---- Check 12 ------------------------------------------------------------------------------
+def check_odometry_scale(store, summary: dict, not_estimated: bool) -> str:
+    if ODOMETRY_SCALE not in store.schema().entity_paths():
+        if not_estimated:
+            return "no odometry scale (not estimated)"
+        raise CheckFailed(f"the recording has no {ODOMETRY_SCALE}")
+    column = f"{ODOMETRY_SCALE}:{SCALARS}"
+    table = read_table(store, ODOMETRY_SCALE, column)
+    rows = table[column].to_pylist()
+    times = table[SIM_TIME].to_pylist()
+    for t, (scale, upper, lower) in zip(times, rows):
+        if not (lower <= scale <= upper) or not math.isfinite(scale):
+            raise CheckFailed(f"{ODOMETRY_SCALE} at {t:.2f} s: scale {scale} outside its ±3 sigma {lower}..{upper}")
+    span = times[-1] - times[0]
+    if span < 0.9 * float(summary["sim_time_s"]):
+        raise CheckFailed(f"{ODOMETRY_SCALE} spans {span:.1f} s of the run's {summary['sim_time_s']} s")
+    return f"odometry scale {min(r[0] for r in rows):.4f}..{max(r[0] for r in rows):.4f} over {len(rows)} rows, inside its ±3σ"
+
+
+# ---- Check 13 ------------------------------------------------------------------------------
+def check_decisions_and_properties(recording: str, summary: dict) -> str:
+    import re
+
+    from rerun.experimental import RrdReader
+
+    reader = RrdReader(recording)
+    texts, properties = [], {}
+    for chunk in reader.stream(store=reader.recordings()[0]).to_chunks():
+        if chunk.entity_path == ESTIMATE_LOG:
+            texts += [r[TEXT][0] for r in chunk.to_record_batch().to_pylist() if r.get(TEXT)]
+        elif chunk.entity_path in (PROPERTIES_SCENARIO, PROPERTIES_SUMMARY):
+            for row in chunk.to_record_batch().to_pylist():
+                properties.setdefault(chunk.entity_path, {}).update(row)
+    pattern = re.compile(r"re-initialised from the lidar; position error ([0-9.]+) m before, ([0-9.]+) m after")
+    reinits = [m for m in (pattern.search(t) for t in texts) if m]
+    if len(reinits) != int(summary.get("reinitialisations", -1)):
+        raise CheckFailed(
+            f"{ESTIMATE_LOG} has {len(reinits)} re-initialisation rows with the error before and after, "
+            f"the summary {summary.get('reinitialisations')} re-initialisations"
+        )
+    scenario = properties.get(PROPERTIES_SCENARIO, {})
+    if scenario.get("name") != [summary.get("scenario")] or scenario.get("seed") != [float(summary.get("seed", -1))]:
+        raise CheckFailed(
+            f"{PROPERTIES_SCENARIO} is {scenario}, the summary's scenario {summary.get('scenario')!r}, "
+            f"seed {summary.get('seed')}"
+        )
+    figures = properties.get(PROPERTIES_SUMMARY, {})
+    estimator = summary.get("estimator", {})
+    for key in ("rmse_x_m", "rmse_y_m", "rmse_heading_rad"):
+        if figures.get(key) != [estimator.get(key)]:
+            raise CheckFailed(f"{PROPERTIES_SUMMARY} {key} is {figures.get(key)}, the summary's {estimator.get(key)}")
+    if figures.get("trajectory_hash") != [summary.get("trajectory_hash")]:
+        raise CheckFailed(f"{PROPERTIES_SUMMARY} trajectory_hash is {figures.get('trajectory_hash')}")
+    return (
+        f"{len(reinits)} re-initialisation rows with the error before/after = summary; "
+        f"properties: scenario {summary.get('scenario')!r} seed {summary.get('seed')}, summary figures"
+    )
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # System test of the Rerun recordings: runs the seed mission in-process and multi-process
-# (and once more with the estimator killed by a fault),
+# (and under ice, with a stale estimate, and once more with the estimator killed by a fault),
 # each writing DIR/recording.rrd, and checks each file against its DIR/summary.json with
 # tests/python/check_recording.py (rrd verify, one `bikeloop` recording + blueprint, the
 # timelines, RMSE and cross-track maximum recomputed from the recording, truth vs estimate,
@@ -72,6 +72,11 @@ run_and_check() {
 run_and_check in-process -- --in-process
 run_and_check multi-process --multi-process -- --run-id "$RUN_ID"
 
+# Ice over 30..40 s: the estimator diverges and re-initialises itself from the lidar (five
+# times on the seed); the checker finds one row of /log/estimate per re-initialisation, with
+# the position error before and after, and the fault's window on the whole-run time axes.
+run_and_check ice -- --in-process --fault "ice@30..40:mu=0.2"
+
 # A fault that starves the controller of estimates (each delayed by 40 control ticks for
 # 4 s): the recording passes the same checks, and the controller's log has the stretch it
 # braked for want of a fresh estimate, start and end.
@@ -120,4 +125,4 @@ read -r truth_s estimate_s <<<"$last"
     || fail "the killed run's recording should reach the kill at $KILL_S s (last truth at $truth_s s, last estimate at $estimate_s s)"
 echo "test_recording: killed: exit 3, rrd verify ok, truth recorded up to $truth_s s, the killed estimator up to $estimate_s s"
 
-echo "test_recording: ok (recording checks: 4 runs)"
+echo "test_recording: ok (recording checks: 5 runs)"

@@ -29,8 +29,8 @@ use estimator::{
 use geometry::{Pose, wrap_angle};
 use sim::noise::{NoiseSource, gaussian};
 
-use super::EstimatorStep;
 use super::frame::Estimate;
+use super::{Corrections, EstimatorStep};
 use crate::fault::BusLink;
 use crate::scenario::Scenario;
 
@@ -367,10 +367,13 @@ impl EstimatorStep for EstimatorNode {
         Ok(self.update(tick, time_s, odometry.as_ref(), scan.as_deref())?)
     }
 
-    /// What the EKF did with each observation of the last update's scan, in order; `None`
-    /// when that update had no scan. For recording.
-    fn corrections(&self) -> Option<&[(LandmarkObservation, CorrectionOutcome)]> {
-        self.had_scan.then_some(self.corrections.as_slice())
+    /// What the EKF did with each observation of the last update's scan, in order (`None`
+    /// when that update had no scan), and the odometry scale it estimates. For recording.
+    fn corrections(&self) -> Corrections<'_> {
+        Corrections {
+            scan: self.had_scan.then_some(self.corrections.as_slice()),
+            odometry_scale: self.ekf.odometry_scale(),
+        }
     }
 
     /// What the bus faults did at this node's receiving ends, by schedule index.

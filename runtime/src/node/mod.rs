@@ -41,16 +41,28 @@ pub trait EstimatorStep {
         scan: Option<Vec<LandmarkObservation>>,
     ) -> anyhow::Result<Estimate>;
 
-    /// What the last step did with each observation of its scan, in order (`None`: no scan,
-    /// or the estimator does not say). For recording.
-    fn corrections(&self) -> Option<&[(LandmarkObservation, CorrectionOutcome)]> {
-        None
+    /// What the last step's corrections did, for recording: each observation of its scan
+    /// and the odometry-scale state they left (an estimator that does not say leaves them
+    /// `None`).
+    fn corrections(&self) -> Corrections<'_> {
+        Corrections::default()
     }
 
     /// What bus faults did at this estimator's receiving ends, by schedule index.
     fn fault_effects(&self) -> Vec<(usize, faults::FaultEffects)> {
         Vec::new()
     }
+}
+
+/// What an estimator's last step did with its inputs, beside the estimate (which the bus
+/// carries): for recording only.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Corrections<'a> {
+    /// What became of each observation of the step's scan, in order (`None`: no scan).
+    pub scan: Option<&'a [(LandmarkObservation, CorrectionOutcome)]>,
+    /// The estimated odometry scale and its standard deviation after the step (`None`: the
+    /// scale is not estimated).
+    pub odometry_scale: Option<(f64, f64)>,
 }
 
 /// What a planner does: the mission path first, then a path for each re-plan request.
