@@ -58,6 +58,40 @@ pub enum Command {
     /// Remove what dead runs left in shared memory (a killed run or sweep), and list the
     /// runs that are live.
     Clean(CleanArgs),
+    /// Compare runs side by side: their summary figures with the differences, and with
+    /// --out one Rerun recording that overlays them (trails, errors with ±3σ, NIS,
+    /// cross-track, each run's fault windows).
+    #[command(after_help = COMPARE_AFTER_HELP)]
+    Compare(CompareArgs),
+}
+
+const COMPARE_AFTER_HELP: &str = "\
+Each RUN is a run's folder (with summary.json and, for --out, recording.rrd), as `bikeloop run`
+writes it. The runs are aligned by sim time. Differences are each run's figure minus the first
+run's.
+
+Example:
+  bikeloop run --in-process --out runs/a
+  bikeloop run --in-process --fault ice@30..40:mu=0.2 --out runs/b
+  bikeloop compare runs/a runs/b --out compare.rrd && rerun compare.rrd";
+
+/// `bikeloop compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Two or more run folders (each with summary.json; recording.rrd too for --out).
+    #[arg(required = true, num_args = 2.., value_name = "RUN")]
+    pub runs: Vec<PathBuf>,
+    /// Write one Rerun recording of all the runs here, each under /runs/<label>/. An
+    /// existing file is refused.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub out: Option<PathBuf>,
+    /// The runs' labels, comma-separated, one per RUN (letters, digits, '-' and '_').
+    /// Default: the folders' names (with their parent's when two are alike).
+    #[arg(long, value_name = "A,B,...", value_delimiter = ',')]
+    pub labels: Vec<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
 }
 
 /// `bikeloop clean`.

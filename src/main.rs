@@ -57,5 +57,6 @@ fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Faults(args) => cmd::faults::run(&args),
         cli::Command::Bus(args) => cmd::bus::run(&args),
         cli::Command::Clean(args) => cmd::clean::run(&args),
+        cli::Command::Compare(args) => cmd::compare::run(&args),
     }
 }

@@ -117,6 +117,77 @@ pub fn replay_layout(before: bool) -> Layout {
     ])
 }
 
+/// The layout of `bikeloop compare` (`compare.rs`): every run's true and estimated trails and
+/// fault marks in one world (the first run's landmarks, path and grid), beside the x and y
+/// errors with ±3σ, the NIS and the true cross-track of every run overlaid, each with the
+/// runs' fault windows; the runs' logs and more plots below. `runs` are the runs' entity
+/// prefixes (`/runs/<label>`).
+pub fn compare_layout(runs: &[String]) -> Layout {
+    let each = |entities: &[&str]| -> Vec<String> {
+        runs.iter()
+            .flat_map(|run| entities.iter().map(move |e| format!("+ {run}/{e}")))
+            .collect()
+    };
+    let mut world: Vec<String> = runs
+        .first()
+        .map(|first| {
+            [
+                "world/landmarks",
+                "world/plan/**",
+                "world/grid",
+                "world/scale",
+                "world/friction",
+            ]
+            .iter()
+            .map(|e| format!("+ {first}/{e}"))
+            .collect()
+        })
+        .unwrap_or_default();
+    world.extend(each(&[
+        "world/robot/truth/trail",
+        "world/robot/truth/position",
+        "world/robot/estimate/trail",
+        "world/faults/**",
+    ]));
+    let overlay = |title: &str, entity: &str| {
+        View::new(ViewKind::Plot, title, "/")
+            .with_contents(each(&[entity, "plots/marks/fault/**"]))
+            .into_layout()
+    };
+    let main = Layout::Vertical(vec![
+        (1.0, overlay("x error [m] with ±3σ", "plots/error/x")),
+        (1.0, overlay("y error [m] with ±3σ", "plots/error/y")),
+        (1.0, overlay("NIS (mean of each scan)", "plots/nis")),
+        (
+            1.0,
+            overlay("true cross-track [m]", "plots/cross_track/truth"),
+        ),
+    ]);
+    let more = Layout::Tabs(vec![
+        overlay("heading error [rad] with ±3σ", "plots/error/heading"),
+        overlay("μ under the wheels", "plots/tyres/mu"),
+        overlay("odometry scale with ±3σ", "plots/odometry_scale"),
+    ]);
+    let logs = View::new(ViewKind::Logs, "logs", "/")
+        .with_contents(each(&["log/**"]))
+        .into_layout();
+    Layout::Vertical(vec![
+        (
+            3.2,
+            Layout::Horizontal(vec![
+                (
+                    1.15,
+                    View::new(ViewKind::World, "world", "/")
+                        .with_contents(world)
+                        .into_layout(),
+                ),
+                (1.0, main),
+            ]),
+        ),
+        (1.0, Layout::Horizontal(vec![(1.0, logs), (1.0, more)])),
+    ])
+}
+
 /// A plot of everything under `origin`, over the whole run.
 fn plot(title: &str, origin: &str) -> Layout {
     View::new(ViewKind::Plot, title, origin).into_layout()

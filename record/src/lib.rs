@@ -17,6 +17,7 @@
 mod blueprint;
 mod blueprint_writer;
 pub mod columns;
+mod compare;
 mod controller;
 mod estimator;
 mod file_sink;
@@ -40,6 +41,7 @@ use anyhow::Context;
 use rerun::{RecordingStream, RecordingStreamBuilder, TextLog};
 
 pub use blueprint::NODES_VIEW;
+pub use compare::{CompareReport, ComparedRun, compare_runs};
 pub use controller::ControllerRecorder;
 pub use estimator::EstimatorRecorder;
 pub use merge::{MergeReport, list_parts, merge_parts};

@@ -4,6 +4,7 @@ pub mod bench;
 pub mod bus;
 pub mod check;
 pub mod clean;
+pub mod compare;
 pub mod faults;
 pub mod node;
 pub mod plan;

@@ -8,6 +8,7 @@ mod harness;
 mod architecture;
 mod bad_input;
 mod check;
+mod compare;
 mod external;
 mod faults;
 mod flag_fuzz;
