@@ -71,6 +71,9 @@ pub fn run_layout(bounds: [f64; 4]) -> Layout {
     ])
 }
 
+/// The stretch of a replay's world the layout shows before the time cursor [s].
+const REPLAY_RECENT_S: f64 = 120.0;
+
 /// The layout of a replay: the world beside the errors with ±3σ and the NEES, the NIS
 /// against its band and the gated observations per landmark, the summary below; with
 /// `before` (a tune's recording) a third row with the baseline noise's errors and NEES.
@@ -88,8 +91,15 @@ pub fn replay_layout(before: bool) -> Layout {
         (
             1.0,
             Layout::Tabs(vec![
-                plot("NIS and its 95% band", "/plots/nis"),
-                plot("gated per landmark", "/plots/gated"),
+                // The band is narrow around 2: a spike of the mean would squash it flat.
+                View::new(
+                    ViewKind::Plot,
+                    "NIS (mean of the last 20) and its 95% band",
+                    "/plots/nis",
+                )
+                .with_y_range([0.0, 6.0])
+                .into_layout(),
+                plot("gated and inflated so far, per landmark", "/plots/gated"),
             ]),
         ),
     ];
@@ -107,12 +117,14 @@ pub fn replay_layout(before: bool) -> Layout {
     let top = Layout::Horizontal(vec![
         (
             3.0,
-            View::new(ViewKind::World, "world", "/world").into_layout(),
+            View::new(ViewKind::World, "world: the last 2 minutes", "/world")
+                .with_recent(REPLAY_RECENT_S)
+                .into_layout(),
         ),
         (2.0, Layout::Vertical(rows)),
     ]);
     Layout::Vertical(vec![
-        (4.0, top),
+        (6.0, top),
         (1.0, View::new(ViewKind::Logs, "logs", "/log").into_layout()),
     ])
 }

@@ -11,15 +11,15 @@
 use anyhow::Context;
 use rerun::external::re_log_types::{BlueprintActivationCommand, StoreId};
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    ContainerBlueprint, PanelBlueprint, PlotLegend, TimeAxis, TimePanelBlueprint, ViewBlueprint,
-    ViewContents, ViewportBlueprint, VisualBounds2D,
+    ContainerBlueprint, PanelBlueprint, PlotLegend, ScalarAxis, TimeAxis, TimePanelBlueprint,
+    ViewBlueprint, ViewContents, ViewportBlueprint, VisibleTimeRanges, VisualBounds2D,
 };
 use rerun::external::re_sdk_types::blueprint::components::{
     ActiveTab, ColumnShare, ContainerKind, Corner2D, IncludedContent, LinkAxis, PanelState,
-    PlayState, QueryExpression, RootContainer, RowShare, TimelineName, ViewClass,
+    PlayState, QueryExpression, RootContainer, RowShare, TimelineName, ViewClass, VisibleTimeRange,
 };
 use rerun::external::re_sdk_types::datatypes::{
-    Range1D, Range2D, TimeRange, TimeRangeBoundary, Uuid,
+    Range1D, Range2D, TimeInt, TimeRange, TimeRangeBoundary, Uuid, VisibleTimeRange as RecentRange,
 };
 use rerun::log::LogMsg;
 use rerun::{RecordingStream, RecordingStreamBuilder};
@@ -59,6 +59,11 @@ pub struct View {
     /// A fixed id instead of a numbered one, for a view changed after the fact.
     id: Option<&'static str>,
     visible: bool,
+    /// A plot's y axis opens on this range (instead of fitting all the data).
+    y_range: Option<[f64; 2]>,
+    /// A 2D view shows what was logged over this many seconds before the cursor (instead of
+    /// the latest value of each entity only).
+    recent_s: Option<f64>,
 }
 
 impl View {
@@ -72,7 +77,21 @@ impl View {
             bounds: None,
             id: None,
             visible: true,
+            y_range: None,
+            recent_s: None,
         }
+    }
+
+    /// Opens a plot's y axis on `[min, max]` (the user can still zoom out).
+    pub fn with_y_range(mut self, range: [f64; 2]) -> Self {
+        self.y_range = Some(range);
+        self
+    }
+
+    /// Shows a 2D view's entities over the last `seconds` of sim time before the cursor.
+    pub fn with_recent(mut self, seconds: f64) -> Self {
+        self.recent_s = Some(seconds);
+        self
     }
 
     /// Gives the view the id `id` (a UUID string) and hides it until [`show_view`] shows it.
@@ -114,7 +133,7 @@ pub fn blueprint_messages(
         .context("cannot start the layout")?;
     stream.set_time_sequence("blueprint", 0);
     let mut ids = 0_u64;
-    let root = write(&stream, layout, &mut ids)?;
+    let root = write(&stream, layout, timeline, &mut ids)?;
     let Some(root) = root.strip_prefix("container/") else {
         anyhow::bail!("a layout's root must be a container (internal)");
     };
@@ -180,9 +199,14 @@ pub fn show_view(store: &StoreId, id: &str) -> anyhow::Result<Vec<LogMsg>> {
 }
 
 /// Logs `layout` and everything in it; returns its blueprint path.
-fn write(stream: &RecordingStream, layout: &Layout, ids: &mut u64) -> anyhow::Result<String> {
+fn write(
+    stream: &RecordingStream,
+    layout: &Layout,
+    timeline: &str,
+    ids: &mut u64,
+) -> anyhow::Result<String> {
     let (kind, children, shares): (ContainerKind, Vec<&Layout>, Vec<f32>) = match layout {
-        Layout::View(view) => return write_view(stream, view, ids),
+        Layout::View(view) => return write_view(stream, view, timeline, ids),
         Layout::Horizontal(parts) => (
             ContainerKind::Horizontal,
             parts.iter().map(|(_, l)| l).collect(),
@@ -198,7 +222,7 @@ fn write(stream: &RecordingStream, layout: &Layout, ids: &mut u64) -> anyhow::Re
     let path = format!("container/{}", next_id(ids));
     let mut paths = Vec::new();
     for child in children {
-        paths.push(write(stream, child, ids)?);
+        paths.push(write(stream, child, timeline, ids)?);
     }
     let mut container = ContainerBlueprint::new(kind)
         .with_contents(paths.iter().map(|p| IncludedContent(p.as_str().into())));
@@ -220,7 +244,12 @@ fn write(stream: &RecordingStream, layout: &Layout, ids: &mut u64) -> anyhow::Re
 }
 
 /// Logs one view with its contents and properties; returns its blueprint path.
-fn write_view(stream: &RecordingStream, view: &View, ids: &mut u64) -> anyhow::Result<String> {
+fn write_view(
+    stream: &RecordingStream,
+    view: &View,
+    timeline: &str,
+    ids: &mut u64,
+) -> anyhow::Result<String> {
     let path = match view.id {
         Some(id) => format!("view/{id}"),
         None => format!("view/{}", next_id(ids)),
@@ -261,6 +290,25 @@ fn write_view(stream: &RecordingStream, view: &View, ids: &mut u64) -> anyhow::R
             &PlotLegend::update_fields()
                 .with_corner(Corner2D::RightTop)
                 .with_visible(true),
+        )?;
+    }
+    if let Some(range) = view.y_range {
+        stream.log(
+            format!("{path}/ScalarAxis"),
+            &ScalarAxis::update_fields().with_range(Range1D(range)),
+        )?;
+    }
+    if let Some(seconds) = view.recent_s {
+        let nanos = (seconds * 1e9).round() as i64;
+        stream.log(
+            format!("{path}/VisibleTimeRanges"),
+            &VisibleTimeRanges::new([VisibleTimeRange(RecentRange {
+                timeline: timeline.into(),
+                range: TimeRange {
+                    start: TimeRangeBoundary::CursorRelative(TimeInt(-nanos)),
+                    end: TimeRangeBoundary::CursorRelative(TimeInt(0)),
+                },
+            })]),
         )?;
     }
     if let Some([x_min, x_max, y_min, y_max]) = view.bounds {

@@ -95,8 +95,8 @@ impl EstimatorRecorder {
             "plots/nis",
             &[
                 ("NIS (mean of the scan)", [40, 110, 230]),
-                ("95% band, lower (under the gate)", [120, 120, 120]),
-                ("95% band, upper (under the gate)", [120, 120, 120]),
+                ("95% band, lower (under the gate)", [230, 200, 80]),
+                ("95% band, upper (under the gate)", [230, 200, 80]),
             ],
         )?;
         Ok(Self {

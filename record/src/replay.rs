@@ -13,6 +13,7 @@ use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 use super::columns::{Column, Point, point, series};
 use super::nis_band::NisBands;
 use super::sim::error_styles;
+use super::world::{ESTIMATE, TRUTH, colour, faded};
 
 /// Accepted observations in the running mean of `plots/nis`.
 pub const NIS_WINDOW: usize = 20;
@@ -60,11 +61,11 @@ fn log_styles(rec: &RecordingStream, dataset: &Dataset) -> anyhow::Result<()> {
             ),
             (
                 "95% band, lower (under the gate)".to_owned(),
-                [120, 120, 120],
+                [230, 200, 80],
             ),
             (
                 "95% band, upper (under the gate)".to_owned(),
-                [120, 120, 120],
+                [230, 200, 80],
             ),
             ("consistent mean (under the gate)".to_owned(), [40, 160, 40]),
         ],
@@ -156,15 +157,31 @@ fn record_trajectories(
     }
     estimate.flush(rec)?;
     truth.flush(rec)?;
+    // The whole paths faint, for context: a long dataset's are a tangle. The layout shows the
+    // last minutes of positions bright (`blueprint::replay_layout`).
     rec.log_static(
         "world/robot/truth/trail",
-        // Light, as the run's truth: the viewer's background is dark.
-        &LineStrips2D::new([truth_trail]).with_colors([Color::from_rgb(200, 200, 200)]),
+        &LineStrips2D::new([truth_trail])
+            .with_colors([faded(TRUTH, 35)])
+            .with_radii([0.01]),
     )?;
     rec.log_static(
         "world/robot/estimate/trail",
-        &LineStrips2D::new([estimate_trail]).with_colors([Color::from_rgb(40, 110, 230)]),
+        &LineStrips2D::new([estimate_trail])
+            .with_colors([faded(ESTIMATE, 35)])
+            .with_radii([0.01]),
     )?;
+    for (path, rgba) in [
+        ("world/robot/truth/position", TRUTH),
+        ("world/robot/estimate/position", ESTIMATE),
+    ] {
+        rec.log_static(
+            path,
+            &Points2D::update_fields()
+                .with_colors([colour(rgba)])
+                .with_radii([0.02]),
+        )?;
+    }
     Ok(())
 }
 
