@@ -13,7 +13,7 @@ use super::columns::{Arrow, Column, Point, Strips, point, series};
 use super::nis_band::NisBands;
 use super::sim::heading_arrow;
 use super::world::{ACCEPTED, ESTIMATE, GATED, INFLATED, INVALID, colour, faded};
-use super::{FlushClock, set_time, text};
+use super::{FlushClock, text};
 use runtime::node::{Corrections, Estimate};
 use runtime::scenario::Scenario;
 
@@ -42,6 +42,7 @@ pub struct EstimatorRecorder {
     scale: Column<[f64; 3]>,
     /// The estimated path so far, a stretch per re-initialisation (the estimate jumps).
     trail: Vec<Vec<[f32; 2]>>,
+    trail_rows: Column<Strips>,
     reinitialisations: u64,
     /// The scan's mean NIS, the band's lower and upper bound.
     nis: Column<[f64; 3]>,
@@ -66,6 +67,12 @@ impl EstimatorRecorder {
                     .with_radii([radius]),
             )?;
         }
+        rec.log_static(
+            "world/robot/estimate/trail",
+            &LineStrips2D::update_fields()
+                .with_colors([faded(ESTIMATE, 230)])
+                .with_radii([0.12]),
+        )?;
         rec.log_static(
             "world/robot/estimate/position",
             &Points2D::update_fields()
@@ -114,6 +121,7 @@ impl EstimatorRecorder {
             counts: Column::new("plots/observations"),
             scale: Column::new("plots/odometry_scale"),
             trail: Vec::new(),
+            trail_rows: Column::new("world/robot/estimate/trail"),
             reinitialisations: 0,
             nis: Column::new("plots/nis"),
             nis_bands: NisBands::new(scenario.estimator.gate.rejection_threshold()),
@@ -153,7 +161,7 @@ impl EstimatorRecorder {
                     .push(tick, t, [scale, scale + 3.0 * sigma, scale - 3.0 * sigma]);
             }
         }
-        self.trail_tick(estimate)?;
+        self.trail_tick(estimate);
         if let Some(corrections) = corrections.scan {
             let sensor = pose.transform_point(geometry::Point::new(self.lidar_offset_m, 0.0));
             let mut rays: [Vec<Vec<[f32; 2]>>; 4] = Default::default();
@@ -227,7 +235,7 @@ impl EstimatorRecorder {
 impl EstimatorRecorder {
     /// The estimated path, once a second; a re-initialisation starts a new stretch (the
     /// estimate jumps there: it is not a path the robot drove).
-    fn trail_tick(&mut self, estimate: &Estimate) -> anyhow::Result<()> {
+    fn trail_tick(&mut self, estimate: &Estimate) {
         let (tick, t, pose) = (estimate.tick, estimate.time_s, estimate.pose);
         let jumped = estimate.reinitialisations > self.reinitialisations;
         self.reinitialisations = estimate.reinitialisations;
@@ -235,19 +243,13 @@ impl EstimatorRecorder {
             self.trail.push(Vec::new());
         }
         if !(jumped || self.flush.count().is_multiple_of(TRAIL_EVERY_TICKS)) {
-            return Ok(());
+            return;
         }
         if let Some(stretch) = self.trail.last_mut() {
             stretch.push(point(pose.x, pose.y));
         }
-        set_time(&self.rec, tick, t);
-        self.rec.log(
-            "world/robot/estimate/trail",
-            &LineStrips2D::new(self.trail.iter().filter(|s| s.len() > 1).cloned())
-                .with_colors([faded(ESTIMATE, 230)])
-                .with_radii([0.12]),
-        )?;
-        Ok(())
+        let stretches = self.trail.iter().filter(|s| s.len() > 1).cloned();
+        self.trail_rows.push(tick, t, Strips(stretches.collect()));
     }
 }
 
@@ -267,6 +269,7 @@ impl super::Recorder for EstimatorRecorder {
         self.invalid.flush(rec)?;
         self.counts.flush(rec)?;
         self.scale.flush(rec)?;
+        self.trail_rows.flush(rec)?;
         self.nis.flush(rec)
     }
 }

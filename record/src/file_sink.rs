@@ -163,7 +163,7 @@ impl LogSink for FileSink {
 }
 
 impl FileHandle {
-    /// Writes the footer, makes the file durable and gives it its final name. The first
+    /// Writes the footer, flushes the file and gives it its final name. The first
     /// write error of the run, if any, instead: it names the file.
     pub fn finish(self) -> Result<(), WriteError> {
         let mut writer = lock(&self.writer);
@@ -183,7 +183,6 @@ impl FileHandle {
             .file
             .into_inner()
             .map_err(|e| WriteError::new(&path, e.into_error()))?;
-        file.sync_all().map_err(|e| WriteError::new(&path, e))?;
         drop(file);
         if let Some(partial) = writer.partial.take() {
             partial.commit()?;

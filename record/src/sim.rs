@@ -19,6 +19,8 @@ use runtime::node::{Estimate, SensorFrame, Steering};
 use runtime::scenario::Scenario;
 use runtime::scoring::{MissionOutcome, TickScore};
 
+/// `controller.max_lateral_accel` and its negative, at the run's first and last tick.
+const LATERAL_LIMIT: &str = "plots/lateral_accel/limit";
 /// Control ticks between trail updates (1 s at 50 Hz).
 const TRAIL_EVERY_TICKS: u64 = 50;
 /// A true pose this much further than the last tick's [m] jumped (a kidnap): the robot
@@ -36,6 +38,10 @@ pub struct SimRecorder {
     /// The true path so far, a stretch per jump.
     trail: Vec<Vec<[f32; 2]>>,
     dead_reckoning_trail: Vec<[f32; 2]>,
+    /// The trails and dead reckoning's position, once a second, sent in bulk like the rest.
+    trail_rows: Column<Strips>,
+    dead_reckoning_rows: Column<Strips>,
+    dead_reckoning_position: Column<Point>,
     truth_position: Column<Point>,
     truth_heading: Column<Arrow>,
     truth_body: Column<Strips>,
@@ -45,8 +51,9 @@ pub struct SimRecorder {
     cross_track: Column<[f64; 1]>,
     /// The applied command: v, ω.
     command: Column<[f64; 2]>,
-    /// v·ω of the applied command, the true speed × yaw rate, +limit, −limit.
-    lateral: Column<[f64; 4]>,
+    /// v·ω of the applied command, the true speed × yaw rate (the limits are
+    /// `plots/lateral_accel/limit`, two rows: the run's first tick and its last).
+    lateral: Column<[f64; 2]>,
     limit_mps2: f64,
     /// Front, rear.
     slip_ratio: Column<[f64; 2]>,
@@ -105,9 +112,12 @@ impl SimRecorder {
             &[
                 ("commanded v·ω [m/s²]", [40, 110, 230]),
                 ("true speed × yaw rate [m/s²]", [40, 160, 40]),
-                ("limit", [220, 60, 60]),
-                ("-limit", [220, 60, 60]),
             ],
+        )?;
+        series(
+            &rec,
+            LATERAL_LIMIT,
+            &[("limit", [220, 60, 60]), ("-limit", [220, 60, 60])],
         )?;
         for (plot, what, unit) in [
             ("slip_ratio", "slip ratio", ""),
@@ -135,6 +145,26 @@ impl SimRecorder {
                 .with_colors([colour(TRUTH)])
                 .with_radii([0.45]),
         )?;
+        // The true trail, and dead reckoning's, dim and labelled at its end only.
+        rec.log_static(
+            "world/robot/truth/trail",
+            &LineStrips2D::update_fields()
+                .with_colors([faded(TRUTH, 200)])
+                .with_radii([0.3]),
+        )?;
+        rec.log_static(
+            "world/robot/dead_reckoning/trail",
+            &LineStrips2D::update_fields()
+                .with_colors([colour(DEAD_RECKONING)])
+                .with_radii([0.15]),
+        )?;
+        rec.log_static(
+            "world/robot/dead_reckoning/position",
+            &Points2D::update_fields()
+                .with_colors([colour(DEAD_RECKONING)])
+                .with_radii([0.4])
+                .with_labels(["dead reckoning"]),
+        )?;
         rec.log_static(
             "world/robot/error",
             &LineStrips2D::update_fields()
@@ -154,6 +184,9 @@ impl SimRecorder {
             flush: FlushClock::default(),
             trail: Vec::new(),
             dead_reckoning_trail: Vec::new(),
+            trail_rows: Column::new("world/robot/truth/trail"),
+            dead_reckoning_rows: Column::new("world/robot/dead_reckoning/trail"),
+            dead_reckoning_position: Column::new("world/robot/dead_reckoning/position"),
             truth_position: Column::new("world/robot/truth/position"),
             truth_heading: Column::new("world/robot/truth/heading"),
             truth_body: Column::new("world/robot/truth/body"),
@@ -186,6 +219,7 @@ impl SimRecorder {
         let (tick, t) = (frame.tick, frame.time_s);
         if !self.started {
             self.started = true;
+            self.log_limit(tick, t)?;
             text(
                 &self.rec,
                 "sim",
@@ -233,8 +267,6 @@ impl SimRecorder {
             [
                 applied.v_mps * applied.omega_radps,
                 vx.hypot(vy) * frame.truth.yaw_rate_radps,
-                self.limit_mps2,
-                -self.limit_mps2,
             ],
         );
         let tyres = &frame.truth;
@@ -256,9 +288,12 @@ impl SimRecorder {
                 Some(stretch) => stretch.push(point(truth.x, truth.y)),
                 None => self.trail.push(vec![point(truth.x, truth.y)]),
             }
-            let dr = score.dead_reckoning;
-            self.dead_reckoning_trail.push(point(dr.x, dr.y));
-            self.log_trails(tick, t, dr)?;
+            let dr = point(score.dead_reckoning.x, score.dead_reckoning.y);
+            self.dead_reckoning_trail.push(dr);
+            self.trail_rows.push(tick, t, Strips(self.trail.clone()));
+            self.dead_reckoning_rows
+                .push(tick, t, Strips(vec![self.dead_reckoning_trail.clone()]));
+            self.dead_reckoning_position.push(tick, t, Point(dr));
         }
         if self.flush.tick() {
             self.flush_columns()?;
@@ -266,35 +301,11 @@ impl SimRecorder {
         Ok(())
     }
 
-    /// The true trail and dead reckoning's, which is dim and labelled at its end only.
-    fn log_trails(&self, tick: u64, t: f64, dead_reckoning: Pose) -> anyhow::Result<()> {
-        set_time(&self.rec, tick, t);
-        self.rec.log(
-            "world/robot/truth/trail",
-            &LineStrips2D::new(self.trail.iter().cloned())
-                .with_colors([faded(TRUTH, 200)])
-                .with_radii([0.3]),
-        )?;
-        self.rec.log(
-            "world/robot/dead_reckoning/trail",
-            &LineStrips2D::new([self.dead_reckoning_trail.clone()])
-                .with_colors([colour(DEAD_RECKONING)])
-                .with_radii([0.15]),
-        )?;
-        self.rec.log(
-            "world/robot/dead_reckoning/position",
-            &Points2D::new([point(dead_reckoning.x, dead_reckoning.y)])
-                .with_colors([colour(DEAD_RECKONING)])
-                .with_radii([0.4])
-                .with_labels(["dead reckoning"]),
-        )?;
-        Ok(())
-    }
-
     /// The end of the run: the waypoint passages, the windows still open, the verdict, and
     /// the summary's figures as the recording's properties.
     pub fn finish(&mut self, outcome: &MissionOutcome) -> anyhow::Result<()> {
         self.marks.finish(outcome)?;
+        self.log_limit(outcome.ticks, outcome.sim_time_s)?;
         super::properties::send_summary(&self.rec, outcome)?;
         let level: &str = if outcome.waypoints_reached == outcome.waypoints_total {
             TextLogLevel::INFO
@@ -312,6 +323,16 @@ impl SimRecorder {
                 outcome.end_reason, outcome.waypoints_reached, outcome.waypoints_total
             ),
         )
+    }
+
+    /// The lateral acceleration limit at one end of the run (a constant: two rows draw it).
+    fn log_limit(&self, tick: u64, t: f64) -> anyhow::Result<()> {
+        set_time(&self.rec, tick, t);
+        self.rec.log(
+            LATERAL_LIMIT,
+            &rerun::Scalars::new([self.limit_mps2, -self.limit_mps2]),
+        )?;
+        Ok(())
     }
 
     fn body_outline(&self, pose: Pose) -> Vec<[f32; 2]> {
@@ -372,6 +393,9 @@ impl super::Recorder for SimRecorder {
         self.slip_angle_deg.flush(rec)?;
         self.mu.flush(rec)?;
         self.error_segment.flush(rec)?;
+        self.trail_rows.flush(rec)?;
+        self.dead_reckoning_rows.flush(rec)?;
+        self.dead_reckoning_position.flush(rec)?;
         self.marks.flush()
     }
 }

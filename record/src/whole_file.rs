@@ -1,6 +1,7 @@
 //! Recording files written whole or not at all: the bytes go to `NAME.partial.rrd` beside
 //! the final name, which appears (by a rename in the same folder) only once the file has its
-//! footer and is on disk. A run that breaks off leaves `NAME.partial.rrd`, never a truncated
+//! footer and every byte is written (not synced to the device: as `bikeloop`'s other files,
+//! it is whole for every process, not across a power cut). A run that breaks off leaves `NAME.partial.rrd`, never a truncated
 //! `NAME.rrd`; a write error (a full disk) names the file.
 //!
 //! The streaming file sink (`file_sink.rs`), the merge of the parts (`merge.rs`) and
@@ -99,15 +100,15 @@ impl PartialFile {
         }
     }
 
-    /// Flushes the buffer, makes the bytes durable and renames the file to its final name.
+    /// Flushes the buffer and renames the file to its final name.
     pub fn commit(mut self) -> Result<PathBuf, WriteError> {
         let writer = self.writer.take();
         let partial = self.partial_path.clone();
         let done = writer.map_or(Ok(()), |writer| {
             writer
                 .into_inner()
+                .map(drop)
                 .map_err(std::io::IntoInnerError::into_error)
-                .and_then(|file| file.sync_all())
         });
         done.map_err(|e| WriteError::new(&partial, e))?;
         std::fs::rename(&partial, &self.final_path)
