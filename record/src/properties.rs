@@ -8,14 +8,19 @@ use rerun::{AnyValues, RecordingStream};
 use runtime::scenario::Scenario;
 use runtime::scoring::MissionOutcome;
 
-/// The recording's name: `bikeloop <scenario> · seed <n> · <faults or "fault-free">`.
-pub fn name(scenario: &Scenario) -> String {
-    let faults: Vec<String> = scenario
+/// The scenario's faults as `--fault` SPECs.
+fn specs(scenario: &Scenario) -> Vec<String> {
+    scenario
         .faults
         .faults
         .iter()
         .map(ToString::to_string)
-        .collect();
+        .collect()
+}
+
+/// The recording's name: `bikeloop <scenario> · seed <n> · <faults or "fault-free">`.
+pub fn name(scenario: &Scenario) -> String {
+    let faults = specs(scenario);
     let faults = if faults.is_empty() {
         "fault-free".to_owned()
     } else {
@@ -31,12 +36,7 @@ pub fn name(scenario: &Scenario) -> String {
 /// version that ran it.
 pub fn send_scenario(rec: &RecordingStream, scenario: &Scenario) -> anyhow::Result<()> {
     rec.send_recording_name(name(scenario))?;
-    let faults: Vec<String> = scenario
-        .faults
-        .faults
-        .iter()
-        .map(ToString::to_string)
-        .collect();
+    let faults = specs(scenario);
     rec.send_property(
         "scenario",
         &AnyValues::default()
