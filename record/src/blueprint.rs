@@ -1,95 +1,220 @@
-//! The layouts recordings open with: [`default_blueprint`] for a closed-loop run (the 2D
-//! world large on the left, the plots in tabs on the right, the nodes' text logs below;
-//! sent once, by the primary stream) and [`replay_blueprint`] for a replay of a dataset,
-//! which has no commands, tyres or faults to show.
+//! The layouts recordings open with (written by `blueprint_writer.rs`): [`run_layout`] for
+//! a closed-loop run and [`replay_layout`] for a replay of a dataset, which has no
+//! commands, tyres or faults to show.
+//!
+//! A run opens on the 2D world framed on the mission (left) beside the plots a reviewer reads
+//! first, one above the other and each over the whole run: the x and y errors with their
+//! ±3σ, the NIS with its band and μ under the wheels, every one with the fault windows and
+//! the estimator's decisions on its zero line. Below: the text logs of every node (yours
+//! under `/nodes/` too) and the other plots in tabs. An outside node's scalars
+//! (`/nodes/**`) get a plot of their own, hidden until the merge finds some ([`NODES_VIEW`]).
 
-use rerun::blueprint::components::PanelState;
-use rerun::blueprint::{
-    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView, Tabs,
-    TextLogView, TimePanel, TimeSeriesView, Vertical,
-};
+use super::blueprint_writer::{Layout, View, ViewKind};
 
-/// The estimation error plots both layouts open with.
-const ERRORS: [(&str, &str); 3] = [
-    ("x error", "/plots/error/x"),
-    ("y error", "/plots/error/y"),
-    ("heading error", "/plots/error/heading"),
-];
+/// The id of the plot of what outside nodes log under `/nodes/`: hidden in the layout the
+/// sim sends, shown by the merge when a part has such entities.
+pub const NODES_VIEW: &str = "b1ce1009-0000-4000-8000-00000000c0de";
 
-/// The layout every recording of a run opens with: three rows of plot tabs.
-pub fn default_blueprint() -> Blueprint {
-    framed([
-        plot_tabs(
-            ERRORS
-                .iter()
-                .chain(&[("NIS", "/plots/nis"), ("faults", "/plots/faults")]),
+/// What the main plots of a run include beside their own: the fault windows, the
+/// estimator's decisions, the recoveries and the waypoint passages, on the zero line
+/// (`marks.rs`).
+const MARKS: &str = "+ /plots/marks/**";
+/// What the other plots include: the fault windows only.
+const BANDS: &str = "+ /plots/marks/fault/**";
+
+/// The layout of a run whose world lies within `bounds` (`[x_min, x_max, y_min, y_max]`).
+pub fn run_layout(bounds: [f64; 4]) -> Layout {
+    let main = Layout::Vertical(vec![
+        (1.0, marked_plot("x error [m] with ±3σ", "/plots/error/x")),
+        (1.0, marked_plot("y error [m] with ±3σ", "/plots/error/y")),
+        (
+            1.0,
+            marked_plot("NIS (mean of each scan) and its 95% band", "/plots/nis"),
         ),
-        plot_tabs(&[
-            ("command", "/plots/command"),
-            ("lateral acceleration", "/plots/lateral_accel"),
-            ("cross-track", "/plots/cross_track"),
-        ]),
-        plot_tabs(&[
-            ("slip angle", "/plots/tyres/slip_angle"),
-            ("slip ratio", "/plots/tyres/slip_ratio"),
-            ("μ under the wheels", "/plots/tyres/mu"),
-        ]),
+        (1.0, banded_plot("μ under the wheels", "/plots/tyres/mu")),
+        (
+            1.0,
+            View::new(ViewKind::Plot, "your nodes", "/nodes")
+                .with_contents(["+ /nodes/**", BANDS])
+                .hidden_as(NODES_VIEW)
+                .into_layout(),
+        ),
+    ]);
+    let more = Layout::Tabs(vec![
+        banded_plot("cross-track [m]", "/plots/cross_track"),
+        marked_plot("heading error [rad] with ±3σ", "/plots/error/heading"),
+        banded_plot("odometry scale with ±3σ", "/plots/odometry_scale"),
+        plot("observations so far", "/plots/observations"),
+        plot("command (applied)", "/plots/command"),
+        plot("lateral acceleration", "/plots/lateral_accel"),
+        plot("slip angle", "/plots/tyres/slip_angle"),
+        plot("slip ratio", "/plots/tyres/slip_ratio"),
+        plot("faults active", "/plots/faults"),
+    ]);
+    let logs = View::new(ViewKind::Logs, "logs", "/")
+        .with_contents(["+ /log/**", "+ /nodes/**"])
+        .into_layout();
+    Layout::Vertical(vec![
+        (
+            3.2,
+            Layout::Horizontal(vec![
+                (
+                    1.15,
+                    View::new(ViewKind::World, "world", "/world")
+                        .with_bounds(bounds)
+                        .into_layout(),
+                ),
+                (1.0, main),
+            ]),
+        ),
+        (1.0, Layout::Horizontal(vec![(1.0, logs), (1.0, more)])),
     ])
 }
+
+/// The stretch of a replay's world the layout shows before the time cursor [s].
+const REPLAY_RECENT_S: f64 = 120.0;
 
 /// The layout of a replay: the world beside the errors with ±3σ and the NEES, the NIS
 /// against its band and the gated observations per landmark, the summary below; with
 /// `before` (a tune's recording) a third row with the baseline noise's errors and NEES.
-pub fn replay_blueprint(before: bool) -> Blueprint {
+pub fn replay_layout(before: bool) -> Layout {
     let mut rows = vec![
-        plot_tabs(ERRORS.iter().chain(&[("NEES", "/plots/nees")])),
-        plot_tabs(&[
-            ("NIS", "/plots/nis"),
-            ("gated per landmark", "/plots/gated"),
-        ]),
+        (
+            1.0,
+            Layout::Tabs(vec![
+                plot("x error [m] with ±3σ", "/plots/error/x"),
+                plot("y error [m] with ±3σ", "/plots/error/y"),
+                plot("heading error [rad] with ±3σ", "/plots/error/heading"),
+                plot("NEES", "/plots/nees"),
+            ]),
+        ),
+        (
+            1.0,
+            Layout::Tabs(vec![
+                // The band is narrow around 2: a spike of the mean would squash it flat.
+                View::new(
+                    ViewKind::Plot,
+                    "NIS (mean of the last 20) and its 95% band",
+                    "/plots/nis",
+                )
+                .with_y_range([0.0, 6.0])
+                .into_layout(),
+                plot("gated and inflated so far, per landmark", "/plots/gated"),
+            ]),
+        ),
     ];
     if before {
-        rows.push(plot_tabs(&[
-            ("before: x error", "/plots/before/error/x"),
-            ("before: y error", "/plots/before/error/y"),
-            ("before: heading error", "/plots/before/error/heading"),
-            ("before: NEES", "/plots/before/nees"),
-        ]));
+        rows.push((
+            1.0,
+            Layout::Tabs(vec![
+                plot("before: x error", "/plots/before/error/x"),
+                plot("before: y error", "/plots/before/error/y"),
+                plot("before: heading error", "/plots/before/error/heading"),
+                plot("before: NEES", "/plots/before/nees"),
+            ]),
+        ));
     }
-    framed(rows)
+    let top = Layout::Horizontal(vec![
+        (
+            3.0,
+            View::new(ViewKind::World, "world: the last 2 minutes", "/world")
+                .with_recent(REPLAY_RECENT_S)
+                .into_layout(),
+        ),
+        (2.0, Layout::Vertical(rows)),
+    ]);
+    Layout::Vertical(vec![
+        (6.0, top),
+        (1.0, View::new(ViewKind::Logs, "logs", "/log").into_layout()),
+    ])
 }
 
-/// One tab of a time-series view per (title, entity).
-fn plot_tabs<'a>(plots: impl IntoIterator<Item = &'a (&'a str, &'a str)>) -> ContainerLike {
-    Tabs::new(
-        plots
-            .into_iter()
-            .map(|(title, origin)| TimeSeriesView::new(*title).with_origin(*origin).into()),
-    )
-    .into()
+/// The layout of `bikeloop compare` (`compare.rs`): every run's true and estimated trails and
+/// fault marks in one world (the first run's landmarks, path and grid), beside the x and y
+/// errors with ±3σ, the NIS and the true cross-track of every run overlaid, each with the
+/// runs' fault windows; the runs' logs and more plots below. `runs` are the runs' entity
+/// prefixes (`/runs/<label>`).
+pub fn compare_layout(runs: &[String]) -> Layout {
+    let each = |entities: &[&str]| -> Vec<String> {
+        runs.iter()
+            .flat_map(|run| entities.iter().map(move |e| format!("+ {run}/{e}")))
+            .collect()
+    };
+    let mut world: Vec<String> = runs
+        .first()
+        .map(|first| {
+            [
+                "world/landmarks",
+                "world/plan/**",
+                "world/grid",
+                "world/scale",
+                "world/friction",
+            ]
+            .iter()
+            .map(|e| format!("+ {first}/{e}"))
+            .collect()
+        })
+        .unwrap_or_default();
+    world.extend(each(&[
+        "world/robot/truth/trail",
+        "world/robot/truth/position",
+        "world/robot/estimate/trail",
+        "world/faults/**",
+    ]));
+    let overlay = |title: &str, entity: &str| {
+        View::new(ViewKind::Plot, title, "/")
+            .with_contents(each(&[entity, "plots/marks/fault/**"]))
+            .into_layout()
+    };
+    let main = Layout::Vertical(vec![
+        (1.0, overlay("x error [m] with ±3σ", "plots/error/x")),
+        (1.0, overlay("y error [m] with ±3σ", "plots/error/y")),
+        (1.0, overlay("NIS (mean of each scan)", "plots/nis")),
+        (
+            1.0,
+            overlay("true cross-track [m]", "plots/cross_track/truth"),
+        ),
+    ]);
+    let more = Layout::Tabs(vec![
+        overlay("heading error [rad] with ±3σ", "plots/error/heading"),
+        overlay("μ under the wheels", "plots/tyres/mu"),
+        overlay("odometry scale with ±3σ", "plots/odometry_scale"),
+    ]);
+    let logs = View::new(ViewKind::Logs, "logs", "/")
+        .with_contents(each(&["log/**"]))
+        .into_layout();
+    Layout::Vertical(vec![
+        (
+            3.2,
+            Layout::Horizontal(vec![
+                (
+                    1.15,
+                    View::new(ViewKind::World, "world", "/")
+                        .with_contents(world)
+                        .into_layout(),
+                ),
+                (1.0, main),
+            ]),
+        ),
+        (1.0, Layout::Horizontal(vec![(1.0, logs), (1.0, more)])),
+    ])
 }
 
-/// The world left of the rows of `plots`, the text logs below, the side panels collapsed.
-fn framed(plots: impl IntoIterator<Item = ContainerLike>) -> Blueprint {
-    let plots = Vertical::new(plots);
-    let top = Horizontal::new([
-        Spatial2DView::new("world").with_origin("/world").into(),
-        plots.into(),
-    ])
-    .with_column_shares([3.0, 2.0]);
-    let root = Vertical::new([
-        top.into(),
-        TextLogView::new("logs").with_origin("/log").into(),
-    ])
-    .with_row_shares([4.0, 1.0]);
-    // Following: a file opens with the cursor at the end of the run.
-    Blueprint::new(root)
-        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
-        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
-        .with_time_panel(
-            TimePanel::new()
-                .with_state(PanelState::Collapsed)
-                .with_timeline(super::columns::SIM_TIME)
-                .with_play_state(rerun::blueprint::components::PlayState::Following),
-        )
+/// A plot of everything under `origin`, over the whole run.
+fn plot(title: &str, origin: &str) -> Layout {
+    View::new(ViewKind::Plot, title, origin).into_layout()
+}
+
+/// A plot of everything under `origin`, with the fault windows and decisions ([`MARKS`]).
+fn marked_plot(title: &str, origin: &str) -> Layout {
+    View::new(ViewKind::Plot, title, origin)
+        .with_contents(["+ $origin/**", MARKS])
+        .into_layout()
+}
+
+/// A plot of everything under `origin`, with the fault windows ([`BANDS`]).
+fn banded_plot(title: &str, origin: &str) -> Layout {
+    View::new(ViewKind::Plot, title, origin)
+        .with_contents(["+ $origin/**", BANDS])
+        .into_layout()
 }

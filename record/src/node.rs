@@ -1,10 +1,9 @@
 //! [`NodeRecorder`]: one node process's part of a multi-process run's recording: the role's
 //! recorder on the node's own stream (its part file, merged by the launcher at the end).
 
-use estimator::{CorrectionOutcome, LandmarkObservation};
 use planner::Path;
 use rerun::RecordingStream;
-use runtime::node::{Estimate, SensorFrame, Steering};
+use runtime::node::{Corrections, Estimate, SensorFrame, Steering};
 use runtime::observer::Observer;
 use runtime::scenario::Scenario;
 use runtime::scoring::{MissionOutcome, TickScore};
@@ -25,7 +24,7 @@ enum RoleRecorder {
 
 /// One node's recorder on its own stream.
 pub struct NodeRecorder {
-    rec: RecordingStream,
+    rec: super::Recording,
     role: RoleRecorder,
 }
 
@@ -43,8 +42,8 @@ impl NodeRecorder {
         } else {
             Role::Part
         };
-        let rec = super::open(target, run_id, primary)?;
-        let stream = rec.clone();
+        let rec = super::open_part(target, run_id, primary)?;
+        let stream = RecordingStream::clone(&rec);
         let role = match role {
             faults::Node::Sim => RoleRecorder::Sim(SimRecorder::new(stream, scenario)?),
             faults::Node::Estimator => {
@@ -82,7 +81,7 @@ impl Observer for NodeRecorder {
     fn estimate(
         &mut self,
         estimate: &Estimate,
-        corrections: Option<&[(LandmarkObservation, CorrectionOutcome)]>,
+        corrections: Corrections<'_>,
     ) -> anyhow::Result<()> {
         match &mut self.role {
             RoleRecorder::Estimator(r) => r.tick(estimate, corrections),
@@ -107,11 +106,11 @@ impl Observer for NodeRecorder {
         &mut self,
         frame: &SensorFrame,
         estimate: &Estimate,
-        _applied: &Steering,
+        applied: &Steering,
         score: &TickScore,
     ) -> anyhow::Result<()> {
         match &mut self.role {
-            RoleRecorder::Sim(r) => r.tick(frame, estimate, score),
+            RoleRecorder::Sim(r) => r.tick(frame, estimate, applied, score),
             _ => Ok(()),
         }
     }
