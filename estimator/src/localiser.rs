@@ -256,6 +256,16 @@ impl Localiser {
         &self.ekf
     }
 
+    /// The time of the last step, `None` before the first \[s\].
+    pub fn last_time_s(&self) -> Option<f64> {
+        self.last_time_s
+    }
+
+    /// The odometry the last step received or held.
+    pub fn last_odometry(&self) -> Odometry {
+        self.last_odometry
+    }
+
     /// The landmark map the filter uses (landmark `j + 1` at index `j`).
     pub fn landmarks(&self) -> &[Landmark] {
         &self.landmarks

@@ -1,20 +1,31 @@
 //! The sim's part of the recording: the static world, the truth (body, heading, trail),
-//! the lidar beams, the tyres, and what the scorer computes from truth and estimate
-//! (estimation error with its ±3σ bounds, the true cross-track error, dead reckoning).
-//! Only the sim sees the truth, so in a multi-process run these come from the sim node.
+//! the lidar beams, the tyres, what the scorer computes from truth and estimate
+//! (estimation error with its ±3σ bounds, the true cross-track error, dead reckoning), and
+//! the command the sim applied (v and ω, the lateral acceleration it asks for beside the
+//! true one), the segment from the true to the estimated position, and through `marks.rs`
+//! the fault windows, the estimator's decisions and the recoveries. Only the sim sees the
+//! truth, and it sees the command whoever the controller is, so in a multi-process run these
+//! come from the sim node. It also sends the run's layout, name and properties.
 
 use geometry::{Point as WorldPoint, Pose};
 use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextLogLevel};
 
 use super::Recorder as _;
 use super::columns::{Arrow, Column, Point, Strips, point, series};
+use super::marks::Marks;
+use super::world::{DEAD_RECKONING, ERROR, TRUTH, colour, faded, log_world, mission_bounds};
 use super::{FlushClock, GEOMETRY_EVERY_TICKS, set_time, text};
-use runtime::node::{Estimate, SensorFrame};
+use runtime::node::{Estimate, SensorFrame, Steering};
 use runtime::scenario::Scenario;
 use runtime::scoring::{MissionOutcome, TickScore};
 
+/// `controller.max_lateral_accel` and its negative, at the run's first and last tick.
+const LATERAL_LIMIT: &str = "plots/lateral_accel/limit";
 /// Control ticks between trail updates (1 s at 50 Hz).
 const TRAIL_EVERY_TICKS: u64 = 50;
+/// A true pose this much further than the last tick's [m] jumped (a kidnap): the robot
+/// covers 0.1 m a tick at the seed's 5 m/s.
+const JUMP_M: f64 = 2.0;
 /// Beams drawn per scan at most (every k-th beam).
 const MAX_BEAMS_DRAWN: usize = 60;
 
@@ -23,11 +34,14 @@ pub struct SimRecorder {
     rec: RecordingStream,
     lidar: sim::Lidar,
     body_m: [f64; 2],
-    dt_s: f64,
-    physics_rate_hz: f64,
     flush: FlushClock,
-    trail: Vec<[f32; 2]>,
+    /// The true path so far, a stretch per jump.
+    trail: Vec<Vec<[f32; 2]>>,
     dead_reckoning_trail: Vec<[f32; 2]>,
+    /// The trails and dead reckoning's position, once a second, sent in bulk like the rest.
+    trail_rows: Column<Strips>,
+    dead_reckoning_rows: Column<Strips>,
+    dead_reckoning_position: Column<Point>,
     truth_position: Column<Point>,
     truth_heading: Column<Arrow>,
     truth_body: Column<Strips>,
@@ -35,13 +49,22 @@ pub struct SimRecorder {
     /// Per axis: the error, +3σ, −3σ.
     error: [Column<[f64; 3]>; 3],
     cross_track: Column<[f64; 1]>,
+    /// The applied command: v, ω.
+    command: Column<[f64; 2]>,
+    /// v·ω of the applied command, the true speed × yaw rate (the limits are
+    /// `plots/lateral_accel/limit`, two rows: the run's first tick and its last).
+    lateral: Column<[f64; 2]>,
+    limit_mps2: f64,
     /// Front, rear.
     slip_ratio: Column<[f64; 2]>,
     slip_angle_deg: Column<[f64; 2]>,
     mu: Column<[f64; 2]>,
+    /// From the true to the estimated position.
+    error_segment: Column<Strips>,
     started: bool,
-    /// Each fault with its 0/1 "active" series and whether it was active last tick.
-    faults: Vec<(faults::FaultConfig, Column<[f64; 1]>, bool)>,
+    marks: Marks,
+    /// The last true position on the trail, to break it where the robot jumped (a kidnap).
+    last_truth: Option<Pose>,
 }
 
 const AXES: [&str; 3] = ["x", "y", "heading"];
@@ -58,6 +81,12 @@ pub fn error_styles(axis: &str, unit: &str) -> [(String, [u8; 3]); 3] {
 impl SimRecorder {
     /// Logs the static world of `scenario` and the plot styles.
     pub fn new(rec: RecordingStream, scenario: &Scenario) -> anyhow::Result<Self> {
+        super::blueprint_writer::send(
+            &rec,
+            &super::blueprint::run_layout(mission_bounds(scenario)),
+            super::columns::SIM_TIME,
+        )?;
+        super::properties::send_scenario(&rec, scenario)?;
         log_world(&rec, scenario)?;
         for (k, axis) in AXES.iter().enumerate() {
             let unit = if k == 2 { "rad" } else { "m" };
@@ -71,6 +100,24 @@ impl SimRecorder {
             &rec,
             "plots/cross_track/truth",
             &[("true cross-track [m]", [40, 160, 40])],
+        )?;
+        series(
+            &rec,
+            "plots/command",
+            &[("v [m/s]", [40, 110, 230]), ("ω [rad/s]", [230, 140, 30])],
+        )?;
+        series(
+            &rec,
+            "plots/lateral_accel",
+            &[
+                ("commanded v·ω [m/s²]", [40, 110, 230]),
+                ("true speed × yaw rate [m/s²]", [40, 160, 40]),
+            ],
+        )?;
+        series(
+            &rec,
+            LATERAL_LIMIT,
+            &[("limit", [220, 60, 60]), ("-limit", [220, 60, 60])],
         )?;
         for (plot, what, unit) in [
             ("slip_ratio", "slip ratio", ""),
@@ -89,14 +136,40 @@ impl SimRecorder {
         rec.log_static(
             "world/robot/truth/body",
             &LineStrips2D::update_fields()
-                .with_colors([Color::from_rgb(240, 240, 240)])
+                .with_colors([colour(TRUTH)])
                 .with_radii([0.12]),
         )?;
         rec.log_static(
             "world/robot/truth/position",
             &Points2D::update_fields()
-                .with_colors([Color::from_rgb(240, 240, 240)])
+                .with_colors([colour(TRUTH)])
+                .with_radii([0.45]),
+        )?;
+        // The true trail, and dead reckoning's, dim and labelled at its end only.
+        rec.log_static(
+            "world/robot/truth/trail",
+            &LineStrips2D::update_fields()
+                .with_colors([faded(TRUTH, 200)])
+                .with_radii([0.3]),
+        )?;
+        rec.log_static(
+            "world/robot/dead_reckoning/trail",
+            &LineStrips2D::update_fields()
+                .with_colors([colour(DEAD_RECKONING)])
                 .with_radii([0.15]),
+        )?;
+        rec.log_static(
+            "world/robot/dead_reckoning/position",
+            &Points2D::update_fields()
+                .with_colors([colour(DEAD_RECKONING)])
+                .with_radii([0.4])
+                .with_labels(["dead reckoning"]),
+        )?;
+        rec.log_static(
+            "world/robot/error",
+            &LineStrips2D::update_fields()
+                .with_colors([colour(ERROR)])
+                .with_radii([0.12]),
         )?;
         rec.log_static(
             "world/lidar/beams",
@@ -104,50 +177,49 @@ impl SimRecorder {
                 .with_colors([Color::from_unmultiplied_rgba(255, 80, 80, 60)])
                 .with_radii([0.02]),
         )?;
-        let mut fault_series = Vec::new();
-        for (index, fault) in scenario.faults.faults.iter().enumerate() {
-            let path = format!("plots/faults/{index}-{}", fault.kind.name());
-            series(
-                &rec,
-                &path,
-                &[(format!("fault {index}: {fault}"), [220, 60, 160])],
-            )?;
-            fault_series.push((*fault, Column::new(path), false));
-        }
         let vehicle = &scenario.sim.vehicle;
         Ok(Self {
             lidar: sim::Lidar::new(scenario.sim.lidar, &scenario.sim.landmarks, 0),
             body_m: [vehicle.length_m, vehicle.width_m],
-            dt_s: 1.0 / scenario.sim.control_rate_hz,
-            physics_rate_hz: scenario.sim.physics_rate_hz,
             flush: FlushClock::default(),
             trail: Vec::new(),
             dead_reckoning_trail: Vec::new(),
+            trail_rows: Column::new("world/robot/truth/trail"),
+            dead_reckoning_rows: Column::new("world/robot/dead_reckoning/trail"),
+            dead_reckoning_position: Column::new("world/robot/dead_reckoning/position"),
             truth_position: Column::new("world/robot/truth/position"),
             truth_heading: Column::new("world/robot/truth/heading"),
             truth_body: Column::new("world/robot/truth/body"),
             beams: Column::new("world/lidar/beams"),
             error: AXES.map(|a| Column::new(format!("plots/error/{a}"))),
             cross_track: Column::new("plots/cross_track/truth"),
+            command: Column::new("plots/command"),
+            lateral: Column::new("plots/lateral_accel"),
+            limit_mps2: scenario.controller.max_lateral_accel,
             slip_ratio: Column::new("plots/tyres/slip_ratio"),
             slip_angle_deg: Column::new("plots/tyres/slip_angle"),
             mu: Column::new("plots/tyres/mu"),
+            error_segment: Column::new("world/robot/error"),
             started: false,
-            faults: fault_series,
+            marks: Marks::new(rec.clone(), scenario)?,
+            last_truth: None,
             rec,
         })
     }
 
-    /// One control tick: the frame, the estimate scored against it, and the score.
+    /// One control tick: the frame, the estimate scored against it, the command applied
+    /// and the score.
     pub fn tick(
         &mut self,
         frame: &SensorFrame,
         estimate: &Estimate,
+        applied: &Steering,
         score: &TickScore,
     ) -> anyhow::Result<()> {
         let (tick, t) = (frame.tick, frame.time_s);
         if !self.started {
             self.started = true;
+            self.log_limit(tick, t)?;
             text(
                 &self.rec,
                 "sim",
@@ -164,30 +236,19 @@ impl SimRecorder {
             self.truth_heading.push(tick, t, heading_arrow(truth, 2.0));
             self.truth_body
                 .push(tick, t, Strips(vec![self.body_outline(truth)]));
+            let at = estimate.pose;
+            self.error_segment.push(
+                tick,
+                t,
+                Strips(vec![vec![point(truth.x, truth.y), point(at.x, at.y)]]),
+            );
         }
         if frame.scan.is_some() {
             self.beams
                 .push(tick, t, Strips(self.beam_strips(truth, &frame.beams_m)));
         }
-        for (index, (fault, series, was_active)) in self.faults.iter_mut().enumerate() {
-            // Instantaneous faults show as one tick at 1.
-            let active = fault.is_active(t)
-                || (fault.start_s == fault.end_s
-                    && fault.starts_in(t - 0.5 * self.dt_s, t + 0.5 * self.dt_s));
-            series.push(tick, t, [if active { 1.0 } else { 0.0 }]);
-            if active != *was_active {
-                *was_active = active;
-                let what = if active { "starts" } else { "ends" };
-                text(
-                    &self.rec,
-                    "faults",
-                    tick,
-                    t,
-                    TextLogLevel::WARN,
-                    format!("fault {index} {what}: {fault}"),
-                )?;
-            }
-        }
+        self.marks
+            .tick(tick, t, truth, estimate, score.error, applied)?;
         let sigma = [
             estimate.covariance[0].max(0.0).sqrt(),
             estimate.covariance[4].max(0.0).sqrt(),
@@ -197,29 +258,42 @@ impl SimRecorder {
             self.error[k].push(tick, t, [score.error[k], 3.0 * sigma, -3.0 * sigma]);
         }
         self.cross_track.push(tick, t, [score.truth_cross_track_m]);
+        self.command
+            .push(tick, t, [applied.v_mps, applied.omega_radps]);
+        let [vx, vy] = frame.truth.velocity_mps;
+        self.lateral.push(
+            tick,
+            t,
+            [
+                applied.v_mps * applied.omega_radps,
+                vx.hypot(vy) * frame.truth.yaw_rate_radps,
+            ],
+        );
         let tyres = &frame.truth;
         self.slip_ratio.push(tick, t, tyres.slip_ratio);
         self.slip_angle_deg
             .push(tick, t, tyres.slip_angle_rad.map(f64::to_degrees));
         self.mu.push(tick, t, tyres.mu);
-        if self.flush.count().is_multiple_of(TRAIL_EVERY_TICKS) {
-            self.trail.push(point(truth.x, truth.y));
-            let dr = score.dead_reckoning;
-            self.dead_reckoning_trail.push(point(dr.x, dr.y));
-            set_time(&self.rec, tick, t);
-            self.rec.log(
-                "world/robot/truth/trail",
-                &LineStrips2D::new([self.trail.clone()])
-                    .with_colors([Color::from_rgb(200, 200, 200)])
-                    .with_radii([0.35]),
-            )?;
-            self.rec.log(
-                "world/robot/dead_reckoning/trail",
-                &LineStrips2D::new([self.dead_reckoning_trail.clone()])
-                    .with_colors([Color::from_rgb(170, 110, 40)])
-                    .with_radii([0.25])
-                    .with_labels(["dead reckoning"]),
-            )?;
+        // A jump of the true pose (a kidnap) starts a new stretch of trail, so that it is not
+        // drawn as a detour.
+        let jumped = self
+            .last_truth
+            .replace(truth)
+            .is_some_and(|last| last.position().distance_to(truth.position()) > JUMP_M);
+        if jumped {
+            self.trail.push(vec![point(truth.x, truth.y)]);
+        }
+        if self.flush.count().is_multiple_of(TRAIL_EVERY_TICKS) || jumped {
+            match self.trail.last_mut() {
+                Some(stretch) => stretch.push(point(truth.x, truth.y)),
+                None => self.trail.push(vec![point(truth.x, truth.y)]),
+            }
+            let dr = point(score.dead_reckoning.x, score.dead_reckoning.y);
+            self.dead_reckoning_trail.push(dr);
+            self.trail_rows.push(tick, t, Strips(self.trail.clone()));
+            self.dead_reckoning_rows
+                .push(tick, t, Strips(vec![self.dead_reckoning_trail.clone()]));
+            self.dead_reckoning_position.push(tick, t, Point(dr));
         }
         if self.flush.tick() {
             self.flush_columns()?;
@@ -227,21 +301,12 @@ impl SimRecorder {
         Ok(())
     }
 
-    /// The end of the run: the waypoint passages and the verdict, at their sim times.
+    /// The end of the run: the waypoint passages, the windows still open, the verdict, and
+    /// the summary's figures as the recording's properties.
     pub fn finish(&mut self, outcome: &MissionOutcome) -> anyhow::Result<()> {
-        for w in &outcome.waypoints {
-            text(
-                &self.rec,
-                "sim",
-                (w.time_s * self.physics_rate_hz).round() as u64,
-                w.time_s,
-                TextLogLevel::INFO,
-                format!(
-                    "referee: waypoint {} reached, {:.2} m and {:.1} deg off",
-                    w.waypoint, w.position_error_m, w.heading_error_deg
-                ),
-            )?;
-        }
+        self.marks.finish(outcome)?;
+        self.log_limit(outcome.ticks, outcome.sim_time_s)?;
+        super::properties::send_summary(&self.rec, outcome)?;
         let level: &str = if outcome.waypoints_reached == outcome.waypoints_total {
             TextLogLevel::INFO
         } else {
@@ -258,6 +323,16 @@ impl SimRecorder {
                 outcome.end_reason, outcome.waypoints_reached, outcome.waypoints_total
             ),
         )
+    }
+
+    /// The lateral acceleration limit at one end of the run (a constant: two rows draw it).
+    fn log_limit(&self, tick: u64, t: f64) -> anyhow::Result<()> {
+        set_time(&self.rec, tick, t);
+        self.rec.log(
+            LATERAL_LIMIT,
+            &rerun::Scalars::new([self.limit_mps2, -self.limit_mps2]),
+        )?;
+        Ok(())
     }
 
     fn body_outline(&self, pose: Pose) -> Vec<[f32; 2]> {
@@ -312,13 +387,16 @@ impl super::Recorder for SimRecorder {
             error.flush(rec)?;
         }
         self.cross_track.flush(rec)?;
+        self.command.flush(rec)?;
+        self.lateral.flush(rec)?;
         self.slip_ratio.flush(rec)?;
         self.slip_angle_deg.flush(rec)?;
         self.mu.flush(rec)?;
-        for (_, series, _) in &mut self.faults {
-            series.flush(rec)?;
-        }
-        Ok(())
+        self.error_segment.flush(rec)?;
+        self.trail_rows.flush(rec)?;
+        self.dead_reckoning_rows.flush(rec)?;
+        self.dead_reckoning_position.flush(rec)?;
+        self.marks.flush()
     }
 }
 
@@ -328,77 +406,4 @@ pub fn heading_arrow(pose: Pose, length_m: f64) -> Arrow {
         origin: point(pose.x, pose.y),
         vector: point(length_m * pose.heading.cos(), length_m * pose.heading.sin()),
     }
-}
-
-/// The static world: landmarks with labels, walls, friction patches coloured by μ.
-fn log_world(rec: &RecordingStream, scenario: &Scenario) -> anyhow::Result<()> {
-    let landmarks = &scenario.sim.landmarks;
-    rec.log_static(
-        "world/landmarks",
-        &Points2D::new(landmarks.iter().map(|l| point(l.x, l.y)))
-            .with_radii(landmarks.iter().map(|l| l.radius_m.max(0.2) as f32))
-            .with_colors([Color::from_rgb(250, 190, 0)])
-            .with_labels((1..=landmarks.len()).map(|j| format!("L{j}"))),
-    )?;
-    let walls: Vec<Vec<[f32; 2]>> = scenario
-        .sim
-        .walls
-        .iter()
-        .map(|w| rectangle(w.centre_m, w.half_extents_m, w.angle_deg.to_radians()))
-        .collect();
-    if !walls.is_empty() {
-        rec.log_static(
-            "world/walls",
-            &LineStrips2D::new(walls)
-                .with_colors([Color::from_rgb(90, 90, 90)])
-                .with_radii([0.15]),
-        )?;
-    }
-    let field = sim::FrictionField::from_config(&scenario.sim.friction);
-    let patches = field.patches();
-    if !patches.is_empty() {
-        let outlines = patches.iter().map(|p| match p {
-            sim::FrictionPatch::Rectangle {
-                centre,
-                half_extents_m,
-                angle_rad,
-                ..
-            } => rectangle([centre.x, centre.y], *half_extents_m, *angle_rad),
-            sim::FrictionPatch::Polygon { vertices, .. } => vertices
-                .iter()
-                .chain(vertices.first())
-                .map(|v| point(v.x, v.y))
-                .collect(),
-        });
-        rec.log_static(
-            "world/friction",
-            &LineStrips2D::new(outlines.collect::<Vec<_>>())
-                .with_colors(patches.iter().map(|p| mu_colour(p.mu())))
-                .with_radii([0.25])
-                .with_labels(patches.iter().map(|p| format!("μ {:.2}", p.mu()))),
-        )?;
-    }
-    Ok(())
-}
-
-/// Blue for ice, through grey, to brown for grip.
-fn mu_colour(mu: f64) -> Color {
-    let g = (mu / 1.0).clamp(0.0, 1.0);
-    Color::from_rgb(
-        (60.0 + 110.0 * g) as u8,
-        (140.0 - 20.0 * g) as u8,
-        (230.0 - 180.0 * g) as u8,
-    )
-}
-
-fn rectangle(centre: [f64; 2], half: [f64; 2], angle_rad: f64) -> Vec<[f32; 2]> {
-    let pose = Pose::new(centre[0], centre[1], angle_rad);
-    let [hx, hy] = half;
-    [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy), (hx, hy)]
-        .iter()
-        .map(|&(x, y)| {
-            let p = pose.transform_point(WorldPoint::new(x, y));
-            point(p.x, p.y)
-        })
-        .collect()
 }

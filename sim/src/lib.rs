@@ -33,6 +33,7 @@ pub mod noise;
 pub mod odometry;
 mod rapier_ray_caster;
 pub mod seed_scenario;
+pub mod sim_error;
 pub mod steering;
 pub mod tyre;
 pub mod unicycle;
@@ -44,13 +45,14 @@ pub use config::{
 };
 pub use drive_command::DriveCommand;
 pub use driven_wheel::MotorConfig;
-pub use error::{ConfigError, PHYSICAL_MAGNITUDES};
+pub use error::{ConfigError, MAX_MU, MAX_NOISE_VARIANCE, PHYSICAL_MAGNITUDES};
 pub use friction_field::{
     FrictionField, FrictionOverride, FrictionPatch, OverrideEffect, ScaleWindow,
 };
 pub use ground_truth::{AxleTruth, FRONT_AXLE, GroundTruth, REAR_AXLE, Velocity};
 pub use lidar::{LandmarkReading, Lidar, LidarScan, MIN_RANGE_M};
 pub use odometry::WheelOdometry;
+pub use sim_error::SimError;
 pub use steering::SteeringConfig;
 pub use tyre::TyreModel;
 pub use world::SimWorld;

@@ -424,6 +424,27 @@ fn scenario_cases() -> Vec<Case> {
             Set("estimator.initial_covariance", "[1.0, 1.0]"),
             "estimator.initial_covariance",
         ),
+        // Regressions (the input fuzzing, runtime/tests/fuzz): these passed check, and
+        // the filter's covariance overflowed (at once, or after 77 s for v_var), so it
+        // froze its estimate without a word.
+        scenario(
+            "estimator-initial-covariance-huge",
+            RunInProcess,
+            Set("estimator.initial_covariance", "[1e308, 1.0, 0.1]"),
+            "estimator.initial_covariance",
+        ),
+        scenario(
+            "estimator-v-var-huge",
+            RunInProcess,
+            Set("estimator.v_var", "1e308"),
+            "estimator.v_var",
+        ),
+        scenario(
+            "estimator-odometry-scale-initial-std-huge",
+            RunInProcess,
+            Set("estimator.odometry_scale.initial_std", "1e308"),
+            "estimator.odometry_scale.initial_std",
+        ),
         scenario(
             "estimator-gate-above-one",
             Run,
@@ -605,6 +626,34 @@ fn scenario_cases() -> Vec<Case> {
             "sim-friction-default-mu-negative",
             Run,
             Set("sim.friction.default_mu", "-0.2"),
+            "sim.friction.default_mu",
+        ),
+        // Regressions (the input fuzzing): these passed check. Lidar or encoder noise of
+        // variance 1e308 made the NIS sum or the filter's covariance infinite.
+        scenario(
+            "sim-landmark-range-var-huge",
+            RunInProcess,
+            Set("sim.landmarks[0].range_var", "1e308"),
+            "sim.landmarks[0].range_var",
+        ),
+        scenario(
+            "sim-odometry-v-var-huge",
+            RunInProcess,
+            Set("sim.odometry.v_var", "1e308"),
+            "sim.odometry.v_var",
+        ),
+        // Regressions (the input fuzzing): a rolling resistance or a μ of 1e308 passed
+        // check and made the tyre forces NaN (or froze the robot).
+        scenario(
+            "sim-vehicle-rolling-resistance-huge",
+            RunInProcess,
+            Set("sim.vehicle.tyre.rolling_resistance", "1e308"),
+            "sim.vehicle.tyre.rolling_resistance",
+        ),
+        scenario(
+            "sim-friction-default-mu-huge",
+            RunInProcess,
+            Set("sim.friction.default_mu", "1e308"),
             "sim.friction.default_mu",
         ),
         scenario(
@@ -924,6 +973,16 @@ fn fault_spec_cases() -> Vec<Case> {
             true,
             "scale",
         ),
+        // Regression (the input fuzzing): ice of μ 1e308 made the tyre forces NaN.
+        faults("fault-ice-mu-huge", &["ice@10..20:mu=1e308"], true, "mu"),
+        // Regression (the input fuzzing): an encoder bias of 1e308 m/s made the filter's
+        // prediction overflow.
+        faults(
+            "fault-odometry-bias-huge",
+            &["odometry-bias@10..20:v_bias_mps=1e308"],
+            true,
+            "v_bias_mps",
+        ),
         faults(
             "fault-unknown-kind",
             &["teleport@10..20"],
@@ -1194,6 +1253,13 @@ fn flag_cases() -> Vec<Case> {
             "run-speed-too-slow",
             &["--realtime", "--speed", "1e-300"],
             "--speed",
+        ),
+        // Regression (the flag fuzzing, src/cli.rs): 1e-300 s passed as "more than 0",
+        // became a timeout of 0 ns, and every node was blamed for not starting (exit 3).
+        run_flags(
+            "run-startup-timeout-too-short",
+            &["--startup-timeout", "1e-300"],
+            "--startup-timeout",
         ),
         run_flags(
             "run-speed-too-fast",

@@ -22,7 +22,7 @@ use sim::{FrictionOverride, FrictionPatch, OverrideEffect};
 use crate::scenario::Scenario;
 
 pub use link::BusLink;
-pub use outcome::{FaultOutcome, FaultWatch, add_effects};
+pub use outcome::{FaultOutcome, FaultWatch, RecoveryEvent, add_effects};
 
 /// Mixed into the scenario seed for the fault draws, so they are independent of the
 /// sim's noise streams.
@@ -166,6 +166,12 @@ pub fn process_fault(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A slip fault's μ replaces the floor's: both crates allow the same largest μ.
+    #[test]
+    fn a_fault_s_friction_is_bounded_as_the_floor_s() {
+        assert_eq!(faults::MAX_MU, sim::MAX_MU);
+    }
 
     fn seed_with(specs: &[&str]) -> Scenario {
         let mut scenario = Scenario::seed().expect("seed");
