@@ -24,6 +24,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::config::MAX_STD;
 use crate::config_error::ConfigError;
 use crate::model::{RangeKind, RangeModel};
 
@@ -63,8 +64,20 @@ impl RangeConfig {
     }
 
     fn validate(&self) -> Result<(), ConfigError> {
-        positive_finite("estimator.range.scale", self.scale)?;
-        finite("estimator.range.offset_m", self.offset_m)
+        within(
+            "estimator.range.scale",
+            self.scale,
+            Above(0.0),
+            MAX_SCALE,
+            "a calibration scale > 0 and <= 10",
+        )?;
+        within(
+            "estimator.range.offset_m",
+            self.offset_m,
+            AtLeast(-MAX_STD),
+            MAX_STD,
+            "a calibration offset of at most 1e6 m either way",
+        )
     }
 }
 
@@ -91,14 +104,20 @@ impl Default for OdometryModelConfig {
 
 impl OdometryModelConfig {
     fn validate(&self) -> Result<(), ConfigError> {
-        if !(self.delay_s.is_finite() && self.delay_s >= 0.0) {
-            return Err(ConfigError::Invalid {
-                key: "estimator.odometry.delay_s".to_owned(),
-                requirement: "a finite delay >= 0 in seconds",
-                got: self.delay_s.to_string(),
-            });
-        }
-        positive_finite("estimator.odometry.turn_rate_scale", self.turn_rate_scale)
+        within(
+            "estimator.odometry.delay_s",
+            self.delay_s,
+            AtLeast(0.0),
+            MAX_DELAY_S,
+            "a delay >= 0 and <= 10 in seconds",
+        )?;
+        within(
+            "estimator.odometry.turn_rate_scale",
+            self.turn_rate_scale,
+            Above(0.0),
+            MAX_SCALE,
+            "a calibration scale > 0 and <= 10",
+        )
     }
 }
 
@@ -143,17 +162,20 @@ impl CorrelatedNoiseConfig {
                 self.common_bearing_std_rad,
             ),
         ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(ConfigError::Invalid {
-                    key: key.to_owned(),
-                    requirement: "a finite standard deviation >= 0",
-                    got: value.to_string(),
-                });
-            }
+            within(
+                key,
+                value,
+                AtLeast(0.0),
+                MAX_STD,
+                "a standard deviation >= 0 and <= 1e6",
+            )?;
         }
-        positive_finite(
+        within(
             "estimator.correlated_noise.time_constant_s",
             self.time_constant_s,
+            Above(0.0),
+            MAX_TIME_CONSTANT_S,
+            "a correlation time > 0 and <= 1e9 in seconds",
         )
     }
 }
@@ -169,26 +191,116 @@ pub(crate) fn validate_models(
     correlated.validate()
 }
 
-fn positive_finite(key: &str, value: f64) -> Result<(), ConfigError> {
-    if value.is_finite() && value > 0.0 {
+/// The largest calibration scale a scenario may give (range, turn rate): far beyond any
+/// sensor's, and the fuzzing found 1e308 overflowing the prediction within a second.
+const MAX_SCALE: f64 = 10.0;
+/// The longest odometry delay \[s\]: far beyond a velocity command's latency; the filter
+/// keeps the odometry of that long in memory.
+const MAX_DELAY_S: f64 = 10.0;
+/// The longest correlation time \[s\] (about 30 years: "constant").
+const MAX_TIME_CONSTANT_S: f64 = 1e9;
+
+/// The lower end of an allowed interval: inclusive or not.
+#[derive(Debug, Clone, Copy)]
+enum Low {
+    AtLeast(f64),
+    Above(f64),
+}
+use Low::{Above, AtLeast};
+
+/// `value` must be finite, above `low` and at most `high` (`requirement` says so, for the
+/// user).
+fn within(
+    key: &str,
+    value: f64,
+    low: Low,
+    high: f64,
+    requirement: &'static str,
+) -> Result<(), ConfigError> {
+    let low_ok = match low {
+        AtLeast(low) => value >= low,
+        Above(low) => value > low,
+    };
+    if value.is_finite() && low_ok && value <= high {
         Ok(())
     } else {
         Err(ConfigError::Invalid {
             key: key.to_owned(),
-            requirement: "a finite number > 0",
+            requirement,
             got: value.to_string(),
         })
     }
 }
 
-fn finite(key: &str, value: f64) -> Result<(), ConfigError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(ConfigError::Invalid {
-            key: key.to_owned(),
-            requirement: "a finite number",
-            got: value.to_string(),
-        })
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: the fuzzing set `estimator.odometry.turn_rate_scale = 1e308`, which the
+    /// checks passed and which overflowed the prediction 1.24 s into the seed mission. Each
+    /// quantity is refused just beyond its bound, naming its key, and accepted at it.
+    #[test]
+    fn every_model_quantity_is_refused_beyond_its_bound_naming_its_key() {
+        type Set = fn(&mut (RangeConfig, OdometryModelConfig, CorrelatedNoiseConfig), f64);
+        let cases: [(&str, Set, f64, f64); 7] = [
+            (
+                "estimator.range.scale",
+                |c, v| c.0.scale = v,
+                MAX_SCALE,
+                1e308,
+            ),
+            (
+                "estimator.range.offset_m",
+                |c, v| c.0.offset_m = v,
+                -MAX_STD,
+                -1e7,
+            ),
+            (
+                "estimator.odometry.delay_s",
+                |c, v| c.1.delay_s = v,
+                MAX_DELAY_S,
+                11.0,
+            ),
+            (
+                "estimator.odometry.turn_rate_scale",
+                |c, v| c.1.turn_rate_scale = v,
+                MAX_SCALE,
+                1e308,
+            ),
+            (
+                "estimator.correlated_noise.range_std_m",
+                |c, v| c.2.range_std_m = v,
+                MAX_STD,
+                1e7,
+            ),
+            (
+                "estimator.correlated_noise.common_bearing_std_rad",
+                |c, v| c.2.common_bearing_std_rad = v,
+                MAX_STD,
+                f64::INFINITY,
+            ),
+            (
+                "estimator.correlated_noise.time_constant_s",
+                |c, v| c.2.time_constant_s = v,
+                MAX_TIME_CONSTANT_S,
+                0.0,
+            ),
+        ];
+        for (key, set, accepted, refused) in cases {
+            let mut sections = Default::default();
+            set(&mut sections, accepted);
+            let (range, odometry, correlated) = &sections;
+            assert_eq!(
+                validate_models(range, odometry, correlated),
+                Ok(()),
+                "{key}"
+            );
+            set(&mut sections, refused);
+            let (range, odometry, correlated) = &sections;
+            match validate_models(range, odometry, correlated) {
+                Err(ConfigError::Invalid { key: got, .. }) => assert_eq!(got, key),
+                other => panic!("{key} = {refused}: {other:?}"),
+            }
+        }
     }
 }

@@ -184,20 +184,12 @@ pub(super) fn merge_recording(out_dir: &Path, plans: &[NodePlan]) -> bool {
     let out = out_dir.join("recording.rrd");
     match record::merge_parts(&parts, &out) {
         Ok(report) => {
-            for (part, why) in &report.truncated {
-                tracing::warn!(
-                    "the recording part {} ends early ({why}); {} keeps what it holds",
-                    part.display(),
-                    out.display()
-                );
+            // Every part not merged as it is says so (regression: a part left out whole,
+            // e.g. with `sim_time` as a timestamp, was dropped without a word).
+            for line in report.warnings(&out) {
+                tracing::warn!("{line}");
             }
-            for part in &report.missing {
-                tracing::warn!(
-                    "no recording part {} (its node never recorded)",
-                    part.display()
-                );
-            }
-            if report.truncated.is_empty() {
+            if report.truncated.is_empty() && report.skipped.is_empty() {
                 let _ = std::fs::remove_dir_all(out_dir.join("parts"));
             }
             true

@@ -9,7 +9,10 @@
 - stamps: the same, but before each command it sends one with an impossible stamp (tick
   2^64-1, sim time -1e300), which the sim must reject and count;
 - early-exit: answers 20 ticks, then exits 0 before the run's end;
-- slow: answers the first 40 ticks 50 ms late (to keep a lockstep run alive for 2 s).
+- slow: answers the first 40 ticks 50 ms late (to keep a lockstep run alive for 2 s);
+- timestamp: the pursuit law, whose recording part sets `sim_time` as a timestamp
+  instead of the sim's duration (a user's mistake: the merge must leave this part out
+  with a warning and keep the run's results).
 """
 
 import importlib.util
@@ -33,6 +36,14 @@ def main():
     law = example.PurePursuit()
     ticks = 0
     passed = 0
+    if mode == "timestamp":
+        recorder = node._recorder_now()
+
+        def at(tick, sim_time_s):
+            recorder.rec.set_time("tick", sequence=int(tick))
+            recorder.rec.set_time("sim_time", timestamp=float(sim_time_s))
+
+        recorder.at = at
 
     def on_tick(estimate, path):
         nonlocal ticks, passed

@@ -542,6 +542,43 @@ fn what_a_python_node_logs_is_in_the_merged_recording_on_the_sim_timelines() {
     );
 }
 
+/// Issue 26: an outside controller that writes its recording part with `sim_time` as a
+/// timestamp (the run's is a duration) used to make a completed mission exit 2 at the merge,
+/// with no `summary.json`. Now its part is left out with one warning naming it and why, and
+/// the run keeps its exit, its summary and a recording that verifies.
+#[test]
+fn a_part_with_the_wrong_timeline_type_is_left_out_and_the_run_keeps_its_results() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = bikeloop_in(
+        dir.path(),
+        &["run", "--node", &own_controller("timestamp"), "--out", "o"],
+    );
+    run.expect_code(0)
+        .expect_stdout("5 of 5 waypoints")
+        .expect_stderr("is left out")
+        .expect_stderr("`sim_time` is a timestamp, the run's is a duration");
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("o/summary.json")).expect("summary.json"),
+    )
+    .expect("summary.json is JSON");
+    assert_eq!(summary["completed"], true, "{summary}");
+    assert!(
+        dir.path().join("o/parts/controller.rrd").is_file(),
+        "the part left out stays for its author to look at"
+    );
+    let recording = dir.path().join("o/recording.rrd");
+    let verify = Command::new(repo_root().join(".venv/bin/rerun"))
+        .args(["rrd", "verify"])
+        .arg(&recording)
+        .output()
+        .expect("rerun rrd verify");
+    assert!(
+        verify.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
+}
+
 #[test]
 fn a_node_started_for_a_run_that_is_not_there_says_so_within_seconds() {
     let id = run_id("nobody");

@@ -127,6 +127,52 @@ fn a_run_streams_to_a_live_viewer_and_is_refused_without_one() {
     assert!(!dir.path().join("gone").exists(), "nothing may start");
 }
 
+/// Issue 27, finding 1, multi-process: every node streams to the viewer; a viewer frozen,
+/// then killed mid-run costs the run nothing. Exit 0, every file, the merged recording whole,
+/// and at most one warning per node (each process gives its stream up once).
+#[test]
+fn a_multi_process_run_survives_a_viewer_killed_mid_run() {
+    use std::time::{Duration, Instant};
+
+    use crate::harness::{Waiting, argv, spawn_run};
+
+    let dir = tempfile::tempdir().expect("tempdir");
+    let viewer = Viewer::start();
+    viewer.signal(libc::SIGSTOP);
+    let line = format!("run --out killed --connect {}", viewer.url());
+    let started = Instant::now();
+    let run = Waiting::start(spawn_run(dir.path(), &argv(&line)));
+    std::thread::sleep(Duration::from_millis(500));
+    viewer.signal(libc::SIGKILL);
+    let output = run.finish(Duration::from_secs(60));
+    let took = started.elapsed();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(stdout.contains("5 of 5 waypoints"), "{stdout}");
+    let warnings = stderr.matches("the live viewer at").count();
+    assert!(
+        (1..=5).contains(&warnings),
+        "{warnings} warnings, one per node at most:\n{stderr}"
+    );
+    assert!(took < Duration::from_secs(20), "the run took {took:?}");
+    let out = dir.path().join("killed");
+    for file in ["summary.json", "log.mat", "log.csv", "recording.rrd"] {
+        assert!(out.join(file).is_file(), "no {file}");
+    }
+    assert!(!out.join("recording.partial.rrd").exists());
+    let verify = std::process::Command::new(crate::harness::repo_root().join(".venv/bin/rerun"))
+        .args(["rrd", "verify"])
+        .arg(out.join("recording.rrd"))
+        .output()
+        .expect("rrd verify");
+    assert!(
+        verify.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
+}
+
 /// Issue 27, finding 1, in process: a viewer frozen for the whole run, and one frozen and
 /// then killed while the run streams to it, cost the run nothing. It completes with exit 0,
 /// warns once naming the viewer, and writes every file, the recording whole under its name.

@@ -13,14 +13,12 @@
 //! sensor silently; over the bus, a non-finite message never arrives (the transport rejects
 //! and counts it), so there the check only guards the estimate this node sends.
 
-use estimator::{
-    CorrectionOutcome, InitialError, Landmark, LandmarkObservation, Localiser, Odometry,
-};
+use estimator::{InitialError, Landmark, LandmarkObservation, Localiser, Odometry};
 use geometry::{Pose, wrap_angle};
 use sim::noise::{NoiseSource, gaussian};
 
-use super::{Corrections, EstimatorStep};
 use super::frame::Estimate;
+use super::{Corrections, EstimatorStep};
 use crate::fault::BusLink;
 use crate::scenario::Scenario;
 
