@@ -11,7 +11,7 @@ use crate::messages::{
     Command, LidarScan, Message, MissionStatus, Odometry, Path, PoseEstimate, ReplanRequest,
     RunControl,
 };
-use crate::service::service_name;
+use crate::service::{service_name, with_qos};
 use crate::topic::Topic;
 use crate::transport::Bus;
 
@@ -93,17 +93,13 @@ fn create_both<T: Message>(
         topic: topic.service_name(),
         detail: format!("{what}: {detail}"),
     };
-    let data = node
-        .service_builder(&service_name(topic)?)
-        .publish_subscribe::<T>()
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .enable_safe_overflow(q.enable_safe_overflow)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .create()
-        .map_err(|e| exists("publish-subscribe", format!("{e:?}")))?;
+    let data = with_qos(
+        node.service_builder(&service_name(topic)?)
+            .publish_subscribe::<T>(),
+        topic,
+    )
+    .create()
+    .map_err(|e| exists("publish-subscribe", format!("{e:?}")))?;
     let events = node
         .service_builder(&service_name(topic)?)
         .event()

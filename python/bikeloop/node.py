@@ -367,6 +367,9 @@ class _Recorder:
         import rerun as rr
         self.rr = rr
         self.rec = rr.RecordingStream("bikeloop", recording_id=run_id, send_properties=False)
+        # The sim's timelines only: no wall-clock `log_time` (it would make the part differ
+        # run to run, and the merge remark on an extra timeline).
+        self.rec.set_log_time_enabled(False)
         sinks = [rr.FileSink(path)]
         if connect:
             sinks.append(rr.GrpcSink(connect))

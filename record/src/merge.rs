@@ -46,7 +46,8 @@ pub struct MergeReport {
 }
 
 impl MergeReport {
-    /// One warning line per part that was not merged as it is, for the launcher to print.
+    /// One warning line per part that was not merged as it is, for the launcher to print. A
+    /// missing part is no warning: a node of your own that logs nothing writes none.
     pub fn warnings(&self, out: &Path) -> Vec<String> {
         let out = out.display();
         let mut lines = Vec::new();
@@ -59,12 +60,6 @@ impl MergeReport {
         for (part, why) in &self.truncated {
             lines.push(format!(
                 "the recording part {} ends early ({why}); {out} keeps what it holds",
-                part.display()
-            ));
-        }
-        for part in &self.missing {
-            lines.push(format!(
-                "no recording part {} (its node never recorded)",
                 part.display()
             ));
         }

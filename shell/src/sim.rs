@@ -326,22 +326,17 @@ fn stopped(
     realtime: Option<RealtimeStats>,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<NodeReport> {
+    let loop_wall_time_s = started.elapsed().as_secs_f64();
     let end = EndReason::Stopped;
-    let report = node.report(end);
-    let outcome = node.finish(end)?;
-    observer.finish(&outcome)?;
-    Ok(NodeReport {
-        sim: Some(SimVerdict {
-            loop_wall_time_s: started.elapsed().as_secs_f64(),
-            realtime,
-            end_reason: end.code(),
-            ticks: report.ticks,
-            sim_time_s: report.sim_time_s,
-            trajectory_hash: report.trajectory_hash,
-        }),
-        ..ports.report(session)
-    }
-    .with_outcome(outcome))
+    score_and_report(
+        session,
+        node,
+        ports,
+        end,
+        loop_wall_time_s,
+        realtime,
+        observer,
+    )
 }
 
 /// Says Finished, waits for Stop, scores, and reports.
@@ -357,6 +352,29 @@ fn finish(
     let report = node.report(end);
     let stamp = bus::Stamp::new(report.ticks, report.sim_time_s);
     session.finish_run(stamp, end.code(), report.trajectory_hash, FINISHED_LINGER)?;
+    score_and_report(
+        session,
+        node,
+        ports,
+        end,
+        loop_wall_time_s,
+        realtime,
+        observer,
+    )
+}
+
+/// Scores the run as it ended (`end`), hands the outcome to `observer` and builds the
+/// sim's report: the one ending both [`finish`] and [`stopped`] share.
+fn score_and_report(
+    session: &mut Session,
+    node: SimNode,
+    ports: Ports,
+    end: EndReason,
+    loop_wall_time_s: f64,
+    realtime: Option<RealtimeStats>,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<NodeReport> {
+    let report = node.report(end);
     let outcome = node.finish(end)?;
     observer.finish(&outcome)?;
     Ok(NodeReport {

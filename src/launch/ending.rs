@@ -177,10 +177,24 @@ fn summarise(
     nodes
 }
 
+/// What became of the merged recording.
+pub(super) struct Merged {
+    /// `recording.rrd` is written.
+    pub(super) written: bool,
+    /// It could not be written (e.g. the disk is full): the run's exit is 4, naming it.
+    pub(super) write_failed: Option<String>,
+}
+
 /// Merges the nodes' parts into `recording.rrd`; a failure costs the run nothing but the
-/// merged file (a warning says why; the parts stay).
-pub(super) fn merge_recording(out_dir: &Path, plans: &[NodePlan]) -> bool {
-    let parts: Vec<std::path::PathBuf> = plans.iter().filter_map(|p| p.part.clone()).collect();
+/// merged file (a warning says why; the parts stay), and a write error is the run's exit 4.
+pub(super) fn merge_recording(out_dir: &Path, plans: &[NodePlan]) -> Merged {
+    // The sim's part first: the merge keeps the first part's layout and recording id, and
+    // the sim's are the run's (regression: the parts went in start order, planner first).
+    let sim_first = plans
+        .iter()
+        .filter(|p| p.role == faults::Node::Sim)
+        .chain(plans.iter().filter(|p| p.role != faults::Node::Sim));
+    let parts: Vec<std::path::PathBuf> = sim_first.filter_map(|p| p.part.clone()).collect();
     let out = out_dir.join("recording.rrd");
     match record::merge_parts(&parts, &out) {
         Ok(report) => {
@@ -192,7 +206,10 @@ pub(super) fn merge_recording(out_dir: &Path, plans: &[NodePlan]) -> bool {
             if report.truncated.is_empty() && report.skipped.is_empty() {
                 let _ = std::fs::remove_dir_all(out_dir.join("parts"));
             }
-            true
+            Merged {
+                written: true,
+                write_failed: None,
+            }
         }
         Err(err) => {
             tracing::warn!(
@@ -200,7 +217,14 @@ pub(super) fn merge_recording(out_dir: &Path, plans: &[NodePlan]) -> bool {
                 out.display(),
                 out_dir.join("parts").display()
             );
-            false
+            let write_failed = err
+                .chain()
+                .any(|cause| cause.is::<record::WriteError>())
+                .then(|| format!("{err:#}"));
+            Merged {
+                written: false,
+                write_failed,
+            }
         }
     }
 }

@@ -188,7 +188,11 @@ fn launch(
     timings.stop_s = stopping.elapsed().as_secs_f64();
     let merging = Instant::now();
     // Merged also after a failure: the recording shows the run up to the moment it broke.
-    let recording_merged = options.record && merge_recording(out_dir, &plans);
+    let merged = options.record.then(|| merge_recording(out_dir, &plans));
+    let recording_merged = merged.as_ref().is_some_and(|m| m.written);
+    let output_failed = collected
+        .output_failed
+        .or_else(|| merged.and_then(|m| m.write_failed));
     timings.merge_s = merging.elapsed().as_secs_f64();
     Ok(LaunchOutcome {
         ended: failure.as_ref().map_or(RunEnd::Finished, run_end_of),
@@ -199,7 +203,7 @@ fn launch(
         run_id: run_id.to_owned(),
         timings,
         log_tail: failure.and_then(|f| f.log_tail),
-        output_failed: collected.output_failed,
+        output_failed,
         recording_merged,
     })
 }

@@ -12,7 +12,9 @@
 - slow: answers the first 40 ticks 50 ms late (to keep a lockstep run alive for 2 s);
 - timestamp: the pursuit law, whose recording part sets `sim_time` as a timestamp
   instead of the sim's duration (a user's mistake: the merge must leave this part out
-  with a warning and keep the run's results).
+  with a warning and keep the run's results);
+- layout: the pursuit law, whose recording part brings a layout of its own (the merge keeps
+  the sim's and says it left this one out).
 """
 
 import importlib.util
@@ -44,6 +46,10 @@ def main():
             recorder.rec.set_time("sim_time", timestamp=float(sim_time_s))
 
         recorder.at = at
+    if mode == "layout":
+        import rerun.blueprint as rrb
+        recorder = node._recorder_now()
+        recorder.rec.send_blueprint(rrb.Blueprint(rrb.TimeSeriesView(origin="/nodes")))
 
     def on_tick(estimate, path):
         nonlocal ticks, passed

@@ -439,3 +439,18 @@ pub fn kill_group(group: u32) {
         libc::kill(-group, libc::SIGKILL);
     }
 }
+
+/// Asserts that the real `rerun rrd verify` (the project's `.venv`) passes `recording`.
+pub fn assert_rrd_verifies(recording: &Path) {
+    let verify = Command::new(repo_root().join(".venv/bin/rerun"))
+        .args(["rrd", "verify"])
+        .arg(recording)
+        .output()
+        .expect("rerun rrd verify (scripts/install.sh makes .venv)");
+    assert!(
+        verify.status.success(),
+        "rerun rrd verify {}: {}",
+        recording.display(),
+        String::from_utf8_lossy(&verify.stderr)
+    );
+}

@@ -133,6 +133,32 @@ fn a_full_disk_is_exit_4_and_leaves_no_file_half_written() {
     }
 }
 
+/// A disk with room for the run's parts and logs but not for the merged recording: exit 4
+/// naming the recording (regression: a merge that could not be written was a warning and
+/// exit 0), with `summary.json` whole and no recording file, whole or partial, left.
+#[test]
+fn a_disk_too_full_for_the_merged_recording_is_exit_4_naming_it() {
+    let disk = SmallDisk::new("4500k");
+    let run = bikeloop_in(
+        disk.folder.path(),
+        &["run", "--out", "o", "--format", "json"],
+    );
+    let out = disk.folder.path().join("o");
+    assert_eq!(run.code, Some(4), "{}", run.stderr);
+    assert!(
+        run.stderr.contains("cannot write the recording") && run.stderr.contains("No space left"),
+        "{}",
+        run.stderr
+    );
+    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    let summary: Value = serde_json::from_str(&summary).expect("summary.json is whole");
+    assert_eq!(summary["completed"], true, "{summary}");
+    assert!(summary["recording"].is_null(), "{summary}");
+    for gone in ["recording.rrd", "recording.partial.rrd"] {
+        assert!(!out.join(gone).exists(), "{gone} is left");
+    }
+}
+
 /// The stray program of [`a_stray_process_cannot_publish_on_a_live_runs_bus`]: waits
 /// until the run's controller and every run-control publisher are there, then tries to
 /// add a publisher of its own to `command` and to `run_control`.

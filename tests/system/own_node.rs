@@ -13,7 +13,8 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use crate::harness::{
-    Waiting, argv, assert_no_leftovers, bikeloop_bin, bikeloop_in, repo_root, run_id,
+    Waiting, argv, assert_no_leftovers, assert_rrd_verifies, bikeloop_bin, bikeloop_in, repo_root,
+    run_id,
 };
 
 /// `--node controller=...` for `tests/python/own_node.py MODE` in the checkout's venv.
@@ -509,7 +510,8 @@ fn what_a_python_node_logs_is_in_the_merged_recording_on_the_sim_timelines() {
             "json",
         ],
     );
-    run.expect_code(0);
+    // A part of the sim's timelines only merges without a remark.
+    run.expect_code(0).expect_stderr_lacks("the recording part");
     let recording = dir.path().join("o/recording.rrd");
     // A scalar a tick (3,605 ticks), and a line per waypoint passage the controller saw
     // (the fifth ends the run at the tick it is judged: no tick after it).
@@ -530,16 +532,7 @@ fn what_a_python_node_logs_is_in_the_merged_recording_on_the_sim_timelines() {
         String::from_utf8_lossy(&check.stdout),
         String::from_utf8_lossy(&check.stderr)
     );
-    let verify = Command::new(repo_root().join(".venv/bin/rerun"))
-        .args(["rrd", "verify"])
-        .arg(&recording)
-        .output()
-        .expect("rerun rrd verify");
-    assert!(
-        verify.status.success(),
-        "{}",
-        String::from_utf8_lossy(&verify.stderr)
-    );
+    assert_rrd_verifies(&recording);
 }
 
 /// Issue 26: an outside controller that writes its recording part with `sim_time` as a
@@ -567,16 +560,24 @@ fn a_part_with_the_wrong_timeline_type_is_left_out_and_the_run_keeps_its_results
         "the part left out stays for its author to look at"
     );
     let recording = dir.path().join("o/recording.rrd");
-    let verify = Command::new(repo_root().join(".venv/bin/rerun"))
-        .args(["rrd", "verify"])
-        .arg(&recording)
-        .output()
-        .expect("rerun rrd verify");
-    assert!(
-        verify.status.success(),
-        "{}",
-        String::from_utf8_lossy(&verify.stderr)
+    assert_rrd_verifies(&recording);
+}
+
+/// Regression: the launcher merged the parts in start order (planner, controller, estimator,
+/// sim) and the merge keeps the first layout it meets, so a node of your own that sent a
+/// layout replaced the run's. The sim's part goes first: its layout is the run's, and the
+/// other one is left out with a remark naming its part.
+#[test]
+fn the_runs_layout_is_the_sims_even_when_a_node_of_yours_sends_one() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = bikeloop_in(
+        dir.path(),
+        &["run", "--node", &own_controller("layout"), "--out", "o"],
     );
+    run.expect_code(0)
+        .expect_stderr("controller.rrd: its own layout is left out")
+        .expect_stderr_lacks("sim.rrd: its own layout is left out");
+    assert_rrd_verifies(&dir.path().join("o/recording.rrd"));
 }
 
 #[test]

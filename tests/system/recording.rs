@@ -161,16 +161,7 @@ fn a_multi_process_run_survives_a_viewer_killed_mid_run() {
         assert!(out.join(file).is_file(), "no {file}");
     }
     assert!(!out.join("recording.partial.rrd").exists());
-    let verify = std::process::Command::new(crate::harness::repo_root().join(".venv/bin/rerun"))
-        .args(["rrd", "verify"])
-        .arg(out.join("recording.rrd"))
-        .output()
-        .expect("rrd verify");
-    assert!(
-        verify.status.success(),
-        "{}",
-        String::from_utf8_lossy(&verify.stderr)
-    );
+    crate::harness::assert_rrd_verifies(&out.join("recording.rrd"));
 }
 
 /// Issue 27, finding 1, in process: a viewer frozen for the whole run, and one frozen and
@@ -217,16 +208,6 @@ fn an_in_process_run_survives_a_frozen_or_killed_viewer() {
             assert!(out.join(file).is_file(), "{fate}: no {file}");
         }
         assert!(!out.join("recording.partial.rrd").exists(), "{fate}");
-        let verify =
-            std::process::Command::new(crate::harness::repo_root().join(".venv/bin/rerun"))
-                .args(["rrd", "verify"])
-                .arg(out.join("recording.rrd"))
-                .output()
-                .expect("rrd verify");
-        assert!(
-            verify.status.success(),
-            "{fate}: {}",
-            String::from_utf8_lossy(&verify.stderr)
-        );
+        crate::harness::assert_rrd_verifies(&out.join("recording.rrd"));
     }
 }
