@@ -43,6 +43,21 @@ pub fn write_logs(
     out_dir: &std::path::Path,
     outcome: &runtime::scoring::MissionOutcome,
 ) -> anyhow::Result<()> {
+    // A run that ended before its first scored tick (a real-time run at high speed can end
+    // before any estimate reached the sim) has no samples: no log, rather than a dataset no
+    // reader accepts (regression: it was exit 4, "`t` in log is empty").
+    let samples = outcome
+        .log
+        .iter()
+        .find(|variable| variable.name == "t")
+        .map_or(0, |t| t.rows * t.cols);
+    if samples == 0 {
+        tracing::warn!(
+            "the run ended before its first scored control tick: no sensor log (log.mat, \
+             log.csv) is written"
+        );
+        return Ok(());
+    }
     write_through(&out_dir.join("log.mat"), |file| {
         let mut buffered = std::io::BufWriter::new(file);
         estimator::write_mat5(&mut buffered, &outcome.log)

@@ -110,14 +110,12 @@ fn the_shortest_startup_timeout_stops_the_run_naming_the_flag() {
     assert_no_leftovers(&id);
 }
 
-/// Found by the flag fuzzing and not fixed here (the real-time loop and the launcher are
-/// being reworked): `--realtime --speed 1000` on a mission of 1 s of sim time (1 ms of wall
-/// time) exits 2 in about one run of four, either with "the run log is not a valid dataset:
-/// `t` in log is empty" (the sim ended before any estimate reached it, so it scored no tick)
-/// or with "the sim node ended without its report" alone. The whole seed mission at 1000
-/// did so once in eight runs on a loaded machine. It should end as its mission does.
+/// Regression, found by the flag fuzzing: `--realtime --speed 1000` on a mission of 1 s of
+/// sim time (1 ms of wall time) exited 2 or 4 in about one run of four, with "the run log is
+/// not a valid dataset: `t` in log is empty" (the sim ended before any estimate reached it,
+/// so it scored no tick). It ends as its mission does (not completed: exit 1), without a
+/// sensor log when no tick was scored.
 #[test]
-#[ignore = "issue 27: a real-time run that ends before the first estimate exits 2"]
 fn a_real_time_run_that_ends_before_the_first_estimate_ends_as_its_mission() {
     let dir = tempfile::tempdir().expect("tempdir");
     write_short_mission(dir.path());
