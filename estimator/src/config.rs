@@ -22,6 +22,7 @@
 //! lidar_offset_m = 0.0  # d
 //! ```
 
+pub use crate::limits::{MAX_STD, MAX_VARIANCE};
 use std::fmt;
 
 use nalgebra::{Matrix3, Vector3};
@@ -288,14 +289,6 @@ impl PerLandmark {
         }
     }
 }
-
-/// The largest standard deviation the filter is given (initial error, process and
-/// measurement noise, the odometry scale's walks), in SI units: a million metres, metres
-/// per second, radians. Far above it the covariance overflows in its products: at 1e308
-/// in the initial covariance at once, in `v_var` after 77 s of the seed mission.
-pub const MAX_STD: f64 = 1e6;
-/// The largest variance, [`MAX_STD`] squared.
-pub const MAX_VARIANCE: f64 = MAX_STD * MAX_STD;
 
 /// `value` must be a finite variance > 0 and at most [`MAX_VARIANCE`].
 pub(crate) fn check_variance(key: &str, value: f64) -> Result<(), ConfigError> {

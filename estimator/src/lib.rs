@@ -44,6 +44,7 @@ pub mod divergence;
 pub mod ekf;
 pub mod ekf_stats;
 pub mod gate;
+mod limits;
 pub mod localiser;
 pub mod mat5;
 mod mat_scan;

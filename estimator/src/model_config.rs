@@ -24,8 +24,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::MAX_STD;
 use crate::config_error::ConfigError;
+use crate::limits::MAX_STD;
 use crate::model::{RangeKind, RangeModel};
 
 /// `[estimator.range]`: the range the sensor reports, as a function of where the landmark
