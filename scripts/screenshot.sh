@@ -113,9 +113,9 @@ WGPU_BACKEND=vulkan setsid "$RERUN" --headless --port "$PORT" --bind 127.0.0.1 \
     --window-size "$SIZE" "$SHOWN" >"$LOG" 2>&1 &
 VIEWER_PID=$!
 
-"$PYTHON" - "$PORT" "$OUT" "$START_TIMEOUT_S" "$TOASTS_S" "$PICTURE_TIMEOUT_S" "$VIEWER_PID" <<'PICTURE' || { tail -n 40 "$LOG" >&2; echo "screenshot.sh: no picture of $RECORDING" >&2; exit 1; }
-import os, socket, sys, threading, time
-port, out, start_timeout, toasts, picture_timeout, pid = sys.argv[1:]
+"$PYTHON" - "$PORT" "$OUT" "$START_TIMEOUT_S" "$TOASTS_S" "$PICTURE_TIMEOUT_S" "$VIEWER_PID" "$WORK" <<'PICTURE' || { tail -n 40 "$LOG" >&2; echo "screenshot.sh: no picture of $RECORDING" >&2; exit 1; }
+import os, shutil, socket, sys, threading, time
+port, out, start_timeout, toasts, picture_timeout, pid, work = sys.argv[1:]
 deadline = time.monotonic() + float(start_timeout)
 while True:
     try:
@@ -133,9 +133,9 @@ time.sleep(float(toasts))
 from rerun.experimental import ViewerClient
 # The picture is written by this process; give up rather than hang on a wedged viewer.
 threading.Timer(float(picture_timeout), lambda: os._exit(3)).start()
-tmp = out + ".partial.png"
-if os.path.exists(tmp):
-    os.remove(tmp)
+# The viewer writes the picture into the work folder (removed at exit): it may write the file
+# again after the call returns, which beside OUT left a stray `.partial.png` behind.
+tmp = os.path.join(work, "picture.png")
 ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy").save_screenshot(tmp)
 # The viewer may still be writing the file when the call returns: wait for a whole PNG (it
 # ends with the IEND chunk) before it gets its name.
@@ -151,7 +151,9 @@ while True:
     if time.monotonic() > deadline:
         sys.exit("screenshot.sh: the viewer wrote no whole picture")
     time.sleep(0.1)
-os.replace(tmp, out)
+partial = out + ".partial"
+shutil.copyfile(tmp, partial)
+os.replace(partial, out)
 os._exit(0)
 PICTURE
 echo "screenshot.sh: ok ($OUT)"

@@ -10,8 +10,8 @@ pub(super) const SWEEP_AFTER_HELP: &str = "\
 Example (the carrot-distance study):
   bikeloop sweep --set controller.carrot_distance=1,2,5,10,100 --set controller.gain=1,2,4 --seeds 0..10
 
-Writes sweep.csv and sweep.json (one row per run) and sweep.svg (mean cross-track RMS against
---plot-x, one line per combination of the other keys) into --out. Prints per setting: mean, std
+Writes sweep.csv and sweep.json (one row per run) and, when a --set key has numbers, sweep.svg
+(mean cross-track RMS against --plot-x, one line per combination of the other keys) into --out. Prints per setting: mean, std
 and p95 of the figures, and the Monte-Carlo NEES/NIS consistency verdicts. A run that fails is a
 row with its error. Ctrl-C stops dispatching, waits for the running runs and writes what is done
 (exit 130). Exit 2 before anything runs when a key or value is bad.

@@ -82,6 +82,9 @@ pub(super) fn stop_and_collect(
             }
         }
     }
+    if failure.is_none() {
+        warn_of_nodes_that_ended_badly(watch, supervisor, &reports);
+    }
     let verdict = sim.and_then(|r| r.sim.as_ref());
     let output_failed = supervisor
         .children()
@@ -100,6 +103,42 @@ pub(super) fn stop_and_collect(
         loop_wall_time_s: verdict.map_or(f64::NAN, |v| v.loop_wall_time_s),
         nodes: summarise(watch, supervisor, &reports),
         output_failed,
+    }
+}
+
+/// After a run that finished: a node that then exited with an error or left no report
+/// (e.g. a program of yours that could not write it) is named, with the last lines of its
+/// log. The run's figures stand (the sim scored it), so its exit does not change.
+fn warn_of_nodes_that_ended_badly(
+    watch: &Watch,
+    supervisor: &Supervisor,
+    reports: &BTreeMap<&str, NodeReport>,
+) {
+    for plan in watch.plans {
+        let name = plan.role.name();
+        let exit = supervisor
+            .children()
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| c.exit());
+        let how = match exit {
+            // Code 4 is said by `output_failed` (the run's exit 4).
+            Some(ChildExit::Code(code)) if code == i32::from(crate::exit::INTERNAL) => continue,
+            Some(ChildExit::Code(code)) if code != 0 => format!("exited with code {code}"),
+            Some(ChildExit::Signal(signal)) => format!("was killed by signal {signal}"),
+            _ if plan.taker != Taker::External && !reports.contains_key(name) => {
+                "left no report".to_owned()
+            }
+            _ => continue,
+        };
+        let tail = watch
+            .log_tail(Some(plan.role))
+            .map(|lines| format!("; {lines}"))
+            .unwrap_or_default();
+        tracing::warn!(
+            "node {} {how} after the run's end (its report is missing or incomplete){tail}",
+            watch.label(plan.role)
+        );
     }
 }
 

@@ -127,6 +127,11 @@ fn launch(
     started: Instant,
 ) -> anyhow::Result<LaunchOutcome> {
     let run_id = options.run_id.as_str();
+    // Every path a node is given is absolute: a program of yours runs in its scenario's
+    // folder, not the launcher's (regression: a relative run folder left it unable to write
+    // its report and its recording part).
+    let out_dir = &std::path::absolute(out_dir)
+        .with_context(|| format!("cannot make {} an absolute path", out_dir.display()))?;
     let scenario_path = out_dir.join("scenario.toml");
     // Whole or not at all: a script may start its outside node the moment the file appears.
     let text = toml::to_string(scenario).context("serialising the scenario")?;
@@ -202,7 +207,8 @@ fn launch(
         nodes: collected.nodes,
         run_id: run_id.to_owned(),
         timings,
-        log_tail: failure.and_then(|f| f.log_tail),
+        // Read again now that the nodes have ended: a program's last words are in it.
+        log_tail: failure.and_then(|f| watch.log_tail(f.role).or(f.log_tail)),
         output_failed,
         recording_merged,
     })

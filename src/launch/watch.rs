@@ -213,6 +213,14 @@ impl<'a> Watch<'a> {
             .map(|(role, _)| *role)
     }
 
+    /// "the last lines of LOG:" and them, for a node whose output goes to a log of its own
+    /// (a program of yours); `None` for the others. Taken again once the nodes have ended,
+    /// so that what a dying program wrote last is in it.
+    pub(super) fn log_tail(&self, role: Option<faults::Node>) -> Option<String> {
+        let log = role.and_then(|r| self.plan(r))?.log(self.out_dir)?;
+        tail(&log, TAIL_LINES).map(|lines| format!("the last lines of {}:\n{lines}", log.display()))
+    }
+
     /// The failure of `role` (`None`: no valid sender named) with `what`.
     pub(super) fn failure(
         &self,
@@ -221,13 +229,7 @@ impl<'a> Watch<'a> {
         what: String,
     ) -> Failure {
         let node = role.map_or_else(|| "a node".to_owned(), |r| self.label(r));
-        let log_tail = role
-            .and_then(|r| self.plan(r))
-            .and_then(|p| p.log(self.out_dir))
-            .and_then(|log| {
-                tail(&log, TAIL_LINES)
-                    .map(|lines| format!("the last lines of {}:\n{lines}", log.display()))
-            });
+        let log_tail = self.log_tail(role);
         Failure {
             reason,
             role,

@@ -13,6 +13,8 @@
 - timestamp: the pursuit law, whose recording part sets `sim_time` as a timestamp
   instead of the sim's duration (a user's mistake: the merge must leave this part out
   with a warning and keep the run's results);
+- fail-at-end: the pursuit law, then after Stop prints a line and exits 1 (as a node that
+  cannot write its report would);
 - layout: the pursuit law, whose recording part brings a layout of its own (the merge keeps
   the sim's and says it left this one out).
 """
@@ -73,6 +75,9 @@ def main():
         return command
 
     reason = node.run(on_tick)
+    if mode == "fail-at-end":
+        print("own_node: something went wrong at the end", file=sys.stderr)
+        sys.exit(1)
     print(f"own_node: stopped ({reason}) after {ticks} ticks, {passed} waypoints passed")
 
 

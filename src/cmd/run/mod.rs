@@ -212,7 +212,14 @@ fn run_one_in_process(
 fn add_faults(scenario: &mut Scenario, specs: &[String]) -> anyhow::Result<()> {
     for spec in specs {
         let fault = faults::parse_spec(spec).map_err(|err| {
-            anyhow::anyhow!("--fault {spec}: {err} (`bikeloop faults` lists every kind)")
+            let err = err.to_string();
+            // Said once: the unknown-kind error names `bikeloop faults` itself.
+            let hint = if err.contains("`bikeloop faults`") {
+                ""
+            } else {
+                " (`bikeloop faults` lists every kind)"
+            };
+            anyhow::anyhow!("--fault {spec}: {err}{hint}")
         })?;
         scenario.faults.faults.push(fault);
     }

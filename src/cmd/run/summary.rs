@@ -71,7 +71,8 @@ impl Summary<'_> {
             None => {
                 let _ = writeln!(
                     out,
-                    "  no figures: the sim left no report (it died before the end)"
+                    "  no figures: the sim scored no tick (the run ended before its loop began, \
+                     or the sim died)"
                 );
             }
         }
@@ -209,11 +210,19 @@ impl Summary<'_> {
     fn footer(&self, out: &mut String, path: &std::path::Path) {
         use std::fmt::Write as _;
         if let Some(processes) = &self.processes {
-            let _ = writeln!(
-                out,
-                "  processes (run id {}): the lockstep loop took {:.3} s, {:.0}x real time; the rest was start-up",
-                processes.run_id, processes.loop_wall_time_s, processes.loop_real_time_factor
-            );
+            if processes.loop_wall_time_s.is_finite() {
+                let _ = writeln!(
+                    out,
+                    "  processes (run id {}): the lockstep loop took {:.3} s, {:.0}x real time; the rest was start-up",
+                    processes.run_id, processes.loop_wall_time_s, processes.loop_real_time_factor
+                );
+            } else {
+                let _ = writeln!(
+                    out,
+                    "  processes (run id {}): the lockstep loop never ran",
+                    processes.run_id
+                );
+            }
             for node in &processes.nodes {
                 let dropped: u64 = node.topics.values().map(|c| c.dropped).sum();
                 let rejected: u64 = node.topics.values().map(|c| c.rejected).sum();
