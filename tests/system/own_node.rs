@@ -54,21 +54,16 @@ fn the_python_controller_started_by_the_launcher_closes_the_mission_with_one_has
     let dir = tempfile::tempdir().expect("tempdir");
     let flag = example_controller();
     let mut hashes = Vec::new();
-    for out in ["one", "two"] {
-        let run = bikeloop_in(
-            dir.path(),
-            &[
-                "run",
-                "--node",
-                &flag,
-                "--no-record",
-                "--out",
-                out,
-                "--format",
-                "json",
-            ],
-        );
-        run.expect_code(0);
+    // The first run records (the README's command), the second does not: the same hash,
+    // and no warning on either (regression: the example, which logs nothing, left no
+    // recording part and the launcher warned about it).
+    for (out, record) in [("one", true), ("two", false)] {
+        let mut args = vec!["run", "--node", &flag, "--out", out, "--format", "json"];
+        if !record {
+            args.push("--no-record");
+        }
+        let run = bikeloop_in(dir.path(), &args);
+        run.expect_code(0).expect_stderr_lacks("WARN");
         let s = run.json();
         assert_eq!(s["completed"], true, "{s}");
         assert_eq!(s["ended"]["how"], "finished");
