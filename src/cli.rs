@@ -190,8 +190,9 @@ pub struct RunArgs {
     /// to nodes/ROLE.log in the run folder. Repeatable, once per role.
     #[arg(long = "node", value_name = "ROLE=COMMAND")]
     pub nodes: Vec<String>,
-    /// The seed of every noise source of the run, instead of the scenario's `seed`.
-    #[arg(long, value_name = "N")]
+    /// The seed of every noise source of the run, instead of the scenario's `seed`: a whole
+    /// number from 0 to 18446744073709551615.
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = seed)]
     pub seed: Option<u64>,
     /// How long every node (an external one included) has to join and say Ready [s], from
     /// 0.001 to 86400 (a day).
@@ -394,6 +395,17 @@ fn startup_timeout_s(text: &str) -> Result<f64, String> {
     }
 }
 
+/// A seed: a whole number from 0 to `u64::MAX` (a negative one is named as such, not taken
+/// for a flag).
+fn seed(text: &str) -> Result<u64, String> {
+    text.parse().map_err(|_| {
+        format!(
+            "a seed is a whole number from 0 to {}, not `{text}`",
+            u64::MAX
+        )
+    })
+}
+
 /// A running Rerun viewer's URL ([`record::viewer_uri`]).
 fn viewer_url(text: &str) -> Result<String, String> {
     record::viewer_uri(text)
@@ -437,6 +449,18 @@ mod tests {
                 "{subcommand} --{flag}: {help:?} lacks {limit:?}"
             );
         }
+    }
+
+    /// Regression (a new user's `--seed -1`): clap took `-1` for a flag and suggested
+    /// `-- -1`, which would be read as the scenario file. It is a value, refused as one.
+    #[test]
+    fn a_negative_seed_is_refused_as_a_seed() {
+        let err = Cli::try_parse_from(["bikeloop", "run", "--seed", "-1"]).expect_err("-1");
+        let text = err.to_string();
+        assert!(text.contains("a seed is a whole number from 0"), "{text}");
+        assert!(!text.contains("-- -1"), "{text}");
+        let ok = Cli::try_parse_from(["bikeloop", "run", "--seed", "7"]).expect("7");
+        assert!(matches!(ok.command, Command::Run(args) if args.seed == Some(7)));
     }
 
     /// The values the flag fuzzing sets (those of the scenario fuzzing,

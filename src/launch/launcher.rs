@@ -23,8 +23,8 @@ use super::cpu_placement::{allowed_cpus, pin};
 use super::ending::{merge_recording, run_end_of, stop_and_collect};
 pub use super::options::LaunchOptions;
 pub use super::outcome::{LaunchOutcome, NodeSummary, RunEnd, Timings};
-pub use super::spawn::check_programs;
 use super::spawn::{NodePlan, RunContext, Taker};
+pub use super::spawn::{check_program, check_programs};
 use super::supervisor::Supervisor;
 use super::watch::{Failure, Watch};
 

@@ -91,25 +91,28 @@ pub(super) fn plans(scenario: &Scenario, out_dir: &Path, options: &LaunchOptions
 /// executable. The message names the role, the program and what to do.
 pub fn check_programs(scenario: &Scenario) -> anyhow::Result<()> {
     for role in runtime::outside_nodes::REPLACEABLE {
-        let Some(program) = scenario.nodes.get(role) else {
-            continue;
-        };
-        let key = format!("nodes.{}", role.name());
-        let cwd = program.cwd.clone().unwrap_or_else(|| PathBuf::from("."));
-        if !cwd.is_dir() {
-            anyhow::bail!(
-                "{key}: the folder {} to start `{}` in does not exist",
-                cwd.display(),
-                program.display()
-            );
-        }
-        let name = program.command.first().map_or("", String::as_str);
-        match resolve_program(name, &cwd, &program.env) {
-            Ok(_) => {}
-            Err(why) => anyhow::bail!("{key}: cannot start `{}`: {why}", program.display()),
+        if let Some(program) = scenario.nodes.get(role) {
+            check_program(program)
+                .map_err(|why| anyhow::anyhow!("nodes.{}: {why}", role.name()))?;
         }
     }
     Ok(())
+}
+
+/// Why `program` cannot be started (its folder or its executable is missing), if so.
+pub fn check_program(program: &runtime::outside_nodes::NodeCommand) -> Result<(), String> {
+    let cwd = program.cwd.clone().unwrap_or_else(|| PathBuf::from("."));
+    if !cwd.is_dir() {
+        return Err(format!(
+            "the folder {} to start `{}` in does not exist",
+            cwd.display(),
+            program.display()
+        ));
+    }
+    let name = program.command.first().map_or("", String::as_str);
+    resolve_program(name, &cwd, &program.env)
+        .map(|_| ())
+        .map_err(|why| format!("cannot start `{}`: {why}", program.display()))
 }
 
 /// The file that `name` starts: a path (with `/`) relative to `cwd`, or a name on `PATH`.

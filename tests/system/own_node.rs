@@ -106,6 +106,11 @@ fn a_program_that_cannot_start_is_refused_before_anything_starts() {
         let started = Instant::now();
         let run = bikeloop_in(dir.path(), &["run", "--node", flag, "--out", "o"]);
         run.expect_code(2).expect_stderr(needle);
+        // Named as the flag (regression: "the built-in seed scenario: nodes.controller").
+        if flag.starts_with("controller") {
+            run.expect_stderr("--node controller:")
+                .expect_stderr_lacks("nodes.controller");
+        }
         assert!(started.elapsed() < Duration::from_secs(5), "{flag}");
         assert!(
             !dir.path().join("o").exists(),

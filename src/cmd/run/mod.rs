@@ -233,6 +233,11 @@ fn apply_node_flags(scenario: &mut Scenario, flags: &[String]) -> anyhow::Result
     for flag in flags {
         let (role, choice) =
             NodeChoice::parse(flag, &cwd).map_err(|why| anyhow::anyhow!("--node {why}"))?;
+        // Named as the flag it came from, not as the scenario's `[nodes]`.
+        if let NodeChoice::Program(program) = &choice {
+            crate::launch::launcher::check_program(program)
+                .map_err(|why| anyhow::anyhow!("--node {}: {why}", role.name()))?;
+        }
         if choices.iter().any(|(r, _)| *r == role) {
             anyhow::bail!(
                 "--node {}: given twice (one program per role in a run; `bikeloop sweep` \
