@@ -180,6 +180,19 @@ fn a_program_that_exits_0_early_is_reported_as_exited_not_as_hung() {
         "{stderr}"
     );
     assert!(started.elapsed() < shell::protocol::HUNG_AFTER + Duration::from_secs(2));
+    // One headline, STOPPED and why, then how far it got (it also said FAILED - 0 of 5).
+    assert_eq!(
+        run.stdout.matches("mission `seed`").count(),
+        1,
+        "{}",
+        run.stdout
+    );
+    assert!(
+        run.stdout.contains("STOPPED - node controller"),
+        "{}",
+        run.stdout
+    );
+    assert!(run.stdout.contains("up to the stop:"), "{}", run.stdout);
     let s = summary(&dir.path().join("o"));
     assert_eq!(s["ended"]["how"], "node_failed");
     assert!(s["sim_time_s"].as_f64().expect("figures") > 0.0, "{s}");

@@ -82,21 +82,30 @@ impl Summary<'_> {
 
     fn figures(&self, out: &mut String, o: &MissionOutcome) {
         use std::fmt::Write as _;
-        let _ = writeln!(
-            out,
-            "mission `{}` (seed {}, {}): {} - {} of {} waypoints in {:.2} s sim time",
-            self.scenario,
-            self.seed,
-            self.mode,
-            if self.completed {
-                "completed"
-            } else {
-                "FAILED"
-            },
-            o.waypoints_reached,
-            o.waypoints_total,
-            o.sim_time_s
-        );
+        if self.ended == RunEnd::Finished {
+            let _ = writeln!(
+                out,
+                "mission `{}` (seed {}, {}): {} - {} of {} waypoints in {:.2} s sim time",
+                self.scenario,
+                self.seed,
+                self.mode,
+                if self.completed {
+                    "completed"
+                } else {
+                    "FAILED"
+                },
+                o.waypoints_reached,
+                o.waypoints_total,
+                o.sim_time_s
+            );
+        } else {
+            // One headline: the STOPPED one above says why; this is how far it got.
+            let _ = writeln!(
+                out,
+                "  up to the stop: {} of {} waypoints in {:.2} s sim time",
+                o.waypoints_reached, o.waypoints_total, o.sim_time_s
+            );
+        }
         let _ = writeln!(out, "  ended: {:?}", o.end_reason);
         for w in &o.waypoints {
             let _ = writeln!(
