@@ -8,8 +8,7 @@ use std::process::Command;
 use crate::harness::{argv, bikeloop_in, repo_root};
 
 fn summary(dir: &std::path::Path, run: &str) -> serde_json::Value {
-    let text = std::fs::read_to_string(dir.join(run).join("summary.json")).expect("summary");
-    serde_json::from_str(&text).expect("json")
+    crate::harness::read_summary(&dir.join(run))
 }
 
 #[test]

@@ -454,3 +454,10 @@ pub fn assert_rrd_verifies(recording: &Path) {
         String::from_utf8_lossy(&verify.stderr)
     );
 }
+
+/// The `summary.json` of run folder `dir`, parsed (a test fails if it is missing or not
+/// whole JSON).
+pub fn read_summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("summary.json is whole JSON")
+}

@@ -11,14 +11,9 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use crate::harness::{
-    Waiting, argv, assert_no_leftovers, bikeloop_bin, bikeloop_in, node_pid, repo_root, run_id,
-    spawn_realtime_run, wait_with_deadline,
+    Waiting, argv, assert_no_leftovers, bikeloop_bin, bikeloop_in, node_pid, read_summary,
+    repo_root, run_id, spawn_realtime_run, wait_with_deadline,
 };
-
-fn summary(dir: &Path) -> Value {
-    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
-    serde_json::from_str(&text).expect("summary.json is JSON")
-}
 
 #[test]
 fn a_run_whose_node_is_killed_leaves_a_summary_naming_it_with_the_figures() {
@@ -31,7 +26,7 @@ fn a_run_whose_node_is_killed_leaves_a_summary_naming_it_with_the_figures() {
     let output = wait_with_deadline(run, Duration::from_secs(30));
     assert_eq!(output.status.code(), Some(3));
     let out = dir.path().join("o");
-    let s = summary(&out);
+    let s = read_summary(&out);
     assert_eq!(s["completed"], false);
     assert_eq!(s["ended"]["how"], "node_failed", "{s}");
     assert_eq!(s["ended"]["node"], "estimator");
@@ -150,8 +145,7 @@ fn a_disk_too_full_for_the_merged_recording_is_exit_4_naming_it() {
         "{}",
         run.stderr
     );
-    let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
-    let summary: Value = serde_json::from_str(&summary).expect("summary.json is whole");
+    let summary = read_summary(&out);
     assert_eq!(summary["completed"], true, "{summary}");
     assert!(summary["recording"].is_null(), "{summary}");
     for gone in ["recording.rrd", "recording.partial.rrd"] {
@@ -288,7 +282,7 @@ fn a_second_run_with_a_run_id_in_use_is_refused_at_once_and_the_first_goes_on() 
         "{}",
         String::from_utf8_lossy(&first.stderr)
     );
-    let s = summary(&dir.path().join("first"));
+    let s = read_summary(&dir.path().join("first"));
     assert_eq!(s["completed"], true);
     for node in s["nodes"].as_array().expect("nodes") {
         for (port, counters) in node["topics"].as_object().expect("topics") {
@@ -397,7 +391,7 @@ fn ctrl_c_in_process_ends_the_run_at_the_next_tick_with_its_summary() {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    let s = summary(&dir.path().join("o"));
+    let s = read_summary(&dir.path().join("o"));
     assert_eq!(s["ended"]["how"], "interrupted", "{s}");
     assert_eq!(s["end_reason"], "stopped");
     let sim_time_s = s["sim_time_s"].as_f64().expect("figures");

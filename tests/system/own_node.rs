@@ -13,8 +13,8 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use crate::harness::{
-    Waiting, argv, assert_no_leftovers, assert_rrd_verifies, bikeloop_bin, bikeloop_in, repo_root,
-    run_id,
+    Waiting, argv, assert_no_leftovers, assert_rrd_verifies, bikeloop_bin, bikeloop_in,
+    read_summary, repo_root, run_id,
 };
 
 /// `--node controller=...` for `tests/python/own_node.py MODE` in the checkout's venv.
@@ -35,11 +35,6 @@ fn example_controller() -> String {
         repo_root().join(".venv/bin/python").display(),
         repo_root().join("examples/python/controller.py").display()
     )
-}
-
-fn summary(dir: &Path) -> Value {
-    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
-    serde_json::from_str(&text).expect("summary.json is JSON")
 }
 
 fn node<'a>(summary: &'a Value, name: &str) -> &'a Value {
@@ -157,7 +152,7 @@ fn a_program_that_crashes_at_import_is_named_with_its_last_lines() {
         .expect_stderr_lacks("node sim")
         .expect_stderr_lacks("stopped answering");
     assert!(started.elapsed() < Duration::from_secs(15));
-    let s = summary(&dir.path().join("o"));
+    let s = read_summary(&dir.path().join("o"));
     assert_eq!(s["ended"]["how"], "startup_failed", "{s}");
     assert_eq!(s["completed"], false);
 }
@@ -193,7 +188,7 @@ fn a_program_that_exits_0_early_is_reported_as_exited_not_as_hung() {
         run.stdout
     );
     assert!(run.stdout.contains("up to the stop:"), "{}", run.stdout);
-    let s = summary(&dir.path().join("o"));
+    let s = read_summary(&dir.path().join("o"));
     assert_eq!(s["ended"]["how"], "node_failed");
     assert!(s["sim_time_s"].as_f64().expect("figures") > 0.0, "{s}");
 }
@@ -248,7 +243,7 @@ fn ctrl_c_to_the_launcher_lets_the_python_node_write_its_report_without_a_traceb
     let log = std::fs::read_to_string(out.join("nodes/controller.log")).expect("log");
     assert!(!log.contains("Traceback"), "{log}");
     assert!(log.contains("stopped (interrupted)"), "{log}");
-    let s = summary(&out);
+    let s = read_summary(&out);
     assert_eq!(s["ended"]["how"], "interrupted", "{s}");
     assert!(s["sim_time_s"].as_f64().expect("figures") > 0.5, "{s}");
     assert_no_leftovers(&id);
@@ -285,7 +280,7 @@ fn sigint_or_sigterm_to_the_python_node_ends_it_cleanly_and_the_launcher_says_ho
             out.join("node-controller.json").exists(),
             "{name}: the report"
         );
-        let s = summary(&out);
+        let s = read_summary(&out);
         assert_eq!(
             node(&s, "controller")["exit"],
             serde_json::json!({"kind": "code", "value": code}),
@@ -588,11 +583,8 @@ fn a_part_with_the_wrong_timeline_type_is_left_out_and_the_run_keeps_its_results
         .expect_stdout("5 of 5 waypoints")
         .expect_stderr("is left out")
         .expect_stderr("`sim_time` is a timestamp, the run's is a duration");
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("o/summary.json")).expect("summary.json"),
-    )
-    .expect("summary.json is JSON");
-    assert_eq!(summary["completed"], true, "{summary}");
+    let s = read_summary(&dir.path().join("o"));
+    assert_eq!(s["completed"], true, "{s}");
     assert!(
         dir.path().join("o/parts/controller.rrd").is_file(),
         "the part left out stays for its author to look at"
